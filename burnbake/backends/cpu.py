@@ -1,0 +1,91 @@
+"""The CPU backend: numba ``prange`` launchers over the per-element physics functions.
+
+Kernels take arrays and scalars only; ``CpuBackend`` unpacks Model and State for them. By
+convention ``X_kernel(*args)`` runs ``X_vertex(v, *args)`` for every vertex v, which is how the
+CUDA launchers will call the same functions.
+``cache=True`` keeps a second bake from recompiling; ``nogil=True`` lets the USD writer thread
+run while a kernel does.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import prange
+
+from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
+
+_JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy")
+
+
+@numba.njit(**_JIT)
+def step_kernel(n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_block, beta, rho, phi,
+                fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity, dt,
+                up, floor, use_floor):
+    for v in prange(pos_in.shape[0]):
+        step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_block,
+                    beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
+                    min_edge, gravity, dt, up, floor, use_floor)
+
+
+@numba.njit(**_JIT)
+def frame_kernel(n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
+                 base_color, char_color, ember_color, up, normals, colors, temp_out, char_out,
+                 state_out):
+    for v in prange(pos.shape[0]):
+        frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
+                     base_color, char_color, ember_color, up, normals, colors, temp_out,
+                     char_out, state_out)
+
+
+@numba.njit(**_JIT)
+def arrival_kernel(heat_step, rest, theta, src, amplitude, delta_r, psi, start_step,
+                   surface_dist, use_surface):
+    for v in prange(rest.shape[0]):
+        arrival_vertex(v, heat_step, rest, theta, src, amplitude, delta_r, psi, start_step,
+                       surface_dist, use_surface)
+
+
+@numba.njit(**_JIT)
+def theta_kernel(out, rest, seed, frequency):
+    for v in prange(rest.shape[0]):
+        theta_vertex(v, out, rest, seed, frequency)
+
+
+_NO_SURFACE = np.zeros(1, dtype=np.float64)
+
+
+class CpuBackend:
+    """Runs the physics on the CPU; arrays stay in host memory (no copies)."""
+
+    name = "cpu"
+
+    def theta(self, rest, seed: int, frequency: float) -> np.ndarray:
+        out = np.empty(len(rest), dtype=np.float32)
+        theta_kernel(out, np.ascontiguousarray(rest, np.float32), np.int64(seed), float(frequency))
+        return out
+
+    def arrival(self, model, state, vertex: int, start_step: int, surface_dist=None) -> None:
+        """Fold a heat source at rest vertex ``vertex`` starting at ``start_step`` into heat_step."""
+        use_surface = surface_dist is not None
+        dist = np.ascontiguousarray(surface_dist, np.float64) if use_surface else _NO_SURFACE
+        arrival_kernel(state.heat_step, model.rest, model.theta, int(vertex), model.amplitude,
+                       model.delta_r, model.psi, int(start_step), dist, use_surface)
+
+    def step(self, model, state) -> None:
+        """Advance the state by one step (positions double-buffered, then swapped)."""
+        n = state.step + 1
+        step_kernel(n, state.pos, state.pos_next, state.L, state.heat_step, model.L0,
+                    model.meltability, model.blocks.vertex_block, model.beta, model.rho,
+                    model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
+                    model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
+                    model.dt, model.up, model.floor, model.use_floor)
+        state.swap()
+        state.step = n
+
+    def frame(self, model, state, out) -> None:
+        """Fill a FrameOutputs with the state's normals, colours, temperature, char and states."""
+        frame_kernel(state.step, state.pos, state.L, state.heat_step, model.L0, model.delay,
+                     float(model.cooldown), model.ember, model.fan_ptr, model.fan_a, model.fan_c,
+                     model.base_color, model.char_color, model.ember_color, model.up,
+                     out.normals, out.colors, out.temperature, out.char, out.state)

@@ -1,0 +1,264 @@
+"""``bake()``: a mesh and a preset in, a time-sampled USD cache out (the documented Python API).
+
+The simulation runs on the calling thread (its kernels release the GIL); frames go through a
+short queue to a writer thread, so writing the cache overlaps simulating the next frames.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pathlib
+import queue
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from . import config
+from .version import __version__
+from .errors import InputError
+from .model import FrameOutputs, build_model
+from .physics import BURNT, STATE_NAMES
+from .sim import Simulation, lowest_vertex, snap_to_vertices
+
+
+@dataclass
+class BakeReport:
+    """What a bake did; ``to_json()`` is what ``burnbake bake --json`` prints."""
+
+    output: str
+    source: str
+    preset: str
+    preset_hash: str
+    inputs_hash: str
+    seed: int
+    device: str
+    start_frame: int
+    end_frame: int
+    fps: float
+    substeps: int
+    steps: int
+    vertices: int
+    faces: int
+    blocks: int
+    sources: list = field(default_factory=list)
+    seconds: float = 0.0
+    prepare_seconds: float = 0.0
+    simulate_seconds: float = 0.0
+    steps_per_second: float = 0.0
+    burnt_fraction: float = 0.0
+    state_fractions: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def parse_frames(spec) -> tuple[int, int]:
+    """'A:B' (inclusive) or 'N' (frames 1..N is not implied: a single frame N) → (start, end)."""
+    if isinstance(spec, (tuple, list)):
+        start, end = (int(spec[0]), int(spec[1]))
+    else:
+        text = str(spec).strip()
+        try:
+            if ":" in text:
+                a, b = text.split(":", 1)
+                start, end = int(a), int(b)
+            else:
+                start = end = int(text)
+        except ValueError:
+            raise InputError("--frames", f"expected START:END (e.g. 1:240), got {spec!r}") from None
+    if end < start:
+        raise InputError("--frames", f"expected START <= END, got {start}:{end}")
+    return start, end
+
+
+def _inputs_hash(mesh_path: pathlib.Path, preset_hash: str, **settings) -> str:
+    """sha256 over the mesh bytes, the resolved preset, the bake settings and the version."""
+    h = hashlib.sha256()
+    with open(mesh_path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    h.update(preset_hash.encode())
+    h.update(repr(sorted(settings.items())).encode())
+    h.update(__version__.encode())
+    return h.hexdigest()
+
+
+class _WriterThread:
+    """Feeds frames to a CacheWriter on its own thread; errors surface on the next put/finish."""
+
+    def __init__(self, writer):
+        self.writer = writer
+        self.queue: queue.Queue = queue.Queue(maxsize=config.WRITER_QUEUE_FRAMES)
+        self.error: BaseException | None = None
+        self.seconds = 0.0
+        self.thread = threading.Thread(target=self._run, name="burnbake-writer", daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            if self.error is not None:
+                continue  # drain after a failure
+            t0 = time.perf_counter()
+            try:
+                frame, arrays = item
+                self.writer.write_frame(frame, **arrays)
+            except BaseException as e:  # handed to the simulating thread
+                self.error = e
+            self.seconds += time.perf_counter() - t0
+
+    def put(self, frame, arrays):
+        if self.error is not None:
+            raise self.error
+        self.queue.put((frame, arrays))
+
+    def finish(self):
+        self.queue.put(None)
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+
+
+def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
+            up_axis: str = "Y"):
+    """Refine, resolve the preset, build the Model and a Simulation with its heat sources.
+
+    ignite: absolute points (snapped to vertices); default: the preset's sources, else the
+    lowest vertex along up. Returns (model, simulation).
+    """
+    from .mesh import refine
+    from .preset import resolve_length, resolve_point, resolve_vertex_params
+
+    dt = 1.0 / (fps * substeps)
+    if the_preset.refine.max_edge is not None:
+        rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
+    params = resolve_vertex_params(the_preset, rest_mesh, dt)
+    model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
+                        up_axis=up_axis, theta_fn=backend.theta)
+    if ignite:
+        points = [np.asarray(p, np.float64) for p in ignite]
+    else:
+        points = [resolve_point(the_preset, rest_mesh, p) for p in the_preset.heat.sources]
+    sources = snap_to_vertices(model.rest, points) if points else [lowest_vertex(model.rest, model.up)]
+    heat = the_preset.heat
+    sim = Simulation(
+        model, backend, ignite=sources, spread=heat.spread, metric=heat.metric,
+        spawn_interval=max(1, int(round(heat.spawn.interval / dt))),
+        min_spacing=resolve_length(the_preset, rest_mesh, heat.spawn.min_spacing),
+        max_sources=heat.spawn.max_sources,
+    )
+    return model, sim
+
+
+def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
+         substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
+         device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
+         progress=None, quiet: bool = True) -> BakeReport:
+    """Burn ``mesh`` (a path trimesh reads) with ``preset`` (a built-in name or a YAML path) and
+    write a USD cache to ``output`` (.usdc).
+
+    frames: 'START:END' or (start, end), inclusive; frame START is the state at t = 0 and each
+    later frame is ``substeps`` steps of 1 / (fps · substeps) s. ignite: absolute points (x, y, z)
+    snapped to the nearest vertex (default: the preset's sources, else the lowest vertex along
+    up). overrides: 'key.path=value' strings applied to the preset. progress: called as
+    progress(done_frames, total_frames, steps, seconds) after each frame.
+    Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
+    """
+    from .backends import select_backend
+    from .io.usd import CacheWriter, check_target
+    from .mesh import load_mesh
+    from .preset import load_preset, preset_warnings
+
+    t_start = time.perf_counter()
+    start, end = parse_frames(frames)
+    if not fps > 0:
+        raise InputError("--fps", f"expected a number > 0, got {fps}")
+    if up_axis not in ("Y", "Z"):
+        raise InputError("--up-axis", f"expected Y or Z, got {up_axis!r}")
+    if not meters_per_unit > 0:
+        raise InputError("--meters-per-unit", f"expected a number > 0, got {meters_per_unit}")
+    mesh_path = pathlib.Path(mesh)
+    check_target(output)
+    backend = select_backend(device, quiet=True)
+    the_preset = load_preset(preset, overrides)
+    warnings = list(preset_warnings(the_preset))
+    substeps = int(substeps if substeps is not None else the_preset.substeps)
+    if not 1 <= substeps <= 64:
+        raise InputError("--substeps", f"expected an integer in [1, 64], got {substeps}")
+
+    rest_mesh = load_mesh(mesh_path, up_axis=up_axis)
+    model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
+                         ignite=ignite, up_axis=up_axis)
+    sources = [v for v, _ in sim.state.sources]
+    settings = dict(seed=int(seed), frames=(start, end), fps=float(fps), substeps=substeps,
+                    sources=tuple(sources), up_axis=up_axis, meters_per_unit=float(meters_per_unit))
+    inputs_hash = _inputs_hash(mesh_path, the_preset.hash(), **settings)
+    metadata = {
+        "burnbake": {
+            "version": __version__,
+            "preset": the_preset.name,
+            "preset_hash": the_preset.hash(),
+            "inputs_hash": inputs_hash,
+            "seed": int(seed),
+            "source": rest_mesh.source,
+            "vertices": model.vertex_count,
+            "substeps": substeps,
+            "units": the_preset.units,
+            "diagonal": float(model.diagonal),
+            "ignite": ",".join(str(v) for v in sources),
+        }
+    }
+    report = BakeReport(
+        output=str(output), source=rest_mesh.source, preset=the_preset.name,
+        preset_hash=the_preset.hash(), inputs_hash=inputs_hash, seed=int(seed),
+        device=backend.name, start_frame=start, end_frame=end, fps=float(fps),
+        substeps=substeps, steps=0, vertices=model.vertex_count, faces=model.face_count,
+        blocks=model.blocks.count, sources=[], warnings=warnings,
+    )
+    report.prepare_seconds = time.perf_counter() - t_start
+
+    if device == "auto" and not quiet:
+        print(f"burnbake: device auto: using the {backend.name.upper()} backend", file=sys.stderr)
+    writer = CacheWriter(
+        output, faces=model.faces, face_uv=model.face_uv, fps=fps, start_frame=start,
+        end_frame=end, up_axis=up_axis, meters_per_unit=meters_per_unit, metadata=metadata,
+        roughness=the_preset.look.roughness,
+    )
+    total = end - start + 1
+    t_sim = 0.0
+    thread = _WriterThread(writer)
+    try:
+        for i in range(total):
+            t0 = time.perf_counter()
+            if i > 0:
+                for _ in range(substeps):
+                    sim.step()
+            out = sim.frame(FrameOutputs.empty(model.vertex_count))
+            t_sim += time.perf_counter() - t0
+            thread.put(start + i, dict(points=sim.state.pos.copy(), normals=out.normals,
+                                       colors=out.colors, temperature=out.temperature,
+                                       char=out.char, state=out.state))
+            if progress is not None:
+                progress(i + 1, total, sim.state.step, time.perf_counter() - t_start)
+        thread.finish()
+        writer.close()
+    except BaseException:
+        thread.queue.put(None)
+        writer.abort()
+        raise
+
+    counts = np.bincount(out.state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)
+    report.steps = sim.state.step
+    report.sources = [list(s) for s in sim.state.sources]
+    report.seconds = time.perf_counter() - t_start
+    report.simulate_seconds = t_sim
+    report.steps_per_second = sim.state.step / t_sim if t_sim > 0 else 0.0
+    report.burnt_fraction = float(counts[BURNT])
+    report.state_fractions = {name: float(c) for name, c in zip(STATE_NAMES, counts)}
+    return report

@@ -1,0 +1,291 @@
+"""``burnbake bench``: the kernels and a whole bake, measured (never asserted in tests).
+
+Cases (full / --quick):
+- kernel step on the bunny (../shared/models/bunny.ply) and on a geodesic sphere of ~1 M
+  vertices (100 K with --quick), every vertex BURNING (the worst case): steps/s,
+  vertex-updates/s, the ratio to the NumPy oracle's step and to a bandwidth floor (a numba
+  parallel pass that reads and writes as many bytes as the step must);
+- a whole bake of a ~100 K-vertex sphere, 240 frames (24 with --quick), against writing the
+  same arrays through the same USD writer with no simulation;
+- a warm 1-frame bake as a subprocess of the installed command (wall time).
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import numba
+import numpy as np
+from numba import prange
+
+from .model import FrameOutputs
+
+GOALS = {
+    "vs_numpy": 30.0,  # ≥ 30 × the NumPy step
+    "updates_per_s_1m": 50e6,  # ≥ 50 M vertex-updates/s at 1 M vertices on 2 cores
+    "bake_vs_write": 1.3,  # whole bake ≤ 1.3 × write-only
+    "warm_1_frame_s": 2.0,  # warm 1-frame bake ≤ 2 s wall
+}
+
+
+def geodesic_sphere(frequency: int):
+    """A unit geodesic sphere: each icosahedron face cut into frequency² triangles, projected.
+
+    Returns (vertices (V, 3) float64, faces (F, 3) int32), V = 10 frequency² + 2.
+    """
+    import trimesh
+
+    from .mesh import weld
+
+    ico = trimesh.creation.icosahedron()
+    n = int(frequency)
+    ii, jj = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    keep = ii + jj <= n
+    i, j = ii[keep], jj[keep]
+    index = -np.ones((n + 1, n + 1), np.int64)
+    index[i, j] = np.arange(len(i))
+    # two triangles per lattice cell where they fit, counter-clockwise like the parent face
+    a0, b0 = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    up = a0 + b0 <= n - 1
+    dn = a0 + b0 <= n - 2
+    tri_up = np.stack([index[a0[up], b0[up]], index[a0[up] + 1, b0[up]], index[a0[up], b0[up] + 1]], 1)
+    tri_dn = np.stack([index[a0[dn] + 1, b0[dn]], index[a0[dn] + 1, b0[dn] + 1],
+                       index[a0[dn], b0[dn] + 1]], 1)
+    local = np.concatenate([tri_up, tri_dn])
+    verts, faces = [], []
+    for k, (a, b, c) in enumerate(ico.faces):
+        pa, pb, pc = ico.vertices[a], ico.vertices[b], ico.vertices[c]
+        p = pa + (i[:, None] / n) * (pb - pa) + (j[:, None] / n) * (pc - pa)
+        verts.append(p / np.linalg.norm(p, axis=1, keepdims=True))
+        faces.append(local + k * len(i))
+    v, f = weld(np.concatenate(verts), np.concatenate(faces).astype(np.int32), 1e-9)
+    return v, f
+
+
+def _rest_mesh(vertices, faces, name):
+    from .mesh import RestMesh
+
+    return RestMesh(
+        vertices=np.ascontiguousarray(vertices, np.float64),
+        faces=np.ascontiguousarray(faces, np.int32), face_uv=None,
+        face_group=np.zeros(len(faces), np.int32), group_names=(name,), vertex_color=None,
+        source=name, pieces=1, pieces_before_weld=1,
+    )
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def _floor_kernel(src, dst, ratio):
+    # each output word is the sum of `ratio` input words: reads src once, writes dst once
+    for j in prange(dst.shape[0]):
+        acc = np.float32(0.0)
+        base = j * ratio
+        for k in range(ratio):
+            acc += src[base + k]
+        dst[j] = acc
+
+
+def _step_bytes(model) -> tuple[int, int]:
+    """Bytes one step must read and write at least once (every vertex BURNING)."""
+    V = model.vertex_count
+    read = (model.rest.nbytes  # positions in
+            + 4 * V * 4  # L, heat_step, L0, vertex_block
+            + model.meltability.nbytes + model.fan_ptr.nbytes
+            + model.fan_a.nbytes + model.fan_c.nbytes)
+    write = model.rest.nbytes + 4 * V  # positions out, L
+    return read, write
+
+
+def _best(fn, repeats: int, min_seconds: float = 0.2) -> float:
+    """Best-of-`repeats` seconds per call, each timing at least `min_seconds` of calls."""
+    fn()  # warm (compile, caches)
+    best = float("inf")
+    for _ in range(repeats):
+        calls, t0 = 0, time.perf_counter()
+        while True:
+            fn()
+            calls += 1
+            elapsed = time.perf_counter() - t0
+            if elapsed >= min_seconds:
+                break
+        best = min(best, elapsed / calls)
+    return best
+
+
+def _mid_bake(model, state) -> None:
+    """Put the state where a default bake is half way: half the vertices heated, each with the
+    fuel it would have left (L falls by one per step from ignition)."""
+    n = int(np.median(state.heat_step))
+    burnt_steps = np.clip(n - (state.heat_step.astype(np.int64) + model.delay), 0, None)
+    state.L[:] = np.clip(model.L0 - burnt_steps, 0, None).astype(np.int32)
+    state.step = n
+
+
+def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> dict:
+    """Kernel step against the NumPy oracle and the bandwidth floor: every vertex BURNING (the
+    worst case), or with ``mid_bake`` the state half way through a default wood bake."""
+    from .backends.cpu import CpuBackend
+    from .bake import prepare
+    from .preset import load_preset
+    from .reference import reference_step
+
+    backend = CpuBackend()
+    overrides = ["refine.max_edge=null", "heat.spread=single"]
+    if not mid_bake:
+        overrides += ["burn.burn_time=100000", "burn.ignition_delay=0"]
+    preset = load_preset("wood", overrides)
+    model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=2, seed=0)
+    state = sim.state
+    if mid_bake:
+        _mid_bake(model, state)
+    else:
+        state.heat_step[:] = 0  # everything inside the boundary and burning from step 1
+    burning = float(np.mean(sim.burning_mask()))
+    V = model.vertex_count
+    log(f"bench {name}: {V:,} vertices, {model.face_count:,} triangles, {burning:.0%} burning")
+    n = state.step
+    L_saved = state.L.copy()
+
+    def one_step():
+        # the same step every time, so a repeated measurement does not drift into a burnt mesh
+        state.step = n
+        np.copyto(state.L, L_saved)
+        backend.step(model, state)
+
+    t_step = _best(one_step, repeats)
+    state.step = n
+    t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n),
+                  1 if V > 200_000 else repeats, min_seconds=0.0)
+    read, write = _step_bytes(model)
+    ratio = max(1, int(round(read / write)))
+    src = np.ones(write // 4 * ratio, np.float32)
+    dst = np.empty(write // 4, np.float32)
+    t_floor = _best(lambda: _floor_kernel(src, dst, ratio), repeats)
+    return {
+        "case": name, "vertices": V, "triangles": model.face_count, "burning": burning,
+        "step_ms": t_step * 1e3, "steps_per_s": 1.0 / t_step,
+        "vertex_updates_per_s": V / t_step,
+        "numpy_step_ms": t_ref * 1e3, "vs_numpy": t_ref / t_step,
+        "floor_ms": t_floor * 1e3, "bytes_per_step": read + write,
+        "vs_floor": t_step / t_floor,
+    }
+
+
+def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) -> dict:
+    """A whole bake against writing the same arrays through the same writer, no simulation."""
+    import trimesh
+
+    from .bake import bake
+    from .io.usd import CacheWriter
+
+    v, f = geodesic_sphere(frequency)
+    path = workdir / "sphere.ply"
+    trimesh.Trimesh(v, f, process=False).export(path)
+    out = workdir / "bake.usdc"
+    log(f"bench bake: {len(v):,} vertices, {frames} frames")
+    t0 = time.perf_counter()
+    report = bake(path, output=out, preset="wood", frames=f"1:{frames}",
+                  overrides=["refine.max_edge=null"], device="cpu")
+    t_bake = time.perf_counter() - t0
+    # write-only: the same arrays (a frame's worth, copied each frame as the bake does)
+    pts = v.astype(np.float32)
+    frame = FrameOutputs.empty(len(v))
+    t0 = time.perf_counter()
+    w = CacheWriter(workdir / "write.usdc", faces=f, fps=24.0, start_frame=1, end_frame=frames)
+    for i in range(frames):
+        w.write_frame(1 + i, points=pts.copy(), normals=frame.normals.copy(),
+                      colors=frame.colors.copy(), temperature=frame.temperature.copy(),
+                      char=frame.char.copy(), state=frame.state.copy())
+    w.close()
+    t_write = time.perf_counter() - t0
+    return {
+        "case": f"bake {len(v) // 1000}K x {frames}", "vertices": len(v), "frames": frames,
+        "bake_s": t_bake, "prepare_s": report.prepare_seconds,
+        "simulate_s": report.simulate_seconds, "write_only_s": t_write,
+        "vs_write": t_bake / t_write, "cache_mb": out.stat().st_size / 1e6,
+    }
+
+
+def bench_warm(workdir: pathlib.Path, log=print) -> dict:
+    """Wall time of `burnbake bake … --frames 1:1` as a new process, after one warm-up run."""
+    import trimesh
+
+    path = workdir / "warm.ply"
+    trimesh.creation.icosphere(4).export(path)
+    exe = shutil.which("burnbake")
+    cmd = [exe] if exe else [sys.executable, "-c", "import sys; from burnbake.cli.main import main; sys.exit(main())"]
+    cmd += ["bake", str(path), "--preset", "wood", "--output", str(workdir / "warm.usdc"),
+            "--frames", "1:1", "--quiet", "--device", "cpu"]
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, cwd=workdir)
+        times.append(time.perf_counter() - t0)
+    log(f"bench warm 1-frame bake: {times}")
+    return {"case": "warm 1-frame bake", "first_s": times[0], "warm_s": min(times[1:])}
+
+
+def run_bench(quick: bool = False, models=None, log=print) -> dict:
+    """Run every case; returns a JSON-able dict with the results, the goals and the machine."""
+    import trimesh
+
+    from .mesh import load_mesh
+
+    models = pathlib.Path(models) if models else (
+        pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "models")
+    if not (models / "bunny.ply").exists():
+        models = pathlib.Path.cwd().parent / "shared" / "models"
+    kernels = []
+    bunny = models / "bunny.ply"
+    if bunny.exists():
+        mesh = load_mesh(bunny)
+        kernels.append(bench_kernel("bunny", mesh, log=log))
+        kernels.append(bench_kernel("bunny mid-bake", mesh, log=log, mid_bake=True))
+    else:
+        log(f"bench: {bunny} not found; skipping the bunny case")
+    freq = 100 if quick else 316
+    v, f = geodesic_sphere(freq)
+    sphere = _rest_mesh(v, f, "sphere")
+    label = f"sphere {len(v) / 1e6:.2f}M" if len(v) > 500_000 else f"sphere {len(v) // 1000}K"
+    kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
+    kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log,
+                                mid_bake=True))
+    with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
+        tmp = pathlib.Path(tmp)
+        whole = bench_bake(100, 24 if quick else 240, tmp, log=log)
+        warm = bench_warm(tmp, log=log)
+    return {
+        "quick": quick,
+        "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
+                    "numba": numba.__version__, "numpy": np.__version__,
+                    "trimesh": trimesh.__version__},
+        "kernels": kernels, "bake": whole, "warm": warm, "goals": GOALS,
+    }
+
+
+def format_table(r: dict) -> str:
+    """The results as plain-text tables (what the closing notes quote)."""
+    lines = [f"burnbake bench ({'quick' if r['quick'] else 'full'}; "
+             f"{r['machine']['numba_threads']} numba threads)", ""]
+    lines.append(f"{'case':<24}{'burning':>8}{'vertices':>10}{'step ms':>10}{'steps/s':>10}"
+                 f"{'Mupd/s':>9}{'numpy ms':>10}{'x numpy':>9}{'floor ms':>10}{'x floor':>9}")
+    for k in r["kernels"]:
+        lines.append(
+            f"{k['case']:<24}{k['burning']:>8.0%}{k['vertices']:>10,}{k['step_ms']:>10.3f}{k['steps_per_s']:>10,.0f}"
+            f"{k['vertex_updates_per_s'] / 1e6:>9.1f}{k['numpy_step_ms']:>10.1f}"
+            f"{k['vs_numpy']:>9.0f}{k['floor_ms']:>10.3f}{k['vs_floor']:>9.2f}")
+    b = r["bake"]
+    lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
+              f"{'cache MB':>10}",
+              f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}{b['write_only_s']:>14.2f}"
+              f"{b['vs_write']:>9.2f}{b['cache_mb']:>10.1f}"]
+    w = r["warm"]
+    lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)",
+              "", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
+              "bake <= 1.3x write-only; warm 1-frame bake <= 2 s"]
+    return "\n".join(lines)

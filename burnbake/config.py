@@ -1,0 +1,24 @@
+"""Every tunable that is not a preset value, in one place (tests patch these)."""
+
+# Vertices closer than this fraction of the bounding-box diagonal D are welded (MODEL §1.2).
+WELD_TOLERANCE = 1e-6
+# Triangles with an edge shorter than this fraction of D are skipped by the displacement (MODEL §4).
+MIN_EDGE = 1e-9
+# Refinement may not grow the mesh past this many triangles (a max_edge that is too small).
+MAX_REFINED_FACES = 6_000_000
+# Preset files larger than this are refused before parsing.
+MAX_PRESET_BYTES = 1 << 20
+# Maximum number of YAML alias expansions in a preset (alias bombs are refused fast).
+MAX_PRESET_ALIASES = 64
+# The .usdc cache is saved every this many frames (a crate appends on save: memory stays flat).
+SAVE_EVERY_FRAMES = 24
+# ... or sooner, once this many bytes of frames are unsaved (keeps RSS flat on big meshes).
+SAVE_EVERY_BYTES = 160 << 20
+# Frames buffered between the simulation and the writer thread.
+WRITER_QUEUE_FRAMES = 4
+# Block grid (MODEL §5) until presets carry block settings: cells along the rest OBB's axes.
+DEFAULT_BLOCKS = (6, 6, 6)
+# The block grid's OBB is fitted to at most this many convex-hull vertices (see blockgrid).
+OBB_SAMPLE = 2000
+# Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
+SPAWN_TRIES = 16

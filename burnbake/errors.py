@@ -1,0 +1,29 @@
+"""The two kinds of failure burnbake reports, and the exit codes they map to.
+
+Exit codes (documented once, here): 0 done, 1 a bake failed, 2 bad input or usage.
+"""
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+class BurnbakeError(Exception):
+    """A failure that is not the user's input: the bake could not complete (exit 1)."""
+
+    exit_code = EXIT_FAILED
+
+
+class InputError(BurnbakeError):
+    """Bad input: a file, key or value that cannot be used (exit 2).
+
+    ``where`` names the file (and the key inside it where there is one), ``message`` says what
+    was expected; ``str()`` is the one line the CLI prints.
+    """
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, where: str, message: str):
+        self.where = str(where)
+        self.message = message
+        super().__init__(f"{self.where}: {message}")

@@ -1,0 +1,76 @@
+"""One body of physics, two compilations.
+
+Per-element physics functions are plain Python, decorated with :func:`device`. The decorator
+registers the function and returns its CPU compilation (``numba.njit``), so CPU launchers and
+other physics functions call it directly. :func:`cuda_device` recompiles the same Python source
+with ``numba.cuda.jit(device=True)``, swapping every physics function it calls for that callee's
+CUDA compilation. The formula is therefore written exactly once.
+
+Convention that makes the swap work: a physics function calls other physics functions by their
+bare name (``from .rng import uniform``), never as ``module.attribute``.
+"""
+
+from __future__ import annotations
+
+import types
+
+import numba
+
+# qualified name -> CPU dispatcher of every registered per-element function
+PHYSICS: dict[str, numba.core.registry.CPUDispatcher] = {}
+_CUDA_CACHE: dict[str, object] = {}
+
+
+def device(fn=None, *, inline: bool = False):
+    """Register ``fn`` as a per-element physics function; return its CPU compilation.
+
+    ``inline=True`` inlines the function into its caller in numba's IR: for the per-vertex
+    compositions a prange loop calls, whose two dozen array arguments would otherwise be
+    marshalled on every call. Small leaf functions are left to LLVM's inliner (cheaper to compile).
+    """
+    if fn is None:
+        return lambda f: device(f, inline=inline)
+    # error_model="numpy": no ZeroDivisionError branch on every division (callers guard the
+    # divisors that matter)
+    compiled = numba.njit(cache=True, nogil=True, error_model="numpy",
+                          inline="always" if inline else "never")(fn)
+    PHYSICS[f"{fn.__module__}.{fn.__qualname__}"] = compiled
+    return compiled
+
+
+def _is_physics(obj) -> bool:
+    return isinstance(obj, numba.core.registry.CPUDispatcher) and any(
+        obj is d for d in PHYSICS.values()
+    )
+
+
+def retarget(dispatcher, compile_fn, cache: dict):
+    """Rebuild ``dispatcher.py_func`` with its physics callees replaced by ``compile_fn`` results.
+
+    Only the names the function's code refers to are looked at; module constants stay as they
+    are (numba freezes global scalars into both targets).
+    """
+    py = dispatcher.py_func
+    key = f"{py.__module__}.{py.__qualname__}"
+    if key in cache:
+        return cache[key]
+    globs = dict(py.__globals__)
+    for name in py.__code__.co_names:
+        obj = globs.get(name)
+        if obj is not None and _is_physics(obj):
+            globs[name] = retarget(obj, compile_fn, cache)
+    clone = types.FunctionType(py.__code__, globs, py.__name__, py.__defaults__, py.__closure__)
+    clone.__qualname__ = py.__qualname__
+    clone.__module__ = py.__module__
+    cache[key] = compile_fn(clone)
+    return cache[key]
+
+
+def cuda_device(dispatcher):
+    """The CUDA device-function compilation of a registered physics function.
+
+    Imports numba.cuda only when called: a CPU bake never gets here.
+    """
+    from numba import cuda
+
+    return retarget(dispatcher, lambda f: cuda.jit(device=True)(f), _CUDA_CACHE)

@@ -1,0 +1,257 @@
+"""The static Model (mesh, adjacency, constants, block grid) and the moving State (MODEL §1–4).
+
+Shapes use V vertices, F triangles, E edges, B nonempty blocks. Arrays are C-contiguous numpy
+arrays of the dtypes given; kernels take them directly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import config
+from .blockgrid import BlockGrid, build_block_grid
+from .mesh import mesh_edges
+from .physics import NEVER
+
+UP_INDEX = {"X": 0, "Y": 1, "Z": 2}
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything that does not change during a bake.
+
+    rest (V, 3) float32: rest positions. faces (F, 3) int32. edges (E, 2) int32 (i < j).
+    face_uv (F, 3, 2) float32 or None: face-varying st.
+    fan_ptr (V+1,) int32, fan_a, fan_c (3F,) int32: each vertex's incident triangles as the
+    corners before and after it in winding order (MODEL §4's A and C), CSR by vertex.
+    L0 (V,) int32: initial flammability (steps). meltability (V,) float32: ε, mean of the
+    vertex's edges. theta (V,) float32: Θ_v. base_color (V, 3) float32.
+    blocks: the block grid; beta, rho, phi (B,) float32: β, ρ, φ per block.
+    char_color, ember_color (3,) float32.
+    Scalars: diagonal D, mean_edge h̄ (rest units); dt (s); substeps; fps; delay and cooldown
+    (steps); ember (temperature); psi (ψ, 1/units²); delta_r (Δr per step); amplitude (A);
+    relative (β's reading, see physics.vertex.step_vertex); k_scale; t_max; min_edge (units);
+    gravity (units/s²); up (axis index); floor (units along up); use_floor; seed.
+    """
+
+    rest: np.ndarray
+    faces: np.ndarray
+    edges: np.ndarray
+    face_uv: np.ndarray | None
+    fan_ptr: np.ndarray
+    fan_a: np.ndarray
+    fan_c: np.ndarray
+    L0: np.ndarray
+    meltability: np.ndarray
+    theta: np.ndarray
+    base_color: np.ndarray
+    blocks: BlockGrid
+    beta: np.ndarray
+    rho: np.ndarray
+    phi: np.ndarray
+    char_color: np.ndarray
+    ember_color: np.ndarray
+    diagonal: float
+    mean_edge: float
+    dt: float
+    substeps: int
+    fps: float
+    delay: int
+    cooldown: int
+    ember: float
+    psi: float
+    delta_r: float
+    amplitude: float
+    relative: bool
+    k_scale: float
+    t_max: float
+    min_edge: float
+    gravity: float
+    up: int
+    floor: float
+    use_floor: bool
+    seed: int
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.rest)
+
+    @property
+    def face_count(self) -> int:
+        return len(self.faces)
+
+
+@dataclass
+class State:
+    """What a step changes.
+
+    pos (V, 3) float32: current positions (rest frame). pos_next (V, 3) float32: the step's
+    output buffer, swapped with pos after each step. L (V,) int32: flammability left.
+    heat_step (V,) int32: the step at which the vertex is first inside a heat boundary (NEVER if
+    no source reaches it yet). step: steps taken. sources: (vertex, start step) per heat source.
+    """
+
+    pos: np.ndarray
+    pos_next: np.ndarray
+    L: np.ndarray
+    heat_step: np.ndarray
+    step: int = 0
+    sources: list = field(default_factory=list)
+
+    @classmethod
+    def initial(cls, model: Model) -> "State":
+        return cls(
+            pos=model.rest.copy(),
+            pos_next=model.rest.copy(),
+            L=model.L0.copy(),
+            heat_step=np.full(model.vertex_count, NEVER, dtype=np.int32),
+        )
+
+    def swap(self) -> None:
+        self.pos, self.pos_next = self.pos_next, self.pos
+
+
+@dataclass
+class FrameOutputs:
+    """Per-frame arrays a writer takes: normals, colors (V, 3) float32; temperature, char (V,)
+    float32; state (V,) int32 (physics.COLD … INERT)."""
+
+    normals: np.ndarray
+    colors: np.ndarray
+    temperature: np.ndarray
+    char: np.ndarray
+    state: np.ndarray
+
+    @classmethod
+    def empty(cls, vertex_count: int) -> "FrameOutputs":
+        return cls(
+            normals=np.zeros((vertex_count, 3), np.float32),
+            colors=np.zeros((vertex_count, 3), np.float32),
+            temperature=np.zeros(vertex_count, np.float32),
+            char=np.zeros(vertex_count, np.float32),
+            state=np.zeros(vertex_count, np.int32),
+        )
+
+
+def vertex_fans(faces: np.ndarray, vertex_count: int):
+    """CSR of incident triangles per vertex: (fan_ptr (V+1,), fan_a (3F,), fan_c (3F,)) int32.
+
+    For the corner B = faces[f, c], A = faces[f, c−1] and C = faces[f, c+1] (winding order).
+    """
+    b = faces.reshape(-1)
+    a = np.roll(faces, 1, axis=1).reshape(-1)
+    c = np.roll(faces, -1, axis=1).reshape(-1)
+    order = np.argsort(b, kind="stable")
+    counts = np.bincount(b, minlength=vertex_count)
+    ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    return ptr, a[order].astype(np.int32), c[order].astype(np.int32)
+
+
+def edge_mean_to_vertex(edges: np.ndarray, edge_values: np.ndarray, vertex_count: int) -> np.ndarray:
+    """Mean of each vertex's incident edge values (vertices on no edge get 0)."""
+    sums = np.bincount(edges[:, 0], edge_values, vertex_count) + np.bincount(
+        edges[:, 1], edge_values, vertex_count
+    )
+    counts = np.bincount(edges.reshape(-1), minlength=vertex_count)
+    return np.where(counts > 0, sums / np.maximum(counts, 1), 0.0)
+
+
+def block_means(vertex_block: np.ndarray, values: np.ndarray, block_count: int) -> np.ndarray:
+    """Mean of a per-vertex value over each block's members, (B,) float32."""
+    sums = np.bincount(vertex_block, values.astype(np.float64), block_count)
+    counts = np.bincount(vertex_block, minlength=block_count)
+    return (sums / np.maximum(counts, 1)).astype(np.float32)
+
+
+def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, up_axis: str,
+                theta_fn) -> Model:
+    """Assemble the Model from a RestMesh, a validated Preset and its resolved VertexParams.
+
+    ``theta_fn(rest, seed, frequency) -> (V,) float32`` draws Θ on the chosen backend.
+    """
+    rest64 = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    rest = rest64.astype(np.float32)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
+    V = len(rest)
+    D = float(np.linalg.norm(rest64.max(axis=0) - rest64.min(axis=0)))
+    relative = preset.units == "relative"
+    length = D if relative else 1.0
+    dt = 1.0 / (fps * substeps)
+    edges = mesh_edges(faces)
+    edge_len = np.linalg.norm(rest64[edges[:, 0]] - rest64[edges[:, 1]], axis=1)
+    mean_edge = float(edge_len.mean()) if len(edge_len) else D
+    fan_ptr, fan_a, fan_c = vertex_fans(faces, V)
+
+    # ε lives on edges (MODEL §7): an edge takes the mean of its ends, a vertex the mean of its edges
+    eps_v = params.meltability.astype(np.float64)
+    eps_edge = 0.5 * (eps_v[edges[:, 0]] + eps_v[edges[:, 1]])
+    meltability = edge_mean_to_vertex(edges, eps_edge, V).astype(np.float32)
+
+    blocks = build_block_grid(rest64, config.DEFAULT_BLOCKS)
+    nb = blocks.count
+    beta = block_means(blocks.vertex_block, params.displacement_scale, nb)
+    rho = block_means(blocks.vertex_block, params.density, nb)
+    phi = block_means(blocks.vertex_block, params.bond_strength, nb)
+
+    heat = preset.heat
+    psi = heat.heat_index / (length * length)
+    if heat.delta_r is not None:
+        delta_r = float(heat.delta_r)
+    else:
+        # the front reaches d when ψ d² = R², so a speed of s lengths per second is Δr = s √ψ_rel dt
+        delta_r = float(heat.spread_speed) * math.sqrt(heat.heat_index) * dt
+    freq = heat.irregularity.frequency / length
+    theta = np.ascontiguousarray(theta_fn(rest, int(seed), float(freq)), dtype=np.float32)
+
+    look = preset.look
+    if getattr(mesh, "vertex_color", None) is not None:
+        base = np.asarray(mesh.vertex_color, np.float32)[:, :3]
+    else:
+        base = np.tile(np.asarray(look.base_color, np.float32), (V, 1))
+
+    up = UP_INDEX[up_axis]
+    burn = preset.burn
+    deform = preset.deform
+    return Model(
+        rest=rest,
+        faces=faces,
+        edges=edges,
+        face_uv=mesh.face_uv,
+        fan_ptr=fan_ptr,
+        fan_a=fan_a,
+        fan_c=fan_c,
+        L0=np.ascontiguousarray(params.flammability, dtype=np.int32),
+        meltability=meltability,
+        theta=theta,
+        base_color=np.ascontiguousarray(base),
+        blocks=blocks,
+        beta=beta,
+        rho=rho,
+        phi=phi,
+        char_color=np.asarray(look.char_color, np.float32),
+        ember_color=np.asarray(look.ember_color, np.float32),
+        diagonal=D,
+        mean_edge=mean_edge,
+        dt=dt,
+        substeps=int(substeps),
+        fps=float(fps),
+        delay=int(round(burn.ignition_delay / dt)),
+        cooldown=max(1, int(round(burn.cooldown / dt))),
+        ember=float(burn.ember_temperature),
+        psi=float(psi),
+        delta_r=delta_r,
+        amplitude=float(heat.irregularity.amplitude),
+        relative=relative,
+        # relative: β = fraction of a mean edge contracted per second at full fuel (see step_vertex)
+        k_scale=(mean_edge * mean_edge * dt) if relative else 1.0,
+        t_max=float(deform.t_max),
+        min_edge=config.MIN_EDGE * D,
+        gravity=float(deform.gravity) * length,
+        up=up,
+        floor=float(rest64[:, up].min()),
+        use_floor=deform.floor != "none",
+        seed=int(seed),
+    )

@@ -1,0 +1,20 @@
+"""Per-element physics: plain functions with the paper's names, compiled for CPU and CUDA.
+
+rng      counter-based hash random numbers (MODEL §9)
+noise    coherent 3-D value noise for the irregular heat boundary (MODEL §2)
+heat     heat boundary and arrival steps (MODEL §2)
+burn     the vertex state machine, temperature and char (MODEL §3)
+deform   cevian internal deformation and gravity melt (MODEL §4)
+vertex   one vertex's whole step and its per-frame outputs (composition of the above)
+"""
+
+# Vertex states (MODEL §3); also the values of the cache's burn:state primvar.
+COLD = 0
+READY = 1
+BURNING = 2
+BURNT = 3
+INERT = 4
+STATE_NAMES = ("cold", "ready", "burning", "burnt", "inert")
+
+# Heating step of a vertex that no source reaches.
+NEVER = 2**31 - 1

@@ -1,0 +1,170 @@
+"""One vertex's whole step and its per-frame outputs: the composition every backend launches.
+
+The CPU launcher calls these in a ``prange`` loop, the CUDA launcher in a grid-stride loop; they
+read the previous step's positions and write only the vertex's own slots (a gather: no atomics,
+no order dependence).
+"""
+
+import math
+
+from ..jit import device
+from . import BURNING, COLD
+from .burn import char_level, temperature, vertex_state
+from .deform import cevian_point, sag
+from .heat import arrival_step, boundary_value, theta
+
+
+@device(inline=True)
+def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_block,
+                beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
+                min_edge, gravity, dt, up, floor, use_floor):
+    """Advance vertex v through step n (MODEL §3–4).
+
+    pos_in, pos_out (V, 3) float32: positions before / after the step (rest frame).
+    L (V,) int32: flammability left, decremented here while BURNING. heat_step, L0 (V,) int32.
+    meltability (V,) float32 ε per vertex. vertex_block (V,) int32 → beta, rho, phi (B,) float32.
+    fan_ptr (V+1,) int32 CSR into fan_a, fan_c (3F,) int32: for each incident triangle the
+    corners before (A) and after (C) v in winding order.
+    relative: L enters as (L / L0) · k_scale (k_scale = h̄² dt: β is then the fraction of a mean
+    edge contracted per second at full fuel); otherwise as L · k_scale (the paper: k_scale = 1).
+    """
+    hs = heat_step[v]
+    x = pos_in[v, 0]
+    y = pos_in[v, 1]
+    z = pos_in[v, 2]
+    lv = L[v]
+    state = vertex_state(n, hs, delay, lv, L0[v])
+    if state == COLD:
+        pos_out[v, 0] = x
+        pos_out[v, 1] = y
+        pos_out[v, 2] = z
+        return
+    if state == BURNING:
+        b = vertex_block[v]
+        if relative:
+            fuel = (lv / L0[v]) * k_scale
+        else:
+            fuel = lv * k_scale
+        k = beta[b] * rho[b] * fuel  # βρL
+        k_in = k * phi[b]  # φβρL: the bond to a neighbour inside the boundary is weaker
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        count = 0
+        for i in range(fan_ptr[v], fan_ptr[v + 1]):
+            a = fan_a[i]
+            c = fan_c[i]
+            k_a = k_in if heat_step[a] <= n else k
+            k_c = k_in if heat_step[c] <= n else k
+            ok, px, py, pz = cevian_point(
+                x, y, z,
+                pos_in[a, 0], pos_in[a, 1], pos_in[a, 2],
+                pos_in[c, 0], pos_in[c, 1], pos_in[c, 2],
+                k_a, k_c, t_max, min_edge,
+            )
+            if ok:
+                sx += px
+                sy += py
+                sz += pz
+                count += 1
+        if count > 0:  # the mean of B' over the fan
+            x = sx / count
+            y = sy / count
+            z = sz / count
+        L[v] = lv - 1
+    # every heated vertex sags along gravity (READY, BURNING, BURNT, INERT)
+    m = meltability[v]
+    if up == 1:
+        y = sag(y, m, gravity, dt, floor, use_floor)
+    elif up == 2:
+        z = sag(z, m, gravity, dt, floor, use_floor)
+    else:
+        x = sag(x, m, gravity, dt, floor, use_floor)
+    pos_out[v, 0] = x
+    pos_out[v, 1] = y
+    pos_out[v, 2] = z
+
+
+@device(inline=True)
+def frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
+                 base_color, char_color, ember_color, up,
+                 normals, colors, temp_out, char_out, state_out):
+    """Vertex v's per-frame outputs at step n.
+
+    normals, colors (V, 3) float32: area-weighted normal of the deformed fan; display colour
+    base → char → ember glow. temp_out, char_out (V,) float32, state_out (V,) int32.
+    char_color, ember_color (3,) float32; base_color (V, 3) float32.
+    """
+    lv = L[v]
+    l0 = L0[v]
+    hs = heat_step[v]
+    state = vertex_state(n, hs, delay, lv, l0)
+    t = temperature(state, n, hs, delay, lv, l0, cooldown, ember)
+    ch = char_level(lv, l0)
+    state_out[v] = state
+    temp_out[v] = t
+    char_out[v] = ch
+    glow = t * t
+    for j in range(3):
+        charred = base_color[v, j] + ch * (char_color[j] - base_color[v, j])
+        colors[v, j] = charred + glow * (ember_color[j] - charred)
+    bx = pos[v, 0]
+    by = pos[v, 1]
+    bz = pos[v, 2]
+    nx = 0.0
+    ny = 0.0
+    nz = 0.0
+    for i in range(fan_ptr[v], fan_ptr[v + 1]):
+        a = fan_a[i]
+        c = fan_c[i]
+        # (C − B) × (A − B) is the fan triangle's normal times twice its area, in winding order
+        ux = pos[c, 0] - bx
+        uy = pos[c, 1] - by
+        uz = pos[c, 2] - bz
+        wx = pos[a, 0] - bx
+        wy = pos[a, 1] - by
+        wz = pos[a, 2] - bz
+        nx += uy * wz - uz * wy
+        ny += uz * wx - ux * wz
+        nz += ux * wy - uy * wx
+    length = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if length > 0.0:
+        normals[v, 0] = nx / length
+        normals[v, 1] = ny / length
+        normals[v, 2] = nz / length
+    else:  # a collapsed fan: point up rather than write NaN
+        normals[v, 0] = 0.0
+        normals[v, 1] = 0.0
+        normals[v, 2] = 0.0
+        normals[v, up] = 1.0
+
+
+@device(inline=True)
+def arrival_vertex(v, heat_step, rest, theta_v, src, amplitude, delta_r, psi, start_step,
+                   surface_dist, use_surface):
+    """Lower vertex v's heating step to its arrival step from a source at rest vertex src.
+
+    rest (V, 3) float32 rest positions; theta_v (V,) float32 Θ; surface_dist (V,) float64 path
+    lengths along edges from the source, used instead of the Euclidean distance when use_surface.
+    """
+    if v == src:  # the fire starts at the source, whatever its noise term says
+        n = start_step
+    else:
+        if use_surface:
+            d = surface_dist[v]
+            dist2 = d * d
+        else:
+            dx = rest[v, 0] - rest[src, 0]
+            dy = rest[v, 1] - rest[src, 1]
+            dz = rest[v, 2] - rest[src, 2]
+            dist2 = dx * dx + dy * dy + dz * dz
+        f = boundary_value(theta_v[v], amplitude, delta_r, psi, dist2)
+        n = arrival_step(f, delta_r, start_step)
+    if n < heat_step[v]:
+        heat_step[v] = n
+
+
+@device(inline=True)
+def theta_vertex(v, out, rest, seed, frequency):
+    """Θ_v for vertex v (rest (V, 3) float32 positions, frequency in lattice cells per unit)."""
+    out[v] = theta(seed, v, rest[v, 0], rest[v, 1], rest[v, 2], frequency)

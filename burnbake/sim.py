@@ -1,0 +1,113 @@
+"""The step loop's owner: a Model, a State, a backend, and the heat sources (MODEL §2).
+
+``Simulation.step()`` is the whole physics of one step; nothing else mutates the state. Spawning
+a new heat source (``spread: multi``) happens here on the host: it is rare (once per
+``spawn.interval``) and reads only per-block counts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse
+import scipy.sparse.csgraph
+
+from . import config
+from .model import FrameOutputs, Model, State
+from .physics.rng import STREAM_SPAWN, uniform
+
+
+def snap_to_vertices(rest: np.ndarray, points) -> list[int]:
+    """Indices of the rest vertices nearest to each point (ties: the lowest index)."""
+    out = []
+    for p in points:
+        d2 = np.sum((rest.astype(np.float64) - np.asarray(p, np.float64)) ** 2, axis=1)
+        out.append(int(np.argmin(d2)))
+    return out
+
+
+def lowest_vertex(rest: np.ndarray, up: int) -> int:
+    """The default ignition point: the lowest vertex along up (ties: the lowest index)."""
+    return int(np.argmin(rest[:, up]))
+
+
+class Simulation:
+    """Burns one Model on one backend.
+
+    spread: "single" or "multi"; metric: "euclidean" or "surface"; spawn_*: MODEL §2's
+    spawn_interval (steps), min_spacing (rest units) and max_sources.
+    """
+
+    def __init__(self, model: Model, backend, *, ignite: list[int], spread: str = "single",
+                 metric: str = "euclidean", spawn_interval: int = 0, min_spacing: float = 0.0,
+                 max_sources: int = 1):
+        self.model = model
+        self.backend = backend
+        self.state = State.initial(model)
+        self.spread = spread
+        self.metric = metric
+        self.spawn_interval = int(spawn_interval)
+        self.min_spacing = float(min_spacing)
+        self.max_sources = int(max_sources)
+        self._graph = None
+        if metric == "surface":
+            e = model.edges
+            w = np.linalg.norm(
+                model.rest[e[:, 0]].astype(np.float64) - model.rest[e[:, 1]], axis=1
+            )
+            w = np.maximum(w, 1e-30)  # csgraph treats an explicit 0 as "no edge"
+            n = model.vertex_count
+            self._graph = scipy.sparse.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+        for v in ignite:
+            self.add_source(v, 0)
+
+    def add_source(self, vertex: int, start_step: int) -> None:
+        """Start a heat source at rest vertex ``vertex`` at ``start_step``."""
+        dist = None
+        if self._graph is not None:
+            dist = scipy.sparse.csgraph.dijkstra(self._graph, directed=False, indices=int(vertex))
+        self.backend.arrival(self.model, self.state, int(vertex), int(start_step), dist)
+        self.state.sources.append((int(vertex), int(start_step)))
+
+    def burning_mask(self) -> np.ndarray:
+        """(V,) bool: vertices BURNING at the current step."""
+        s, m = self.state, self.model
+        n = s.step
+        return (m.L0 > 0) & (s.heat_step <= n - m.delay) & (s.L > 0)
+
+    def _maybe_spawn(self) -> None:
+        """spread: multi (paper Fig. 2): a new source at a burning vertex, its block drawn with
+        probability ∝ the block's burning count, at least min_spacing from the others."""
+        s, m = self.state, self.model
+        if len(s.sources) >= self.max_sources or s.step % self.spawn_interval:
+            return
+        burning = self.burning_mask()
+        if not burning.any():
+            return
+        vb = m.blocks.vertex_block
+        counts = np.bincount(vb[burning], minlength=m.blocks.count).astype(np.float64)
+        cdf = np.cumsum(counts)
+        existing = m.rest[[v for v, _ in s.sources]].astype(np.float64)
+        for attempt in range(config.SPAWN_TRIES):
+            key = s.step * config.SPAWN_TRIES + attempt
+            u = uniform(m.seed, STREAM_SPAWN, key, 0)
+            block = int(np.searchsorted(cdf, u * cdf[-1], side="right"))
+            block = min(block, len(cdf) - 1)
+            members = m.blocks.members[m.blocks.member_ptr[block]:m.blocks.member_ptr[block + 1]]
+            candidates = members[burning[members]]
+            if len(candidates) == 0:
+                continue
+            w = uniform(m.seed, STREAM_SPAWN, key, 1)
+            v = int(candidates[min(int(w * len(candidates)), len(candidates) - 1)])
+            gap = np.sqrt(((existing - m.rest[v]) ** 2).sum(axis=1)).min()
+            if gap >= self.min_spacing:
+                self.add_source(v, s.step)
+                return
+
+    def step(self) -> None:
+        if self.spread == "multi" and self.spawn_interval > 0:
+            self._maybe_spawn()
+        self.backend.step(self.model, self.state)
+
+    def frame(self, out: FrameOutputs) -> FrameOutputs:
+        self.backend.frame(self.model, self.state, out)
+        return out

@@ -1,0 +1,41 @@
+"""Shared fixtures: the real test meshes (../shared/models) and small meshes made here."""
+
+import pathlib
+
+import numpy as np
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+MODELS = REPO.parent / "shared" / "models"
+
+
+@pytest.fixture
+def models_dir():
+    """../shared/models, or skip where the shared folder is absent."""
+    if not MODELS.is_dir():
+        pytest.skip("../shared/models is not present")
+    return MODELS
+
+
+def rest_mesh(vertices, faces, name="test", face_uv=None):
+    """A RestMesh made from arrays (no file)."""
+    from burnbake.mesh import RestMesh
+
+    faces = np.ascontiguousarray(faces, np.int32)
+    return RestMesh(
+        vertices=np.ascontiguousarray(vertices, np.float64), faces=faces, face_uv=face_uv,
+        face_group=np.zeros(len(faces), np.int32), group_names=(name,), vertex_color=None,
+        source=name, pieces=1, pieces_before_weld=1,
+    )
+
+
+def make_sim(mesh, overrides=(), *, preset="wood", seed=0, fps=24.0, substeps=2, ignite=(),
+             up_axis="Y"):
+    """(model, simulation) for a RestMesh on the CPU backend."""
+    from burnbake.backends.cpu import CpuBackend
+    from burnbake.bake import prepare
+    from burnbake.preset import load_preset
+
+    p = load_preset(preset, list(overrides))
+    return prepare(mesh, p, CpuBackend(), fps=fps, substeps=substeps, seed=seed, ignite=ignite,
+                   up_axis=up_axis)

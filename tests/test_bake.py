@@ -1,0 +1,143 @@
+"""Whole bakes through the Python API: real meshes, every preset, the cache they write."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+from pxr import Usd, UsdGeom, UsdValidation
+
+from burnbake.bake import bake
+from burnbake.io.usd import read_cache_info, read_mesh_frame
+from burnbake.physics import BURNING, BURNT, COLD, READY
+
+SHARED = ["bunny.ply", "chair_model.obj", "Duck.glb", "CesiumMilkTruck.glb", "rabbit.obj",
+          "torus.STL"]
+PRESETS = ["wood", "paper", "plastic", "metal", "charcoal"]
+FAST = ["heat.spread_speed=1.0"]  # the whole story in a few frames
+
+
+def _validation_errors(path):
+    stage = Usd.Stage.Open(str(path))
+    ctx = UsdValidation.ValidationContext(
+        UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    return [e for e in ctx.Validate(stage) if e.GetType() == UsdValidation.ValidationErrorType.Error]
+
+
+@pytest.fixture(scope="module")
+def sphere_path(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mesh") / "sphere.ply"
+    trimesh.creation.icosphere(3).export(path)
+    return path
+
+
+@pytest.mark.parametrize("name", SHARED)
+def test_every_shared_mesh_bakes(models_dir, tmp_path, name):
+    out = tmp_path / "out.usdc"
+    up = "Z" if name == "torus.STL" else "Y"
+    report = bake(models_dir / name, output=out, frames="1:6", overrides=FAST, up_axis=up)
+    assert out.exists() and not list(tmp_path.glob(".*tmp*"))
+    info = read_cache_info(out)
+    assert info.frames == list(range(1, 7))
+    assert info.vertices == report.vertices and info.up_axis == up
+    last = read_mesh_frame(out, 6)
+    assert np.isfinite(last["points"]).all() and np.isfinite(last["normals"]).all()
+    assert (last["state"] != COLD).any()
+    assert not _validation_errors(out)
+
+
+def test_chair_burns_as_one_welded_piece(models_dir, tmp_path):
+    from burnbake.mesh import load_mesh
+
+    mesh = load_mesh(models_dir / "chair_model.obj")
+    assert mesh.pieces_before_weld > 1000 and mesh.pieces <= 3
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_every_preset_bakes(sphere_path, tmp_path, preset):
+    out = tmp_path / f"{preset}.usdc"
+    report = bake(sphere_path, output=out, preset=preset, frames="1:36", overrides=FAST)
+    assert report.preset == preset
+    last = read_mesh_frame(out, 36)
+    if preset == "metal":  # INERT: heats, sags, never burns
+        assert not np.isin(last["state"], [READY, BURNING, BURNT]).any()
+        assert last["char"].max() == 0 and last["temperature"].max() > 0
+    else:
+        assert np.isin(last["state"], [BURNING, BURNT]).any()
+
+
+def test_bunny_burn_spreads_outward_and_deforms(models_dir, tmp_path):
+    from burnbake.mesh import load_mesh
+
+    rest = load_mesh(models_dir / "bunny.ply").vertices
+    point = rest[1234]
+    out = tmp_path / "bunny.usdc"
+    bake(models_dir / "bunny.ply", output=out, preset="wood", frames="1:96",
+         ignite=[point], overrides=["heat.spread=single"])
+    first = read_mesh_frame(out, 1)
+    d = np.linalg.norm(first["points"] - point, axis=1)
+    reached_radius = []
+    for frame in (24, 48, 72, 96):
+        f = read_mesh_frame(out, frame)
+        heated = f["state"] != COLD
+        assert d[heated].mean() < d[~heated].mean()  # the heated region is around the point
+        reached_radius.append(np.percentile(d[heated], 90))
+    assert all(b > a for a, b in zip(reached_radius, reached_radius[1:]))  # and it grows
+    moved = np.linalg.norm(read_mesh_frame(out, 96)["points"] - first["points"], axis=1)
+    diag = np.linalg.norm(first["points"].max(0) - first["points"].min(0))
+    assert moved.max() > 0.005 * diag  # the mesh deforms
+    assert np.allclose(moved[d > np.percentile(d, 99)], 0)  # far away nothing has moved yet
+
+
+def test_the_same_bake_twice_gives_identical_arrays(sphere_path, tmp_path):
+    a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
+    for out in (a, b):
+        bake(sphere_path, output=out, frames="1:10", seed=7,
+             overrides=FAST + ["heat.spread=multi", "heat.spawn.interval=0.05"])
+    for frame in range(1, 11):
+        fa, fb = read_mesh_frame(a, frame), read_mesh_frame(b, frame)
+        for key in fa:
+            assert np.array_equal(fa[key], fb[key]), (frame, key)
+    assert read_cache_info(a).metadata == read_cache_info(b).metadata
+
+
+def test_stage_metadata_and_layout(sphere_path, tmp_path):
+    out = tmp_path / "m.usdc"
+    bake(sphere_path, output=out, frames="5:9", fps=30.0, up_axis="Z", meters_per_unit=0.01,
+         seed=3)
+    stage = Usd.Stage.Open(str(out))
+    assert stage.GetDefaultPrim().GetPath() == "/Burn"
+    assert UsdGeom.GetStageUpAxis(stage) == "Z"
+    assert UsdGeom.GetStageMetersPerUnit(stage) == pytest.approx(0.01)
+    assert stage.GetTimeCodesPerSecond() == 30 and stage.GetFramesPerSecond() == 30
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (5, 9)
+    meta = read_cache_info(out).metadata["burnbake"]
+    assert meta["seed"] == 3 and meta["preset"] == "wood" and len(meta["preset_hash"]) == 64
+    assert meta["source"] == "sphere.ply" and len(meta["inputs_hash"]) == 64
+    mesh = stage.GetPrimAtPath("/Burn/Mesh")
+    pts = UsdGeom.Mesh(mesh).GetPointsAttr()
+    assert pts.GetTimeSamples() == [5, 6, 7, 8, 9]
+    # Z-up: gravity sags along Z
+    p5, p9 = read_mesh_frame(out, 5)["points"], read_mesh_frame(out, 9)["points"]
+    assert (p9[:, 2] <= p5[:, 2] + 1e-7).all()
+
+
+def test_uvs_survive_as_face_varying_st(models_dir, tmp_path):
+    out = tmp_path / "duck.usdc"
+    bake(models_dir / "Duck.glb", output=out, frames="1:2")
+    assert read_cache_info(out).has_uv
+
+
+def test_a_cpu_bake_does_not_import_numba_cuda(sphere_path, tmp_path):
+    code = (
+        "import sys; from burnbake.bake import bake; "
+        f"bake({str(sphere_path)!r}, output={str(tmp_path / 'x.usdc')!r}, frames='1:2', "
+        "device='auto'); "
+        "bad = [m for m in sys.modules if m.startswith(('numba.cuda', 'numba_cuda'))]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    # cwd away from the checkout, so the installed package is imported, not the source tree
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=tmp_path)
+    assert run.returncode == 0, run.stdout + run.stderr

@@ -1,0 +1,120 @@
+"""Guard for the CUDA backend to come: every per-element physics function compiles to PTX.
+
+Each registered function (burnbake.jit.PHYSICS) is recompiled with cuda.jit(device=True) and
+called from a small kernel, which compile_ptx turns into PTX for sm_80, with the argument types
+the CPU kernels actually used. Needs the `cuda` extra (numba-cuda with the toolkit wheels); no
+GPU. Anything CPU-only in shared physics code (object mode, a numpy allocation, a Python
+container) fails here.
+"""
+
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.skipif(
+    importlib.util.find_spec("numba_cuda") is None and importlib.util.find_spec("numba.cuda") is None,
+    reason="the cuda extra (numba-cuda) is not installed",
+)
+
+
+@pytest.fixture(scope="module")
+def cuda_mod():
+    if os.environ.get("NUMBA_ENABLE_CUDASIM") == "1":
+        pytest.skip("compile_ptx needs the real CUDA target, not the simulator")
+    try:
+        from numba import cuda
+        import numba.cuda.dispatcher  # noqa: F401
+    except Exception as e:  # no toolkit wheels
+        pytest.skip(f"numba.cuda is not usable here: {e}")
+    return cuda
+
+
+class _FakeDevice:
+    compute_capability = (8, 0)
+
+
+def _exercise_cpu_kernels():
+    """Run a tiny bake step so every physics function has its CPU signature."""
+    import trimesh
+
+    from burnbake.model import FrameOutputs
+    from burnbake.physics.noise import value_noise
+    from burnbake.physics.rng import uniform
+    from conftest import make_sim, rest_mesh
+
+    s = trimesh.creation.icosphere(1)
+    for freq in ("0", "2"):
+        model, sim = make_sim(rest_mesh(s.vertices, s.faces), [
+            f"heat.irregularity.frequency={freq}", "refine.max_edge=null",
+            "burn.ignition_delay=0"])
+        for _ in range(3):
+            sim.step()
+        sim.frame(FrameOutputs.empty(model.vertex_count))
+    uniform(1, 2, 3, 4)
+    value_noise(1, 0.5, 0.5, 0.5)
+
+
+def _compile_all_to_ptx():
+    """Runs in a fresh process (see the test): returns {function name: PTX bytes} per signature."""
+    import numba.cuda.dispatcher
+    from numba import cuda
+
+    from burnbake.jit import PHYSICS, cuda_device
+
+    _exercise_cpu_kernels()
+    # compile_ptx of a kernel that calls a device function asks for the current device
+    numba.cuda.dispatcher.get_current_device = lambda: _FakeDevice()
+    import burnbake.backends.cpu as cpu
+    from numba import types
+
+    compiled = {}
+    for name, dispatcher in sorted(PHYSICS.items()):
+        signatures = list(dispatcher.signatures)
+        if not signatures and name.startswith("burnbake.physics.vertex."):
+            # per-vertex compositions are inlined into their launcher, so they have no signature
+            # of their own; by convention X_kernel(*args) calls X_vertex(v, *args)
+            kernel = getattr(cpu, name.rsplit(".", 1)[1].replace("_vertex", "_kernel"))
+            signatures = [(types.int64,) + tuple(sig) for sig in kernel.signatures]
+        if not signatures:
+            compiled[name] = 0
+            continue
+        dev = cuda_device(dispatcher)
+        for sig in signatures:
+            args = ", ".join(f"a{i}" for i in range(len(sig)))
+            scope = {"dev": dev}
+            exec(f"def kernel({args}):\n    dev({args})\n", scope)
+            ptx, _ = cuda.compile_ptx(scope["kernel"], sig, cc=(8, 0))
+            assert ".entry" in ptx and ".target sm_80" in ptx, name
+            compiled[name] = compiled.get(name, 0) + len(ptx)
+    return compiled
+
+
+def test_every_physics_function_compiles_to_ptx(cuda_mod, tmp_path):
+    # A fresh process with an empty numba cache: cached CPU kernels would not compile (and so
+    # not type) the physics functions they call, and their signatures are what we compile.
+    import json
+    import subprocess
+    import sys
+
+    tests = os.path.dirname(os.path.abspath(__file__))
+    code = ("import json, sys; sys.path.insert(0, %r); import test_cuda_ptx as t; "
+            "print(json.dumps(t._compile_all_to_ptx()))" % tests)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    env.pop("NUMBA_ENABLE_CUDASIM", None)
+    # cwd away from the checkout, so the installed package is imported, not the source tree
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=900, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-3000:]
+    compiled = json.loads(run.stdout.strip().splitlines()[-1])
+    from burnbake.jit import PHYSICS
+
+    import burnbake.backends.cpu  # noqa: F401  (registers every physics module)
+
+    assert set(compiled) == set(PHYSICS)
+    never = [n for n, size in compiled.items() if not size]
+    assert not never, f"never called by the CPU kernels, so not checked: {never}"
+    # the whole step is among them: what the CUDA launchers will call
+    assert {"burnbake.physics.vertex.step_vertex", "burnbake.physics.vertex.frame_vertex",
+            "burnbake.physics.vertex.arrival_vertex"} <= set(compiled)
