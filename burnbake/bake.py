@@ -187,12 +187,12 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     check_target(output)
     backend = select_backend(device, quiet=True)
     the_preset = load_preset(preset, overrides)
-    warnings = list(preset_warnings(the_preset))
     substeps = int(substeps if substeps is not None else the_preset.substeps)
     if not 1 <= substeps <= 64:
         raise InputError("--substeps", f"expected an integer in [1, 64], got {substeps}")
 
     rest_mesh = load_mesh(mesh_path, up_axis=up_axis)
+    warnings = list(preset_warnings(the_preset, rest_mesh))
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
                          ignite=ignite, up_axis=up_axis)
     sources = [v for v, _ in sim.state.sources]

@@ -26,8 +26,8 @@ burn:
   ember_temperature: 0.3   # faint glow on the ash edge
 
 deform:
-  displacement_scale: 0.6  # β: high, the sheet curls
-  density: 0.2             # ρ: light material
+  displacement_scale: 0.95 # β: high, the sheet shrivels and curls
+  density: 0.9             # ρ: thin fibres, all of it burns
   bond_strength: 0.3       # φ: weak, neighbours barely hold it
   meltability: 0.001       # ε: paper does not melt
   t_max: 0.6               # allow larger moves for the curl

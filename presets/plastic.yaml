@@ -1,4 +1,4 @@
-# plastic: melts and sags. A slow front, a long burn, little bulging; the heated surface droops
+# plastic: melts and sags. A slow front, a long burn, little contraction; the heated surface droops
 # under gravity (high meltability) and weak bonds let it deform.
 name: plastic
 description: "Plastic: slow front, 6 s burn, melts and sags (high meltability), grey"
@@ -26,10 +26,10 @@ burn:
   ember_temperature: 0.25  # little glow
 
 deform:
-  displacement_scale: 0.15 # β: little bulging, the sag does the work
+  displacement_scale: 0.15 # β: little contraction, the sag does the work
   density: 0.6             # ρ
   bond_strength: 0.2       # φ: low, the melt flows
-  meltability: 0.08        # ε: high, sags visibly while hot
+  meltability: 0.05        # ε: high, sags visibly while hot
   t_max: 0.5
   gravity: 1.0             # D/s²
   floor: auto              # auto: pools on the floor | none

@@ -1,8 +1,8 @@
 # wood: the default tempo for games. The front crosses any object in about 10 s, each spot burns
-# for about 3 s, the surface bulges and chars, and sags only a little.
+# for about 3 s, the surface contracts and chars, and slumps a little.
 # Lengths are fractions of D (the bounding-box diagonal), speeds D per second (MODEL §0).
 name: wood
-description: "Dry wood: a steady front (~10 s across), 3 s burn, moderate bulging, little sag"
+description: "Dry wood: a steady front (~10 s across), 3 s burn, contracts and slumps a little"
 units: relative            # lengths in D, speeds in D/s, positions as AABB fractions
 substeps: 2                # simulation steps per frame
 
@@ -27,10 +27,10 @@ burn:                      # the vertex state machine (MODEL §3)
   ember_temperature: 0.4   # glow left in the embers, 0..1
 
 deform:                    # internal deformation (MODEL §4)
-  displacement_scale: 0.3  # β: how far burning vertices bulge
-  density: 0.5             # ρ
+  displacement_scale: 0.7  # β: fraction of an edge a burning corner contracts per second
+  density: 0.8             # ρ
   bond_strength: 0.5       # φ: how much heated neighbours hold a vertex back
-  meltability: 0.004       # ε: sag under gravity while hot (small: wood barely sags)
+  meltability: 0.006       # ε: sag under gravity while hot (small: wood slumps a little)
   t_max: 0.5               # cap on the cevian fraction (keeps B' inside its triangle)
   gravity: 1.0             # D/s²
   floor: auto              # auto: never sag below the rest mesh's lowest point | none

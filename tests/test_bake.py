@@ -141,3 +141,15 @@ def test_a_cpu_bake_does_not_import_numba_cuda(sphere_path, tmp_path):
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=tmp_path)
     assert run.returncode == 0, run.stdout + run.stderr
+
+
+def test_regions_set_constants_where_they_select(sphere_path, tmp_path):
+    # the lower half is metal: it heats but never burns; the rest burns
+    region = 'regions=[{name: base, box: {min: [0, 0, 0], max: [1, 0.5, 1]}, set: {burn_time: 0}}]'
+    out = tmp_path / "r.usdc"
+    bake(sphere_path, output=out, frames="1:40", overrides=FAST + [region])
+    f = read_mesh_frame(out, 40)
+    rest = read_mesh_frame(out, 1)["points"]
+    lower, upper = rest[:, 1] < -0.05, rest[:, 1] > 0.05
+    assert (f["state"][lower] == 4).all()  # INERT
+    assert np.isin(f["state"][upper], [BURNING, BURNT]).mean() > 0.5

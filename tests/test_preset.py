@@ -108,7 +108,7 @@ def test_builtin_character():
     assert metal.look.roughness == 0.35
     paper, wood = load_preset("paper"), load_preset("wood")
     assert paper.heat.spread_speed > wood.heat.spread_speed
-    assert load_preset("plastic").deform.meltability > 10 * wood.deform.meltability
+    assert load_preset("plastic").deform.meltability > 5 * wood.deform.meltability
     assert load_preset("charcoal").burn.ember_temperature == 0.8
 
 
