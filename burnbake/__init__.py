@@ -5,14 +5,28 @@ Objects in Video Games" (FDG 2011), as made precise in MODEL.md.
 
     import burnbake
     report = burnbake.bake("crate.obj", output="crate.usdc", preset="wood")
+
+The public names import lazily: `import burnbake` and `burnbake --help` stay cheap.
 """
 
 from .version import __version__
 
-from .bake import BakeReport, bake  # noqa: E402  (the function shadows its module on purpose)
-from .errors import BurnbakeError, InputError  # noqa: E402
-from .mesh import load_mesh  # noqa: E402
-from .preset import load_preset  # noqa: E402
+_PUBLIC = {
+    "bake": ("baking", "bake"),
+    "BakeReport": ("baking", "BakeReport"),
+    "load_mesh": ("mesh", "load_mesh"),
+    "load_preset": ("preset", "load_preset"),
+    "InputError": ("errors", "InputError"),
+    "BurnbakeError": ("errors", "BurnbakeError"),
+}
 
-__all__ = ["bake", "BakeReport", "load_mesh", "load_preset", "InputError", "BurnbakeError",
-           "__version__"]
+__all__ = [*_PUBLIC, "__version__"]
+
+
+def __getattr__(name):
+    if name in _PUBLIC:
+        import importlib
+
+        module, attr = _PUBLIC[name]
+        return getattr(importlib.import_module(f"{__name__}.{module}"), attr)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -24,7 +24,6 @@ import numba
 import numpy as np
 from numba import prange
 
-from .model import FrameOutputs
 
 GOALS = {
     "vs_numpy": 30.0,  # ≥ 30 × the NumPy step
@@ -130,7 +129,7 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
     """Kernel step against the NumPy oracle and the bandwidth floor: every vertex BURNING (the
     worst case), or with ``mid_bake`` the state half way through a default wood bake."""
     from .backends.cpu import CpuBackend
-    from .bake import prepare
+    from .baking import prepare
     from .preset import load_preset
     from .reference import reference_step
 
@@ -155,7 +154,7 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
         # the same step every time, so a repeated measurement does not drift into a burnt mesh
         state.step = n
         np.copyto(state.L, L_saved)
-        backend.step(model, state)
+        backend.step(model, state)  # one step a call
 
     t_step = _best(one_step, repeats)
     state.step = n
@@ -180,7 +179,7 @@ def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) ->
     """A whole bake against writing the same arrays through the same writer, no simulation."""
     import trimesh
 
-    from .bake import bake
+    from .baking import bake
     from .io.usd import CacheWriter
 
     v, f = geodesic_sphere(frequency)
@@ -192,15 +191,19 @@ def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) ->
     report = bake(path, output=out, preset="wood", frames=f"1:{frames}",
                   overrides=["refine.max_edge=null"], device="cpu")
     t_bake = time.perf_counter() - t0
-    # write-only: the same arrays (a frame's worth, copied each frame as the bake does)
-    pts = v.astype(np.float32)
-    frame = FrameOutputs.empty(len(v))
+    # write-only: arrays of the bake's shapes through the same writer, each frame different
+    # (identical frames would let the crate store one copy and flatter the writer)
+    rng = np.random.default_rng(0)
+    base = dict(points=v.astype(np.float32), normals=v.astype(np.float32),
+                colors=rng.random((len(v), 3), dtype=np.float32),
+                temperature=rng.random(len(v), dtype=np.float32),
+                char=rng.random(len(v), dtype=np.float32),
+                state=rng.integers(0, 5, len(v)).astype(np.int32))
     t0 = time.perf_counter()
     w = CacheWriter(workdir / "write.usdc", faces=f, fps=24.0, start_frame=1, end_frame=frames)
     for i in range(frames):
-        w.write_frame(1 + i, points=pts.copy(), normals=frame.normals.copy(),
-                      colors=frame.colors.copy(), temperature=frame.temperature.copy(),
-                      char=frame.char.copy(), state=frame.state.copy())
+        w.write_frame(1 + i, **{k: (a + np.float32(i * 1e-4)) if a.dtype == np.float32
+                                else (a + i) % 5 for k, a in base.items()})
     w.close()
     t_write = time.perf_counter() - t0
     return {

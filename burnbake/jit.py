@@ -16,6 +16,10 @@ import types
 
 import numba
 
+# LLVM may contract a*b+c into FMAs and use reciprocals; no NaN/inf assumptions ("nnan",
+# "ninf" are left out: a NaN must stay visible rather than be optimised into garbage)
+FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
+
 # qualified name -> CPU dispatcher of every registered per-element function
 PHYSICS: dict[str, numba.core.registry.CPUDispatcher] = {}
 _CUDA_CACHE: dict[str, object] = {}
@@ -32,7 +36,7 @@ def device(fn=None, *, inline: bool = False):
         return lambda f: device(f, inline=inline)
     # error_model="numpy": no ZeroDivisionError branch on every division (callers guard the
     # divisors that matter)
-    compiled = numba.njit(cache=True, nogil=True, error_model="numpy",
+    compiled = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH,
                           inline="always" if inline else "never")(fn)
     PHYSICS[f"{fn.__module__}.{fn.__qualname__}"] = compiled
     return compiled

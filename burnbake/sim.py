@@ -104,9 +104,18 @@ class Simulation:
                 return
 
     def step(self) -> None:
-        if self.spread == "multi" and self.spawn_interval > 0:
-            self._maybe_spawn()
-        self.backend.step(self.model, self.state)
+        self.advance(1)
+
+    def advance(self, count: int) -> None:
+        """``count`` steps; launched as few kernels as the spawn checks allow."""
+        multi = self.spread == "multi" and self.spawn_interval > 0
+        while count > 0:
+            run = count
+            if multi:
+                self._maybe_spawn()  # only acts on multiples of spawn_interval
+                run = min(count, self.spawn_interval - self.state.step % self.spawn_interval)
+            self.backend.step(self.model, self.state, run)
+            count -= run
 
     def frame(self, out: FrameOutputs) -> FrameOutputs:
         self.backend.frame(self.model, self.state, out)

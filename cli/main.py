@@ -94,7 +94,7 @@ def cli():
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
          meters_per_unit, quiet, as_json):
     """Burn MESH with a preset and write a USD cache."""
-    from burnbake.bake import bake as run_bake
+    from burnbake.baking import bake as run_bake
 
     points = [_point(p) for p in ignite]
     report = run_bake(

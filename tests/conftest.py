@@ -33,7 +33,7 @@ def make_sim(mesh, overrides=(), *, preset="wood", seed=0, fps=24.0, substeps=2,
              up_axis="Y"):
     """(model, simulation) for a RestMesh on the CPU backend."""
     from burnbake.backends.cpu import CpuBackend
-    from burnbake.bake import prepare
+    from burnbake.baking import prepare
     from burnbake.preset import load_preset
 
     p = load_preset(preset, list(overrides))

@@ -8,7 +8,7 @@ import pytest
 import trimesh
 from pxr import Usd, UsdGeom, UsdValidation
 
-from burnbake.bake import bake
+from burnbake.baking import bake
 from burnbake.io.usd import read_cache_info, read_mesh_frame
 from burnbake.physics import BURNING, BURNT, COLD, READY
 
@@ -131,7 +131,7 @@ def test_uvs_survive_as_face_varying_st(models_dir, tmp_path):
 
 def test_a_cpu_bake_does_not_import_numba_cuda(sphere_path, tmp_path):
     code = (
-        "import sys; from burnbake.bake import bake; "
+        "import sys; from burnbake.baking import bake; "
         f"bake({str(sphere_path)!r}, output={str(tmp_path / 'x.usdc')!r}, frames='1:2', "
         "device='auto'); "
         "bad = [m for m in sys.modules if m.startswith(('numba.cuda', 'numba_cuda'))]; "

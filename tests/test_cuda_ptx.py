@@ -56,6 +56,15 @@ def _exercise_cpu_kernels():
     value_noise(1, 0.5, 0.5, 0.5)
 
 
+# per-vertex function -> (its CPU launcher, launcher arguments before the function's own)
+LAUNCHERS = {
+    "burnbake.physics.vertex.step_vertex": ("steps_kernel", 1),  # steps_kernel(count, n0, ...)
+    "burnbake.physics.vertex.frame_vertex": ("frame_kernel", 0),
+    "burnbake.physics.vertex.arrival_vertex": ("arrival_kernel", 0),
+    "burnbake.physics.vertex.theta_vertex": ("theta_kernel", 0),
+}
+
+
 def _compile_all_to_ptx():
     """Runs in a fresh process (see the test): returns {function name: PTX bytes} per signature."""
     import numba.cuda.dispatcher
@@ -72,11 +81,12 @@ def _compile_all_to_ptx():
     compiled = {}
     for name, dispatcher in sorted(PHYSICS.items()):
         signatures = list(dispatcher.signatures)
-        if not signatures and name.startswith("burnbake.physics.vertex."):
+        if not signatures and name in LAUNCHERS:
             # per-vertex compositions are inlined into their launcher, so they have no signature
-            # of their own; by convention X_kernel(*args) calls X_vertex(v, *args)
-            kernel = getattr(cpu, name.rsplit(".", 1)[1].replace("_vertex", "_kernel"))
-            signatures = [(types.int64,) + tuple(sig) for sig in kernel.signatures]
+            # of their own: take the launcher's, with the vertex index in front
+            kernel, drop = LAUNCHERS[name]
+            kernel = getattr(cpu, kernel)
+            signatures = [(types.int64,) + tuple(sig)[drop:] for sig in kernel.signatures]
         if not signatures:
             compiled[name] = 0
             continue

@@ -1,8 +1,8 @@
 """The CPU backend: numba ``prange`` launchers over the per-element physics functions.
 
-Kernels take arrays and scalars only; ``CpuBackend`` unpacks Model and State for them. By
-convention ``X_kernel(*args)`` runs ``X_vertex(v, *args)`` for every vertex v, which is how the
-CUDA launchers will call the same functions.
+Kernels take arrays and scalars only; ``CpuBackend`` unpacks Model and State for them. Each
+``X_kernel`` runs ``X_vertex(v, ...)`` for every vertex v, which is how the CUDA launchers will
+call the same functions.
 ``cache=True`` keeps a second bake from recompiling; ``nogil=True`` lets the USD writer thread
 run while a kernel does.
 """
@@ -13,19 +13,28 @@ import numba
 import numpy as np
 from numba import prange
 
+from ..jit import FASTMATH
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
 
-_JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy")
+_JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
 
 @numba.njit(**_JIT)
-def step_kernel(n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_block, beta, rho, phi,
-                fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity, dt,
-                up, floor, use_floor):
-    for v in prange(pos_in.shape[0]):
-        step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_block,
-                    beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                    min_edge, gravity, dt, up, floor, use_floor)
+def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_block, beta, rho,
+                 phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity,
+                 dt, up, floor, use_floor):
+    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions ping-pong
+    # between pos_a and pos_b, so after an odd count the result is in pos_b
+    for s in range(count):
+        n = n0 + s + 1
+        if s % 2 == 0:
+            src, dst = pos_a, pos_b
+        else:
+            src, dst = pos_b, pos_a
+        for v in prange(pos_a.shape[0]):
+            step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
+                        beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
+                        min_edge, gravity, dt, up, floor, use_floor)
 
 
 @numba.njit(**_JIT)
@@ -72,16 +81,18 @@ class CpuBackend:
         arrival_kernel(state.heat_step, model.rest, model.theta, int(vertex), model.amplitude,
                        model.delta_r, model.psi, int(start_step), dist, use_surface)
 
-    def step(self, model, state) -> None:
-        """Advance the state by one step (positions double-buffered, then swapped)."""
-        n = state.step + 1
-        step_kernel(n, state.pos, state.pos_next, state.L, state.heat_step, model.L0,
-                    model.meltability, model.blocks.vertex_block, model.beta, model.rho,
-                    model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
-                    model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
-                    model.dt, model.up, model.floor, model.use_floor)
-        state.swap()
-        state.step = n
+    def step(self, model, state, count: int = 1) -> None:
+        """Advance the state by ``count`` steps (positions double-buffered)."""
+        if count <= 0:
+            return
+        steps_kernel(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
+                     model.L0, model.meltability, model.blocks.vertex_block, model.beta,
+                     model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
+                     model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
+                     model.dt, model.up, model.floor, model.use_floor)
+        if count % 2:
+            state.swap()
+        state.step += count
 
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's normals, colours, temperature, char and states."""
