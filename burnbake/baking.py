@@ -159,37 +159,6 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     return model, sim
 
 
-def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
-            up_axis: str = "Y"):
-    """Refine, resolve the preset, build the Model and a Simulation with its heat sources.
-
-    ignite: absolute points (snapped to vertices); default: the preset's sources, else the
-    lowest vertex along up. Returns (model, simulation).
-    """
-    from .mesh import refine
-    from .preset import resolve_length, resolve_point, resolve_vertex_params
-
-    dt = 1.0 / (fps * substeps)
-    if the_preset.refine.max_edge is not None:
-        rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
-    params = resolve_vertex_params(the_preset, rest_mesh, dt)
-    model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
-                        up_axis=up_axis, theta_fn=backend.theta)
-    if ignite:
-        points = [np.asarray(p, np.float64) for p in ignite]
-    else:
-        points = [resolve_point(the_preset, rest_mesh, p) for p in the_preset.heat.sources]
-    sources = snap_to_vertices(model.rest, points) if points else [lowest_vertex(model.rest, model.up)]
-    heat = the_preset.heat
-    sim = Simulation(
-        model, backend, ignite=sources, spread=heat.spread, metric=heat.metric,
-        spawn_interval=max(1, int(round(heat.spawn.interval / dt))),
-        min_spacing=resolve_length(the_preset, rest_mesh, heat.spawn.min_spacing),
-        max_sources=heat.spawn.max_sources,
-    )
-    return model, sim
-
-
 def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
          substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
          device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
