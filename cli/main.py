@@ -31,23 +31,32 @@ def _point(text: str):
 
 
 class _Progress:
-    """Progress lines a CI log can read: at most one every `every` seconds, and the last frame."""
+    """Progress lines a CI log can read: at most one every `every` seconds, and the last frame.
+
+    Rates and the ETA are measured from the first frame on, so loading and compiling do not
+    distort them.
+    """
 
     def __init__(self, every: float = 2.0):
         self.every = every
         self.last = -1e9
+        self.first = None  # (seconds, steps) when the first frame was out
 
     def __call__(self, done, total, steps, seconds):
+        if self.first is None:
+            self.first = (seconds, steps)
         if done != total and seconds - self.last < self.every:
             return
         self.last = seconds
-        rate = steps / seconds if seconds > 0 else 0.0
-        eta = (total - done) * seconds / done if done else 0.0
-        click.echo(
-            f"burnbake: frame {done}/{total}  steps {steps}  {rate:,.0f} steps/s  "
-            f"elapsed {seconds:.1f}s  ETA {eta:.1f}s",
-            err=True,
-        )
+        t0, s0 = self.first
+        span = seconds - t0
+        if done > 1 and span > 0:
+            rate = f"{(steps - s0) / span:,.0f} steps/s"
+            eta = f"ETA {(total - done) * span / (done - 1):.1f}s"
+        else:
+            rate, eta = "- steps/s", "ETA -"
+        click.echo(f"burnbake: frame {done}/{total}  steps {steps}  {rate}  "
+                   f"elapsed {seconds:.1f}s  {eta}", err=True)
 
 
 class BurnbakeGroup(click.Group):
