@@ -10,7 +10,6 @@ container) fails here.
 import importlib.util
 import os
 
-import numpy as np
 import pytest
 
 pytestmark = pytest.mark.skipif(

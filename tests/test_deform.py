@@ -1,6 +1,5 @@
 """The cevian displacement on single triangles (MODEL §4), against hand-worked answers."""
 
-import math
 
 import numpy as np
 import pytest

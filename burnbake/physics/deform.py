@@ -1,7 +1,5 @@
 """Internal deformation (paper §3.2, MODEL §4): the cevian contraction and the gravity melt."""
 
-import math
-
 from ..jit import device
 
 
