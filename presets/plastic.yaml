@@ -16,7 +16,7 @@ heat:
     max_sources: 8
   irregularity:
     amplitude: 0.5         # A: a smoother front than wood
-    frequency: 0.0         # white noise
+    frequency: 4.0         # coherent Θ: neighbours heat together, so the melt flows rather than spikes
   sources: []              # AABB fractions; empty = the lowest vertex
 
 burn:
