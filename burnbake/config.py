@@ -6,8 +6,16 @@ WELD_TOLERANCE = 1e-6
 MIN_EDGE = 1e-9
 # Refinement may not grow the mesh past this many triangles (a max_edge that is too small).
 MAX_REFINED_FACES = 6_000_000
+# A face is degenerate when twice its area is below this fraction of D²: a right triangle with legs
+# 1e-7·D, well under the weld tolerance, so no real triangle is lost (float64 cross products of
+# collinear points round to ~1e-16·D²).
+DEGENERATE_AREA = 1e-14
 # Preset files larger than this are refused before parsing.
 MAX_PRESET_BYTES = 1 << 20
+# A real preset has a few hundred YAML nodes; these bound what a hostile file can make the loader
+# build (after alias expansion) and how deep the validator recurses.
+MAX_PRESET_NODES = 100_000
+MAX_PRESET_DEPTH = 32
 # Maximum number of YAML alias expansions in a preset (alias bombs are refused fast).
 MAX_PRESET_ALIASES = 64
 # The .usdc cache is saved every this many frames (a crate appends on save: memory stays flat).

@@ -27,10 +27,6 @@ from burnbake.errors import InputError
 SUPPORTED_FORMATS = ("obj", "ply", "stl", "off", "glb", "gltf", "3mf")
 # Optional packages some loaders need, named in the refusal when the loader is missing.
 _FORMAT_NEEDS = {"3mf": "lxml"}
-# A face is degenerate when twice its area is below this fraction of D²: a right triangle with legs
-# 1e-7·D, well under the weld tolerance, so no real triangle is lost (float64 cross products of
-# collinear points round to ~1e-16·D²).
-DEGENERATE_AREA = 1e-14
 # Per-vertex colour given to parts of a scene that have none when another part has colours.
 _DEFAULT_COLOR = (1.0, 1.0, 1.0, 1.0)
 
@@ -211,7 +207,7 @@ def drop_degenerate(
 ) -> np.ndarray:
     """Which faces to keep: (F,) bool, False for degenerate and duplicate faces.
 
-    Degenerate: a repeated corner index or twice the area below ``DEGENERATE_AREA · D²`` (D is
+    Degenerate: a repeated corner index or twice the area below ``config.DEGENERATE_AREA · D²`` (D is
     ``diagonal``, by default the vertices' bbox diagonal). Duplicate: the same vertex set as an
     earlier face, whatever the winding (the first one is kept).
     """
@@ -225,7 +221,7 @@ def drop_degenerate(
     double_area = np.linalg.norm(
         np.cross(vertices[b] - vertices[a], vertices[c] - vertices[a]), axis=1
     )
-    keep &= double_area >= DEGENERATE_AREA * d * d
+    keep &= double_area >= config.DEGENERATE_AREA * d * d
     candidates = np.flatnonzero(keep)
     _, first = np.unique(np.sort(faces[candidates], axis=1), axis=0, return_index=True)
     keep[:] = False

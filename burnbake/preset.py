@@ -51,10 +51,6 @@ from pydantic_core import PydanticCustomError
 from burnbake import config
 from burnbake.errors import InputError
 
-# A real preset has a few hundred YAML nodes; these bound what a hostile file can make the loader
-# build (after alias expansion) and how deep the validator recurses.
-_MAX_PRESET_NODES = 100_000
-_MAX_PRESET_DEPTH = 32
 _INT32_MAX = 2**31 - 1
 _PRESET_SUFFIXES = (".yaml", ".yml")
 
@@ -455,11 +451,11 @@ class _PresetLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         self._nodes += 1
         self._depth += 1
-        if self._nodes > _MAX_PRESET_NODES:
-            raise _Refused(f"expected at most {_MAX_PRESET_NODES} YAML values, got more")
-        if self._depth > _MAX_PRESET_DEPTH:
+        if self._nodes > config.MAX_PRESET_NODES:
+            raise _Refused(f"expected at most {config.MAX_PRESET_NODES} YAML values, got more")
+        if self._depth > config.MAX_PRESET_DEPTH:
             mark = self.peek_event().start_mark
-            raise _Refused(f"line {mark.line + 1}: expected nesting at most {_MAX_PRESET_DEPTH} deep, got deeper")
+            raise _Refused(f"line {mark.line + 1}: expected nesting at most {config.MAX_PRESET_DEPTH} deep, got deeper")
         try:
             return super().compose_node(parent, index)
         finally:
@@ -514,10 +510,10 @@ def _check_expansion(root) -> None:
             kids = children(node)
             weight[nid] = 1 + sum(weight[id(k)] for k in kids)
             depth[nid] = 1 + max((depth[id(k)] for k in kids), default=0)
-            if weight[nid] > _MAX_PRESET_NODES:
-                raise _Refused(f"expected at most {_MAX_PRESET_NODES} YAML values after aliases, got more")
-            if depth[nid] > _MAX_PRESET_DEPTH:
-                raise _Refused(f"expected nesting at most {_MAX_PRESET_DEPTH} deep after aliases, got deeper")
+            if weight[nid] > config.MAX_PRESET_NODES:
+                raise _Refused(f"expected at most {config.MAX_PRESET_NODES} YAML values after aliases, got more")
+            if depth[nid] > config.MAX_PRESET_DEPTH:
+                raise _Refused(f"expected nesting at most {config.MAX_PRESET_DEPTH} deep after aliases, got deeper")
             continue
         if nid in weight:
             continue
@@ -551,7 +547,7 @@ def _parse_yaml(text: str, where: str) -> Any:
     except yaml.YAMLError as e:
         raise InputError(where, " ".join(f"YAML error: {e}".split())) from None
     except RecursionError:
-        raise InputError(where, f"expected nesting at most {_MAX_PRESET_DEPTH} deep, got deeper") from None
+        raise InputError(where, f"expected nesting at most {config.MAX_PRESET_DEPTH} deep, got deeper") from None
     finally:
         if loader is not None:
             loader.dispose()

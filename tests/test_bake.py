@@ -1,6 +1,7 @@
 """Whole bakes through the Python API: real meshes, every preset, the cache they write."""
 
 import subprocess
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -153,3 +154,16 @@ def test_regions_set_constants_where_they_select(sphere_path, tmp_path):
     lower, upper = rest[:, 1] < -0.05, rest[:, 1] > 0.05
     assert (f["state"][lower] == 4).all()  # INERT
     assert np.isin(f["state"][upper], [BURNING, BURNT]).mean() > 0.5
+
+
+def test_the_iron_braces_example(tmp_path):
+    # examples/crate_iron_braces.yaml: the crate's braces are INERT, the rest of it burns
+    from burnbake.mesh import load_mesh
+
+    examples = Path(__file__).resolve().parent.parent / "examples"
+    out = tmp_path / "crate.usdc"
+    bake(examples / "crate.obj", output=out, preset=str(examples / "crate_iron_braces.yaml"),
+         frames="1:60", overrides=["heat.spread_speed=1.0", "refine.max_edge=0.1"])
+    states = read_mesh_frame(out, 60)["state"]
+    assert (states == 4).any() and np.isin(states, [BURNING, BURNT]).any()
+    assert load_mesh(examples / "crate.obj").group_names.count("braces") == 1
