@@ -26,7 +26,8 @@ SAVE_EVERY_BYTES = 160 << 20
 WRITER_QUEUE_FRAMES = 4
 # Block grid (MODEL §5) until presets carry block settings: cells along the rest OBB's axes.
 DEFAULT_BLOCKS = (6, 6, 6)
-# The block grid's OBB is fitted to at most this many convex-hull vertices (see blockgrid).
-OBB_SAMPLE = 2000
+# The block grid's OBB is fitted to at most this many convex-hull vertices (see blockgrid):
+# trimesh's fit costs ~0.25 s at 2,000 and the box barely changes below that.
+OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
