@@ -67,17 +67,6 @@ def geodesic_sphere(frequency: int):
     return v, f
 
 
-def _rest_mesh(vertices, faces, name):
-    from .mesh import RestMesh
-
-    return RestMesh(
-        vertices=np.ascontiguousarray(vertices, np.float64),
-        faces=np.ascontiguousarray(faces, np.int32), face_uv=None,
-        face_group=np.zeros(len(faces), np.int32), group_names=(name,), vertex_color=None,
-        source=name, pieces=1, pieces_before_weld=1,
-    )
-
-
 @numba.njit(parallel=True, cache=True, nogil=True)
 def _floor_kernel(src, dst, ratio):
     # each output word is the sum of `ratio` input words: reads src once, writes dst once
@@ -237,7 +226,7 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
     """Run every case; returns a JSON-able dict with the results, the goals and the machine."""
     import trimesh
 
-    from .mesh import load_mesh
+    from .mesh import from_arrays, load_mesh
 
     models = pathlib.Path(models) if models else (
         pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "models")
@@ -253,7 +242,7 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         log(f"bench: {bunny} not found; skipping the bunny case")
     freq = 100 if quick else 316
     v, f = geodesic_sphere(freq)
-    sphere = _rest_mesh(v, f, "sphere")
+    sphere = from_arrays(v, f, source="sphere")
     label = f"sphere {len(v) / 1e6:.2f}M" if len(v) > 500_000 else f"sphere {len(v) // 1000}K"
     kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
     kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log,
