@@ -91,13 +91,17 @@ def _inputs_hash(mesh_path: pathlib.Path, preset_hash: str, **settings) -> str:
 
 
 class _WriterThread:
-    """Feeds frames to a CacheWriter on its own thread; errors surface on the next put/finish."""
+    """Feeds frames to a CacheWriter on its own thread; errors surface on the next put/finish.
+
+    The CacheWriter is only ever touched by this thread until finish() or cancel() has joined
+    it, so closing or aborting the writer afterwards never races a frame being written.
+    """
 
     def __init__(self, writer):
         self.writer = writer
         self.queue: queue.Queue = queue.Queue(maxsize=config.WRITER_QUEUE_FRAMES)
         self.error: BaseException | None = None
-        self.seconds = 0.0
+        self.cancelled = False
         self.thread = threading.Thread(target=self._run, name="burnbake-writer", daemon=True)
         self.thread.start()
 
@@ -106,15 +110,13 @@ class _WriterThread:
             item = self.queue.get()
             if item is None:
                 return
-            if self.error is not None:
-                continue  # drain after a failure
-            t0 = time.perf_counter()
+            if self.error is not None or self.cancelled:
+                continue  # drain after a failure or a cancel
             try:
                 frame, arrays = item
                 self.writer.write_frame(frame, **arrays)
             except BaseException as e:  # handed to the simulating thread
                 self.error = e
-            self.seconds += time.perf_counter() - t0
 
     def put(self, frame, arrays):
         if self.error is not None:
@@ -126,6 +128,12 @@ class _WriterThread:
         self.thread.join()
         if self.error is not None:
             raise self.error
+
+    def cancel(self):
+        """Stop writing (the bake failed or was interrupted) and wait for the thread to end."""
+        self.cancelled = True
+        self.queue.put(None)
+        self.thread.join()
 
 
 def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
@@ -252,8 +260,9 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         thread.finish()
         writer.close()
     except BaseException:
-        thread.queue.put(None)
-        writer.abort()
+        if thread.thread.is_alive():
+            thread.cancel()
+        writer.abort()  # nothing is left behind
         raise
 
     counts = np.bincount(out.state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)

@@ -167,3 +167,26 @@ def test_the_iron_braces_example(tmp_path):
     states = read_mesh_frame(out, 60)["state"]
     assert (states == 4).any() and np.isin(states, [BURNING, BURNT]).any()
     assert load_mesh(examples / "crate.obj").group_names.count("braces") == 1
+
+
+def test_a_failing_bake_leaves_nothing_behind(sphere_path, tmp_path, monkeypatch):
+    # the simulation fails half way: no cache, no temporary file, the writer thread stopped
+    import threading
+
+    from burnbake import sim as sim_module
+
+    calls = {"n": 0}
+    real_advance = sim_module.Simulation.advance
+
+    def failing_advance(self, count):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise RuntimeError("boom")
+        return real_advance(self, count)
+
+    monkeypatch.setattr(sim_module.Simulation, "advance", failing_advance)
+    out = tmp_path / "fail.usdc"
+    with pytest.raises(RuntimeError, match="boom"):
+        bake(sphere_path, output=out, frames="1:30")
+    assert list(tmp_path.iterdir()) == []
+    assert not [t for t in threading.enumerate() if t.name == "burnbake-writer"]
