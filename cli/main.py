@@ -198,14 +198,27 @@ def bench(quick, as_json, models):
         click.echo(format_table(results))
 
 
+class Terminated(Exception):
+    """SIGTERM arrived (a farm cancelling the job): unwind so the partial cache is removed."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def run(invoke) -> int:
     """Call ``invoke()``; one line on stderr for every failure; the exit code 0, 1 or 2."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         result = invoke()
     except click.exceptions.Exit as e:
         return e.exit_code
-    except click.exceptions.Abort:
-        _err("aborted")
+    except click.exceptions.Abort:  # click's form of KeyboardInterrupt (Ctrl-C, SIGINT)
+        _err("interrupted; nothing was written")
         return EXIT_FAILED
     except click.ClickException as e:  # bad flags or arguments: one line, not click's usage block
         _err(e.format_message().replace("\n", " "))
@@ -217,7 +230,10 @@ def run(invoke) -> int:
         _err(f"bake failed: {e}")
         return EXIT_FAILED
     except KeyboardInterrupt:
-        _err("interrupted")
+        _err("interrupted; nothing was written")
+        return EXIT_FAILED
+    except Terminated:
+        _err("terminated; nothing was written")
         return EXIT_FAILED
     except Exception as e:  # an unexpected failure is still one line; BURNBAKE_DEBUG shows it all
         import os

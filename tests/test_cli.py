@@ -144,3 +144,22 @@ def test_the_installed_command(mesh, tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     r = subprocess.run([exe, "bake", "--bogus"], capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_an_interrupted_bake_leaves_no_file(mesh, tmp_path, sig):
+    import signal
+
+    exe = shutil.which("burnbake") or str(__import__("pathlib").Path(sys.executable).with_name("burnbake"))
+    out = tmp_path / "long.usdc"
+    proc = subprocess.Popen([exe, "bake", str(mesh), "--output", str(out), "--frames", "1:1000000",
+                             "--device", "cpu"], stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    for line in proc.stderr:  # wait until frames are being written
+        if "frame " in line:
+            break
+    proc.send_signal(getattr(signal, sig))
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=60) == 1
+    assert "nothing was written" in rest.strip().splitlines()[-1]
+    assert list(tmp_path.iterdir()) == []
