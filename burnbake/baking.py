@@ -202,7 +202,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     if not 1 <= substeps <= 64:
         raise InputError("--substeps", f"expected an integer in [1, 64], got {substeps}")
 
-    rest_mesh = load_mesh(mesh_path, up_axis=up_axis)
+    rest_mesh = load_mesh(mesh_path, up_axis=up_axis, count=False)
     warnings = list(preset_warnings(the_preset, rest_mesh))
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
                          ignite=ignite, up_axis=up_axis)

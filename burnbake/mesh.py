@@ -52,6 +52,7 @@ class RestMesh:
         pieces: edge-connected components after welding (:func:`count_pieces`).
         pieces_before_weld: the same count as loaded, before welding (``chair_model.obj``: 2,216;
             trimesh.split's 6,766 also splits it along its double-sided, non-manifold edges).
+            Both are -1 when the mesh was loaded with ``count=False``.
     """
 
     vertices: np.ndarray
@@ -223,7 +224,12 @@ def drop_degenerate(
     )
     keep &= double_area >= config.DEGENERATE_AREA * d * d
     candidates = np.flatnonzero(keep)
-    _, first = np.unique(np.sort(faces[candidates], axis=1), axis=0, return_index=True)
+    rows = np.sort(faces[candidates], axis=1)
+    n = int(faces.max()) + 1
+    if n < 2_097_152:  # n³ fits int64: one key per vertex set, a 1-D unique (~10x axis=0's)
+        _, first = np.unique((rows[:, 0] * n + rows[:, 1]) * n + rows[:, 2], return_index=True)
+    else:
+        _, first = np.unique(rows, axis=0, return_index=True)
     keep[:] = False
     keep[candidates[first]] = True
     return keep
@@ -481,13 +487,16 @@ def _concatenate(parts: list[_Part]):
     return vertices, faces, face_uv, face_group, color
 
 
-def load_mesh(path: str | os.PathLike, *, up_axis: str = "Y") -> RestMesh:
+def load_mesh(path: str | os.PathLike, *, up_axis: str = "Y", count: bool = True) -> RestMesh:
     """Load, flatten, weld and clean a mesh file (MODEL §1.1, §1.2, §1.5).
 
     Args:
         path: an OBJ, PLY, STL, OFF, glTF/GLB or 3MF file.
         up_axis: "Y" or "Z". Coordinates are not changed (the stage records the up axis); the value
             is only validated so the API is stable.
+        count: count the connected pieces before and after welding (``pieces``,
+            ``pieces_before_weld``; -1 when False). A bake does not need them, and on a
+            1 M-vertex mesh they cost seconds.
 
     Returns: the welded :class:`RestMesh`.
 
@@ -501,7 +510,8 @@ def load_mesh(path: str | os.PathLike, *, up_axis: str = "Y") -> RestMesh:
     names = _group_names(parts)
     aliases = tuple(tuple(dict.fromkeys((n,) + p.aliases)) for n, p in zip(names, parts))
     return _prepare(
-        vertices, faces, face_uv, face_group, color, tuple(names), aliases, str(path), path.name
+        vertices, faces, face_uv, face_group, color, tuple(names), aliases, str(path), path.name,
+        count=count,
     )
 
 
@@ -538,7 +548,8 @@ def from_arrays(
     )
 
 
-def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where, source):
+def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where, source,
+             count=True):
     """Validate, weld, drop degenerate/duplicate faces and unused vertices; build the RestMesh."""
     bad = ~np.isfinite(vertices).all(axis=1)
     if bad.any():
@@ -547,7 +558,7 @@ def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where,
             f"{int(bad.sum())} of {len(vertices)} vertices have non-finite coordinates (NaN or "
             f"inf; the first is vertex {int(np.flatnonzero(bad)[0])}); expected finite numbers",
         )
-    pieces_before = count_pieces(faces)
+    pieces_before = count_pieces(faces) if count else -1
     diagonal = bbox_diagonal(vertices[np.unique(faces)])
     if diagonal == 0.0:
         raise _refuse(
@@ -574,7 +585,7 @@ def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where,
         group_names=names,
         vertex_color=None if color is None else np.ascontiguousarray(color, dtype=np.float32),
         source=source,
-        pieces=count_pieces(faces),
+        pieces=count_pieces(faces) if count else -1,
         pieces_before_weld=pieces_before,
         group_aliases=aliases,
     )
