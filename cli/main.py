@@ -211,8 +211,17 @@ def run(invoke) -> int:
     import signal
     import threading
 
+    previous = None
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _on_sigterm)
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _exit_code(invoke)
+    finally:  # a host process calling main() (or CliRunner) gets its own handler back
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _exit_code(invoke) -> int:
     try:
         result = invoke()
     except click.exceptions.Exit as e:
