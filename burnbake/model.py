@@ -89,7 +89,8 @@ class State:
     """What a step changes.
 
     pos (V, 3) float32: current positions (rest frame). pos_next (V, 3) float32: the step's
-    output buffer (the kernels ping-pong between the two; pos holds the result). L (V,) int32: flammability left.
+    output buffer (the kernels ping-pong between the two; pos holds the result).
+    L (V,) int32: flammability left.
     heat_step (V,) int32: the step at which the vertex is first inside a heat boundary (NEVER if
     no source reaches it yet). step: steps taken. sources: (vertex, start step) per heat source.
     """
