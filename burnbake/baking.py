@@ -46,6 +46,9 @@ class BakeReport:
     vertices: int
     faces: int
     blocks: int
+    output_vertices: int = 0
+    topology: str = "constant"
+    blocks_removed: int = 0
     sources: list = field(default_factory=list)
     seconds: float = 0.0
     prepare_seconds: float = 0.0
@@ -182,7 +185,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
     """
     from .backends import select_backend
-    from .io.usd import CacheWriter, check_target
+    from .io.usd import BlocksSpec, CacheWriter, check_target
     from .mesh import load_mesh
     from .preset import load_preset, preset_warnings
 
@@ -231,15 +234,24 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         device=backend.name, start_frame=start, end_frame=end, fps=float(fps),
         substeps=substeps, steps=0, vertices=model.vertex_count, faces=model.face_count,
         blocks=model.blocks.count, sources=[], warnings=warnings,
+        output_vertices=model.topology.vertex_count,
+        topology="varying" if model.topology.mode == "varying" else "constant",
     )
     report.prepare_seconds = time.perf_counter() - t_start
 
     if device == "auto" and not quiet:
         print(f"burnbake: device auto: using the {backend.name.upper()} backend", file=sys.stderr)
+    blocks = None
+    if model.structure:
+        g = model.blocks
+        blocks = BlocksSpec(midpoints=g.midpoint.astype(np.float32),
+                            scales=np.tile(g.cell.astype(np.float32), (g.count, 1)),
+                            ids=np.arange(g.count, dtype=np.int64),
+                            color=tuple(float(c) for c in model.guide_color))
     writer = CacheWriter(
-        output, faces=model.faces, face_uv=model.face_uv, fps=fps, start_frame=start,
+        output, faces=model.topology.faces, face_uv=model.face_uv, fps=fps, start_frame=start,
         end_frame=end, up_axis=up_axis, meters_per_unit=meters_per_unit, metadata=metadata,
-        roughness=the_preset.look.roughness,
+        roughness=the_preset.look.roughness, topology=report.topology, blocks=blocks,
     )
     total = end - start + 1
     t_sim = 0.0
@@ -250,11 +262,13 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             if i > 0:
                 sim.advance(substeps)
             # fresh arrays each frame: the writer thread still holds the previous ones
-            out = sim.frame(FrameOutputs.empty(model.vertex_count))
+            data = sim.outputs()
+            out = data.mesh
             t_sim += time.perf_counter() - t0
-            thread.put(start + i, dict(points=sim.state.pos.copy(), normals=out.normals,
+            thread.put(start + i, dict(points=out.points, normals=out.normals,
                                        colors=out.colors, temperature=out.temperature,
-                                       char=out.char, state=out.state))
+                                       char=out.char, state=out.state, faces=data.faces,
+                                       face_ids=data.face_ids, blocks=data.blocks))
             if progress is not None:
                 progress(i + 1, total, sim.state.step, time.perf_counter() - t_start)
         thread.finish()
@@ -265,7 +279,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         writer.abort()  # nothing is left behind
         raise
 
-    counts = np.bincount(out.state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)
+    # states over the welded vertices (output copies would count split vertices twice)
+    welded_state = sim.frame(FrameOutputs.empty(model.vertex_count)).state
+    counts = np.bincount(welded_state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)
+    report.blocks_removed = int(sim.state.removed().sum())
     report.steps = sim.state.step
     report.sources = [list(s) for s in sim.state.sources]
     report.seconds = time.perf_counter() - t_start

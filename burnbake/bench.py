@@ -116,14 +116,15 @@ def _mid_bake(model, state) -> None:
 
 def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> dict:
     """Kernel step against the NumPy oracle and the bandwidth floor: every vertex BURNING (the
-    worst case), or with ``mid_bake`` the state half way through a default wood bake."""
+    worst case), or with ``mid_bake`` the state half way through a default wood bake. Blocks
+    are off here (the oracle's step has none); bench_blocks measures what they add."""
     from .backends.cpu import CpuBackend
     from .baking import prepare
     from .preset import load_preset
     from .reference import reference_step
 
     backend = CpuBackend()
-    overrides = ["refine.max_edge=null", "heat.spread=single"]
+    overrides = ["refine.max_edge=null", "heat.spread=single", "structure.enabled=false"]
     if not mid_bake:
         overrides += ["burn.burn_time=100000", "burn.ignition_delay=0"]
     preset = load_preset("wood", overrides)
@@ -162,6 +163,53 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
         "floor_ms": t_floor * 1e3, "bytes_per_step": read + write,
         "vs_floor": t_step / t_floor,
     }
+
+
+def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
+    """Steps/s and frame-output time half way through a default wood bake, blocks off and on.
+
+    On: the blocks' counts, turns and removal test every step (MODEL §5–6), and the skinning
+    onto the split output mesh every frame. The state is reset before each timed step, so
+    every repeat sees the same vertices burn out.
+    """
+    from .backends.cpu import CpuBackend
+    from .baking import prepare
+    from .preset import load_preset
+
+    backend = CpuBackend()
+    out = {"case": name}
+    for label, on in (("off", False), ("on", True)):
+        preset = load_preset("wood", ["refine.max_edge=null", "heat.spread=single",
+                                      f"structure.enabled={'true' if on else 'false'}"])
+        model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=2, seed=0)
+        state = sim.state
+        _mid_bake(model, state)
+        n = state.step
+        saved = {k: getattr(state, k).copy() for k in
+                 ("L", "orient", "own", "own_next", "weight", "removed_step", "flags")}
+
+        def reset():
+            state.step = n
+            for k, a in saved.items():
+                np.copyto(getattr(state, k), a)
+
+        def one_step():
+            reset()
+            backend.step(model, state)
+
+        t_step = _best(one_step, repeats)
+        reset()
+        backend.step(model, state, 8)  # a few steps in, so some blocks have turned
+        t_frame = _best(sim.outputs, repeats)
+        out[f"step_ms_{label}"] = t_step * 1e3
+        out[f"frame_ms_{label}"] = t_frame * 1e3
+        out["vertices"] = model.vertex_count
+        if on:
+            out["blocks"] = model.block_count
+            out["output_vertices"] = model.topology.vertex_count
+    out["step_overhead"] = out["step_ms_on"] / out["step_ms_off"] - 1.0
+    log(f"bench blocks {name}: {out['step_ms_off']:.3f} ms off, {out['step_ms_on']:.3f} ms on")
+    return out
 
 
 def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) -> dict:
@@ -247,6 +295,10 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
     kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
     kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log,
                                 mid_bake=True))
+    blocks = []
+    if bunny.exists():
+        blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
+    blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log))
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
         tmp = pathlib.Path(tmp)
         whole = bench_bake(100, 24 if quick else 240, tmp, log=log)
@@ -256,7 +308,7 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
-        "kernels": kernels, "bake": whole, "warm": warm, "goals": GOALS,
+        "kernels": kernels, "blocks": blocks, "bake": whole, "warm": warm, "goals": GOALS,
     }
 
 
@@ -271,6 +323,14 @@ def format_table(r: dict) -> str:
             f"{k['case']:<24}{k['burning']:>8.0%}{k['vertices']:>10,}{k['step_ms']:>10.3f}{k['steps_per_s']:>10,.0f}"
             f"{k['vertex_updates_per_s'] / 1e6:>9.1f}{k['numpy_step_ms']:>10.1f}"
             f"{k['vs_numpy']:>9.0f}{k['floor_ms']:>10.3f}{k['vs_floor']:>9.2f}")
+    if r.get("blocks"):
+        lines += ["", f"{'blocks (MODEL 5-6)':<24}{'blocks':>7}{'out verts':>11}{'step ms off':>13}"
+                  f"{'on':>8}{'steps/s off':>13}{'on':>8}{'frame ms off':>14}{'on':>8}"]
+        for k in r["blocks"]:
+            lines.append(
+                f"{k['case']:<24}{k['blocks']:>7,}{k['output_vertices']:>11,}{k['step_ms_off']:>13.3f}"
+                f"{k['step_ms_on']:>8.3f}{1e3 / k['step_ms_off']:>13,.0f}{1e3 / k['step_ms_on']:>8,.0f}"
+                f"{k['frame_ms_off']:>14.2f}{k['frame_ms_on']:>8.2f}")
     b = r["bake"]
     lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
               f"{'cache MB':>10}",

@@ -25,6 +25,9 @@ class BlockGrid:
     vertex_block: (V,) int32 block of each vertex (by rest position).
     member_ptr: (B+1,) int32, members: (V,) int32: CSR of each block's vertices (ascending).
     neighbor_ptr: (B+1,) int32, neighbors: (K,) int32: CSR of nonempty 26-neighbours.
+    to_grid: (3, 4) float64, rest frame → grid coordinates in cells (cell (i, j, k) spans
+    [i, i+1) × [j, j+1) × [k, k+1)). lookup: (nx·ny·nz,) int32 dense cell → block, −1 if empty.
+    axes: (4,) float64 unit quaternion (i, j, k, real) turning the OBB axes into the rest frame.
     """
 
     dims: np.ndarray
@@ -37,6 +40,9 @@ class BlockGrid:
     members: np.ndarray
     neighbor_ptr: np.ndarray
     neighbors: np.ndarray
+    to_grid: np.ndarray
+    lookup: np.ndarray
+    axes: np.ndarray
 
     @property
     def count(self) -> int:
@@ -61,8 +67,38 @@ def _obb_frame(rest: np.ndarray) -> np.ndarray:
     return to_origin
 
 
-def build_block_grid(rest: np.ndarray, dims=(6, 6, 6)) -> BlockGrid:
-    """Cut the OBB of ``rest`` (V, 3) into ``dims`` cells and keep the nonempty ones."""
+def _quaternion(rotation: np.ndarray) -> np.ndarray:
+    """(i, j, k, real) of a proper 3×3 rotation matrix (Shepperd's method, the stable branch)."""
+    m = rotation
+    t = np.trace(m)
+    if t > 0:
+        s = 2.0 * np.sqrt(1.0 + t)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
+    elif m[0, 0] >= m[1, 1] and m[0, 0] >= m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] >= m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
+    q = np.asarray(q, np.float64)
+    return q / np.linalg.norm(q)
+
+
+def grid_dims(extents, dims=None, size=None) -> np.ndarray:
+    """Cells per OBB axis: ``dims`` as given, or ceil(extent / size), capped at MAX_BLOCK_CELLS."""
+    extents = np.asarray(extents, np.float64)
+    if size is not None:
+        cells = np.ceil(extents / float(size) - 1e-9)  # 1.0000001 cells is one cell
+        return np.clip(np.nan_to_num(cells, nan=1.0), 1, config.MAX_BLOCK_CELLS).astype(np.int64)
+    return np.asarray(dims, dtype=np.int64).copy()
+
+
+def build_block_grid(rest: np.ndarray, dims=(6, 6, 6), size: float | None = None) -> BlockGrid:
+    """Cut the OBB of ``rest`` (V, 3) into ``dims`` cells (or cells of edge ``size``, rest
+    units) and keep the nonempty ones."""
     rest = np.asarray(rest, dtype=np.float64)
     to_origin = _obb_frame(rest)
     local = trimesh.transform_points(rest, to_origin)
@@ -73,7 +109,7 @@ def build_block_grid(rest: np.ndarray, dims=(6, 6, 6)) -> BlockGrid:
     shift[:3, 3] = -(lo + hi) / 2.0
     to_origin = shift @ to_origin
     local = local - lo
-    dims = np.asarray(dims, dtype=np.int64).copy()
+    dims = grid_dims(extents, dims, size)
     dims[np.asarray(extents) <= 0.0] = 1  # a flat object has one layer along its flat axis
     cell = np.where(extents > 0, np.asarray(extents) / dims, 1.0)
     ijk = np.clip(np.floor(local / cell).astype(np.int64), 0, dims - 1)
@@ -108,15 +144,26 @@ def build_block_grid(rest: np.ndarray, dims=(6, 6, 6)) -> BlockGrid:
     nb_order = np.lexsort((cols, rows))
     rows, cols = rows[nb_order], cols[nb_order]
     nb_counts = np.bincount(rows, minlength=len(used))
+    # rest → grid cells: the OBB frame shifted to the grid's corner, in cell units
+    to_grid = (to_origin[:3] + np.concatenate([np.zeros((3, 3)), (extents / 2.0)[:, None]], 1))
+    to_grid = to_grid / cell[:, None]
+    lookup = np.full(int(np.prod(dims)), -1, dtype=np.int32)
+    lookup[used] = np.arange(len(used), dtype=np.int32)
+    rotation = to_world[:3, :3].copy()
+    if np.linalg.det(rotation) < 0:  # a mirrored fit: flip one axis (the cells are symmetric)
+        rotation[:, 2] *= -1.0
     return BlockGrid(
         dims=dims.astype(np.int32),
         to_world=to_world,
         cell=cell,
         grid_index=grid_index.astype(np.int32),
-        midpoint=midpoint,
+        midpoint=np.ascontiguousarray(midpoint, np.float64),
         vertex_block=vertex_block.astype(np.int32),
         member_ptr=member_ptr,
         members=order.astype(np.int32),
         neighbor_ptr=np.concatenate([[0], np.cumsum(nb_counts)]).astype(np.int32),
         neighbors=cols.astype(np.int32),
+        to_grid=np.ascontiguousarray(to_grid),
+        lookup=lookup,
+        axes=_quaternion(rotation),
     )

@@ -24,8 +24,11 @@ SAVE_EVERY_FRAMES = 24
 SAVE_EVERY_BYTES = 160 << 20
 # Frames buffered between the simulation and the writer thread.
 WRITER_QUEUE_FRAMES = 4
-# Block grid (MODEL §5) until presets carry block settings: cells along the rest OBB's axes.
+# Block grid (MODEL §5) when a caller gives none (presets carry structure.blocks).
 DEFAULT_BLOCKS = (6, 6, 6)
+# Cells per OBB axis at most (structure.block_size on a long object): 64³ blocks is plenty and
+# keeps the dense cell lookup at 1 MiB.
+MAX_BLOCK_CELLS = 64
 # The block grid's OBB is fitted to at most this many convex-hull vertices (see blockgrid):
 # trimesh's fit costs ~0.25 s at 2,000 and the box barely changes below that.
 OBB_SAMPLE = 500

@@ -15,6 +15,8 @@ from . import config
 from .blockgrid import BlockGrid, build_block_grid
 from .mesh import mesh_edges
 from .physics import NEVER
+from .physics.blocks import ROTATION_RANDOM, ROTATION_WEIGHTED
+from .topology import OutputTopology, build_output_topology, face_blocks
 
 UP_INDEX = {"X": 0, "Y": 1, "Z": 2}
 
@@ -29,7 +31,10 @@ class Model:
     corners before and after it in winding order (MODEL §4's A and C), CSR by vertex.
     L0 (V,) int32: initial flammability (steps). meltability (V,) float32: ε, mean of the
     vertex's edges. theta (V,) float32: Θ_v. base_color (V, 3) float32.
-    blocks: the block grid; beta, rho, phi (B,) float32: β, ρ, φ per block.
+    blocks: the block grid; beta, rho, phi, gamma (B,) float32: β, ρ, φ, γ per block.
+    structure: blocks on (tilt, removal, skinning; MODEL §5–6); rotation_mode
+    (physics.blocks.ROTATION_*); propagation; rigid (skinning); removal.
+    topology: the output mesh (topology.OutputTopology). guide_color (3,) float32.
     char_color, ember_color (3,) float32.
     Scalars: diagonal D, mean_edge h̄ (rest units); dt (s); substeps; fps; delay and cooldown
     (steps); ember (temperature); psi (ψ, 1/units²); delta_r (Δr per step); amplitude (A);
@@ -52,6 +57,14 @@ class Model:
     beta: np.ndarray
     rho: np.ndarray
     phi: np.ndarray
+    gamma: np.ndarray
+    structure: bool
+    rotation_mode: int
+    propagation: float
+    rigid: bool
+    removal: bool
+    topology: OutputTopology
+    guide_color: np.ndarray
     char_color: np.ndarray
     ember_color: np.ndarray
     diagonal: float
@@ -83,6 +96,10 @@ class Model:
     def face_count(self) -> int:
         return len(self.faces)
 
+    @property
+    def block_count(self) -> int:
+        return self.blocks.count
+
 
 @dataclass
 class State:
@@ -93,33 +110,82 @@ class State:
     L (V,) int32: flammability left.
     heat_step (V,) int32: the step at which the vertex is first inside a heat boundary (NEVER if
     no source reaches it yet). step: steps taken. sources: (vertex, start step) per heat source.
+
+    Blocks (MODEL §5–6), B = model.block_count:
+    orient (B, 4) float32: unit quaternion (i, j, k, real) of each block's rotation.
+    own (B, 3) float32: each block's own rotation vector from the last step; own_next (B, 3)
+    float32: the next step's buffer (ping-pong like pos). weight (B,) int32: N_b, members not
+    BURNT. burning, smolder (B,) int32: members BURNING next step; BURNT members still hot.
+    lost (B,) int32: members consumed in the last step. alive (B,) int32: M_b, neighbours not
+    removed. removed_step (B,) int32: the step a block was removed at the end of (NEVER: not
+    removed). mats (B, 3, 4) float64: block transforms [R | t] (filled by block_matrices).
+    stamp, target (B,) int64, queue (B,) int32, flags (2,) int64: the removal test's scratch.
     """
 
     pos: np.ndarray
     pos_next: np.ndarray
     L: np.ndarray
     heat_step: np.ndarray
+    orient: np.ndarray
+    own: np.ndarray
+    own_next: np.ndarray
+    weight: np.ndarray
+    burning: np.ndarray
+    smolder: np.ndarray
+    lost: np.ndarray
+    alive: np.ndarray
+    removed_step: np.ndarray
+    mats: np.ndarray
+    stamp: np.ndarray
+    target: np.ndarray
+    queue: np.ndarray
+    flags: np.ndarray
     step: int = 0
     sources: list = field(default_factory=list)
 
     @classmethod
     def initial(cls, model: Model) -> "State":
+        nb = model.block_count
+        orient = np.zeros((nb, 4), np.float32)
+        orient[:, 3] = 1.0
+        g = model.blocks
         return cls(
             pos=model.rest.copy(),
             pos_next=model.rest.copy(),
             L=model.L0.copy(),
             heat_step=np.full(model.vertex_count, NEVER, dtype=np.int32),
+            orient=orient,
+            own=np.zeros((nb, 3), np.float32),
+            own_next=np.zeros((nb, 3), np.float32),
+            weight=np.diff(g.member_ptr).astype(np.int32),  # every vertex starts COLD
+            burning=np.zeros(nb, np.int32),
+            smolder=np.zeros(nb, np.int32),
+            lost=np.zeros(nb, np.int32),
+            alive=np.diff(g.neighbor_ptr).astype(np.int32),
+            removed_step=np.full(nb, NEVER, np.int32),
+            mats=np.zeros((nb, 3, 4), np.float64),
+            stamp=np.zeros(nb, np.int64),
+            target=np.zeros(nb, np.int64),
+            queue=np.zeros(nb, np.int32),
+            flags=np.zeros(2, np.int64),
         )
 
     def swap(self) -> None:
         self.pos, self.pos_next = self.pos_next, self.pos
+        self.own, self.own_next = self.own_next, self.own
+
+    def removed(self) -> np.ndarray:
+        """(B,) bool: blocks removed by the current step."""
+        return self.removed_step <= self.step
 
 
 @dataclass
 class FrameOutputs:
-    """Per-frame arrays a writer takes: normals, colors (V, 3) float32; temperature, char (V,)
-    float32; state (V,) int32 (physics.COLD … INERT)."""
+    """Per-frame arrays a writer takes: points, normals, colors (V, 3) float32; temperature,
+    char (V,) float32; state (V,) int32 (physics.COLD … INERT). V is the welded or the output
+    vertex count, whichever the arrays are for."""
 
+    points: np.ndarray
     normals: np.ndarray
     colors: np.ndarray
     temperature: np.ndarray
@@ -129,6 +195,7 @@ class FrameOutputs:
     @classmethod
     def empty(cls, vertex_count: int) -> "FrameOutputs":
         return cls(
+            points=np.zeros((vertex_count, 3), np.float32),
             normals=np.zeros((vertex_count, 3), np.float32),
             colors=np.zeros((vertex_count, 3), np.float32),
             temperature=np.zeros(vertex_count, np.float32),
@@ -191,11 +258,23 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
     eps_edge = 0.5 * (eps_v[edges[:, 0]] + eps_v[edges[:, 1]])
     meltability = edge_mean_to_vertex(edges, eps_edge, V).astype(np.float32)
 
-    blocks = build_block_grid(rest64, config.DEFAULT_BLOCKS)
+    st = preset.structure
+    if st.block_size is not None:
+        blocks = build_block_grid(rest64, size=st.block_size * length)
+    else:
+        blocks = build_block_grid(rest64, st.blocks)
     nb = blocks.count
     beta = block_means(blocks.vertex_block, params.displacement_scale, nb)
     rho = block_means(blocks.vertex_block, params.density, nb)
     phi = block_means(blocks.vertex_block, params.bond_strength, nb)
+    gamma = block_means(blocks.vertex_block, params.rotation_scale, nb)
+    if st.enabled:
+        mode = st.topology
+        face_block = face_blocks(rest64, faces, blocks)
+    else:  # no blocks: the welded mesh as it is
+        mode = "welded"
+        face_block = blocks.vertex_block[faces[:, 0]] if len(faces) else np.zeros(0, np.int32)
+    topology = build_output_topology(faces, face_block, blocks.vertex_block, V, mode)
 
     heat = preset.heat
     psi = heat.heat_index / (length * length)
@@ -232,6 +311,14 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         beta=beta,
         rho=rho,
         phi=phi,
+        gamma=gamma,
+        structure=bool(st.enabled),
+        rotation_mode=ROTATION_RANDOM if st.rotation == "random" else ROTATION_WEIGHTED,
+        propagation=float(st.propagation),
+        rigid=st.skinning == "rigid",
+        removal=bool(st.removal),
+        topology=topology,
+        guide_color=np.asarray(st.guide_color, np.float32),
         char_color=np.asarray(look.char_color, np.float32),
         ember_color=np.asarray(look.ember_color, np.float32),
         diagonal=D,

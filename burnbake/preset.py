@@ -42,6 +42,7 @@ from pydantic import (
     Field,
     PrivateAttr,
     Strict,
+    StrictBool,
     StrictStr,
     ValidationError,
     model_validator,
@@ -52,6 +53,9 @@ from burnbake import config
 from burnbake.errors import InputError
 
 _INT32_MAX = 2**31 - 1
+# Cells along one OBB axis at most (MODEL §5): 64³ blocks is already more than a game asks for,
+# and block_size is capped to it (preset_warnings says when).
+_MAX_CELLS = 64
 _PRESET_SUFFIXES = (".yaml", ".yml")
 
 
@@ -149,12 +153,12 @@ Unit = _bounded(float, 0.0, 1.0)
 Open01 = _bounded(float, 0.0, 1.0, lo_open=True, hi_open=True)
 
 
-def _triple(labels: str, note: str = ""):
+def _triple(labels: str, note: str = "", what: str = "numbers"):
     def check(v):
         if not isinstance(v, (list, tuple)) or len(v) != 3:
             raise PydanticCustomError(
-                "triple", "expected a list of 3 numbers [{labels}]{note}, got {got}",
-                {"labels": labels, "note": note, "got": _fmt(v)},
+                "triple", "expected a list of 3 {what} [{labels}]{note}, got {got}",
+                {"what": what, "labels": labels, "note": note, "got": _fmt(v)},
             )
         return v
 
@@ -163,6 +167,8 @@ def _triple(labels: str, note: str = ""):
 
 Vec3 = Annotated[tuple[Finite, Finite, Finite], _triple("x, y, z")]
 Color = Annotated[tuple[Unit, Unit, Unit], _triple("r, g, b", " in [0, 1]")]
+_Cells = _bounded(int, 1, _MAX_CELLS)
+Cells3 = Annotated[tuple[_Cells, _Cells, _Cells], _triple("nx, ny, nz", f" in [1, {_MAX_CELLS}]", "integers")]
 
 
 # --------------------------------------------------------------------------------------------
@@ -280,6 +286,87 @@ class Deform(_Base):
     floor: Literal["auto", "none"] = "auto"
 
 
+class Structure(_Base):
+    """Blocks: structural deformation (MODEL §5) and surface removal (MODEL §6)."""
+
+    exclusive_pair = ("blocks", "block_size")
+
+    enabled: StrictBool = True  # false: no blocks, so no tilting and no removal; the welded mesh as is
+    blocks: Cells3 | None = (6, 6, 6)  # cells along the OBB's axes
+    # cell edge, D (relative) or scene units; cells per axis = extent / block_size, capped at 64
+    block_size: Positive | None = None
+    rotation: Literal["weighted", "random"] = "weighted"  # consumed side drops (paper) | random axis
+    rotation_scale: Positive = 0.3  # γ: angle = k·γρπ / (N_b·M_b) per step
+    propagation: Unit = 0.25  # share of a neighbour's rotation passed on each step
+    skinning: Literal["trilinear", "rigid"] = "trilinear"  # blended, no cracks | per block (paper)
+    topology: Literal["constant", "varying"] = "constant"  # split per block | welded, faces per frame
+    removal: StrictBool = True  # remove burnt-out blocks (MODEL §6)
+    guide_color: Color = (0.2, 0.6, 1.0)  # the /Burn/Blocks guide cubes
+
+
+_Count = _bounded(int, 0, 1_000_000)
+
+
+class ParticlePool(_Base):
+    """What fire and smoke share (MODEL §8): a fixed pool moving by
+    v += (buoyancy·up + turbulence·curl_noise(x, t) − drag·v)·dt. Lengths in D and speeds in D/s
+    when relative. No defaults here: Fire and Smoke each give their own (same types)."""
+
+    count: _Count  # pool size; 0 = no instancer
+    lifetime: Positive  # s, the mean
+    lifetime_jitter: Unit  # each particle lives lifetime·(1 ± jitter·u)
+    size: Positive  # D: a diameter
+    offset: NonNeg  # D: spawn distance off the surface along the normal
+    speed: NonNeg  # D/s: initial speed along the normal
+    buoyancy: NonNeg  # D/s² along up
+    turbulence: NonNeg  # D/s²: curl-noise strength
+    noise_frequency: Positive  # per D
+    noise_speed: NonNeg  # 1/s: how fast the noise field drifts
+    drag: NonNeg  # 1/s
+
+
+class Fire(ParticlePool):
+    # The paper's 3000 flames: short-lived, quick to rise, rising then shrinking (size is the peak).
+    count: _Count = 3000
+    lifetime: Positive = 0.8
+    lifetime_jitter: Unit = 0.3
+    size: Positive = 0.03
+    offset: NonNeg = 0.005
+    speed: NonNeg = 0.05
+    buoyancy: NonNeg = 0.8
+    turbulence: NonNeg = 0.4
+    noise_frequency: Positive = 4.0
+    noise_speed: NonNeg = 0.5
+    drag: NonNeg = 2.0
+    smoke_handoff: Unit = 0.3  # probability a dying fire particle becomes smoke
+
+
+class Smoke(ParticlePool):
+    # The paper's 1800: slower, longer-lived, larger, growing and fading.
+    count: _Count = 1800
+    lifetime: Positive = 3.0
+    lifetime_jitter: Unit = 0.3
+    size: Positive = 0.04  # diameter at birth
+    offset: NonNeg = 0.01
+    speed: NonNeg = 0.02
+    buoyancy: NonNeg = 0.3
+    turbulence: NonNeg = 0.25
+    noise_frequency: Positive = 2.0
+    noise_speed: NonNeg = 0.3
+    drag: NonNeg = 1.0
+    growth: NonNeg = 2.0  # diameter at death = size·(1 + growth)
+    opacity: Unit = 0.6  # at birth, fading to 0 at death
+    smolder_rate: NonNeg = 0.5  # 1/s: chance per second a dead slot respawns over cooling BURNT surface
+
+
+class Particles(_Base):
+    """Procedural fire and smoke (MODEL §8)."""
+
+    wind: Vec3 = (0.0, 0.0, 0.0)  # D/s (relative), added to both pools' motion
+    fire: Fire = Field(default_factory=Fire)
+    smoke: Smoke = Field(default_factory=Smoke)
+
+
 class Refine(_Base):
     max_edge: Positive | None = 0.03  # D (relative); null = off
 
@@ -325,7 +412,8 @@ class VertexColorSelector(_Base):
         return self
 
 
-_SET_KEYS = ("flammability", "burn_time", "meltability", "displacement_scale", "density", "bond_strength")
+_SET_KEYS = ("flammability", "burn_time", "meltability", "displacement_scale", "density", "bond_strength",
+             "rotation_scale")
 
 
 class RegionSet(_Base):
@@ -337,6 +425,7 @@ class RegionSet(_Base):
     displacement_scale: Open01 | None = None
     density: Open01 | None = None
     bond_strength: Open01 | None = None
+    rotation_scale: Positive | None = None  # γ, averaged per block by the model like β, ρ, φ
 
     @model_validator(mode="after")
     def _some(self):
@@ -385,6 +474,8 @@ class Preset(_Base):
     heat: Heat = Field(default_factory=Heat)
     burn: Burn = Field(default_factory=Burn)
     deform: Deform = Field(default_factory=Deform)
+    structure: Structure = Field(default_factory=Structure)
+    particles: Particles = Field(default_factory=Particles)
     refine: Refine = Field(default_factory=Refine)
     look: Look = Field(default_factory=Look)
     regions: tuple[Region, ...] = Field(default=(), max_length=1024)
@@ -630,7 +721,8 @@ def _read_spec(spec: "str | Path") -> tuple[str, str, str]:
 
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 _PAIRS = {"burn_time": "flammability", "flammability": "burn_time",
-          "spread_speed": "delta_r", "delta_r": "spread_speed"}
+          "spread_speed": "delta_r", "delta_r": "spread_speed",
+          "blocks": "block_size", "block_size": "blocks"}
 
 
 def _dotted(loc: Sequence[Any]) -> str:
@@ -881,6 +973,17 @@ def preset_warnings(preset: Preset, mesh: Any = None) -> list[str]:
             f"{src}: heat.spawn.max_sources: {heat.spawn.max_sources} with spread: multi leaves no room for "
             "new sources"
         )
+    st = preset.structure
+    if st.enabled and st.block_size is not None:
+        # No OBB extent exceeds D, so D / block_size bounds the cells along every axis. Relative
+        # units need no mesh: D / (block_size·D).
+        d = 1.0 if preset.units == "relative" else (float(mesh.diagonal) if mesh is not None else None)
+        if d is not None and d / st.block_size > _MAX_CELLS:
+            on = "" if preset.units == "relative" else f" on this mesh (D = {d:.3g})"
+            out.append(
+                f"{src}: structure.block_size: {st.block_size:g}{on} gives up to {d / st.block_size:.0f} "
+                f"cells along an axis; any axis over {_MAX_CELLS} is capped at {_MAX_CELLS} (larger cells there)"
+            )
     return out
 
 
@@ -897,6 +1000,7 @@ class VertexParams:
     displacement_scale: (V,) float32 β
     density:            (V,) float32 ρ
     bond_strength:      (V,) float32 φ
+    rotation_scale:     (V,) float32 γ (the model averages it per block, like β, ρ, φ)
     region_of_vertex:   (V,) int16   index of the last region that set the vertex, -1 none
     """
 
@@ -905,6 +1009,7 @@ class VertexParams:
     displacement_scale: np.ndarray
     density: np.ndarray
     bond_strength: np.ndarray
+    rotation_scale: np.ndarray
     region_of_vertex: np.ndarray
 
 
@@ -988,7 +1093,7 @@ def _select(preset: Preset, mesh: Any, region: Region, i: int) -> np.ndarray:
 
 
 def resolve_vertex_params(preset: Preset, mesh: Any, dt: float) -> VertexParams:
-    """Per-vertex L0, ε, β, ρ, φ: the preset's values, then each region in order (later wins).
+    """Per-vertex L0, ε, β, ρ, φ, γ: the preset's values, then each region in order (later wins).
 
     ``mesh`` is a RestMesh (vertices, faces, face_group, group_names, vertex_color, source,
     diagonal); ``dt`` is the step in seconds (burn_time → L = round(burn_time / dt)).
@@ -1004,6 +1109,7 @@ def resolve_vertex_params(preset: Preset, mesh: Any, dt: float) -> VertexParams:
         name: np.full(n, getattr(d, name), dtype=np.float32)
         for name in ("meltability", "displacement_scale", "density", "bond_strength")
     }
+    floats["rotation_scale"] = np.full(n, preset.structure.rotation_scale, dtype=np.float32)
     region_of_vertex = np.full(n, -1, dtype=np.int16)
     for i, region in enumerate(preset.regions):
         mask = _select(preset, mesh, region, i)

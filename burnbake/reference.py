@@ -127,3 +127,164 @@ def reference_frame(model, pos, L, heat_step, n):
     normals[flat, model.up] = 1.0
     return (normals.astype(np.float32), colors.astype(np.float32), temp.astype(np.float32),
             char.astype(np.float32), state)
+
+
+# --- blocks (MODEL §5–6) -------------------------------------------------------------------
+
+
+def _quat_rotate(q, v):
+    """Rotate vectors v (N, 3) by unit quaternions q (N, 4), stored (i, j, k, real)."""
+    u, w = q[:, :3], q[:, 3:4]
+    return v + 2.0 * w * np.cross(u, v) + 2.0 * np.cross(u, np.cross(u, v))
+
+
+def _quat_exp_mul(omega, q):
+    """exp(ω) ⊗ q, renormalised, for (N, 3) rotation vectors and (N, 4) quaternions."""
+    angle = np.linalg.norm(omega, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = np.where(angle[:, None] > 0, omega / angle[:, None], 0.0)
+    p = np.concatenate([axis * np.sin(angle / 2)[:, None], np.cos(angle / 2)[:, None]], axis=1)
+    px, py, pz, pw = p.T
+    qx, qy, qz, qw = q.T
+    r = np.stack([pw * qx + px * qw + py * qz - pz * qy,
+                  pw * qy - px * qz + py * qw + pz * qx,
+                  pw * qz + px * qy - py * qx + pz * qw,
+                  pw * qw - px * qx - py * qy - pz * qz], axis=1)
+    r /= np.linalg.norm(r, axis=1, keepdims=True)
+    return np.where(angle[:, None] > 0, r, q)
+
+
+def reference_components(alive_mask, neighbor_ptr, neighbors) -> int:
+    """Connected components among the blocks where alive_mask (B,) is True (26-adjacency)."""
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    nb = len(alive_mask)
+    rows = np.repeat(np.arange(nb), np.diff(neighbor_ptr))
+    keep = alive_mask[rows] & alive_mask[neighbors]
+    graph = scipy.sparse.coo_matrix(
+        (np.ones(int(keep.sum())), (rows[keep], neighbors[keep])), shape=(nb, nb)).tocsr()
+    _, labels = scipy.sparse.csgraph.connected_components(graph, directed=False)
+    return len(np.unique(labels[alive_mask]))
+
+
+def reference_removal(n, weight, removed_step, neighbor_ptr, neighbors):
+    """Removal after step n by brute force: every candidate, ascending, counts the components
+    of the remaining blocks with and without it (scipy). Returns a new removed_step."""
+    removed_step = removed_step.copy()
+    for b in range(len(weight)):
+        if weight[b] != 0 or removed_step[b] <= n:
+            continue
+        alive = removed_step > n
+        before = reference_components(alive, neighbor_ptr, neighbors)
+        alive[b] = False
+        if reference_components(alive, neighbor_ptr, neighbors) == before:
+            removed_step[b] = n
+    return removed_step
+
+
+def reference_blocks(model, L, heat_step, n, orient, own_prev, weight, removed_step):
+    """The blocks' pass after step n (L, heat_step after the vertex pass), by whole arrays.
+
+    Returns dict(weight, burning, smolder, lost, alive, own, orient, removed_step), new arrays.
+    """
+    from .physics.blocks import ROTATION_RANDOM
+    from .physics.rng import STREAM_ROTATE, uniform
+
+    g = model.blocks
+    nb = g.count
+    vb = g.vertex_block
+    L0 = model.L0.astype(np.int64)
+    hs = heat_step.astype(np.int64)
+    state = reference_states(n + 1, heat_step, L, model.L0, model.delay)
+    new_weight = np.bincount(vb[state != BURNT], minlength=nb)
+    burning = np.bincount(vb[state == BURNING], minlength=nb)
+    hot = (state == BURNT) & (n + 1 - (hs + model.delay + L0) < model.cooldown)
+    smolder = np.bincount(vb[hot], minlength=nb)
+    gone = (L0 > 0) & (L == 0) & (hs + model.delay + L0 - 1 == n)
+    lost = np.bincount(vb[gone], minlength=nb)
+    rest = model.rest.astype(np.float64)
+    centroid = np.stack([np.bincount(vb[gone], rest[gone, j], nb) for j in range(3)], axis=1)
+    centroid = centroid / np.maximum(lost, 1)[:, None]
+
+    rows = np.repeat(np.arange(nb), np.diff(g.neighbor_ptr))
+    alive = np.bincount(rows[removed_step[g.neighbors] > n], minlength=nb)
+    angle = (lost * model.gamma.astype(np.float64) * model.rho * np.pi
+             / (np.maximum(weight, 1) * np.maximum(alive, 1)))
+    r = _quat_rotate(orient.astype(np.float64), centroid - g.midpoint)
+    down = np.zeros(3)
+    down[model.up] = -1.0
+    axis = np.cross(r, down)
+    length = np.linalg.norm(axis, axis=1)
+    use_random = (model.rotation_mode == ROTATION_RANDOM) | ~(
+        (length > 1e-9 * np.linalg.norm(r, axis=1)) & (length > 0))
+    axis = np.divide(axis, length[:, None], out=np.zeros_like(axis), where=length[:, None] > 0)
+    for b in np.nonzero(use_random & (lost > 0))[0]:
+        z = 2.0 * uniform(model.seed, STREAM_ROTATE, b, 2 * n) - 1.0
+        a = 2.0 * np.pi * uniform(model.seed, STREAM_ROTATE, b, 2 * n + 1)
+        s = np.sqrt(max(0.0, 1.0 - z * z))
+        axis[b] = (s * np.cos(a), s * np.sin(a), z)
+    active = (lost > 0) & (removed_step > n)
+    own = np.where(active[:, None], angle[:, None] * axis, 0.0)
+
+    share = own_prev.astype(np.float64)[g.neighbors] / np.maximum(alive[g.neighbors], 1)[:, None]
+    gathered = np.stack([np.bincount(rows, share[:, j], nb) for j in range(3)], axis=1)
+    omega = own.astype(np.float32).astype(np.float64) + model.propagation * gathered
+    turned = _quat_exp_mul(omega, orient.astype(np.float64))
+    still = removed_step > n
+    new_orient = np.where(still[:, None], turned, orient)
+    new_removed = removed_step
+    if model.removal:
+        new_removed = reference_removal(n, new_weight, removed_step, g.neighbor_ptr, g.neighbors)
+    return dict(weight=new_weight, burning=burning, smolder=smolder, lost=lost, alive=alive,
+                own=own, orient=new_orient, removed_step=new_removed)
+
+
+def reference_skin(model, pos, normals, orient, removed_step, n):
+    """(points, normals) per output vertex (MODEL §5.5), from welded pos and unit normals."""
+    g, topo = model.blocks, model.topology
+    q = orient.astype(np.float64)
+    x, y, z, w = q.T
+    R = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=1)  # (B, 3, 3)
+    m = g.midpoint
+    src = topo.src
+    p = pos[src].astype(np.float64)
+    nrm = normals[src].astype(np.float64)
+    if model.rigid:
+        blocks = topo.block[:, None]
+        weights = np.ones((len(src), 1))
+    else:
+        gc = model.rest[src].astype(np.float64) @ g.to_grid[:, :3].T + g.to_grid[:, 3] - 0.5
+        base = np.floor(gc)
+        frac = gc - base
+        dims = g.dims.astype(np.int64)
+        blocks, weights = [], []
+        for corner in range(8):
+            bits = np.array([(corner >> a) & 1 for a in range(3)])
+            cell = np.clip(base.astype(np.int64) + bits, 0, dims - 1)
+            wgt = np.prod(np.where(bits == 1, frac, 1 - frac), axis=1)
+            blk = g.lookup[(cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]]
+            weights.append(np.where(blk >= 0, wgt, 0.0))
+            blocks.append(np.maximum(blk, 0))
+        blocks, weights = np.stack(blocks, 1), np.stack(weights, 1)
+        none = weights.sum(axis=1) <= 0
+        blocks[none, 0] = topo.block[none]
+        weights[none, 0] = 1.0
+    weights = weights / weights.sum(axis=1, keepdims=True)
+    Rv = R[blocks]  # (Vo, k, 3, 3)
+    moved = np.einsum("okij,okj->oki", Rv, p[:, None, :] - m[blocks]) + m[blocks]
+    points = np.einsum("ok,oki->oi", weights, moved)
+    turned = np.einsum("ok,okij,oj->oi", weights, Rv, nrm)
+    if model.use_floor:
+        points[:, model.up] = np.maximum(points[:, model.up], model.floor)
+    if topo.mode == "constant":
+        gone = removed_step[topo.block] <= n
+        points[gone] = m[topo.block[gone]]
+        turned[gone] = nrm[gone]
+    length = np.linalg.norm(turned, axis=1, keepdims=True)
+    turned = np.divide(turned, length, out=turned.copy(), where=length > 0)
+    return points.astype(np.float32), turned.astype(np.float32)

@@ -7,6 +7,8 @@ a new heat source (``spread: multi``) happens here on the host: it is rare (once
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
@@ -49,6 +51,7 @@ class Simulation:
         self.min_spacing = float(min_spacing)
         self.max_sources = int(max_sources)
         self._graph = None
+        self._welded = None  # scratch for the welded outputs the skinning reads
         if metric == "surface":
             e = model.edges
             w = np.linalg.norm(
@@ -118,5 +121,59 @@ class Simulation:
             count -= run
 
     def frame(self, out: FrameOutputs) -> FrameOutputs:
+        """The welded mesh's outputs at the current step, rest frame (no block transforms)."""
         self.backend.frame(self.model, self.state, out)
+        out.points[...] = self.state.pos
         return out
+
+    def outputs(self) -> "FrameData":
+        """What the cache stores for the current step, in fresh arrays (a writer may hold them).
+
+        With blocks on, the mesh is skinned by the block transforms onto the output topology;
+        removed faces collapse (constant) or are left out (varying).
+        """
+        m, s = self.model, self.state
+        if not m.structure:
+            return FrameData(mesh=self.frame(FrameOutputs.empty(m.vertex_count)))
+        if self._welded is None:
+            self._welded = FrameOutputs.empty(m.vertex_count)
+        welded = self.frame(self._welded)
+        self.backend.block_matrices(m, s)
+        out = FrameOutputs.empty(m.topology.vertex_count)
+        self.backend.skin(m, s, welded, out)
+        removed = s.removed()
+        data = FrameData(mesh=out, blocks=dict(
+            positions=m.blocks.midpoint.astype(np.float32),
+            orientations=quat_multiply(s.orient, m.blocks.axes).astype(np.float32),
+            invisible_ids=np.nonzero(removed)[0].astype(np.int64),
+        ))
+        if m.topology.mode == "varying":
+            keep = ~removed[m.topology.face_block]
+            data.face_ids = np.nonzero(keep)[0].astype(np.int32)
+            data.faces = m.topology.faces[keep]
+        return data
+
+
+@dataclass
+class FrameData:
+    """One frame for the writer: mesh (FrameOutputs over the output vertices); faces (F', 3)
+    int32 and face_ids (F',) int32 into the model's faces (varying topology only); blocks:
+    positions (B, 3) float32, orientations (B, 4) float32 (i, j, k, real), invisible_ids (K,)
+    int64 (removed blocks), or None with blocks off."""
+
+    mesh: FrameOutputs
+    faces: np.ndarray | None = None
+    face_ids: np.ndarray | None = None
+    blocks: dict | None = None
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a ⊗ b for (..., 4) quaternions stored (i, j, k, real), in float64."""
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)

@@ -120,7 +120,7 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
             f"wrote {report.output}: {report.end_frame - report.start_frame + 1} frames, "
             f"{report.vertices:,} vertices, {report.steps} steps at "
             f"{report.steps_per_second:,.0f} steps/s, {report.burnt_fraction:.0%} burnt, "
-            f"{report.seconds:.1f}s"
+            f"{report.blocks_removed}/{report.blocks} blocks removed, {report.seconds:.1f}s"
         )
 
 
@@ -147,14 +147,23 @@ def info(cache, as_json, every):
     for key in ("source", "preset", "preset_hash", "seed", "version", "inputs_hash"):
         if key in meta:
             click.echo(f"  {key:<11} {meta[key]}")
+    click.echo(f"  topology    {ci.topology}")
+    if ci.blocks:
+        click.echo(f"  blocks      {ci.blocks:,} (/Burn/Blocks; removed ones are invisibleIds)")
     names = list(ci.state_fractions)
-    click.echo("  frame  " + "  ".join(f"{n:>8}" for n in names))
+    # per-frame columns beside the vertex states: blocks removed, live particles
+    extra = [(label, values) for label, values in (
+        ("removed", ci.blocks_removed if ci.blocks else []),
+        ("fire", ci.fire_live), ("smoke", ci.smoke_live)) if values]
+    click.echo("  frame  " + "  ".join(f"{n:>8}" for n in names)
+               + "".join(f"  {label:>8}" for label, _ in extra))
     step = every if every > 0 else max(1, len(ci.frames) // 12)
     rows = list(range(0, len(ci.frames), step))
     if rows[-1] != len(ci.frames) - 1:
         rows.append(len(ci.frames) - 1)
     for i in rows:
         cells = "  ".join(f"{ci.state_fractions[n][i]:>8.1%}" for n in names)
+        cells += "".join(f"  {values[i]:>8,}" for _, values in extra)
         click.echo(f"  {ci.frames[i]:>5}  {cells}")
 
 

@@ -34,6 +34,48 @@ deform:
   gravity: 1.0             # D/s²
   floor: auto              # auto | none
 
+structure:                 # blocks: structural deformation and removal (MODEL §5, §6)
+  enabled: true            # false = no blocks: no tilting, no removal, the welded mesh as is
+  blocks: [6, 6, 6]        # cells along the OBB's axes
+  rotation: random         # no directed slump, just a settling crumble (and cheaper)
+  rotation_scale: 0.1      # γ: small, the shape barely changes
+  propagation: 0.15        # brittle: little passes on to neighbours
+  skinning: trilinear      # trilinear: no cracks | rigid: cracks along block faces
+  topology: constant       # constant: split per block | varying: welded, faces per frame
+  removal: true            # burnt-out lumps crumble away to ash
+  guide_color: [0.2, 0.6, 1.0]       # the /Burn/Blocks guide cubes
+
+particles:                 # procedural fire and smoke (MODEL §8): lengths in D, speeds in D/s
+  wind: [0.0, 0.0, 0.0]    # D/s
+  fire:
+    count: 600             # barely flames: a few small blue-orange licks
+    lifetime: 0.4          # s: short
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.015            # D: small
+    offset: 0.003          # D: close to the glowing surface
+    speed: 0.02            # D/s
+    buoyancy: 0.5          # D/s²
+    turbulence: 0.3        # D/s²
+    noise_frequency: 4.0   # per D
+    noise_speed: 0.5       # 1/s
+    drag: 2.0              # 1/s
+    smoke_handoff: 0.6     # most flames end as smoke
+  smoke:
+    count: 2400            # smokes more than it flames
+    lifetime: 5.0          # s: long-lived, lazy wisps
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.035            # D at birth
+    growth: 3.0            # spreads wide: diameter at death = size·(1 + growth)
+    offset: 0.01           # D
+    speed: 0.01            # D/s: seeps off the surface
+    buoyancy: 0.2          # D/s²: cool smoke rises slowly
+    turbulence: 0.2        # D/s²
+    noise_frequency: 1.5   # per D: broad, slow curls
+    noise_speed: 0.2       # 1/s
+    drag: 1.0              # 1/s
+    opacity: 0.5           # grey, translucent
+    smolder_rate: 2.0      # 1/s: high, the smouldering embers keep feeding smoke
+
 refine:
   max_edge: 0.03           # D
 

@@ -34,6 +34,48 @@ deform:
   gravity: 1.0             # D/s²
   floor: auto              # auto | none
 
+structure:                 # blocks: structural deformation and removal (MODEL §5, §6)
+  enabled: true            # false = no blocks: no tilting, no removal, the welded mesh as is
+  blocks: [6, 6, 6]        # cells along the OBB's axes
+  rotation: weighted       # weighted | random (either way barely visible here)
+  rotation_scale: 0.02     # γ: tiny, metal holds its shape
+  propagation: 0.1         # stiff: almost nothing passes on to neighbours
+  skinning: trilinear      # trilinear: no cracks | rigid: cracks along block faces
+  topology: constant       # constant: split per block | varying: welded, faces per frame
+  removal: false           # metal is never consumed, nothing falls away
+  guide_color: [0.2, 0.6, 1.0]       # the /Burn/Blocks guide cubes
+
+particles:                 # procedural fire and smoke (MODEL §8): lengths in D, speeds in D/s
+  wind: [0.0, 0.0, 0.0]    # D/s
+  fire:
+    count: 200             # small: only burning regions (paint, a wooden grip) ever flame
+    lifetime: 0.6          # s
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.02             # D: small licks
+    offset: 0.005          # D
+    speed: 0.05            # D/s
+    buoyancy: 0.8          # D/s²
+    turbulence: 0.4        # D/s²
+    noise_frequency: 4.0   # per D
+    noise_speed: 0.5       # 1/s
+    drag: 2.0              # 1/s
+    smoke_handoff: 0.2     # little smoke from the few flames
+  smoke:
+    count: 300             # small pool: a faint haze at most
+    lifetime: 2.0          # s
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.03             # D at birth
+    growth: 1.5            # diameter at death = size·(1 + growth)
+    offset: 0.01           # D
+    speed: 0.02            # D/s
+    buoyancy: 0.3          # D/s²
+    turbulence: 0.2        # D/s²
+    noise_frequency: 2.0   # per D
+    noise_speed: 0.3       # 1/s
+    drag: 1.0              # 1/s
+    opacity: 0.3           # thin heat haze
+    smolder_rate: 0.0      # 1/s: inert metal leaves nothing to smoulder
+
 refine:
   max_edge: 0.03           # D
 

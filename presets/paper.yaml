@@ -34,6 +34,48 @@ deform:
   gravity: 1.0             # D/s²
   floor: auto              # auto | none
 
+structure:                 # blocks: structural deformation and removal (MODEL §5, §6)
+  enabled: true            # false = no blocks: no tilting, no removal, the welded mesh as is
+  blocks: [8, 8, 8]        # finer cells: the sheet tears in smaller pieces
+  rotation: weighted       # the burnt edge drops, so the sheet slumps towards the flame
+  rotation_scale: 0.9      # γ: high, thin pieces tilt and curl away quickly
+  propagation: 0.5         # weak sheet: a tilting piece drags its neighbours along
+  skinning: trilinear      # trilinear: no cracks | rigid: visible tears along block faces
+  topology: constant       # constant: split per block | varying: welded, faces per frame
+  removal: true            # burnt-out pieces fall away as ash
+  guide_color: [0.2, 0.6, 1.0]       # the /Burn/Blocks guide cubes
+
+particles:                 # procedural fire and smoke (MODEL §8): lengths in D, speeds in D/s
+  wind: [0.0, 0.0, 0.0]    # D/s
+  fire:
+    count: 3000            # a bright flash along the front
+    lifetime: 0.4          # s: flares and is gone
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.025            # D: small, fast tongues
+    offset: 0.003          # D: hugs the thin sheet
+    speed: 0.08            # D/s: leaps off the surface
+    buoyancy: 1.6          # D/s²: hot, light flames shoot up
+    turbulence: 0.6        # D/s²: lively flicker
+    noise_frequency: 5.0   # per D: fine flicker
+    noise_speed: 0.8       # 1/s
+    drag: 2.0              # 1/s
+    smoke_handoff: 0.1     # paper burns clean: few flames leave smoke
+  smoke:
+    count: 600             # little smoke
+    lifetime: 2.0          # s: thin wisps that clear quickly
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.03             # D at birth
+    growth: 1.5            # diameter at death = size·(1 + growth)
+    offset: 0.005          # D
+    speed: 0.02            # D/s
+    buoyancy: 0.4          # D/s²: rides the hot air up
+    turbulence: 0.3        # D/s²
+    noise_frequency: 2.5   # per D
+    noise_speed: 0.4       # 1/s
+    drag: 1.0              # 1/s
+    opacity: 0.3           # pale wisps
+    smolder_rate: 0.1      # 1/s: the ash cools fast and barely smokes
+
 refine:
   max_edge: 0.02           # D: finer, curls need triangles
 

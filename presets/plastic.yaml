@@ -34,6 +34,48 @@ deform:
   gravity: 1.0             # D/s²
   floor: auto              # auto: pools on the floor | none
 
+structure:                 # blocks: structural deformation and removal (MODEL §5, §6)
+  enabled: true            # false = no blocks: no tilting, no removal, the welded mesh as is
+  blocks: [6, 6, 6]        # cells along the OBB's axes
+  rotation: weighted       # the melted-away side drops: the part slumps towards the burn
+  rotation_scale: 0.4      # γ: a little more than wood, the softened part gives way
+  propagation: 0.4         # soft melt: a slumping block pulls its neighbours with it
+  skinning: trilinear      # trilinear: a smooth melt, no cracks | rigid: cracks
+  topology: constant       # constant: split per block | varying: welded, faces per frame
+  removal: true            # burnt-out blocks drop away
+  guide_color: [0.2, 0.6, 1.0]       # the /Burn/Blocks guide cubes
+
+particles:                 # procedural fire and smoke (MODEL §8): lengths in D, speeds in D/s
+  wind: [0.0, 0.0, 0.0]    # D/s
+  fire:
+    count: 2500            # steady, lazy flames
+    lifetime: 1.0          # s: long, slow tongues
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.035            # D: fat flames
+    offset: 0.005          # D
+    speed: 0.04            # D/s
+    buoyancy: 0.6          # D/s²: a heavy, sooty flame rises slowly
+    turbulence: 0.3        # D/s²
+    noise_frequency: 3.0   # per D
+    noise_speed: 0.4       # 1/s
+    drag: 2.0              # 1/s
+    smoke_handoff: 0.7     # most dying flames turn to soot
+  smoke:
+    count: 3000            # lots of smoke
+    lifetime: 4.5          # s: thick plumes linger
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.05             # D at birth
+    growth: 2.5            # billows: diameter at death = size·(1 + growth)
+    offset: 0.01           # D
+    speed: 0.02            # D/s
+    buoyancy: 0.25         # D/s²: heavy soot rises slowly
+    turbulence: 0.25       # D/s²
+    noise_frequency: 1.5   # per D: broad, rolling plumes
+    noise_speed: 0.3       # 1/s
+    drag: 1.0              # 1/s
+    opacity: 0.9           # dense, dark soot
+    smolder_rate: 0.8      # 1/s: hot melt keeps fuming after the flames
+
 refine:
   max_edge: 0.03           # D
 

@@ -1,14 +1,14 @@
-# wood: the default tempo for games. The front crosses any object in about 10 s, each spot burns
-# for about 3 s, the surface contracts and chars, and slumps a little.
+# wood: the default tempo for games. The front crosses any object in about 5 s, each spot burns
+# for about 2 s, the surface contracts and chars, slumps a little, and burnt-out blocks drop away.
 # Lengths are fractions of D (the bounding-box diagonal), speeds D per second (MODEL §0).
 name: wood
-description: "Dry wood: a steady front (~10 s across), 3 s burn, contracts and slumps a little"
+description: "Dry wood: a steady front (~5 s across), 2 s burn, contracts, slumps, burnt blocks fall away"
 units: relative            # lengths in D, speeds in D/s, positions as AABB fractions
 substeps: 2                # simulation steps per frame
 
 heat:                      # the heat boundary (MODEL §2)
   heat_index: 40.0         # ψ_rel: how strongly distance (vs. noise) shapes the front
-  spread_speed: 0.1        # D/s: the front crosses the whole object in ~10 s
+  spread_speed: 0.2        # D/s: the front crosses the whole object in ~5 s
   metric: euclidean        # euclidean (the paper) | surface (along edges, no jumping gaps)
   spread: multi            # new sources start where the flame has spread (paper Fig. 2)
   spawn:
@@ -21,7 +21,7 @@ heat:                      # the heat boundary (MODEL §2)
   sources: []              # AABB fractions [x, y, z]; empty = the lowest vertex
 
 burn:                      # the vertex state machine (MODEL §3)
-  burn_time: 3.0           # s a vertex burns (L = burn_time / dt)
+  burn_time: 2.0           # s a vertex burns (L = burn_time / dt)
   ignition_delay: 0.3      # s heated before it catches
   cooldown: 3.0            # s for burnt wood to cool
   ember_temperature: 0.4   # glow left in the embers, 0..1
@@ -34,6 +34,48 @@ deform:                    # internal deformation (MODEL §4)
   t_max: 0.5               # cap on the cevian fraction (keeps B' inside its triangle)
   gravity: 1.0             # D/s²
   floor: auto              # auto: never sag below the rest mesh's lowest point | none
+
+structure:                 # blocks: structural deformation and removal (MODEL §5, §6)
+  enabled: true            # false = no blocks: no tilting, no removal, the welded mesh as is
+  blocks: [6, 6, 6]        # cells along the OBB's axes (or block_size: a cell edge in D)
+  rotation: weighted       # weighted: the burnt-out side drops (paper) | random: cheaper
+  rotation_scale: 0.3      # γ: blocks tilt gently as they lose vertices
+  propagation: 0.25        # share of a neighbour's rotation passed on each step
+  skinning: trilinear      # trilinear: blended, no cracks | rigid: cracks along block faces (paper)
+  topology: constant       # constant: split per block, engine-friendly | varying: welded, faces per frame
+  removal: true            # burnt-out blocks fall away (MODEL §6)
+  guide_color: [0.2, 0.6, 1.0]       # the /Burn/Blocks guide cubes
+
+particles:                 # procedural fire and smoke (MODEL §8): lengths in D, speeds in D/s
+  wind: [0.0, 0.0, 0.0]    # D/s, pushes fire and smoke alike
+  fire:
+    count: 3000            # the paper's pool; 0 = no fire
+    lifetime: 0.8          # s (mean)
+    lifetime_jitter: 0.3   # each life is lifetime·(1 ± jitter·u)
+    size: 0.03             # D: peak diameter
+    offset: 0.005          # D off the surface along the normal
+    speed: 0.05            # D/s along the normal at birth
+    buoyancy: 0.8          # D/s²: flames lick upwards
+    turbulence: 0.4        # D/s²: curl-noise flicker
+    noise_frequency: 4.0   # per D
+    noise_speed: 0.5       # 1/s: how fast the flicker pattern drifts
+    drag: 2.0              # 1/s
+    smoke_handoff: 0.3     # share of dying flames that turn to smoke
+  smoke:
+    count: 1800            # the paper's pool; 0 = no smoke
+    lifetime: 3.0          # s (mean)
+    lifetime_jitter: 0.3   # life = lifetime·(1 ± jitter·u)
+    size: 0.04             # D: diameter at birth
+    growth: 2.0            # diameter at death = size·(1 + growth)
+    offset: 0.01           # D
+    speed: 0.02            # D/s
+    buoyancy: 0.3          # D/s²: rises slower than flame
+    turbulence: 0.25       # D/s²
+    noise_frequency: 2.0   # per D: broader swirls than flame
+    noise_speed: 0.3       # 1/s
+    drag: 1.0              # 1/s
+    opacity: 0.6           # at birth, fading to 0 at death
+    smolder_rate: 0.5      # 1/s: respawns over cooling BURNT surface after the flames
 
 refine:
   max_edge: 0.03           # D: subdivide until no edge is longer (null = off)

@@ -41,7 +41,8 @@ def test_every_shared_mesh_bakes(models_dir, tmp_path, name):
     assert out.exists() and not list(tmp_path.glob(".*tmp*"))
     info = read_cache_info(out)
     assert info.frames == list(range(1, 7))
-    assert info.vertices == report.vertices and info.up_axis == up
+    assert info.vertices == report.output_vertices and info.up_axis == up
+    assert report.output_vertices >= report.vertices  # split where blocks meet
     last = read_mesh_frame(out, 6)
     assert np.isfinite(last["points"]).all() and np.isfinite(last["normals"]).all()
     assert (last["state"] != COLD).any()
@@ -74,18 +75,18 @@ def test_bunny_burn_spreads_outward_and_deforms(models_dir, tmp_path):
     rest = load_mesh(models_dir / "bunny.ply").vertices
     point = rest[1234]
     out = tmp_path / "bunny.usdc"
-    bake(models_dir / "bunny.ply", output=out, preset="wood", frames="1:96",
+    bake(models_dir / "bunny.ply", output=out, preset="wood", frames="1:48",
          ignite=[point], overrides=["heat.spread=single"])
     first = read_mesh_frame(out, 1)
     d = np.linalg.norm(first["points"] - point, axis=1)
     reached_radius = []
-    for frame in (24, 48, 72, 96):
+    for frame in (12, 24, 36, 48):
         f = read_mesh_frame(out, frame)
         heated = f["state"] != COLD
         assert d[heated].mean() < d[~heated].mean()  # the heated region is around the point
         reached_radius.append(np.percentile(d[heated], 90))
     assert all(b > a for a, b in zip(reached_radius, reached_radius[1:]))  # and it grows
-    moved = np.linalg.norm(read_mesh_frame(out, 96)["points"] - first["points"], axis=1)
+    moved = np.linalg.norm(read_mesh_frame(out, 48)["points"] - first["points"], axis=1)
     diag = np.linalg.norm(first["points"].max(0) - first["points"].min(0))
     assert moved.max() > 0.005 * diag  # the mesh deforms
     assert np.allclose(moved[d > np.percentile(d, 99)], 0)  # far away nothing has moved yet
@@ -190,3 +191,104 @@ def test_a_failing_bake_leaves_nothing_behind(sphere_path, tmp_path, monkeypatch
         bake(sphere_path, output=out, frames="1:30")
     assert list(tmp_path.iterdir()) == []
     assert not [t for t in threading.enumerate() if t.name == "burnbake-writer"]
+
+
+# --- blocks in the cache (MODEL §5–6, §10) ---------------------------------------------------
+
+
+def _block_components(model, removed_ids):
+    from burnbake.reference import reference_components
+
+    g = model.blocks
+    left = np.ones(g.count, bool)
+    left[np.asarray(removed_ids, np.int64)] = False
+    return reference_components(left, g.neighbor_ptr, g.neighbors)
+
+
+def _model_for(path, overrides=()):
+    from burnbake.backends.cpu import CpuBackend
+    from burnbake.baking import prepare
+    from burnbake.mesh import load_mesh
+    from burnbake.preset import load_preset
+
+    return prepare(load_mesh(path), load_preset("wood", list(overrides)), CpuBackend(), fps=24.0,
+                   substeps=2, seed=0)[0]
+
+
+def test_chair_blocks_tilt_and_fall_away_in_one_piece(models_dir, tmp_path):
+    from burnbake.io.usd import read_instancer_frame
+
+    path = models_dir / "chair_model.obj"
+    out = tmp_path / "chair.usdc"
+    report = bake(path, output=out, preset="wood", frames="1:120")
+    assert report.blocks_removed > 0
+    model = _model_for(path)
+    assert model.block_count == report.blocks
+    start = _block_components(model, [])
+    stage = Usd.Stage.Open(str(out))
+    first = read_instancer_frame(stage, "Blocks", 1)
+    assert len(first["invisible_ids"]) == 0
+    np.testing.assert_array_equal(first["ids"], np.arange(report.blocks))
+    removed_before = set()
+    for frame in range(1, 121, 7):
+        b = read_instancer_frame(stage, "Blocks", frame)
+        removed = set(b["invisible_ids"].tolist())
+        assert removed_before <= removed  # removed stays removed
+        assert _block_components(model, sorted(removed)) == start  # never splits the chair
+        removed_before = removed
+    last = read_instancer_frame(stage, "Blocks", 120)
+    assert len(last["invisible_ids"]) == report.blocks_removed
+    # blocks turned: orientations differ from the OBB axes the first frame has
+    turned = np.abs(last["orientations"] - first["orientations"]).max(axis=1)
+    assert (turned > 0.01).sum() >= 5
+    # removed blocks' faces have collapsed to zero area; the others have not
+    mesh = read_mesh_frame(stage, 120)
+    p = mesh["points"].astype(np.float64)
+    f = mesh["faces"]
+    area = np.linalg.norm(np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]), axis=1)
+    gone = np.isin(model.topology.face_block, list(removed_before))
+    assert np.all(area[gone] == 0) and np.mean(area[~gone] > 0) > 0.999
+    assert not _validation_errors(out)
+    # a whole chair is written in the guide purpose, so renders skip the cubes
+    assert UsdGeom.Imageable(stage.GetPrimAtPath("/Burn/Blocks")).GetPurposeAttr().Get() == "guide"
+
+
+def test_bunny_varying_topology_drops_removed_faces(models_dir, tmp_path):
+    from burnbake.io.usd import read_instancer_frame
+
+    path = models_dir / "bunny.ply"
+    out = tmp_path / "bunny.usdc"
+    report = bake(path, output=out, preset="wood", frames="1:96",
+                  overrides=["structure.topology=varying"])
+    assert report.topology == "varying" and report.output_vertices == report.vertices
+    assert report.blocks_removed > 0
+    model = _model_for(path, ["structure.topology=varying"])
+    info = read_cache_info(out)
+    assert info.topology == "varying"
+    assert info.blocks_removed[-1] == report.blocks_removed
+    counts = []
+    for frame in (1, 48, 72, 96):
+        mesh = read_mesh_frame(out, frame)
+        removed = read_instancer_frame(out, "Blocks", frame)["invisible_ids"]
+        kept = ~np.isin(model.topology.face_block, removed)
+        np.testing.assert_array_equal(mesh["faces"], model.faces[kept])
+        assert len(mesh["points"]) == model.vertex_count
+        counts.append(len(mesh["faces"]))
+    assert counts[0] == model.face_count and counts[-1] < counts[0]
+    assert all(b <= a for a, b in zip(counts, counts[1:]))
+    assert not _validation_errors(out)
+
+
+def test_the_same_block_bake_twice_gives_identical_instancers(sphere_path, tmp_path):
+    from burnbake.io.usd import read_instancer_frame
+
+    a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
+    for out in (a, b):
+        bake(sphere_path, output=out, frames="1:30", seed=4,
+             overrides=FAST + ["burn.burn_time=0.3", "structure.rotation=random"])
+    assert read_cache_info(a).blocks_removed[-1] > 0
+    for frame in (1, 15, 30):
+        fa, fb = read_instancer_frame(a, "Blocks", frame), read_instancer_frame(b, "Blocks", frame)
+        assert fa.keys() == fb.keys()
+        for key in fa:
+            assert np.array_equal(fa[key], fb[key]), (frame, key)

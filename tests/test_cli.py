@@ -43,6 +43,25 @@ def test_bake_json_and_info(mesh, tmp_path):
     assert info["state_fractions"]["cold"][0] > 0.9
     r = invoke("info", out)
     assert r.exit_code == 0 and "burning" in r.stdout and "ball.obj" in r.stdout
+    assert "removed" in r.stdout and f"blocks      {report['blocks']}" in r.stdout
+
+
+def test_info_reports_blocks_removed_over_time(mesh, tmp_path):
+    out = tmp_path / "gone.usdc"
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:40", "--json", "--quiet",
+               "--set", "heat.spread_speed=1.0", "--set", "burn.burn_time=0.3",
+               "--set", "structure.topology=varying")
+    assert r.exit_code == 0, r.output
+    report = json.loads(r.stdout)
+    assert report["blocks_removed"] > 0 and report["topology"] == "varying"
+    info = json.loads(invoke("info", out, "--json").stdout)
+    removed = info["blocks_removed"]
+    assert removed[0] == 0 and removed[-1] == report["blocks_removed"]
+    assert all(b >= a for a, b in zip(removed, removed[1:]))
+    text = invoke("info", out, "--every", "1").stdout
+    assert "topology    varying" in text
+    last = [line for line in text.splitlines() if line.strip().startswith("40 ")][0]
+    assert last.split()[-1] == str(report["blocks_removed"])
 
 
 def test_progress_goes_to_stderr(mesh, tmp_path):

@@ -51,6 +51,12 @@ def _exercise_cpu_kernels():
         for _ in range(3):
             sim.step()
         sim.frame(FrameOutputs.empty(model.vertex_count))
+    # blocks: a burn long and fast enough that blocks turn, are removed and are skinned
+    model, sim = make_sim(rest_mesh(s.vertices, s.faces), [
+        "refine.max_edge=null", "burn.burn_time=0.2", "heat.spread_speed=1.0",
+        "structure.blocks=[2,2,2]"])
+    sim.advance(60)
+    sim.outputs()
     uniform(1, 2, 3, 4)
     value_noise(1, 0.5, 0.5, 0.5)
 
@@ -61,6 +67,9 @@ LAUNCHERS = {
     "burnbake.physics.vertex.frame_vertex": ("frame_kernel", 0),
     "burnbake.physics.vertex.arrival_vertex": ("arrival_kernel", 0),
     "burnbake.physics.vertex.theta_vertex": ("theta_kernel", 0),
+    "burnbake.physics.blocks.tally_block": ("tally_kernel", 0),
+    "burnbake.physics.blocks.turn_block": ("turn_kernel", 0),
+    "burnbake.physics.blocks.skin_vertex": ("skin_kernel", 0),
 }
 
 
@@ -85,7 +94,9 @@ def _compile_all_to_ptx():
             # of their own: take the launcher's, with the vertex index in front
             kernel, drop = LAUNCHERS[name]
             kernel = getattr(cpu, kernel)
-            signatures = [(types.int64,) + tuple(sig)[drop:] for sig in kernel.signatures]
+            # the launcher's arguments after `drop` start with the function's own, in order
+            arity = dispatcher.py_func.__code__.co_argcount
+            signatures = [((types.int64,) + tuple(sig)[drop:])[:arity] for sig in kernel.signatures]
         if not signatures:
             compiled[name] = 0
             continue

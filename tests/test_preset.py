@@ -12,7 +12,12 @@ import pytest
 from burnbake import config
 from burnbake.errors import InputError
 from burnbake.preset import (
+    Fire,
+    ParticlePool,
+    Particles,
     Preset,
+    Smoke,
+    Structure,
     VertexParams,
     builtin_presets,
     list_presets,
@@ -136,6 +141,181 @@ def test_empty_file_is_defaults_named_by_stem(tmp_path):
 
 def test_exponent_without_dot_is_a_number(tmp_path):
     assert load_text(tmp_path, "deform: {meltability: 5e-3}").deform.meltability == 0.005
+
+
+# ------------------------------------------------------------------------------ structure and particles
+
+
+def test_structure_and_particles_defaults(tmp_path):
+    st = Preset().structure
+    assert isinstance(st, Structure)
+    assert st.enabled is True and st.removal is True
+    assert st.blocks == (6, 6, 6) and st.block_size is None
+    assert (st.rotation, st.rotation_scale, st.propagation) == ("weighted", 0.3, 0.25)
+    assert (st.skinning, st.topology, st.guide_color) == ("trilinear", "constant", (0.2, 0.6, 1.0))
+    pa = Preset().particles
+    assert isinstance(pa, Particles) and pa.wind == (0.0, 0.0, 0.0)
+    fire, smoke = pa.fire, pa.smoke
+    assert isinstance(fire, Fire) and isinstance(smoke, Smoke)
+    assert isinstance(fire, ParticlePool) and isinstance(smoke, ParticlePool)
+    assert fire.model_dump() == dict(
+        count=3000, lifetime=0.8, lifetime_jitter=0.3, size=0.03, offset=0.005, speed=0.05, buoyancy=0.8,
+        turbulence=0.4, noise_frequency=4.0, noise_speed=0.5, drag=2.0, smoke_handoff=0.3,
+    )
+    assert smoke.model_dump() == dict(
+        count=1800, lifetime=3.0, lifetime_jitter=0.3, size=0.04, offset=0.01, speed=0.02, buoyancy=0.3,
+        turbulence=0.25, noise_frequency=2.0, noise_speed=0.3, drag=1.0, growth=2.0, opacity=0.6,
+        smolder_rate=0.5,
+    )
+    # one set of shared keys, typed alike in both pools, in the same order
+    shared = list(ParticlePool.model_fields)
+    for pool in (Fire, Smoke):
+        assert list(pool.model_fields)[: len(shared)] == shared
+        for k in shared:
+            assert pool.model_fields[k].annotation == ParticlePool.model_fields[k].annotation
+    # wood spells out the defaults; an empty section reads as the defaults
+    wood = load_preset("wood")
+    assert wood.structure == st and wood.particles == pa
+    p = load_text(tmp_path, "structure:\nparticles:\n  fire:\n")
+    assert p.structure == st and p.particles == pa
+    # the new sections are part of the value
+    assert load_preset("wood", ["particles.fire.count=10"]).hash() != wood.hash()
+    assert load_preset("wood", ["structure.enabled=false"]).hash() != wood.hash()
+
+
+def test_structure_and_particles_set(tmp_path):
+    p = load_text(
+        tmp_path,
+        "structure: {enabled: false, blocks: [1, 64, 3], rotation: random, rotation_scale: 2, propagation: 1,\n"
+        "            skinning: rigid, topology: varying, removal: false, guide_color: [0, 0, 0]}\n"
+        "particles: {wind: [0.1, 0, -0.2], fire: {count: 0, smoke_handoff: 1},\n"
+        "            smoke: {count: 1000000, growth: 0, opacity: 0, smolder_rate: 10}}\n",
+    )
+    st, pa = p.structure, p.particles
+    assert st.enabled is False and st.removal is False and st.blocks == (1, 64, 3)
+    assert (st.rotation, st.skinning, st.topology) == ("random", "rigid", "varying")
+    assert st.rotation_scale == 2 and st.propagation == 1
+    assert pa.wind == (0.1, 0.0, -0.2) and pa.fire.count == 0 and pa.fire.smoke_handoff == 1
+    assert pa.fire.lifetime == 0.8  # the rest keep Fire's defaults ...
+    assert pa.smoke.count == 1_000_000 and pa.smoke.lifetime == 3.0  # ... and Smoke's
+    back = load_text(tmp_path, preset_yaml(p), name="back.yaml")
+    assert back == p and back.hash() == p.hash()
+
+
+def test_blocks_and_block_size_are_exclusive(tmp_path):
+    p = load_text(tmp_path, "structure: {block_size: 0.05}")
+    assert p.structure.block_size == 0.05 and p.structure.blocks is None
+    msg = error_of(tmp_path, "structure: {blocks: [4, 4, 4], block_size: 0.05}")
+    assert "structure:" in msg and "blocks: [4, 4, 4]" in msg and "block_size: 0.05" in msg
+    assert "null for both" in error_of(tmp_path, "structure: {blocks: null}")
+    # an override of one clears the file's choice of the other, either way round
+    p = load_preset("wood", ["structure.block_size=0.05"])
+    assert p.structure.block_size == 0.05 and p.structure.blocks is None
+    p = load_text(tmp_path, "structure: {block_size: 0.05}", ["structure.blocks=[2, 3, 4]"])
+    assert p.structure.blocks == (2, 3, 4) and p.structure.block_size is None
+    with pytest.raises(InputError) as info:
+        load_preset("wood", ["structure.block_size=0.05", "structure.blocks=[2, 2, 2]"])
+    msg = str(info.value)
+    assert "structure.block_size" in msg and "structure.blocks" in msg and "\n" not in msg
+    # a block_size preset round-trips (blocks: null)
+    p = load_preset("paper", ["structure.block_size=0.1"])
+    back = load_text(tmp_path, preset_yaml(p), name="back.yaml")
+    assert back == p and back.structure.blocks is None
+
+
+def test_structure_and_particles_ranges(tmp_path):
+    def err(text):
+        return error_of(tmp_path, text)
+
+    assert "structure.blocks[0]: expected an integer in [1, 64], got 0" in err("structure: {blocks: [0, 6, 6]}")
+    assert "structure.blocks[2]: expected an integer in [1, 64], got 65" in err("structure: {blocks: [6, 6, 65]}")
+    assert "structure.blocks[1]: expected an integer, got 6.5" in err("structure: {blocks: [6, 6.5, 6]}")
+    assert "structure.blocks: expected a list of 3 integers [nx, ny, nz] in [1, 64], got 6" in err(
+        "structure: {blocks: 6}"
+    )
+    assert "structure.block_size: expected a number > 0, got 0" in err("structure: {block_size: 0}")
+    assert "structure.propagation: expected a number in [0, 1], got 1.5" in err("structure: {propagation: 1.5}")
+    assert "structure.rotation_scale: expected a number > 0, got 0" in err("structure: {rotation_scale: 0}")
+    assert "structure.enabled: expected true or false, got 1" in err("structure: {enabled: 1}")
+    assert "structure.removal: expected true or false, got 'yes please'" in err("structure: {removal: yes please}")
+    assert "structure.rotation: expected 'weighted' or 'random', got 'spin'" in err("structure: {rotation: spin}")
+    assert "structure.skinning: expected 'trilinear' or 'rigid'" in err("structure: {skinning: smooth}")
+    assert "structure.topology: expected 'constant' or 'varying'" in err("structure: {topology: welded}")
+    assert "structure.guide_color[2]: expected a number in [0, 1], got 2" in err("structure: {guide_color: [0, 0, 2]}")
+    assert "particles.wind: expected a list of 3 numbers [x, y, z], got [1, 2]" in err("particles: {wind: [1, 2]}")
+    assert "particles.fire.count: expected an integer in [0, 1000000], got -1" in err("particles: {fire: {count: -1}}")
+    assert "particles.smoke.count: expected an integer in [0, 1000000], got 1000001" in err(
+        "particles: {smoke: {count: 1000001}}"
+    )
+    assert "particles.smoke.opacity: expected a number in [0, 1], got 2" in err("particles: {smoke: {opacity: 2}}")
+    assert "particles.fire.lifetime: expected a number > 0, got 0" in err("particles: {fire: {lifetime: 0}}")
+    assert "particles.fire.lifetime_jitter: expected a number in [0, 1]" in err("particles: {fire: {lifetime_jitter: 1.1}}")
+    assert "particles.fire.smoke_handoff: expected a number in [0, 1]" in err("particles: {fire: {smoke_handoff: -0.1}}")
+    assert "particles.smoke.drag: expected a number >= 0, got -1" in err("particles: {smoke: {drag: -1}}")
+    assert "particles.smoke.smolder_rate: expected a number >= 0" in err("particles: {smoke: {smolder_rate: -1}}")
+    with pytest.raises(InputError) as info:
+        load_preset("wood", ["structure.propagation=1.5"])
+    assert str(info.value) == "--set structure.propagation: expected a number in [0, 1], got 1.5"
+
+
+def test_structure_and_particles_unknown_keys(tmp_path):
+    assert "structure.blok_size: unknown key (did you mean 'block_size'?)" in error_of(
+        tmp_path, "structure: {blok_size: 0.1}"
+    )
+    assert "did you mean 'structure'?" in error_of(tmp_path, "structur: {}")
+    assert "particles.smoke.opactiy: unknown key (did you mean 'opacity'?)" in error_of(
+        tmp_path, "particles: {smoke: {opactiy: 0.5}}"
+    )
+    # the pool-specific keys belong to their own pool only
+    msg = error_of(tmp_path, "particles: {fire: {opacity: 0.5}}")
+    assert "particles.fire.opacity: unknown key" in msg and "smoke_handoff" in msg
+    msg = error_of(tmp_path, "particles: {smoke: {smoke_handoff: 0.5}}")
+    assert "particles.smoke.smoke_handoff: unknown key" in msg and "smolder_rate" in msg
+    assert "particles.zzz: unknown key" in error_of(tmp_path, "particles: {zzz: 1}")
+
+
+def test_block_size_cap_warning(tmp_path):
+    # relative: cells along an axis <= D / (block_size·D), so no mesh is needed
+    assert preset_warnings(load_text(tmp_path, "structure: {block_size: 0.02}")) == []
+    warnings = preset_warnings(load_text(tmp_path, "structure: {block_size: 0.01}"))
+    assert len(warnings) == 1 and "\n" not in warnings[0]
+    assert "structure.block_size" in warnings[0] and "capped at 64" in warnings[0]
+    # structure off: nothing is cut, nothing to warn about
+    assert preset_warnings(load_text(tmp_path, "structure: {enabled: false, block_size: 0.01}")) == []
+    # absolute: judged against a mesh (D = √18 ≈ 4.24)
+    absolute = load_text(tmp_path, "units: absolute\nheat: {heat_index: 1}\nstructure: {block_size: 0.05}")
+    assert preset_warnings(absolute) == []
+    warnings = preset_warnings(absolute, make_mesh())
+    assert len(warnings) == 1 and "structure.block_size" in warnings[0] and "capped at 64" in warnings[0]
+    absolute = load_text(tmp_path, "units: absolute\nheat: {heat_index: 1}\nstructure: {block_size: 0.1}")
+    assert preset_warnings(absolute, make_mesh()) == []
+
+
+def test_builtin_structure_and_particles_character():
+    wood, paper, plastic = load_preset("wood"), load_preset("paper"), load_preset("plastic")
+    metal, charcoal = load_preset("metal"), load_preset("charcoal")
+    assert paper.structure.rotation_scale > wood.structure.rotation_scale
+    assert paper.structure.blocks == (8, 8, 8) and paper.structure.propagation == 0.5
+    assert paper.particles.fire.lifetime < wood.particles.fire.lifetime
+    assert paper.particles.fire.buoyancy > wood.particles.fire.buoyancy
+    assert paper.particles.smoke.count < wood.particles.smoke.count
+    assert plastic.structure.rotation == "weighted" and plastic.structure.propagation == 0.4
+    assert plastic.particles.smoke.count > wood.particles.smoke.count
+    assert plastic.particles.smoke.opacity > wood.particles.smoke.opacity
+    assert metal.structure.rotation_scale == 0.02 and metal.structure.removal is False
+    assert metal.particles.fire.count < wood.particles.fire.count
+    assert charcoal.structure.rotation == "random"
+    assert charcoal.structure.rotation_scale < wood.structure.rotation_scale
+    assert charcoal.particles.fire.count == 600 and charcoal.particles.smoke.count == 2400
+    assert charcoal.particles.smoke.lifetime > wood.particles.smoke.lifetime
+    assert charcoal.particles.smoke.smolder_rate > wood.particles.smoke.smolder_rate
+
+
+def test_builtin_yaml_keeps_lists_inline():
+    for name in BUILTINS:
+        text = preset_yaml(load_preset(name))
+        assert "\n  blocks: [" in text and "\n  guide_color: [" in text and "\n  wind: [" in text
+        assert "\nstructure:\n" in text and "\nparticles:\n" in text and "\n  fire:\n" in text
 
 
 # ------------------------------------------------------------------------------ hash
@@ -402,9 +582,10 @@ def test_no_regions_gives_preset_values():
     vp = resolve_vertex_params(preset, mesh, dt=1 / 48)
     assert isinstance(vp, VertexParams)
     assert vp.flammability.dtype == np.int32 and vp.flammability.shape == (6,)
-    assert (vp.flammability == 144).all()  # 3 s at 48 steps per second
-    for arr in (vp.meltability, vp.displacement_scale, vp.density, vp.bond_strength):
+    assert (vp.flammability == 96).all()  # wood's 2 s at 48 steps per second
+    for arr in (vp.meltability, vp.displacement_scale, vp.density, vp.bond_strength, vp.rotation_scale):
         assert arr.dtype == np.float32 and arr.shape == (6,)
+    assert np.allclose(vp.rotation_scale, preset.structure.rotation_scale)
     assert np.allclose(vp.meltability, preset.deform.meltability)
     assert vp.region_of_vertex.dtype == np.int16 and (vp.region_of_vertex == -1).all()
     assert (resolve_vertex_params(load_preset("metal"), mesh, 1 / 48).flammability == 0).all()
@@ -497,6 +678,26 @@ def test_later_region_wins(tmp_path):
     assert vp.region_of_vertex.tolist() == [0, 0, 0, 1, 1, 0]
     assert np.allclose(vp.density, [0.2, 0.2, 0.2, 0.7, 0.7, 0.2])
     assert np.allclose(vp.meltability, 0.05)  # the later region left ε alone
+
+
+def test_region_rotation_scale(tmp_path):
+    body = (
+        "  - {box: {min: [0, 0, 0], max: [0.3, 1, 1]}, set: {rotation_scale: 0.9}}\n"
+        "  - {material: Metal_Screw, set: {rotation_scale: 0.05, density: 0.9}}\n"
+    )
+    p = regions_preset(tmp_path, body, "structure: {rotation_scale: 0.4}\n")
+    assert p.regions[0].set.rotation_scale == 0.9 and p.regions[1].set.density == 0.9
+    vp = resolve_vertex_params(p, make_mesh(), 0.02)
+    assert vp.rotation_scale.dtype == np.float32
+    assert np.allclose(vp.rotation_scale, [0.9, 0.9, 0.9, 0.05, 0.05, 0.05])
+    assert np.allclose(vp.density, [0.5, 0.5, 0.5, 0.9, 0.9, 0.9])  # the first region left ρ alone
+    # γ alone is a valid set; out of range is refused with the key
+    assert load_text(tmp_path, "regions:\n  - {material: W, set: {rotation_scale: 2}}").regions[0].set.rotation_scale == 2
+    msg = error_of(tmp_path, "regions:\n  - {material: W, set: {rotation_scale: 0}}")
+    assert "regions[0].set.rotation_scale: expected a number > 0, got 0" in msg
+    assert "rotation_scale" in error_of(tmp_path, "regions:\n  - {material: W, set: {}}")
+    back = load_text(tmp_path, preset_yaml(p), name="back.yaml")
+    assert back == p
 
 
 def test_burn_time_to_steps(tmp_path):

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 import trimesh
-from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdValidation
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdValidation, Vt
 
 from burnbake.errors import InputError
 from burnbake.io import usd
@@ -369,3 +369,523 @@ def test_failed_save_is_a_bake_failure(tmp_path, sphere):
     w.temp.rmdir()
     w.abort()
     assert os.listdir(tmp_path) == []
+
+
+# ---- varying topology --------------------------------------------------------------------
+
+VARYING_FRAMES = range(1, 5)
+
+
+def kept_faces(n_faces, frame):
+    """Frame 1 keeps every face; later frames drop more, the last keeps 5 out of order."""
+    keep = np.arange(n_faces)
+    if frame >= 2:
+        keep = keep[10:]
+    if frame >= 3:
+        keep = np.setdiff1d(keep, np.arange(40, 60))
+    if frame >= 4:
+        keep = keep[[7, 2, 30, 11, 4]]
+    return keep.astype(np.int32)
+
+
+def varying_kwargs(faces, frame):
+    keep = kept_faces(len(faces), frame)
+    return dict(faces=faces[keep], face_ids=keep)
+
+
+# ---- blocks and particles ----------------------------------------------------------------
+
+BLOCK_IDS = np.array([3, 5, 8, 13], np.int64)
+BLOCK_MIDPOINTS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32) * 0.7
+BLOCK_SCALES = np.array([[0.7, 0.7, 0.7], [0.7, 0.5, 0.7], [0.3, 0.7, 0.7], [0.7, 0.7, 0.2]],
+                        np.float32)
+POOLS = {"fire": 5, "smoke": 4}
+
+
+def unit_quats(n, seed):
+    q = np.random.default_rng(seed).normal(size=(n, 4))
+    return (q / np.linalg.norm(q, axis=1, keepdims=True)).astype(np.float32)
+
+
+def blocks_spec():
+    return usd.BlocksSpec(midpoints=BLOCK_MIDPOINTS, scales=BLOCK_SCALES, ids=BLOCK_IDS,
+                          color=(0.1, 0.8, 0.3))
+
+
+def block_frame(frame):
+    removed = {1: [], 2: [5]}.get(frame, [5, 13])
+    return dict(positions=BLOCK_MIDPOINTS + np.float32(0.1 * frame),
+                orientations=unit_quats(len(BLOCK_IDS), frame),
+                invisible_ids=np.array(removed, np.int64))
+
+
+def pool_ids(n, frame):
+    """Slot 0 respawns every frame (a new id); the others keep theirs."""
+    ids = np.arange(n, dtype=np.int64) * 7
+    ids[0] = 1000 + frame
+    return ids
+
+
+def pool_hidden(kind, n, frame):
+    ids = pool_ids(n, frame)
+    if kind == "smoke" and frame == 2:
+        return ids  # every puff dead: an empty extent
+    return ids[-1:] if frame % 2 else ids[:0]
+
+
+def pool_frame(kind, frame):
+    n = POOLS[kind]
+    rng = np.random.default_rng(100 * frame + n)
+    d = dict(positions=rng.random((n, 3), dtype=np.float32),
+             velocities=rng.random((n, 3), dtype=np.float32) - 0.5,
+             ids=pool_ids(n, frame), invisible_ids=pool_hidden(kind, n, frame),
+             colors=rng.random((n, 3), dtype=np.float32))
+    if kind == "fire":
+        d.update(scales=rng.random(n, dtype=np.float32) * 0.2 + 0.05,  # uniform: (N,)
+                 temperature=rng.random(n, dtype=np.float32))
+    else:
+        d.update(scales=rng.random((n, 3), dtype=np.float32) * 0.3 + 0.05,
+                 opacity=rng.random(n, dtype=np.float32))
+    return d
+
+
+def full_frame(vertices, faces, frame):
+    return dict(frame_arrays(vertices, frame), **varying_kwargs(faces, frame),
+                blocks=block_frame(frame), fire=pool_frame("fire", frame),
+                smoke=pool_frame("smoke", frame))
+
+
+def full_writer(path, faces, **kw):
+    kw = dict(dict(face_uv=face_uvs(faces), fps=24.0, start_frame=VARYING_FRAMES[0],
+                   end_frame=VARYING_FRAMES[-1], topology="varying", blocks=blocks_spec(),
+                   fire=usd.ParticleSpec(POOLS["fire"], 0.1),
+                   smoke=usd.ParticleSpec(POOLS["smoke"], 0.25)), **kw)
+    return CacheWriter(path, faces=faces, **kw)
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory, sphere):
+    """A cache with varying topology, uvs, blocks, fire and smoke, shared by read-only tests."""
+    vertices, faces = sphere
+    path = tmp_path_factory.mktemp("full") / "full.usdc"
+    with full_writer(path, faces) as w:
+        for f in VARYING_FRAMES:
+            w.write_frame(f, **full_frame(vertices, faces, f))
+    return path
+
+
+def validation_errors(stage):
+    ctx = UsdValidation.ValidationContext(
+        UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    return [f"{e.GetType()} {e.GetName()}: {e.GetMessage()}" for e in ctx.Validate(stage)]
+
+
+def test_varying_topology_round_trip(full, sphere):
+    vertices, faces = sphere
+    uv = face_uvs(faces)
+    stage = Usd.Stage.Open(str(full))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Burn/Mesh"))
+    st = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+    assert st.GetInterpolation() == UsdGeom.Tokens.faceVarying and st.IsIndexed()
+    for attr in (mesh.GetFaceVertexCountsAttr(), mesh.GetFaceVertexIndicesAttr(),
+                 st.GetIndicesAttr()):
+        assert [int(t) for t in attr.GetTimeSamples()] == list(VARYING_FRAMES), attr.GetName()
+        assert attr.Get(Usd.TimeCode.Default()) is None  # per frame only, nothing timeless
+    sizes = set()
+    for f in VARYING_FRAMES:
+        keep = kept_faces(len(faces), f)
+        got = read_mesh_frame(stage, f)
+        np.testing.assert_array_equal(got["faces"], faces[keep])
+        np.testing.assert_array_equal(got["face_uv"], uv[keep])  # st follows the faces
+        np.testing.assert_array_equal(got["points"], frame_arrays(vertices, f)["points"])
+        # everything at this time code agrees with this frame's topology
+        counts = mesh.GetFaceVertexCountsAttr().Get(f)
+        indices = mesh.GetFaceVertexIndicesAttr().Get(f)
+        assert list(counts) == [3] * len(keep) and len(indices) == 3 * len(keep)
+        assert len(st.GetIndicesAttr().Get(f)) == len(indices)
+        assert UsdGeom.Mesh.ValidateTopology(indices, counts, len(got["points"]))[0]
+        assert len(got["normals"]) == len(got["colors"]) == len(got["points"])
+        sizes.add(len(keep))
+    assert len(sizes) == len(VARYING_FRAMES)  # the face count really changes
+    assert validation_errors(stage) == []
+
+
+def test_varying_topology_without_uv(tmp_path, sphere):
+    vertices, faces = sphere
+    path = tmp_path / "v.usdc"
+    with CacheWriter(path, faces=faces, fps=24, start_frame=1, end_frame=2,
+                     topology="varying") as w:
+        w.write_frame(1, **frame_arrays(vertices, 1), faces=faces[5:])  # face_ids not needed
+        w.write_frame(2, **frame_arrays(vertices, 2), faces=faces[:0])  # every face gone
+    info = read_cache_info(path)
+    assert (info.topology, info.faces, info.has_uv) == ("varying", len(faces) - 5, False)
+    assert read_mesh_frame(path, 2)["faces"].shape == (0, 3)
+    assert validation_errors(Usd.Stage.Open(str(path))) == []
+
+
+def test_topology_arguments_refused(tmp_path, sphere):
+    vertices, faces = sphere
+    with pytest.raises(ValueError, match="topology"):
+        CacheWriter(tmp_path / "x.usdc", faces=faces, fps=24, start_frame=1, end_frame=1,
+                    topology="sometimes")
+    assert os.listdir(tmp_path) == []
+    with CacheWriter(tmp_path / "c.usdc", faces=faces, fps=24, start_frame=1, end_frame=3) as w:
+        with pytest.raises(ValueError, match="constant"):
+            w.write_frame(1, **frame_arrays(vertices, 1), faces=faces)
+        with pytest.raises(ValueError, match="constant"):
+            w.write_frame(1, **frame_arrays(vertices, 1), face_ids=np.arange(3))
+        w.write_frame(2, **frame_arrays(vertices, 2))
+    path = tmp_path / "v.usdc"
+    with CacheWriter(path, faces=faces, face_uv=face_uvs(faces), fps=24, start_frame=1,
+                     end_frame=9, topology="varying") as w:
+        a = frame_arrays(vertices, 1)
+        keep = np.arange(10, dtype=np.int32)
+        bad = [
+            (dict(), "faces"),  # varying needs faces
+            (dict(faces=faces[keep]), "face_ids"),  # and, with uvs, face_ids
+            (dict(faces=faces[keep], face_ids=keep[:-1]), "face_ids"),
+            (dict(faces=faces[keep], face_ids=keep + len(faces) - 5), "face_ids"),
+            (dict(faces=faces[keep] + len(vertices), face_ids=keep), "faces"),
+            (dict(faces=faces[keep].astype(np.float32), face_ids=keep), "integers"),
+        ]
+        for kw, message in bad:
+            with pytest.raises(ValueError, match=message):
+                w.write_frame(2, **a, **kw)
+        w.write_frame(3, **a, faces=faces[keep], face_ids=keep)
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Burn/Mesh"))
+    assert list(mesh.GetPointsAttr().GetTimeSamples()) == [3]
+    assert list(mesh.GetFaceVertexIndicesAttr().GetTimeSamples()) == [3]
+
+
+def test_constant_topology_info(baked):
+    info = read_cache_info(baked[0])
+    assert info.topology == "constant"
+    assert (info.blocks, info.blocks_removed, info.fire_live, info.smoke_live) == (0, [], [], [])
+    with pytest.raises(InputError, match="/Burn/Blocks"):
+        usd.read_instancer_frame(baked[0], "Blocks", 1)
+
+
+# ---- blocks ------------------------------------------------------------------------------
+
+
+def instance_matrix(position, quat, scale):
+    """USD's instance transform: scale, then rotate, then translate (row vectors)."""
+    x, y, z, w = (float(c) for c in quat)
+    return (Gf.Matrix4d().SetScale(Gf.Vec3d(*map(float, scale)))
+            * Gf.Matrix4d().SetRotate(Gf.Quatd(w, x, y, z))
+            * Gf.Matrix4d().SetTranslate(Gf.Vec3d(*map(float, position))))
+
+
+def test_blocks_round_trip(full):
+    stage = Usd.Stage.Open(str(full))
+    pi = UsdGeom.PointInstancer(stage.GetPrimAtPath("/Burn/Blocks"))
+    assert pi and pi.GetPurposeAttr().Get() == UsdGeom.Tokens.guide
+    assert pi.GetPrototypesRel().GetTargets() == [Sdf.Path("/Burn/Blocks/Prototypes/Cube")]
+    cube = UsdGeom.Cube(stage.GetPrimAtPath("/Burn/Blocks/Prototypes/Cube"))
+    assert cube.GetSizeAttr().Get() == 1.0
+    np.testing.assert_array_equal(cube.GetExtentAttr().Get(), [(-0.5,) * 3, (0.5,) * 3])
+    assert UsdGeom.Imageable(cube).ComputePurpose() == UsdGeom.Tokens.guide
+    np.testing.assert_allclose(cube.GetDisplayColorAttr().Get(), [(0.1, 0.8, 0.3)], rtol=1e-6)
+    # the prototypes are out of every generic traversal: only the instancer draws them
+    assert stage.GetPrimAtPath("/Burn/Blocks/Prototypes").GetSpecifier() == Sdf.SpecifierOver
+    assert cube.GetPath() not in [p.GetPath() for p in stage.Traverse()]
+    # static: which blocks, their size and prototype
+    for attr in (pi.GetIdsAttr(), pi.GetScalesAttr(), pi.GetProtoIndicesAttr()):
+        assert attr.GetNumTimeSamples() == 0, attr.GetName()
+    assert not pi.GetVelocitiesAttr().HasAuthoredValue()
+    # per frame, every frame (invisibleIds too, empty or not)
+    for attr in (pi.GetPositionsAttr(), pi.GetOrientationsAttr(), pi.GetInvisibleIdsAttr(),
+                 pi.GetExtentAttr()):
+        assert [int(t) for t in attr.GetTimeSamples()] == list(VARYING_FRAMES), attr.GetName()
+    assert pi.GetOrientationsAttr().GetTypeName() == Sdf.ValueTypeNames.QuathArray
+    assert list(pi.GetInvisibleIdsAttr().Get(1)) == []
+
+    for f in VARYING_FRAMES:
+        got = usd.read_instancer_frame(stage, "Blocks", f)
+        want = block_frame(f)
+        np.testing.assert_array_equal(got["positions"], want["positions"])
+        assert got["orientations"].dtype == np.float32
+        np.testing.assert_allclose(got["orientations"], want["orientations"], atol=1e-3)
+        np.testing.assert_array_equal(got["ids"], BLOCK_IDS)
+        np.testing.assert_array_equal(got["scales"], BLOCK_SCALES)
+        np.testing.assert_array_equal(got["proto_indices"], [0] * len(BLOCK_IDS))
+        np.testing.assert_array_equal(got["invisible_ids"], want["invisible_ids"])
+        assert "velocities" not in got
+        # the bounds of the visible cubes (ComputeExtentAtTime counts default purpose only,
+        # so it would give the guide cubes an empty box)
+        bound = UsdGeom.BBoxCache(f, [UsdGeom.Tokens.default_, UsdGeom.Tokens.guide])
+        box = bound.ComputeUntransformedBound(pi.GetPrim()).ComputeAlignedRange()
+        np.testing.assert_allclose(pi.GetExtentAttr().Get(f), [box.GetMin(), box.GetMax()],
+                                   atol=1e-5)
+
+    # frame 2: block 5 removed, the others where they were put
+    got = usd.read_instancer_frame(stage, "Blocks", 2)
+    visible = BLOCK_IDS != 5
+    xforms = pi.ComputeInstanceTransformsAtTime(2, 2)
+    assert len(xforms) == visible.sum()
+    for m, p, q, s in zip(xforms, got["positions"][visible], got["orientations"][visible],
+                          BLOCK_SCALES[visible]):
+        np.testing.assert_allclose(np.array(m), np.array(instance_matrix(p, q, s)), atol=1e-6)
+    # frame 1.5: no velocities, so positions interpolate and orientations slerp; the mask
+    # (invisibleIds) holds frame 1's, all visible
+    a, b = (usd.read_instancer_frame(stage, "Blocks", f) for f in (1, 2))
+    xforms = pi.ComputeInstanceTransformsAtTime(1.5, 1.5)
+    assert len(xforms) == len(BLOCK_IDS)
+    for i, m in enumerate(xforms):
+        qa, qb = (Gf.Quatd(float(q[3]), *map(float, q[:3]))
+                  for q in (a["orientations"][i], b["orientations"][i]))
+        q = Gf.Slerp(0.5, qa, qb)
+        want = instance_matrix((a["positions"][i] + b["positions"][i]) / 2,
+                               (*q.GetImaginary(), q.GetReal()), BLOCK_SCALES[i])
+        np.testing.assert_allclose(np.array(m), np.array(want), atol=2e-3)
+
+
+def test_blocks_info(full):
+    info = read_cache_info(full)
+    assert info.blocks == len(BLOCK_IDS)
+    assert info.blocks_removed == [len(block_frame(f)["invisible_ids"]) for f in VARYING_FRAMES]
+    assert info.blocks_removed == [0, 1, 2, 2]
+
+
+# ---- fire and smoke ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind,proto,own", [
+    ("fire", "Flame", ("burn:temperature",)),
+    ("smoke", "Puff", ("burn:opacity", "displayOpacity")),
+])
+def test_particles_round_trip(full, kind, proto, own):
+    stage = Usd.Stage.Open(str(full))
+    name = kind.capitalize()
+    n = POOLS[kind]
+    pi = UsdGeom.PointInstancer(stage.GetPrimAtPath(f"/Burn/{name}"))
+    assert pi and not pi.GetPurposeAttr().HasAuthoredValue()  # default purpose: rendered
+    sphere_path = Sdf.Path(f"/Burn/{name}/Prototypes/{proto}")
+    assert pi.GetPrototypesRel().GetTargets() == [sphere_path]
+    sphere = UsdGeom.Sphere(stage.GetPrimAtPath(sphere_path))
+    assert sphere.GetRadiusAttr().Get() == 0.5
+    np.testing.assert_array_equal(sphere.GetExtentAttr().Get(), [(-0.5,) * 3, (0.5,) * 3])
+    assert pi.GetPrim().GetCustomDataByKey("burnbake:particleSize") == (
+        0.1 if kind == "fire" else 0.25)
+    for attr in (pi.GetPositionsAttr(), pi.GetVelocitiesAttr(), pi.GetScalesAttr(),
+                 pi.GetIdsAttr(), pi.GetProtoIndicesAttr(), pi.GetInvisibleIdsAttr(),
+                 pi.GetExtentAttr()):
+        assert [int(t) for t in attr.GetTimeSamples()] == list(VARYING_FRAMES), attr.GetName()
+    assert not pi.GetOrientationsAttr().HasAuthoredValue()
+    pvs = UsdGeom.PrimvarsAPI(pi)
+    for pv_name in ("displayColor",) + own:
+        pv = pvs.GetPrimvar(pv_name)
+        assert pv.GetInterpolation() == UsdGeom.Tokens.vertex, pv_name  # one per instance
+        assert [int(t) for t in pv.GetAttr().GetTimeSamples()] == list(VARYING_FRAMES)
+
+    value_key = "temperature" if kind == "fire" else "opacity"
+    for f in VARYING_FRAMES:
+        got = usd.read_instancer_frame(stage, name, f)
+        want = pool_frame(kind, f)
+        for key in ("positions", "velocities", "ids", "proto_indices", "scales",
+                    "displayColor") + own:
+            assert len(got[key]) == n, (key, f)  # the pool's length, every frame
+        assert len(np.unique(got["ids"])) == n
+        for key in ("positions", "velocities", "ids", "invisible_ids"):
+            np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+        np.testing.assert_array_equal(got["proto_indices"], np.zeros(n))
+        scales = want["scales"] if want["scales"].ndim == 2 else want["scales"][:, None]
+        np.testing.assert_array_equal(got["scales"], np.broadcast_to(scales, (n, 3)))
+        np.testing.assert_array_equal(got["displayColor"], want["colors"])
+        for pv_name in own:
+            np.testing.assert_array_equal(got[pv_name], want[value_key], err_msg=pv_name)
+        ext = np.asarray(pi.GetExtentAttr().Get(f))
+        np.testing.assert_allclose(ext, np.asarray(pi.ComputeExtentAtTime(f, f)), rtol=1e-6)
+    assert usd.read_instancer_frame(stage, name, 1)["ids"][0] != \
+        usd.read_instancer_frame(stage, name, 2)["ids"][0]  # slot 0 respawned: a new id
+    # velocities carry positions between frames (units per second: 24 time codes a second)
+    a = usd.read_instancer_frame(stage, name, 3)
+    visible = ~np.isin(a["ids"], a["invisible_ids"])
+    xforms = pi.ComputeInstanceTransformsAtTime(3.5, 3)
+    moved = a["positions"][visible] + a["velocities"][visible] * 0.5 / 24
+    np.testing.assert_allclose([np.array(m)[3, :3] for m in xforms], moved, atol=1e-6)
+
+
+def test_particle_looks(full):
+    stage = Usd.Stage.Open(str(full))
+
+    def reader_of(surface, input_name):
+        source = surface.GetInput(input_name).GetConnectedSources()[0][0].source
+        reader = UsdShade.Shader(source.GetPrim())
+        return reader.GetIdAttr().Get(), reader.GetInput("varname").Get()
+
+    for proto, look in (("/Burn/Fire/Prototypes/Flame", "Flame"),
+                        ("/Burn/Smoke/Prototypes/Puff", "Smoke")):
+        prim = stage.GetPrimAtPath(proto)
+        assert prim.HasAPI(UsdShade.MaterialBindingAPI)
+        material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        assert material.GetPath() == Sdf.Path(f"/Burn/Looks/{look}")
+    flame = UsdShade.Material(stage.GetPrimAtPath("/Burn/Looks/Flame")).ComputeSurfaceSource()[0]
+    assert flame.GetIdAttr().Get() == "UsdPreviewSurface"
+    assert tuple(flame.GetInput("diffuseColor").Get()) == (0, 0, 0)
+    assert reader_of(flame, "emissiveColor") == ("UsdPrimvarReader_float3", "displayColor")
+    smoke = UsdShade.Material(stage.GetPrimAtPath("/Burn/Looks/Smoke")).ComputeSurfaceSource()[0]
+    assert reader_of(smoke, "opacity") == ("UsdPrimvarReader_float", "displayOpacity")
+    assert reader_of(smoke, "diffuseColor") == ("UsdPrimvarReader_float3", "displayColor")
+    assert not smoke.GetInput("emissiveColor")
+
+
+def test_particles_info(full):
+    info = read_cache_info(full)
+    for kind, live in (("fire", info.fire_live), ("smoke", info.smoke_live)):
+        n = POOLS[kind]
+        assert live == [n - len(pool_hidden(kind, n, f)) for f in VARYING_FRAMES], kind
+    assert info.smoke_live[1] == 0  # every puff dead at frame 2
+    assert info.topology == "varying"
+    assert info.faces == len(kept_faces(80, VARYING_FRAMES[0]))
+    assert json.loads(json.dumps(info.to_json()))["fire_live"] == info.fire_live
+
+
+def test_full_cache_validation_clean(full):
+    assert validation_errors(Usd.Stage.Open(str(full))) == []
+
+
+def test_empty_smoke_extent(full):
+    """A frame with every instance hidden writes USD's empty box, as ComputeExtentAtTime does."""
+    stage = Usd.Stage.Open(str(full))
+    pi = UsdGeom.PointInstancer(stage.GetPrimAtPath("/Burn/Smoke"))
+    ext = np.asarray(pi.GetExtentAttr().Get(2))
+    assert (ext[0] > ext[1]).all()
+    np.testing.assert_array_equal(ext, np.asarray(pi.ComputeExtentAtTime(2, 2)))
+
+
+def test_count_zero_pool_writes_no_prim(tmp_path, sphere):
+    vertices, faces = sphere
+    path = tmp_path / "z.usdc"
+    with CacheWriter(path, faces=faces, fps=24, start_frame=1, end_frame=4,
+                     fire=usd.ParticleSpec(0, 0.1), smoke=usd.ParticleSpec(3, 0.1)) as w:
+        smoke = dict(positions=np.zeros((3, 3)), velocities=np.zeros((3, 3)), scales=np.ones(3),
+                     ids=[1, 2, 3], invisible_ids=[], opacity=np.ones(3), colors=np.ones((3, 3)))
+        empty = {k: np.zeros((0,) + np.shape(v)[1:]) for k, v in smoke.items()}
+        empty["temperature"] = empty.pop("opacity")
+        w.write_frame(1, **frame_arrays(vertices, 1), smoke=smoke)
+        w.write_frame(2, **frame_arrays(vertices, 2), fire=empty, smoke=smoke)
+        with pytest.raises(ValueError, match="count is 0"):
+            w.write_frame(3, **frame_arrays(vertices, 3), smoke=smoke,
+                          fire=dict(empty, ids=[4]))
+    stage = Usd.Stage.Open(str(path))
+    assert not stage.GetPrimAtPath("/Burn/Fire")
+    assert not stage.GetPrimAtPath("/Burn/Looks/Flame")
+    assert stage.GetPrimAtPath("/Burn/Smoke") and stage.GetPrimAtPath("/Burn/Looks/Smoke")
+    info = read_cache_info(path)
+    assert (info.fire_live, info.smoke_live) == ([], [3, 3])
+    with pytest.raises(InputError, match="/Burn/Fire"):
+        usd.read_instancer_frame(stage, "Fire", 1)
+    assert validation_errors(stage) == []
+
+
+def test_bad_instancer_frames_write_nothing(tmp_path, sphere):
+    """A bad array in any part refuses the whole frame: no part, the mesh included, is written."""
+    vertices, faces = sphere
+    path = tmp_path / "bad.usdc"
+
+    def with_(part, **changes):
+        d = full_frame(vertices, faces, 2)
+        d[part] = dict(d[part], **changes)
+        return d
+
+    fire = pool_frame("fire", 2)
+    bad = [
+        (with_("fire", positions=fire["positions"][:-1]), "fire.positions"),
+        (with_("fire", ids=np.zeros(5, np.int64)), "fire.ids: not unique"),
+        (with_("fire", ids=fire["ids"].astype(np.float64) + 0.5), "fire.ids: expected integers"),
+        (with_("fire", invisible_ids=[12345]), "fire.invisible_ids"),
+        (with_("fire", scales=np.ones(4, np.float32)), "fire.scales"),
+        (with_("fire", temperature=np.ones(3, np.float32)), "burn:temperature"),
+        (with_("smoke", colors=np.ones((4, 4), np.float32)), "smoke.displayColor"),
+        (with_("smoke", opacity=None), "smoke.burn:opacity"),
+        (with_("blocks", orientations=np.ones((4, 3), np.float32)), "blocks.orientations"),
+        (with_("blocks", invisible_ids=[4]), "blocks.invisible_ids"),
+        (with_("blocks", positions=np.ones((5, 3), np.float32)), "blocks.positions"),
+        (with_("blocks", scales=BLOCK_SCALES), "unexpected"),  # static; not per frame
+        (dict(full_frame(vertices, faces, 2), fire={"positions": fire["positions"]}), "missing"),
+        (dict(full_frame(vertices, faces, 2), blocks=None), "blocks"),
+        (dict(full_frame(vertices, faces, 2), smoke=None), "smoke"),
+    ]
+    with full_writer(path, faces) as w:
+        w.write_frame(1, **full_frame(vertices, faces, 1))
+        for frame, message in bad:
+            with pytest.raises(ValueError, match=message):
+                w.write_frame(2, **frame)
+        w.write_frame(3, **full_frame(vertices, faces, 3))
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Burn/Mesh"))
+    assert list(mesh.GetPointsAttr().GetTimeSamples()) == [1, 3]
+    for name in ("Blocks", "Fire", "Smoke"):
+        prim = stage.GetPrimAtPath(f"/Burn/{name}")
+        for attr in prim.GetAttributes():
+            if attr.GetNumTimeSamples():
+                assert list(attr.GetTimeSamples()) == [1, 3], attr.GetPath()
+    np.testing.assert_array_equal(usd.read_instancer_frame(stage, "Fire", 3)["ids"],
+                                  pool_frame("fire", 3)["ids"])
+
+
+def test_instancers_refused_where_absent(tmp_path, sphere):
+    vertices, faces = sphere
+    with CacheWriter(tmp_path / "m.usdc", faces=faces, fps=24, start_frame=1, end_frame=2) as w:
+        for part, d in (("blocks", block_frame(1)), ("fire", pool_frame("fire", 1)),
+                        ("smoke", pool_frame("smoke", 1))):
+            with pytest.raises(ValueError, match=f"no {part}"):
+                w.write_frame(1, **frame_arrays(vertices, 1), **{part: d})
+        w.write_frame(2, **frame_arrays(vertices, 2))
+    assert read_cache_info(tmp_path / "m.usdc").frames == [2]
+
+
+@pytest.mark.parametrize("kw,message", [
+    (dict(blocks=usd.BlocksSpec(midpoints=BLOCK_MIDPOINTS, scales=BLOCK_SCALES,
+                                ids=np.array([1, 1, 2, 3]))), "blocks.ids: not unique"),
+    (dict(blocks=usd.BlocksSpec(midpoints=BLOCK_MIDPOINTS, scales=BLOCK_SCALES[:2],
+                                ids=BLOCK_IDS)), "blocks.scales"),
+    (dict(blocks=usd.BlocksSpec(midpoints=np.zeros((0, 3)), scales=np.zeros((0, 3)),
+                                ids=np.zeros(0, np.int64))), "no blocks"),
+    (dict(fire=usd.ParticleSpec(-1, 0.1)), "fire.count"),
+    (dict(smoke=usd.ParticleSpec(2.5, 0.1)), "smoke.count"),
+    (dict(smoke=usd.ParticleSpec(3, 0.0)), "smoke.size"),
+])
+def test_bad_specs_refused(tmp_path, sphere, kw, message):
+    with pytest.raises(ValueError, match=message):
+        CacheWriter(tmp_path / "s.usdc", faces=sphere[1], fps=24, start_frame=1, end_frame=2,
+                    **kw)
+    assert os.listdir(tmp_path) == []
+
+
+def test_instancer_bytes_cap_save_every(tmp_path, sphere, monkeypatch):
+    faces = sphere[1]
+    mesh_bytes = len(np.unique(faces)) * 48
+    monkeypatch.setattr(usd.config, "SAVE_EVERY_BYTES", mesh_bytes * 10)
+    kw = dict(faces=faces, fps=24, start_frame=1, end_frame=2, save_every=50)
+    w = CacheWriter(tmp_path / "a.usdc", **kw)
+    assert w.save_every == 10
+    w.abort()
+    w = CacheWriter(tmp_path / "b.usdc", fire=usd.ParticleSpec(200, 0.1), **kw)
+    assert w.save_every == 1  # 200 particles are more bytes a frame than this mesh
+    w.abort()
+
+
+def test_direct_copy_of_instancer_types(tmp_path, sphere, monkeypatch):
+    """The memcpy path fills int64 and quath arrays right, and the FromNumpy fallback agrees."""
+    ids = np.array([5, -1, 2**40], np.int64)
+    q = unit_quats(3, 1).astype(np.float16)
+    for direct in (True, False):
+        monkeypatch.setattr(usd, "_DIRECT_COPY", direct)
+        np.testing.assert_array_equal(np.asarray(usd._to_vt(Vt.Int64Array, ids)), ids)
+        quath = usd._to_vt(Vt.QuathArray, q)
+        np.testing.assert_array_equal(np.asarray(quath), q)
+        assert quath[0].GetReal() == q[0, 3]  # (i, j, k, real) order
+    vertices, faces = sphere
+    path = tmp_path / "slow.usdc"
+    with full_writer(path, faces, end_frame=1) as w:
+        w.write_frame(1, **full_frame(vertices, faces, 1))
+    got = usd.read_instancer_frame(path, "Blocks", 1)
+    np.testing.assert_allclose(got["orientations"], block_frame(1)["orientations"], atol=1e-3)
+
+
+def test_read_instancer_frame_name(full):
+    with pytest.raises(ValueError, match="Blocks"):
+        usd.read_instancer_frame(full, "Sparks", 1)

@@ -14,27 +14,79 @@ import numpy as np
 from numba import prange
 
 from ..jit import FASTMATH
+from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
+                              turn_block)
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
 
 @numba.njit(**_JIT)
+def tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown, midpoint,
+                 orient, removed_step, neighbor_ptr, neighbors, gamma, rho, mode, seed, up,
+                 weight, burning, smolder, lost, alive, own):
+    for b in prange(weight.shape[0]):
+        tally_block(b, n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
+                    midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, rho, mode,
+                    seed, up, weight, burning, smolder, lost, alive, own)
+
+
+@numba.njit(**_JIT)
+def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, removed_step,
+                orient):
+    for b in prange(orient.shape[0]):
+        turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
+                   removed_step, orient)
+
+
+@numba.njit(**_JIT)
 def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_block, beta, rho,
                  phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity,
-                 dt, up, floor, use_floor):
-    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions ping-pong
-    # between pos_a and pos_b, so after an odd count the result is in pos_b
+                 dt, up, floor, use_floor, blocks_on, member_ptr, members, rest, cooldown,
+                 midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, mode, seed,
+                 weight, burning, smolder, lost, alive, own_a, own_b, propagation, removal,
+                 stamp, target, queue, flags):
+    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions and the
+    # blocks' own rotations ping-pong between their a and b buffers, so after an odd count the
+    # results are in the b buffers
     for s in range(count):
         n = n0 + s + 1
         if s % 2 == 0:
             src, dst = pos_a, pos_b
+            own_prev, own = own_a, own_b
         else:
             src, dst = pos_b, pos_a
+            own_prev, own = own_b, own_a
         for v in prange(pos_a.shape[0]):
             step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
                         beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
                         min_edge, gravity, dt, up, floor, use_floor)
+        if blocks_on:
+            # after the vertex pass: counts, own rotations, then turns (MODEL §5), removal (§6)
+            tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
+                         midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, rho,
+                         mode, seed, up, weight, burning, smolder, lost, alive, own)
+            turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
+                        removed_step, orient)
+            if removal:
+                remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
+                              target, queue, flags)
+
+
+@numba.njit(**_JIT)
+def matrix_kernel(orient, midpoint, mats):
+    for b in prange(orient.shape[0]):
+        block_matrix(b, orient, midpoint, mats)
+
+
+@numba.njit(**_JIT)
+def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in, temp_in,
+                char_in, state_in, removed_step, midpoint, lookup, dims, to_grid, mats, up, floor,
+                use_floor, points, normals, colors, temp, char, state):
+    for o in prange(src.shape[0]):
+        skin_vertex(o, n, src, block, collapse, rigid, rest, pos, normals_in, colors_in,
+                    temp_in, char_in, state_in, removed_step, midpoint, lookup, dims, to_grid,
+                    mats, up, floor, use_floor, points, normals, colors, temp, char, state)
 
 
 @numba.njit(**_JIT)
@@ -82,21 +134,42 @@ class CpuBackend:
                        model.delta_r, model.psi, int(start_step), dist, use_surface)
 
     def step(self, model, state, count: int = 1) -> None:
-        """Advance the state by ``count`` steps (positions double-buffered)."""
+        """Advance the state by ``count`` steps (positions and own rotations double-buffered)."""
         if count <= 0:
             return
+        g = model.blocks
         steps_kernel(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
-                     model.L0, model.meltability, model.blocks.vertex_block, model.beta,
+                     model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
-                     model.dt, model.up, model.floor, model.use_floor)
+                     model.dt, model.up, model.floor, model.use_floor, model.structure,
+                     g.member_ptr, g.members, model.rest, model.cooldown, g.midpoint,
+                     state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
+                     model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
+                     state.lost, state.alive, state.own, state.own_next, model.propagation,
+                     model.removal, state.stamp, state.target, state.queue, state.flags)
         if count % 2:
             state.swap()
         state.step += count
 
     def frame(self, model, state, out) -> None:
-        """Fill a FrameOutputs with the state's normals, colours, temperature, char and states."""
+        """Fill a FrameOutputs with the state's normals, colours, temperature, char and states
+        per welded vertex (rest frame)."""
         frame_kernel(state.step, state.pos, state.L, state.heat_step, model.L0, model.delay,
                      float(model.cooldown), model.ember, model.fan_ptr, model.fan_a, model.fan_c,
                      model.base_color, model.char_color, model.ember_color, model.up,
                      out.normals, out.colors, out.temperature, out.char, out.state)
+
+    def block_matrices(self, model, state) -> None:
+        """state.mats (B, 3, 4) from the blocks' orientations."""
+        matrix_kernel(state.orient, model.blocks.midpoint, state.mats)
+
+    def skin(self, model, state, welded, out) -> None:
+        """Output vertices in world space (MODEL §5.5): ``welded`` per welded vertex (from
+        frame()) in, ``out`` per output vertex; needs block_matrices() first."""
+        g, topo = model.blocks, model.topology
+        skin_kernel(state.step, topo.src, topo.block, topo.mode == "constant", model.rigid,
+                    model.rest, state.pos, welded.normals, welded.colors, welded.temperature,
+                    welded.char, welded.state, state.removed_step, g.midpoint, g.lookup, g.dims,
+                    g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
+                    out.normals, out.colors, out.temperature, out.char, out.state)

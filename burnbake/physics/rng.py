@@ -12,6 +12,10 @@ from ..jit import device
 STREAM_THETA = 1
 STREAM_NOISE = 2
 STREAM_SPAWN = 3
+STREAM_ROTATE = 4  # block axes with rotation: random
+STREAM_CURL = 5  # the curl-noise potential's lattice (its step argument picks the component)
+STREAM_FIRE = 6  # fire particles: spawn site, lifetime, smoke hand-off
+STREAM_SMOKE = 7  # smoke particles: spawn site, lifetime, smoulder gate
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

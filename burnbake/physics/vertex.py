@@ -85,6 +85,32 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
     pos_out[v, 2] = z
 
 
+@device
+def fan_normal(v, pos, fan_ptr, fan_a, fan_c):
+    """Vertex v's fan normal, unnormalised: the sum of its incident triangles' normals times
+    twice their areas, from positions pos (V, 3)."""
+    bx = pos[v, 0]
+    by = pos[v, 1]
+    bz = pos[v, 2]
+    nx = 0.0
+    ny = 0.0
+    nz = 0.0
+    for i in range(fan_ptr[v], fan_ptr[v + 1]):
+        a = fan_a[i]
+        c = fan_c[i]
+        # (C − B) × (A − B) is the fan triangle's normal times twice its area, in winding order
+        ux = pos[c, 0] - bx
+        uy = pos[c, 1] - by
+        uz = pos[c, 2] - bz
+        wx = pos[a, 0] - bx
+        wy = pos[a, 1] - by
+        wz = pos[a, 2] - bz
+        nx += uy * wz - uz * wy
+        ny += uz * wx - ux * wz
+        nz += ux * wy - uy * wx
+    return nx, ny, nz
+
+
 @device(inline=True)
 def frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
                  base_color, char_color, ember_color, up,
@@ -108,25 +134,7 @@ def frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, f
     for j in range(3):
         charred = base_color[v, j] + ch * (char_color[j] - base_color[v, j])
         colors[v, j] = charred + glow * (ember_color[j] - charred)
-    bx = pos[v, 0]
-    by = pos[v, 1]
-    bz = pos[v, 2]
-    nx = 0.0
-    ny = 0.0
-    nz = 0.0
-    for i in range(fan_ptr[v], fan_ptr[v + 1]):
-        a = fan_a[i]
-        c = fan_c[i]
-        # (C − B) × (A − B) is the fan triangle's normal times twice its area, in winding order
-        ux = pos[c, 0] - bx
-        uy = pos[c, 1] - by
-        uz = pos[c, 2] - bz
-        wx = pos[a, 0] - bx
-        wy = pos[a, 1] - by
-        wz = pos[a, 2] - bz
-        nx += uy * wz - uz * wy
-        ny += uz * wx - ux * wz
-        nz += ux * wy - uy * wx
+    nx, ny, nz = fan_normal(v, pos, fan_ptr, fan_a, fan_c)
     length = math.sqrt(nx * nx + ny * ny + nz * nz)
     if length > 0.0:
         normals[v, 0] = nx / length
