@@ -24,6 +24,7 @@ from .version import __version__
 from .errors import InputError
 from .model import FrameOutputs, build_model
 from .physics import BURNT, STATE_NAMES
+from .physics.particles import SIZE as P_SIZE
 from .sim import Simulation, lowest_vertex, snap_to_vertices
 
 
@@ -49,6 +50,10 @@ class BakeReport:
     output_vertices: int = 0
     topology: str = "constant"
     blocks_removed: int = 0
+    fire_count: int = 0
+    smoke_count: int = 0
+    fire_live_max: int = 0
+    smoke_live_max: int = 0
     sources: list = field(default_factory=list)
     seconds: float = 0.0
     prepare_seconds: float = 0.0
@@ -185,7 +190,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
     """
     from .backends import select_backend
-    from .io.usd import BlocksSpec, CacheWriter, check_target
+    from .io.usd import BlocksSpec, CacheWriter, ParticleSpec, check_target
     from .mesh import load_mesh
     from .preset import load_preset, preset_warnings
 
@@ -236,6 +241,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         blocks=model.blocks.count, sources=[], warnings=warnings,
         output_vertices=model.topology.vertex_count,
         topology="varying" if model.topology.mode == "varying" else "constant",
+        fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
     )
     report.prepare_seconds = time.perf_counter() - t_start
 
@@ -252,6 +258,8 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         output, faces=model.topology.faces, face_uv=model.face_uv, fps=fps, start_frame=start,
         end_frame=end, up_axis=up_axis, meters_per_unit=meters_per_unit, metadata=metadata,
         roughness=the_preset.look.roughness, topology=report.topology, blocks=blocks,
+        fire=ParticleSpec(model.particles.fire_count, float(model.particles.fire[P_SIZE])),
+        smoke=ParticleSpec(model.particles.smoke_count, float(model.particles.smoke[P_SIZE])),
     )
     total = end - start + 1
     t_sim = 0.0
@@ -268,7 +276,11 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             thread.put(start + i, dict(points=out.points, normals=out.normals,
                                        colors=out.colors, temperature=out.temperature,
                                        char=out.char, state=out.state, faces=data.faces,
-                                       face_ids=data.face_ids, blocks=data.blocks))
+                                       face_ids=data.face_ids, blocks=data.blocks,
+                                       fire=data.fire, smoke=data.smoke))
+            s = sim.state.pools
+            report.fire_live_max = max(report.fire_live_max, int(s.fire.alive.sum()))
+            report.smoke_live_max = max(report.smoke_live_max, int(s.smoke.alive.sum()))
             if progress is not None:
                 progress(i + 1, total, sim.state.step, time.perf_counter() - t_start)
         thread.finish()

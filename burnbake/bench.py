@@ -7,6 +7,9 @@ Cases (full / --quick):
   parallel pass that reads and writes as many bytes as the step must);
 - a whole bake of a ~100 K-vertex sphere, 240 frames (24 with --quick), against writing the
   same arrays through the same USD writer with no simulation;
+- blocks on and off half way through a bake (steps/s, frame outputs);
+- the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and its
+  split between vertices, blocks and particles;
 - a warm 1-frame bake as a subprocess of the installed command (wall time).
 """
 
@@ -30,6 +33,7 @@ GOALS = {
     "updates_per_s_1m": 50e6,  # ≥ 50 M vertex-updates/s at 1 M vertices on 2 cores
     "bake_vs_write": 1.3,  # whole bake ≤ 1.3 × write-only
     "warm_1_frame_s": 2.0,  # warm 1-frame bake ≤ 2 s wall
+    "scene_steps_per_s": 2000.0,  # the paper's bunny scene, whole step, ≥ 2000 steps/s
 }
 
 
@@ -124,7 +128,8 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
     from .reference import reference_step
 
     backend = CpuBackend()
-    overrides = ["refine.max_edge=null", "heat.spread=single", "structure.enabled=false"]
+    overrides = ["refine.max_edge=null", "heat.spread=single", "structure.enabled=false",
+                 "particles.fire.count=0", "particles.smoke.count=0"]
     if not mid_bake:
         overrides += ["burn.burn_time=100000", "burn.ignition_delay=0"]
     preset = load_preset("wood", overrides)
@@ -166,7 +171,8 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
 
 
 def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
-    """Steps/s and frame-output time half way through a default wood bake, blocks off and on.
+    """Steps/s and frame-output time half way through a default wood bake, blocks off and on
+    (particles off in both: bench_scene measures them).
 
     On: the blocks' counts, turns and removal test every step (MODEL §5–6), and the skinning
     onto the split output mesh every frame. The state is reset before each timed step, so
@@ -180,6 +186,7 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
     out = {"case": name}
     for label, on in (("off", False), ("on", True)):
         preset = load_preset("wood", ["refine.max_edge=null", "heat.spread=single",
+                                      "particles.fire.count=0", "particles.smoke.count=0",
                                       f"structure.enabled={'true' if on else 'false'}"])
         model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=2, seed=0)
         state = sim.state
@@ -209,6 +216,63 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
             out["output_vertices"] = model.topology.vertex_count
     out["step_overhead"] = out["step_ms_on"] / out["step_ms_off"] - 1.0
     log(f"bench blocks {name}: {out['step_ms_off']:.3f} ms off, {out['step_ms_on']:.3f} ms on")
+    return out
+
+
+_STATE_ARRAYS = ("pos", "pos_next", "L", "orient", "own", "own_next", "weight", "burning",
+                 "smolder", "lost", "alive", "removed_step", "mats", "flags")
+
+
+def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -> dict:
+    """The paper's scene: a wood bake of ``rest_mesh`` ignited at its base, ``steps_in`` steps
+    in (the bunny: ~60% of it burning, the pools full), one whole step timed with the stages
+    switched on one by one — vertices (heat, burn, internal deformation), + blocks (tally,
+    turns, removal), + particles (3000 fire, 1800 smoke) — so the split is the differences.
+    Each timed step starts from the same saved state (the restore is timed and subtracted).
+    """
+    from .backends.cpu import CpuBackend
+    from .baking import prepare
+    from .preset import load_preset
+
+    backend = CpuBackend()
+    stages = (("vertices", ["structure.enabled=false", "particles.fire.count=0",
+                            "particles.smoke.count=0"]),
+              ("blocks", ["particles.fire.count=0", "particles.smoke.count=0"]),
+              ("particles", []))
+    out = {"case": name, "steps_in": steps_in}
+    for label, overrides in stages:
+        preset = load_preset("wood", ["refine.max_edge=null"] + overrides)
+        model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=2, seed=0)
+        sim.advance(steps_in)
+        state = sim.state
+        saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
+        pools = state.pools.copy()
+        n = state.step
+
+        def restore():
+            for k, a in saved.items():
+                np.copyto(getattr(state, k), a)
+            for a, b in zip(state.pools.arrays(), pools.arrays()):
+                np.copyto(a, b)
+            state.step = n
+
+        def one_step():
+            restore()
+            backend.step(model, state)
+
+        t = _best(one_step, repeats) - _best(restore, repeats)
+        out[f"{label}_ms"] = t * 1e3
+        if label == "particles":
+            out["fire_live"] = int(pools.fire.alive.sum())
+            out["smoke_live"] = int(pools.smoke.alive.sum())
+            out["fire_count"] = model.particles.fire_count
+            out["smoke_count"] = model.particles.smoke_count
+            out["frame_ms"] = _best(sim.outputs, repeats) * 1e3
+        out["vertices"] = model.vertex_count
+        out["triangles"] = model.face_count
+        out["burning"] = float(np.mean(sim.burning_mask()))
+    out["steps_per_s"] = 1e3 / out["particles_ms"]
+    log(f"bench scene {name}: {out['particles_ms']:.3f} ms a whole step")
     return out
 
 
@@ -296,8 +360,10 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
     kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log,
                                 mid_bake=True))
     blocks = []
+    scene = None
     if bunny.exists():
         blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
+        scene = bench_scene("bunny", mesh, log=log)
     blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log))
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
         tmp = pathlib.Path(tmp)
@@ -308,7 +374,7 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
-        "kernels": kernels, "blocks": blocks, "bake": whole, "warm": warm, "goals": GOALS,
+        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm, "goals": GOALS,
     }
 
 
@@ -331,6 +397,19 @@ def format_table(r: dict) -> str:
                 f"{k['case']:<24}{k['blocks']:>7,}{k['output_vertices']:>11,}{k['step_ms_off']:>13.3f}"
                 f"{k['step_ms_on']:>8.3f}{1e3 / k['step_ms_off']:>13,.0f}{1e3 / k['step_ms_on']:>8,.0f}"
                 f"{k['frame_ms_off']:>14.2f}{k['frame_ms_on']:>8.2f}")
+    sc = r.get("scene")
+    if sc:
+        v, bl, p = sc["vertices_ms"], sc["blocks_ms"], sc["particles_ms"]
+        lines += ["", f"the paper's scene: {sc['case']}, {sc['triangles']:,} triangles, "
+                  f"{sc['fire_count']} fire + {sc['smoke_count']} smoke particles "
+                  f"({sc['fire_live']} + {sc['smoke_live']} alive), {sc['burning']:.0%} burning, "
+                  f"{sc['steps_in']} steps in",
+                  f"{'stage':<26}{'ms/step':>9}{'share':>8}",
+                  f"{'vertices (heat, burn, §4)':<26}{v:>9.3f}{v / p:>8.0%}",
+                  f"{'blocks (§5-6)':<26}{bl - v:>9.3f}{(bl - v) / p:>8.0%}",
+                  f"{'particles (§8)':<26}{p - bl:>9.3f}{(p - bl) / p:>8.0%}",
+                  f"{'whole step':<26}{p:>9.3f}{'':>8}  = {sc['steps_per_s']:,.0f} steps/s",
+                  f"{'frame outputs (per frame)':<26}{sc['frame_ms']:>9.3f}"]
     b = r["bake"]
     lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
               f"{'cache MB':>10}",
@@ -339,5 +418,6 @@ def format_table(r: dict) -> str:
     w = r["warm"]
     lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)",
               "", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
-              "bake <= 1.3x write-only; warm 1-frame bake <= 2 s"]
+              "bake <= 1.3x write-only; warm 1-frame bake <= 2 s; "
+              "paper's scene >= 2000 steps/s"]
     return "\n".join(lines)

@@ -14,6 +14,7 @@ import numpy as np
 from . import config
 from .blockgrid import BlockGrid, build_block_grid
 from .mesh import mesh_edges
+from .particles import ParticleParams, ParticlePools
 from .physics import NEVER
 from .physics.blocks import ROTATION_RANDOM, ROTATION_WEIGHTED
 from .topology import OutputTopology, build_output_topology, face_blocks
@@ -35,6 +36,7 @@ class Model:
     structure: blocks on (tilt, removal, skinning; MODEL §5–6); rotation_mode
     (physics.blocks.ROTATION_*); propagation; rigid (skinning); removal.
     topology: the output mesh (topology.OutputTopology). guide_color (3,) float32.
+    particles: the fire and smoke pools' sizes and parameters (particles.ParticleParams).
     char_color, ember_color (3,) float32.
     Scalars: diagonal D, mean_edge h̄ (rest units); dt (s); substeps; fps; delay and cooldown
     (steps); ember (temperature); psi (ψ, 1/units²); delta_r (Δr per step); amplitude (A);
@@ -65,6 +67,7 @@ class Model:
     removal: bool
     topology: OutputTopology
     guide_color: np.ndarray
+    particles: ParticleParams
     char_color: np.ndarray
     ember_color: np.ndarray
     diagonal: float
@@ -100,6 +103,10 @@ class Model:
     def block_count(self) -> int:
         return self.blocks.count
 
+    @property
+    def particles_on(self) -> bool:
+        return self.particles.fire_count + self.particles.smoke_count > 0
+
 
 @dataclass
 class State:
@@ -120,6 +127,7 @@ class State:
     removed. removed_step (B,) int32: the step a block was removed at the end of (NEVER: not
     removed). mats (B, 3, 4) float64: block transforms [R | t] (filled by block_matrices).
     stamp, target (B,) int64, queue (B,) int32, flags (2,) int64: the removal test's scratch.
+    pools: the fire and smoke particle pools (particles.ParticlePools: struct of arrays).
     """
 
     pos: np.ndarray
@@ -140,6 +148,7 @@ class State:
     target: np.ndarray
     queue: np.ndarray
     flags: np.ndarray
+    pools: ParticlePools
     step: int = 0
     sources: list = field(default_factory=list)
 
@@ -149,6 +158,8 @@ class State:
         orient = np.zeros((nb, 4), np.float32)
         orient[:, 3] = 1.0
         g = model.blocks
+        mats = np.zeros((nb, 3, 4), np.float64)
+        mats[:, 0, 0] = mats[:, 1, 1] = mats[:, 2, 2] = 1.0  # identity until blocks turn
         return cls(
             pos=model.rest.copy(),
             pos_next=model.rest.copy(),
@@ -163,11 +174,12 @@ class State:
             lost=np.zeros(nb, np.int32),
             alive=np.diff(g.neighbor_ptr).astype(np.int32),
             removed_step=np.full(nb, NEVER, np.int32),
-            mats=np.zeros((nb, 3, 4), np.float64),
+            mats=mats,
             stamp=np.zeros(nb, np.int64),
             target=np.zeros(nb, np.int64),
             queue=np.zeros(nb, np.int32),
             flags=np.zeros(2, np.int64),
+            pools=ParticlePools.empty(model.particles.fire_count, model.particles.smoke_count),
         )
 
     def swap(self) -> None:
@@ -319,6 +331,7 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         removal=bool(st.removal),
         topology=topology,
         guide_color=np.asarray(st.guide_color, np.float32),
+        particles=ParticleParams.from_preset(preset, D, dt),
         char_color=np.asarray(look.char_color, np.float32),
         ember_color=np.asarray(look.ember_color, np.float32),
         diagonal=D,

@@ -339,6 +339,7 @@ class Fire(ParticlePool):
     noise_speed: NonNeg = 0.5
     drag: NonNeg = 2.0
     smoke_handoff: Unit = 0.3  # probability a dying fire particle becomes smoke
+    respawn: Positive = 4.0  # per lifetime: a dead slot respawns with probability respawn·dt/lifetime
 
 
 class Smoke(ParticlePool):
@@ -350,7 +351,7 @@ class Smoke(ParticlePool):
     offset: NonNeg = 0.01
     speed: NonNeg = 0.02
     buoyancy: NonNeg = 0.3
-    turbulence: NonNeg = 0.25
+    turbulence: NonNeg = 0.12  # under half the buoyancy: smoke never sinks
     noise_frequency: Positive = 2.0
     noise_speed: NonNeg = 0.3
     drag: NonNeg = 1.0

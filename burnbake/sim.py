@@ -15,6 +15,7 @@ import scipy.sparse.csgraph
 
 from . import config
 from .model import FrameOutputs, Model, State
+from .particles import particle_frame
 from .physics.rng import STREAM_SPAWN, uniform
 
 
@@ -133,8 +134,10 @@ class Simulation:
         removed faces collapse (constant) or are left out (varying).
         """
         m, s = self.model, self.state
+        fire, smoke = particle_frame(s.pools, m.particles, s.step)
         if not m.structure:
-            return FrameData(mesh=self.frame(FrameOutputs.empty(m.vertex_count)))
+            return FrameData(mesh=self.frame(FrameOutputs.empty(m.vertex_count)), fire=fire,
+                             smoke=smoke)
         if self._welded is None:
             self._welded = FrameOutputs.empty(m.vertex_count)
         welded = self.frame(self._welded)
@@ -142,7 +145,7 @@ class Simulation:
         out = FrameOutputs.empty(m.topology.vertex_count)
         self.backend.skin(m, s, welded, out)
         removed = s.removed()
-        data = FrameData(mesh=out, blocks=dict(
+        data = FrameData(mesh=out, fire=fire, smoke=smoke, blocks=dict(
             positions=m.blocks.midpoint.astype(np.float32),
             orientations=quat_multiply(s.orient, m.blocks.axes).astype(np.float32),
             invisible_ids=np.nonzero(removed)[0].astype(np.int64),
@@ -159,12 +162,15 @@ class FrameData:
     """One frame for the writer: mesh (FrameOutputs over the output vertices); faces (F', 3)
     int32 and face_ids (F',) int32 into the model's faces (varying topology only); blocks:
     positions (B, 3) float32, orientations (B, 4) float32 (i, j, k, real), invisible_ids (K,)
-    int64 (removed blocks), or None with blocks off."""
+    int64 (removed blocks), or None with blocks off. fire, smoke: the pools' dicts from
+    particles.particle_frame (None for a pool of 0)."""
 
     mesh: FrameOutputs
     faces: np.ndarray | None = None
     face_ids: np.ndarray | None = None
     blocks: dict | None = None
+    fire: dict | None = None
+    smoke: dict | None = None
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:

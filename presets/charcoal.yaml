@@ -60,6 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.5       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.6     # most flames end as smoke
+    respawn: 2.0           # sparse flames over the embers
   smoke:
     count: 2400            # smokes more than it flames
     lifetime: 5.0          # s: long-lived, lazy wisps
@@ -69,7 +70,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     offset: 0.01           # D
     speed: 0.01            # D/s: seeps off the surface
     buoyancy: 0.2          # D/s²: cool smoke rises slowly
-    turbulence: 0.2        # D/s²
+    turbulence: 0.08       # D/s²: eddies, under half the buoyancy so smoke never sinks
     noise_frequency: 1.5   # per D: broad, slow curls
     noise_speed: 0.2       # 1/s
     drag: 1.0              # 1/s

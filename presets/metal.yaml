@@ -60,6 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.5       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.2     # little smoke from the few flames
+    respawn: 2.0           # a few lazy flames
   smoke:
     count: 300             # small pool: a faint haze at most
     lifetime: 2.0          # s
@@ -69,7 +70,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     offset: 0.01           # D
     speed: 0.02            # D/s
     buoyancy: 0.3          # D/s²
-    turbulence: 0.2        # D/s²
+    turbulence: 0.12       # D/s²: eddies, under half the buoyancy so smoke never sinks
     noise_frequency: 2.0   # per D
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s

@@ -60,6 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.8       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.1     # paper burns clean: few flames leave smoke
+    respawn: 8.0           # flares fast: dead slots refill at once
   smoke:
     count: 600             # little smoke
     lifetime: 2.0          # s: thin wisps that clear quickly
@@ -69,7 +70,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     offset: 0.005          # D
     speed: 0.02            # D/s
     buoyancy: 0.4          # D/s²: rides the hot air up
-    turbulence: 0.3        # D/s²
+    turbulence: 0.15       # D/s²: eddies, under half the buoyancy so smoke never sinks
     noise_frequency: 2.5   # per D
     noise_speed: 0.4       # 1/s
     drag: 1.0              # 1/s

@@ -60,6 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.4       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.7     # most dying flames turn to soot
+    respawn: 4.0           # ~80% of the pool alight
   smoke:
     count: 3000            # lots of smoke
     lifetime: 4.5          # s: thick plumes linger
@@ -69,7 +70,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     offset: 0.01           # D
     speed: 0.02            # D/s
     buoyancy: 0.25         # D/s²: heavy soot rises slowly
-    turbulence: 0.25       # D/s²
+    turbulence: 0.1        # D/s²: eddies, under half the buoyancy so smoke never sinks
     noise_frequency: 1.5   # per D: broad, rolling plumes
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s

@@ -61,6 +61,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.5       # 1/s: how fast the flicker pattern drifts
     drag: 2.0              # 1/s
     smoke_handoff: 0.3     # share of dying flames that turn to smoke
+    respawn: 4.0           # dead flame slots refill at 4/lifetime: ~80% of the pool burns
   smoke:
     count: 1800            # the paper's pool; 0 = no smoke
     lifetime: 3.0          # s (mean)
@@ -70,7 +71,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     offset: 0.01           # D
     speed: 0.02            # D/s
     buoyancy: 0.3          # D/s²: rises slower than flame
-    turbulence: 0.25       # D/s²
+    turbulence: 0.12       # D/s²: eddies, under half the buoyancy so smoke never sinks
     noise_frequency: 2.0   # per D: broader swirls than flame
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s

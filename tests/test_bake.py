@@ -292,3 +292,140 @@ def test_the_same_block_bake_twice_gives_identical_instancers(sphere_path, tmp_p
         assert fa.keys() == fb.keys()
         for key in fa:
             assert np.array_equal(fa[key], fb[key]), (frame, key)
+
+
+# --- fire and smoke in the cache (MODEL §8, §10) ---------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def bunny_fire(tmp_path_factory):
+    """A wood bake of the bunny ignited at its base (the lowest vertex), 72 frames."""
+    from conftest import MODELS
+
+    if not MODELS.is_dir():
+        pytest.skip("../shared/models is not present")
+    out = tmp_path_factory.mktemp("fire") / "bunny.usdc"
+    report = bake(MODELS / "bunny.ply", output=out, preset="wood", frames="1:72", seed=2)
+    return out, report
+
+
+def _live(inst):
+    return ~np.isin(inst["ids"], inst["invisible_ids"])
+
+
+def test_flames_climb_with_the_front_and_smoke_rises_above(bunny_fire):
+    from burnbake.io.usd import read_instancer_frame
+
+    out, report = bunny_fire
+    assert report.fire_live_max > 1000 and report.smoke_live_max > 100
+    stage = Usd.Stage.Open(str(out))
+    fire_h, smoke_h, front_h = [], [], []
+    for frame in (24, 36, 48, 60, 72):
+        mesh = read_mesh_frame(stage, frame)
+        burning = mesh["state"] == BURNING
+        fire = read_instancer_frame(stage, "Fire", frame)
+        smoke = read_instancer_frame(stage, "Smoke", frame)
+        live_fire, live_smoke = _live(fire), _live(smoke)
+        assert live_fire.sum() > 500 and burning.any()
+        front_h.append(np.median(mesh["points"][burning, 1]))
+        fire_h.append(np.median(fire["positions"][live_fire, 1]))
+        smoke_h.append(np.median(smoke["positions"][live_smoke, 1]) if live_smoke.any() else -np.inf)
+        # flames are at the burning surface: most within a few flame sizes of a burning vertex
+        tree = __import__("scipy.spatial").spatial.cKDTree(mesh["points"][burning])
+        d, _ = tree.query(fire["positions"][live_fire])
+        diag = np.linalg.norm(np.ptp(mesh["points"], axis=0))
+        assert np.median(d) < 0.05 * diag
+    assert all(b > a for a, b in zip(front_h, front_h[1:]))  # the front climbs from the base
+    assert np.corrcoef(front_h, fire_h)[0, 1] > 0.9  # and the flames with it
+    assert all(s > f for s, f in zip(smoke_h[1:], fire_h[1:]))  # smoke above the flames
+
+
+def test_particle_arrays_are_pool_length_with_unique_ids_and_true_velocities(bunny_fire):
+    from burnbake.io.usd import read_instancer_frame
+
+    out, report = bunny_fire
+    stage = Usd.Stage.Open(str(out))
+    fps = stage.GetTimeCodesPerSecond()
+    checked = 0
+    for name, count in (("Fire", report.fire_count), ("Smoke", report.smoke_count)):
+        prev = None
+        for frame in range(30, 41):
+            inst = read_instancer_frame(stage, name, frame)
+            for key in ("positions", "velocities", "scales", "ids", "proto_indices"):
+                assert len(inst[key]) == count, (name, frame, key)
+            assert len(np.unique(inst["ids"])) == count
+            assert set(inst["invisible_ids"].tolist()) <= set(inst["ids"].tolist())
+            if prev is not None:
+                # a particle alive in both frames moved by about its velocity × 1/fps
+                same, a, b = np.intersect1d(prev["ids"][_live(prev)], inst["ids"][_live(inst)],
+                                            return_indices=True)
+                ia = np.nonzero(_live(prev))[0][a]
+                ib = np.nonzero(_live(inst))[0][b]
+                moved = (inst["positions"][ib] - prev["positions"][ia]) * fps
+                mean_v = 0.5 * (prev["velocities"][ia] + inst["velocities"][ib])
+                err = np.linalg.norm(moved - mean_v, axis=1)
+                scale = np.linalg.norm(mean_v, axis=1)
+                assert np.median(err / np.maximum(scale, 1e-9)) < 0.05, name
+                checked += len(same)
+            prev = inst
+    assert checked > 1000
+
+
+def test_instancers_evaluate_at_and_between_frames(bunny_fire):
+    from burnbake.io.usd import read_instancer_frame
+
+    out, _ = bunny_fire
+    stage = Usd.Stage.Open(str(out))
+    fps = stage.GetTimeCodesPerSecond()
+    for name in ("Fire", "Smoke", "Blocks"):
+        pi = UsdGeom.PointInstancer(stage.GetPrimAtPath(f"/Burn/{name}"))
+        assert pi
+        at = read_instancer_frame(stage, name, 40)
+        xf = np.array(pi.ComputeInstanceTransformsAtTime(Usd.TimeCode(40), Usd.TimeCode(40)))
+        mask = np.asarray(pi.ComputeMaskAtTime(Usd.TimeCode(40)), bool) if name != "Blocks" else None
+        live = _live(at)
+        if mask is not None and len(mask):
+            np.testing.assert_array_equal(mask, live)
+        n = len(xf)
+        assert n == live.sum() or n == len(at["ids"])
+        translations = xf[:, 3, :3]
+        expected = at["positions"][live] if n == live.sum() else at["positions"]
+        np.testing.assert_allclose(translations, expected, rtol=0, atol=1e-5)
+        if name == "Blocks":
+            continue
+        # between frames USD moves each instance along its authored velocity
+        half = np.array(pi.ComputeInstanceTransformsAtTime(Usd.TimeCode(40.5), Usd.TimeCode(40)))
+        assert len(half) == n
+        moved = expected + (at["velocities"][live] if n == live.sum() else at["velocities"]) * (0.5 / fps)
+        np.testing.assert_allclose(half[:, 3, :3], moved, rtol=0, atol=1e-4)
+        assert not np.allclose(half[:, 3, :3], translations)
+
+
+def test_a_pool_of_zero_writes_no_instancer(sphere_path, tmp_path):
+    out = tmp_path / "nofire.usdc"
+    report = bake(sphere_path, output=out, frames="1:12",
+                  overrides=FAST + ["particles.fire.count=0", "particles.smoke.count=50"])
+    stage = Usd.Stage.Open(str(out))
+    assert not stage.GetPrimAtPath("/Burn/Fire")
+    assert not stage.GetPrimAtPath("/Burn/Looks/Flame")
+    assert stage.GetPrimAtPath("/Burn/Smoke") and report.fire_live_max == 0
+    info = read_cache_info(out)
+    assert info.fire_live == [] and len(info.smoke_live) == 12
+    assert not _validation_errors(out)
+
+
+def test_the_same_fire_bake_twice_gives_identical_particles(sphere_path, tmp_path):
+    from burnbake.io.usd import read_instancer_frame
+
+    a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
+    for out in (a, b):
+        bake(sphere_path, output=out, frames="1:16", seed=9, overrides=FAST)
+    c = tmp_path / "c.usdc"
+    bake(sphere_path, output=c, frames="1:16", seed=10, overrides=FAST)
+    for name in ("Fire", "Smoke"):
+        fa, fb = read_instancer_frame(a, name, 16), read_instancer_frame(b, name, 16)
+        for key in fa:
+            assert np.array_equal(fa[key], fb[key]), (name, key)
+        if len(fa["invisible_ids"]) < len(fa["ids"]):  # something alive: the seed shows
+            assert not np.array_equal(fa["positions"], read_instancer_frame(c, name, 16)["positions"])
+    assert len(read_instancer_frame(a, "Fire", 16)["invisible_ids"]) < 3000

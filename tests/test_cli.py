@@ -60,8 +60,11 @@ def test_info_reports_blocks_removed_over_time(mesh, tmp_path):
     assert all(b >= a for a, b in zip(removed, removed[1:]))
     text = invoke("info", out, "--every", "1").stdout
     assert "topology    varying" in text
+    header = [line for line in text.splitlines() if line.strip().startswith("frame ")][0]
     last = [line for line in text.splitlines() if line.strip().startswith("40 ")][0]
-    assert last.split()[-1] == str(report["blocks_removed"])
+    column = header.split().index("removed")
+    assert last.split()[column] == str(report["blocks_removed"])
+    assert "fire" in header.split() and "smoke" in header.split()
 
 
 def test_progress_goes_to_stderr(mesh, tmp_path):

@@ -70,6 +70,12 @@ LAUNCHERS = {
     "burnbake.physics.blocks.tally_block": ("tally_kernel", 0),
     "burnbake.physics.blocks.turn_block": ("turn_kernel", 0),
     "burnbake.physics.blocks.skin_vertex": ("skin_kernel", 0),
+    "burnbake.physics.particles.move_slot": ("cpu_particles:fire_kernel", 0),
+    "burnbake.physics.particles.fire_slot": ("cpu_particles:fire_kernel", 0),
+    "burnbake.physics.particles.handoff_slot": ("cpu_particles:smoke_kernel", 0),
+    "burnbake.physics.particles.smolder_slot": ("cpu_particles:smolder_kernel", 0),
+    "burnbake.physics.particles.fire_look": ("cpu_particles:fire_frame_kernel", 0),
+    "burnbake.physics.particles.smoke_look": ("cpu_particles:smoke_frame_kernel", 0),
 }
 
 
@@ -93,7 +99,9 @@ def _compile_all_to_ptx():
             # per-vertex compositions are inlined into their launcher, so they have no signature
             # of their own: take the launcher's, with the vertex index in front
             kernel, drop = LAUNCHERS[name]
-            kernel = getattr(cpu, kernel)
+            module, _, kernel = kernel.rpartition(":")
+            launchers = importlib.import_module(f"burnbake.backends.{module}") if module else cpu
+            kernel = getattr(launchers, kernel)
             # the launcher's arguments after `drop` start with the function's own, in order
             arity = dispatcher.py_func.__code__.co_argcount
             signatures = [((types.int64,) + tuple(sig)[drop:])[:arity] for sig in kernel.signatures]

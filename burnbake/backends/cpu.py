@@ -17,6 +17,7 @@ from ..jit import FASTMATH
 from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
                               turn_block)
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
+from .cpu_particles import particles_step
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
@@ -40,12 +41,21 @@ def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, r
 
 
 @numba.njit(**_JIT)
+def matrix_kernel(orient, midpoint, mats):
+    for b in prange(orient.shape[0]):
+        block_matrix(b, orient, midpoint, mats)
+
+
+@numba.njit(**_JIT)
 def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_block, beta, rho,
                  phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity,
                  dt, up, floor, use_floor, blocks_on, member_ptr, members, rest, cooldown,
                  midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, mode, seed,
                  weight, burning, smolder, lost, alive, own_a, own_b, propagation, removal,
-                 stamp, target, queue, flags):
+                 stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
+                 fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
+                 smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
+                 smoke_death, fire_params, smoke_params):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions and the
     # blocks' own rotations ping-pong between their a and b buffers, so after an odd count the
     # results are in the b buffers
@@ -61,22 +71,28 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
             step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
                         beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
                         min_edge, gravity, dt, up, floor, use_floor)
-        if blocks_on:
-            # after the vertex pass: counts, own rotations, then turns (MODEL §5), removal (§6)
+        if blocks_on or particles_on:
+            # after the vertex pass: the blocks' counts (flames are drawn by them too)
             tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
                          midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, rho,
                          mode, seed, up, weight, burning, smolder, lost, alive, own)
+        if blocks_on:
+            # own rotations, then turns (MODEL §5), removal (§6)
             turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
                         removed_step, orient)
             if removal:
                 remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
                               target, queue, flags)
-
-
-@numba.njit(**_JIT)
-def matrix_kernel(orient, midpoint, mats):
-    for b in prange(orient.shape[0]):
-        block_matrix(b, orient, midpoint, mats)
+        if particles_on:
+            # flames start on the surface where this step leaves it (MODEL §8)
+            if blocks_on:
+                matrix_kernel(orient, midpoint, mats)
+            particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
+                           fire_death, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
+                           smoke_alive, smoke_death, fire_params, smoke_params, burning,
+                           smolder, member_ptr, members, rest, dst, L, heat_step, L0, fan_ptr,
+                           fan_a, fan_c, lookup, dims, to_grid, mats, delay, cooldown, rigid,
+                           seed, up)
 
 
 @numba.njit(**_JIT)
@@ -147,7 +163,9 @@ class CpuBackend:
                      state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
                      model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own, state.own_next, model.propagation,
-                     model.removal, state.stamp, state.target, state.queue, state.flags)
+                     model.removal, state.stamp, state.target, state.queue, state.flags,
+                     model.particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
+                     *state.pools.arrays(), model.particles.fire, model.particles.smoke)
         if count % 2:
             state.swap()
         state.step += count

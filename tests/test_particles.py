@@ -1,0 +1,481 @@
+"""Fire and smoke pools (MODEL §8): curl noise, emission, motion, ids, looks; kernel vs oracle.
+
+The scene is built here (an icosphere, a 3×3×3 block grid, slightly turned blocks, hand-set
+vertex states), so these tests need nothing of the bake pipeline.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import scipy.spatial
+import scipy.stats
+import trimesh
+
+from burnbake.blockgrid import build_block_grid
+from burnbake.model import vertex_fans
+from burnbake.particles import (FIRE_KEYS, SMOKE_KEYS, ParticleParams, ParticlePools,
+                                particle_frame, step_particles)
+from burnbake.physics import NEVER
+from burnbake.physics import particles as P
+from burnbake.physics.blocks import block_matrix
+from burnbake.physics.noise import curl_noise, lattice3, potential_grad
+from burnbake.preset import load_preset
+from burnbake.reference_particles import (reference_counts, reference_curl, reference_emitters,
+                                          reference_looks, reference_particles_step,
+                                          reference_surface)
+
+DT = 1.0 / 48.0
+
+
+@dataclass
+class Scene:
+    """A small burning object: the arrays particles_step reads, and the states we set."""
+
+    rest: np.ndarray
+    faces: np.ndarray
+    grid: object
+    mats: np.ndarray
+    fans: tuple
+    L0: np.ndarray
+    L: np.ndarray
+    heat_step: np.ndarray
+    delay: int = 2
+    cooldown: int = 10**6
+    rigid: bool = False
+    seed: int = 7
+    up: int = 1
+
+    def set_states(self, burning=None, burnt=None, inert=None, cold=None, ready_at=None):
+        """Set the vertices of each mask (V,) bool: BURNING from step `delay` on; BURNT, out
+        at step 0 (so cooling while n + 1 < cooldown); INERT; COLD; READY at step n1 for
+        ready_at = (mask, n1)."""
+        for mask, hs, L, L0 in ((cold, NEVER, 40, 40), (burning, 0, 10, 40),
+                                (burnt, -self.delay - 40, 0, 40), (inert, 0, 0, 0)):
+            if mask is not None:
+                self.heat_step[mask] = hs
+                self.L[mask] = L
+                self.L0[mask] = L0
+        if ready_at is not None:
+            mask, n1 = ready_at
+            self.heat_step[mask] = n1
+            self.L[mask] = 40
+            self.L0[mask] = 40
+
+    def counts(self, n):
+        return reference_counts(n, self.grid.vertex_block, self.grid.count, self.heat_step,
+                                self.L, self.L0, self.delay, self.cooldown)
+
+    def kernel_args(self, n):
+        burning, smolder = self.counts(n)
+        g = self.grid
+        return dict(burning=burning, smolder=smolder, member_ptr=g.member_ptr, members=g.members,
+                    rest=self.rest, pos=self.rest, L=self.L, heat_step=self.heat_step, L0=self.L0,
+                    fan_ptr=self.fans[0], fan_a=self.fans[1], fan_c=self.fans[2],
+                    lookup=g.lookup, dims=g.dims, to_grid=g.to_grid, mats=self.mats,
+                    delay=self.delay, cooldown=self.cooldown, rigid=self.rigid, seed=self.seed,
+                    up=self.up)
+
+    def reference_args(self, n):
+        a = self.kernel_args(n)
+        for k in ("fan_ptr", "fan_a", "fan_c"):
+            del a[k]
+        return dict(a, faces=self.faces, vertex_block=self.grid.vertex_block)
+
+    def surface(self):
+        g = self.grid
+        return reference_surface(self.rest, self.rest, self.faces, g.vertex_block, g.lookup,
+                                 g.dims.astype(np.int64), g.to_grid, self.mats, self.rigid,
+                                 self.up)
+
+
+def make_scene(subdiv=2, turn=0.15, **kw) -> Scene:
+    s = trimesh.creation.icosphere(subdiv)
+    rest = np.ascontiguousarray(s.vertices, np.float32)
+    faces = np.ascontiguousarray(s.faces, np.int32)
+    g = build_block_grid(rest, (3, 3, 3))
+    rng = np.random.default_rng(3)
+    axis = rng.normal(size=(g.count, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    angle = rng.uniform(0, turn, g.count)  # blocks already tilted a little
+    orient = np.concatenate([axis * np.sin(angle / 2)[:, None], np.cos(angle / 2)[:, None]],
+                            axis=1).astype(np.float32)
+    mats = np.zeros((g.count, 3, 4))
+    for b in range(g.count):
+        block_matrix(b, orient, g.midpoint, mats)
+    V = len(rest)
+    return Scene(rest=rest, faces=faces, grid=g, mats=mats, fans=vertex_fans(faces, V),
+                 L0=np.full(V, 40, np.int32), L=np.full(V, 40, np.int32),
+                 heat_step=np.full(V, NEVER, np.int32), **kw)
+
+
+def make_params(fire=64, smoke=48, fire_set=(), smoke_set=(), overrides=()) -> ParticleParams:
+    """Wood's particles at fps 24 × 2 substeps on the unit icosphere (D = 2√3), with
+    fire_set / smoke_set pairs (index, value) written over the resolved arrays."""
+    preset = load_preset("wood", [f"particles.fire.count={fire}",
+                                  f"particles.smoke.count={smoke}", *overrides])
+    p = ParticleParams.from_preset(preset, 2.0 * np.sqrt(3.0), DT)
+    p.fire[P.RESPAWN] = 1e9  # every dead flame respawns at once (the gate has its own test)
+    for i, v in fire_set:
+        p.fire[i] = v
+    for i, v in smoke_set:
+        p.smoke[i] = v
+    return p
+
+
+def run(scene, params, steps, start=1, pools=None, record=None):
+    pools = pools or ParticlePools.empty(params.fire_count, params.smoke_count)
+    for n in range(start, start + steps):
+        step_particles(pools, params, n, **scene.kernel_args(n))
+        if record is not None:
+            record.append((n, pools.copy()))
+    return pools
+
+
+def exercise_particle_kernels():
+    """Run every particle kernel once on a tiny scene (for tests/test_cuda_ptx.py, which
+    compiles each physics function with the CPU signatures it has seen)."""
+    sc = make_scene(subdiv=1)
+    sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.5)
+    params = make_params(16, 8, fire_set=[(P.LIFETIME, 2 * DT)],
+                         smoke_set=[(P.SMOLDER_RATE, 0.5 / DT)])
+    pools = run(sc, params, 4)
+    particle_frame(pools, params, 4)
+
+
+# --- curl noise ---------------------------------------------------------------------------
+
+
+def _points(count, seed=0):
+    return np.random.default_rng(seed).uniform(-20.0, 20.0, (count, 3))
+
+
+def test_potential_gradient_is_the_derivative():
+    h = 1e-5
+    for p in _points(200):
+        out = np.array(potential_grad(11, *p)).reshape(3, 4)  # per component: value, gradient
+        assert np.all((out[:, 0] >= 0) & (out[:, 0] < 1))
+        fd = np.array([(np.array(potential_grad(11, *(p + h * e)))[0::4]
+                        - np.array(potential_grad(11, *(p - h * e)))[0::4]) / (2 * h)
+                       for e in np.eye(3)]).T  # fd[c, a] = ∂ψ_c / ∂x_a
+        assert np.allclose(out[:, 1:], fd, atol=1e-6)
+
+
+def test_potential_is_its_lattice_at_lattice_points_and_its_fields_differ():
+    rng = np.random.default_rng(3)
+    for i, j, k in rng.integers(-1000, 1000, (50, 3)):
+        fields = np.array(lattice3(4, i, j, k))
+        assert np.all((fields >= 0) & (fields < 2 ** 21) & (fields == np.floor(fields)))
+        assert np.array_equal(np.array(potential_grad(4, float(i), float(j), float(k)))[0::4],
+                              fields / 2 ** 21)
+    # the three components are three different fields (decorrelated, not one field thrice)
+    vals = np.array([potential_grad(4, *p)[0::4] for p in _points(2000, seed=5)])
+    corr = np.corrcoef(vals.T)
+    assert np.abs(corr[np.triu_indices(3, 1)]).max() < 0.1
+
+
+def test_curl_noise_is_divergence_free():
+    h = 1e-4
+    div, jac = [], []
+
+    def curl(p):
+        return np.array(curl_noise(3, *p))
+
+    for p in _points(400, seed=1):
+        # d[a, c] = ∂curl_c / ∂x_a by central differences
+        d = np.array([(curl(p + h * e) - curl(p - h * e)) / (2 * h) for e in np.eye(3)])
+        div.append(np.trace(d))
+        jac.append(d)
+    jac = np.array(jac)
+    assert np.abs(div).max() < 1e-6
+    assert np.sqrt((jac ** 2).mean()) > 0.5  # the field itself varies strongly
+    # a gradient field of the same noise (∇ψx) is not divergence-free: the test can tell
+    grad_div = [sum((potential_grad(3, *(p + h * e))[1 + a]
+                     - potential_grad(3, *(p - h * e))[1 + a]) / (2 * h)
+                    for a, e in enumerate(np.eye(3))) for p in _points(50, seed=2)]
+    assert np.abs(grad_div).max() > 0.1
+
+
+def test_curl_noise_is_normalised_and_matches_the_reference():
+    pts = _points(3000, seed=4)
+    c = np.array([curl_noise(9, *p) for p in pts])
+    assert np.all(np.abs(np.sqrt((c ** 2).mean(axis=0)) - 1.0) < 0.1)
+    assert np.all(np.abs(c.mean(axis=0)) < 0.1)
+    assert np.allclose(c[:100], reference_curl(9, pts[:100]), atol=1e-7)
+
+
+# --- emission -----------------------------------------------------------------------------
+
+
+def test_emission_per_block_follows_the_burning_counts():
+    sc = make_scene(subdiv=3)
+    g = sc.grid
+    rng = np.random.default_rng(0)
+    share = (np.arange(g.count) % 4) / 3.0  # blocks burn 0, 1/3, 2/3 or all of their members
+    sc.set_states(burning=rng.random(len(sc.rest)) < share[g.vertex_block])
+    burning, _ = sc.counts(1)
+    assert (burning == 0).any() and len(set(burning[burning > 0])) > 5
+    F = 20000
+    params = make_params(F, 0, fire_set=[(P.OFFSET, 0.0)])
+    pools = run(sc, params, 1)
+    assert pools.fire.alive.all()  # every dead slot respawns while anything burns
+    world, _ = sc.surface()
+    dist, v = scipy.spatial.cKDTree(world).query(pools.fire.pos.astype(np.float64))
+    assert dist.max() < 1e-5
+    per_block = np.bincount(g.vertex_block[v], minlength=g.count)
+    assert np.all(per_block[burning == 0] == 0)
+    hot = burning > 0
+    expected = F * burning[hot] / burning.sum()
+    assert scipy.stats.chisquare(per_block[hot], expected).pvalue > 1e-3
+    # within a block uniformly, so every burning vertex is equally likely
+    burn, _ = reference_emitters(2, sc.heat_step, sc.L, sc.L0, sc.delay, sc.cooldown)
+    per_vertex = np.bincount(v, minlength=len(sc.rest))
+    assert np.all(per_vertex[~burn] == 0)
+    assert scipy.stats.chisquare(per_vertex[burn]).pvalue > 1e-3
+
+
+def test_spawns_sit_off_emitting_vertices_along_their_normals():
+    sc = make_scene()
+    y = sc.rest[:, 1]
+    n = 1
+    sc.set_states(burning=y < -0.3, burnt=y > 0.6, inert=np.abs(y) < 0.05,
+                  ready_at=((y > -0.3) & (y < -0.1), n + 1))
+    burn, smol = reference_emitters(n + 1, sc.heat_step, sc.L, sc.L0, sc.delay, sc.cooldown)
+    assert burn.sum() > 10 and smol.sum() > 10
+    params = make_params(2000, 1000, smoke_set=[(P.SMOLDER_RATE, 1.0 / DT)])
+    pools = run(sc, params, 1, start=n)
+    world, normal = sc.surface()
+    for pool, p, emitter in ((pools.fire, params.fire, burn), (pools.smoke, params.smoke, smol)):
+        assert pool.alive.all()
+        sites = world + p[P.OFFSET] * normal
+        dist, v = scipy.spatial.cKDTree(sites).query(pool.pos.astype(np.float64))
+        assert dist.max() < 1e-5
+        assert emitter[v].all()
+        assert np.allclose(pool.vel, p[P.SPEED] * normal[v], atol=1e-6)
+        assert np.all(pool.age == 0) and np.all(pool.ids == n * pool.count + np.arange(pool.count))
+        lo, hi = p[P.LIFETIME] * (1 - p[P.JITTER]), p[P.LIFETIME] * (1 + p[P.JITTER])
+        assert pool.life.min() >= lo * (1 - 1e-6) and pool.life.max() <= hi * (1 + 1e-6)
+        assert pool.life.std() > 0.1 * (hi - lo)
+
+
+def test_nothing_spawns_where_nothing_burns_and_the_pools_drain():
+    sc = make_scene()
+    params = make_params(200, 120, fire_set=[(P.LIFETIME, 8 * DT)],
+                         smoke_set=[(P.LIFETIME, 12 * DT), (P.SMOLDER_RATE, 0.2 / DT)])
+    sc.set_states(cold=np.ones(len(sc.rest), bool))
+    pools = run(sc, params, 10)
+    assert not pools.fire.alive.any() and not pools.smoke.alive.any()
+    assert np.array_equal(pools.fire.ids, np.arange(200))  # nothing ever spawned
+    sc.set_states(burning=sc.rest[:, 1] < 0)
+    pools = run(sc, params, 10, start=11, pools=pools)
+    # a dead flame respawns the next step: the only dead slots are the ones that just died
+    assert np.all(pools.fire.death_step[pools.fire.alive == 0] == 20)
+    assert pools.smoke.alive.any()  # flames hand off to smoke
+    # everything burns out, long ago enough that nothing smoulders either
+    sc.cooldown = 5
+    sc.set_states(burnt=np.ones(len(sc.rest), bool))
+    assert sc.counts(21)[0].sum() == 0 and sc.counts(21)[1].sum() == 0
+    fire_ids = pools.fire.ids.copy()
+    history = []
+    run(sc, params, 40, start=21, pools=pools, record=history)
+    for n, state in history:
+        assert np.array_equal(state.fire.ids, fire_ids)  # no new flames
+        if n > 21 + 8 * 1.3:
+            assert not state.fire.alive.any()
+    assert not history[-1][1].smoke.alive.any()
+    # smoke spawned after the burn-out only from flames dying then
+    births = [n for n, state in history if np.any(state.smoke.ids // 120 == n)]
+    assert births and max(births) <= 21 + 8 * 1.3 + 1
+
+
+def test_respawn_rate_spreads_births_and_sets_the_live_share():
+    # respawn r per lifetime: a dead slot respawns with probability r·dt/lifetime per step, so
+    # while everything burns about r/(1 + r) of the pool is alive, and births are spread out
+    sc = make_scene()
+    sc.set_states(burning=np.ones(len(sc.rest), bool))
+    for r in (1.0, 4.0):
+        params = make_params(2000, 0, fire_set=[(P.RESPAWN, r), (P.LIFETIME, 12 * DT),
+                                                (P.JITTER, 0.0)])
+        history = []
+        run(sc, params, 150, record=history)
+        first = [int((state.fire.ids >= 2000).sum()) for _, state in history[:3]]
+        assert first[0] < 2000 * (r * DT / (12 * DT)) * 1.3  # no flare of the whole pool
+        live = np.mean([state.fire.alive.mean() for _, state in history[100:]])
+        assert live == pytest.approx(r / (1 + r), abs=0.06), r
+
+
+# --- motion -------------------------------------------------------------------------------
+
+
+def test_velocity_agrees_with_motion_between_frames():
+    sc = make_scene()
+    sc.set_states(burning=sc.rest[:, 1] < 0)
+    params = make_params(300, 200)
+    history = []
+    run(sc, params, 48, record=history)
+    K = 2  # a frame of the default bake (24 fps, 2 substeps)
+    frames = [state for n, state in history if n % K == 0]
+    checked = 0
+    for a, b in zip(frames, frames[1:]):
+        for pa, pb in ((a.fire, b.fire), (a.smoke, b.smoke)):
+            same = (pa.alive == 1) & (pb.alive == 1) & (pa.ids == pb.ids)
+            moved = (pb.pos[same] - pa.pos[same]) / (K * DT)
+            mean_v = 0.5 * (pa.vel[same] + pb.vel[same])
+            scale = np.linalg.norm(mean_v, axis=1, keepdims=True) + 1e-3
+            assert np.all(np.abs(moved - mean_v) <= 0.05 * scale)
+            checked += same.sum()
+    assert checked > 1000
+
+
+def test_terminal_velocity_is_wind_plus_buoyancy_over_drag():
+    sc = make_scene()
+    sc.set_states(burning=sc.rest[:, 1] < 0)
+    wind = np.array([0.3, 0.0, -0.1])
+    sets = [(P.TURBULENCE, 0.0), (P.LIFETIME, 100.0), (P.WIND_X, wind[0]),
+            (P.WIND_X + 1, wind[1]), (P.WIND_X + 2, wind[2])]
+    params = make_params(50, 0, fire_set=sets)
+    pools = run(sc, params, 400)
+    expected = wind + np.array([0.0, params.fire[P.BUOYANCY] / params.fire[P.DRAG], 0.0])
+    assert np.allclose(pools.fire.vel, expected, atol=1e-4)
+
+
+# --- the kernel against the oracle --------------------------------------------------------
+
+
+@pytest.mark.parametrize("rigid", [False, True])
+def test_kernel_matches_the_numpy_reference(rigid):
+    sc = make_scene(rigid=rigid)
+    rng = np.random.default_rng(1)
+    pick = rng.random(len(sc.rest))
+    sc.set_states(burning=pick < 0.3, burnt=pick > 0.8)
+    F, S = 48, 32
+    params = make_params(F, S, fire_set=[(P.LIFETIME, 4 * DT), (P.HANDOFF, 0.7),
+                                         (P.TURBULENCE, 3.0), (P.WIND_X, 0.2)],
+                         smoke_set=[(P.LIFETIME, 5 * DT), (P.SMOLDER_RATE, 0.4 / DT)])
+    pools = ParticlePools.empty(F, S)
+    handoffs = smolders = 0
+    for n in range(1, 15):
+        if n == 8:  # the fire moves on: some flames out, new ones lit
+            sc.set_states(burning=(pick > 0.5) & (pick < 0.7), burnt=pick < 0.1)
+        expected = reference_particles_step(n, pools, params, **sc.reference_args(n))
+        before = pools.copy()
+        step_particles(pools, params, n, **sc.kernel_args(n))
+        for got, want in ((pools.fire, expected.fire), (pools.smoke, expected.smoke)):
+            for name in ("alive", "ids", "death_step"):
+                assert np.array_equal(getattr(got, name), getattr(want, name)), (n, name)
+            for name in ("pos", "vel", "age", "life"):
+                assert np.allclose(getattr(got, name), getattr(want, name), atol=2e-6), (n, name)
+        new = np.flatnonzero(pools.smoke.ids != before.smoke.ids)
+        from_fire = [q for q in new if any(pools.fire.death_step[f] == n
+                                           and np.array_equal(pools.smoke.pos[q], pools.fire.pos[f])
+                                           for f in range(q, F, S))]
+        handoffs += len(from_fire)
+        smolders += len(new) - len(from_fire)
+        pools = expected  # keep the oracle's rounding from piling up on the kernel's
+    assert handoffs > 5 and smolders > 5
+
+
+# --- ids, determinism, empty pools --------------------------------------------------------
+
+
+def test_ids_are_unique_per_spawn():
+    sc = make_scene()
+    sc.set_states(burning=sc.rest[:, 1] < 0.2, burnt=sc.rest[:, 1] > 0.7)
+    F, S = 100, 60
+    params = make_params(F, S, fire_set=[(P.LIFETIME, 5 * DT)],
+                         smoke_set=[(P.LIFETIME, 7 * DT), (P.SMOLDER_RATE, 0.3 / DT)])
+    history = []
+    run(sc, params, 40, record=history)
+    for pool_of, N in ((lambda s: s.fire, F), (lambda s: s.smoke, S)):
+        spawned = []
+        last = np.arange(N)
+        for n, state in history:
+            ids = pool_of(state).ids
+            assert len(np.unique(ids)) == N  # unique within a frame
+            assert np.array_equal(ids % N, np.arange(N))
+            changed = ids != last
+            assert np.all(ids[changed] // N == n)  # a new id names its spawn step
+            spawned.extend(ids[changed])
+            last = ids
+        assert len(spawned) > 2 * N and len(np.unique(spawned)) == len(spawned)
+        assert min(spawned) >= N  # never the id of a slot that never spawned
+
+
+def test_a_fixed_seed_gives_identical_pools():
+    def bake(seed):
+        sc = make_scene(seed=seed)
+        sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.6)
+        params = make_params(120, 80, fire_set=[(P.LIFETIME, 6 * DT)],
+                             smoke_set=[(P.SMOLDER_RATE, 0.2 / DT)])
+        pools = run(sc, params, 20)
+        return pools.arrays()
+
+    a, b, c = bake(7), bake(7), bake(8)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert not np.array_equal(a[0], c[0]) and not np.array_equal(a[7], c[7])
+
+
+@pytest.mark.parametrize("fire, smoke", [(0, 0), (0, 40), (40, 0)])
+def test_pools_may_be_empty(fire, smoke):
+    sc = make_scene(subdiv=1)
+    sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.5)
+    params = make_params(fire, smoke, smoke_set=[(P.SMOLDER_RATE, 1.0 / DT)])
+    assert (params.fire_count, params.smoke_count) == (fire, smoke)
+    pools = run(sc, params, 5)
+    f, s = particle_frame(pools, params, 5)
+    assert (f is None) == (fire == 0) and (s is None) == (smoke == 0)
+    if fire:
+        assert pools.fire.alive.all()
+    if smoke:
+        assert pools.smoke.alive.any()  # smoulder needs no flames
+
+
+# --- looks and the writer's dicts ---------------------------------------------------------
+
+
+def test_frame_outputs_are_what_the_writer_takes():
+    sc = make_scene()
+    sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.6)
+    F, S = 150, 90
+    params = make_params(F, S, fire_set=[(P.LIFETIME, 10 * DT)],
+                         smoke_set=[(P.SMOLDER_RATE, 0.1 / DT)])
+    pools = run(sc, params, 17)
+    assert 0 < pools.smoke.alive.sum() < S  # some dead slots to hide
+    fire, smoke = particle_frame(pools, params, 17)
+    want = reference_looks(pools, params)
+    for got, ref, keys, N, pool in ((fire, want[0], FIRE_KEYS, F, pools.fire),
+                                    (smoke, want[1], SMOKE_KEYS, S, pools.smoke)):
+        assert set(got) == set(keys)
+        for k in keys:
+            assert got[k].dtype == (np.int64 if "ids" in k else np.float32), k
+            assert np.all(np.isfinite(got[k])), k
+            assert np.allclose(got[k], ref[k], atol=1e-6), k
+        assert got["positions"].shape == got["velocities"].shape == got["colors"].shape == (N, 3)
+        assert got["scales"].shape == (N,)
+        assert np.array_equal(np.sort(got["invisible_ids"]), np.sort(pool.ids[pool.alive == 0]))
+        assert np.all(got["scales"][pool.alive == 0] == 0)
+    # fire: hot and small at birth, peaking at a third of its life, cooling to deep red
+    x = np.linspace(0, 1, 301)
+    bump = P.BUMP * x * (1 - x) ** 2
+    assert bump[0] == 0 and abs(bump.max() - 1) < 1e-4 and abs(x[bump.argmax()] - 1 / 3) < 0.01
+    live = pools.fire.alive == 1
+    assert np.allclose(fire["temperature"][live], 1 - pools.fire.age[live] / pools.fire.life[live],
+                       atol=1e-6)
+    assert np.all(smoke["opacity"] <= np.float32(params.smoke[P.OPACITY]))
+
+
+def test_params_resolve_relative_and_absolute_units():
+    D = 3.0
+    rel = ParticleParams.from_preset(load_preset("wood"), D, DT)
+    ab = ParticleParams.from_preset(load_preset("wood", ["units=absolute",
+                                                         "heat.heat_index=40"]), D, DT)
+    for k in (P.SIZE, P.OFFSET, P.SPEED, P.BUOYANCY, P.TURBULENCE):
+        assert rel.fire[k] == pytest.approx(D * ab.fire[k])
+        assert rel.smoke[k] == pytest.approx(D * ab.smoke[k])
+    assert rel.fire[P.FREQUENCY] == pytest.approx(ab.fire[P.FREQUENCY] / D)
+    for k in (P.LIFETIME, P.JITTER, P.DRAG, P.NOISE_SPEED, P.HANDOFF, P.DT):
+        assert rel.fire[k] == ab.fire[k]
+    assert (rel.fire_count, rel.smoke_count) == (3000, 1800)
+    assert rel.fire[P.LIFETIME] == 0.8 and rel.fire[P.HANDOFF] == 0.3
+    assert rel.smoke[P.GROWTH] == 2.0 and rel.smoke[P.OPACITY] == 0.6
+    assert rel.smoke[P.SMOLDER_RATE] == 0.5 and rel.fire[P.DT] == DT
