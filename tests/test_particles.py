@@ -132,17 +132,6 @@ def run(scene, params, steps, start=1, pools=None, record=None):
     return pools
 
 
-def exercise_particle_kernels():
-    """Run every particle kernel once on a tiny scene (for tests/test_cuda_ptx.py, which
-    compiles each physics function with the CPU signatures it has seen)."""
-    sc = make_scene(subdiv=1)
-    sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.5)
-    params = make_params(16, 8, fire_set=[(P.LIFETIME, 2 * DT)],
-                         smoke_set=[(P.SMOLDER_RATE, 0.5 / DT)])
-    pools = run(sc, params, 4)
-    particle_frame(pools, params, 4)
-
-
 # --- curl noise ---------------------------------------------------------------------------
 
 

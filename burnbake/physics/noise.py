@@ -33,17 +33,21 @@ def _fade(t):
 
 
 @device
-def value_noise(seed, x, y, z):
-    """Trilinearly blended lattice noise at (x, y, z) in lattice units; values in [0, 1)."""
+def lattice_cell(x, y, z):
+    """The lattice cell holding (x, y, z): its corner (i, j, k) int64 and the offsets in it."""
     fx = math.floor(x)
     fy = math.floor(y)
     fz = math.floor(z)
-    i = np.int64(fx)
-    j = np.int64(fy)
-    k = np.int64(fz)
-    u = _fade(x - fx)
-    v = _fade(y - fy)
-    w = _fade(z - fz)
+    return np.int64(fx), np.int64(fy), np.int64(fz), x - fx, y - fy, z - fz
+
+
+@device
+def value_noise(seed, x, y, z):
+    """Trilinearly blended lattice noise at (x, y, z) in lattice units; values in [0, 1)."""
+    i, j, k, tx, ty, tz = lattice_cell(x, y, z)
+    u = _fade(tx)
+    v = _fade(ty)
+    w = _fade(tz)
     c000 = _lattice(seed, i, j, k)
     c100 = _lattice(seed, i + 1, j, k)
     c010 = _lattice(seed, i, j + 1, k)
@@ -132,15 +136,7 @@ def potential_grad(seed, x, y, z):
     The quintic fade makes the fields C², so mixed second derivatives agree everywhere and a
     curl built from these gradients is divergence-free to rounding.
     """
-    fx = math.floor(x)
-    fy = math.floor(y)
-    fz = math.floor(z)
-    i = np.int64(fx)
-    j = np.int64(fy)
-    k = np.int64(fz)
-    tx = x - fx
-    ty = y - fy
-    tz = z - fz
+    i, j, k, tx, ty, tz = lattice_cell(x, y, z)
     u = _fade(tx)
     v = _fade(ty)
     w = _fade(tz)
