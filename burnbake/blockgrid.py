@@ -96,7 +96,8 @@ def grid_dims(extents, dims=None, size=None) -> np.ndarray:
     return np.asarray(dims, dtype=np.int64).copy()
 
 
-def build_block_grid(rest: np.ndarray, dims=(6, 6, 6), size: float | None = None) -> BlockGrid:
+def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
+                     size: float | None = None) -> BlockGrid:
     """Cut the OBB of ``rest`` (V, 3) into ``dims`` cells (or cells of edge ``size``, rest
     units) and keep the nonempty ones."""
     rest = np.asarray(rest, dtype=np.float64)

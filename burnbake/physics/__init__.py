@@ -1,11 +1,13 @@
 """Per-element physics: plain functions with the paper's names, compiled for CPU and CUDA.
 
 rng      counter-based hash random numbers (MODEL §9)
-noise    coherent 3-D value noise for the irregular heat boundary (MODEL §2)
+noise    coherent 3-D value noise (heat boundary, MODEL §2) and curl noise (particles, §8)
 heat     heat boundary and arrival steps (MODEL §2)
 burn     the vertex state machine, temperature and char (MODEL §3)
 deform   cevian internal deformation and gravity melt (MODEL §4)
 vertex   one vertex's whole step and its per-frame outputs (composition of the above)
+blocks   block tally, turns, removal and skinning (MODEL §5–6)
+particles  fire and smoke slots: emission, motion, looks (MODEL §8)
 """
 
 # Vertex states (MODEL §3); also the values of the cache's burn:state primvar.
