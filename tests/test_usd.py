@@ -11,6 +11,8 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdValidation, Vt
 
 from burnbake.errors import InputError
 from burnbake.io import usd
+from burnbake.io.usd import vt as usd_vt
+from burnbake.io.usd import writer as usd_writer
 from burnbake.io.usd import CacheWriter, read_cache_info, read_mesh_frame
 
 FRAMES = range(1, 6)
@@ -259,7 +261,7 @@ def test_failed_close_removes_temp(tmp_path, sphere, monkeypatch):
     def fail(*a):
         raise OSError("disk full")
 
-    monkeypatch.setattr(usd.os, "replace", fail)
+    monkeypatch.setattr(usd_writer.os, "replace", fail)
     with pytest.raises(OSError, match="disk full"):
         w.close()
     assert os.listdir(tmp_path) == []
@@ -345,11 +347,11 @@ def test_same_target_twice_in_one_process(tmp_path, sphere):
 
 def test_direct_copy_matches_from_numpy(tmp_path, sphere, monkeypatch):
     """The memcpy fast path is live on this USD build, and the FromNumpy fallback agrees."""
-    assert usd._DIRECT_COPY
+    assert usd_vt._DIRECT_COPY
     a = np.random.default_rng(1).random((50, 3), dtype=np.float32)
-    np.testing.assert_array_equal(np.asarray(usd._vec3f(a, 50, "a")), a)
-    np.testing.assert_array_equal(np.asarray(usd._ints(np.arange(9), 9, "i")), np.arange(9))
-    monkeypatch.setattr(usd, "_DIRECT_COPY", False)
+    np.testing.assert_array_equal(np.asarray(usd_vt._vec3f(a, 50, "a")), a)
+    np.testing.assert_array_equal(np.asarray(usd_vt._ints(np.arange(9), 9, "i")), np.arange(9))
+    monkeypatch.setattr(usd_vt, "_DIRECT_COPY", False)
     path = bake(tmp_path / "slow.usdc", sphere, frames=range(1, 3))
     np.testing.assert_array_equal(read_mesh_frame(path, 2)["points"],
                                   frame_arrays(sphere[0], 2)["points"])
@@ -858,7 +860,7 @@ def test_bad_specs_refused(tmp_path, sphere, kw, message):
 def test_instancer_bytes_cap_save_every(tmp_path, sphere, monkeypatch):
     faces = sphere[1]
     mesh_bytes = len(np.unique(faces)) * 48
-    monkeypatch.setattr(usd.config, "SAVE_EVERY_BYTES", mesh_bytes * 10)
+    monkeypatch.setattr(usd_writer.config, "SAVE_EVERY_BYTES", mesh_bytes * 10)
     kw = dict(faces=faces, fps=24, start_frame=1, end_frame=2, save_every=50)
     w = CacheWriter(tmp_path / "a.usdc", **kw)
     assert w.save_every == 10
@@ -873,9 +875,9 @@ def test_direct_copy_of_instancer_types(tmp_path, sphere, monkeypatch):
     ids = np.array([5, -1, 2**40], np.int64)
     q = unit_quats(3, 1).astype(np.float16)
     for direct in (True, False):
-        monkeypatch.setattr(usd, "_DIRECT_COPY", direct)
-        np.testing.assert_array_equal(np.asarray(usd._to_vt(Vt.Int64Array, ids)), ids)
-        quath = usd._to_vt(Vt.QuathArray, q)
+        monkeypatch.setattr(usd_vt, "_DIRECT_COPY", direct)
+        np.testing.assert_array_equal(np.asarray(usd_vt._to_vt(Vt.Int64Array, ids)), ids)
+        quath = usd_vt._to_vt(Vt.QuathArray, q)
         np.testing.assert_array_equal(np.asarray(quath), q)
         assert quath[0].GetReal() == q[0, 3]  # (i, j, k, real) order
     vertices, faces = sphere

@@ -1,0 +1,302 @@
+"""CacheWriter: the stage, its metadata, the periodic saves and the temp-file/rename lifecycle."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+
+import numpy as np
+from pxr import Sdf, Tf, Usd, UsdGeom
+
+from burnbake import config
+from burnbake.errors import BurnbakeError, InputError
+
+from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
+from .names import (FIRE_PATH, LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR, ROOT_PATH, SMOKE_PATH,
+                    TEMPERATURE_PRIMVAR, _SUFFIXES)
+from .parts import MeshPart
+from .scene import (_BLOCK_KEYS, _POOLS, BlocksSpec, ParticleSpec, _blocks_part, _frame_dict,
+                    _particle_scales, _particles_part, _pool_count)
+
+
+def check_target(path) -> pathlib.Path:
+    """The output path, refused (InputError) before any work if it cannot be written."""
+    target = pathlib.Path(path)
+    if target.suffix.lower() not in _SUFFIXES:
+        raise InputError(target, "output must end with .usdc or .usd (written as a USD crate)")
+    folder = target.parent
+    if not folder.is_dir():
+        raise InputError(target, "output folder does not exist")
+    if target.is_dir():
+        raise InputError(target, "output is a folder, expected a .usdc file")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(target, "output folder is not writable")
+    return target
+
+
+def _set_stage_metadata(stage, *, fps, start_frame, end_frame, up_axis, meters_per_unit):
+    axis = {"Y": UsdGeom.Tokens.y, "Z": UsdGeom.Tokens.z}.get(str(up_axis).upper())
+    if axis is None:
+        raise ValueError(f"up_axis: expected 'Y' or 'Z', got {up_axis!r}")
+    if not fps > 0:
+        raise ValueError(f"fps: expected > 0, got {fps!r}")
+    if not meters_per_unit > 0:
+        raise ValueError(f"meters_per_unit: expected > 0, got {meters_per_unit!r}")
+    if int(end_frame) < int(start_frame):
+        raise ValueError(f"end_frame {end_frame} is before start_frame {start_frame}")
+    UsdGeom.SetStageUpAxis(stage, axis)
+    UsdGeom.SetStageMetersPerUnit(stage, float(meters_per_unit))
+    stage.SetTimeCodesPerSecond(float(fps))
+    stage.SetFramesPerSecond(float(fps))
+    stage.SetStartTimeCode(int(start_frame))
+    stage.SetEndTimeCode(int(end_frame))
+
+
+def _plain_dict(d: dict, where: str = "metadata") -> dict:
+    """A copy of ``d`` that VtDictionary takes: str keys; str/int/float/bool or dict values."""
+    out = {}
+    for k, v in d.items():
+        if not isinstance(k, str):
+            raise TypeError(f"{where}: key {k!r} is not a str")
+        if isinstance(v, dict):
+            out[k] = _plain_dict(v, f"{where}.{k}")
+        elif isinstance(v, (bool, int, float, str)):
+            out[k] = v
+        elif isinstance(v, (np.integer, np.floating, np.bool_)):
+            out[k] = v.item()
+        else:
+            raise TypeError(f"{where}.{k}: {type(v).__name__} is not str/int/float/dict")
+    return out
+
+
+class CacheWriter:
+    """Streams a bake into a .usdc cache: /Burn (default prim), /Burn/Mesh, /Burn/Looks, and
+    /Burn/Blocks, /Burn/Fire, /Burn/Smoke when ``blocks``, ``fire``, ``smoke`` are given (a
+    ParticleSpec of count 0 writes no instancer).
+
+    Written to a temporary ``.<name>.<pid>.tmp.usdc`` beside the target, saved every ``save_every``
+    frames (a crate layer appends on save, so memory stays flat), renamed into place by close().
+    Frames are time codes; they must increase and lie in [start_frame, end_frame]. Use from one
+    thread. As a context manager: close() on success, abort() on an exception.
+    """
+
+    def __init__(
+        self,
+        path,
+        *,
+        faces,
+        face_uv=None,
+        fps: float,
+        start_frame: int,
+        end_frame: int,
+        up_axis: str = "Y",
+        meters_per_unit: float = 1.0,
+        metadata: dict | None = None,
+        roughness: float = 0.8,
+        save_every: int = config.SAVE_EVERY_FRAMES,
+        topology: str = "constant",
+        blocks: BlocksSpec | None = None,
+        fire: ParticleSpec | None = None,
+        smoke: ParticleSpec | None = None,
+    ):
+        self.target = check_target(path)
+        if save_every < 1:
+            raise ValueError(f"save_every: expected >= 1, got {save_every}")
+        self.save_every = int(save_every)  # capped by bytes once the parts exist
+        self.start_frame, self.end_frame = int(start_frame), int(end_frame)
+        self.temp = self.target.with_name(f".{self.target.name}.{os.getpid()}.tmp.usdc")
+        custom = _plain_dict(metadata or {})
+
+        self._stage: Usd.Stage | None = None
+        self.mesh: MeshPart | None = None
+        self.blocks = self.fire = self.smoke = None  # InstancerPart, or None when absent
+        # the pools asked for, so a count-0 pool (no part) still takes fire=/smoke= frames
+        self._pools = {"fire": fire is not None, "smoke": smoke is not None}
+        self._last_frame: int | None = None
+        self._unsaved = 0
+        self.frames_written = 0
+        try:
+            self._stage = stage = self._create_stage()
+            _set_stage_metadata(
+                stage, fps=fps, start_frame=start_frame, end_frame=end_frame,
+                up_axis=up_axis, meters_per_unit=meters_per_unit,
+            )
+            root = UsdGeom.Xform.Define(stage, ROOT_PATH).GetPrim()
+            stage.SetDefaultPrim(root)
+            if custom:
+                root.SetCustomData(custom)
+            material = define_looks(stage, LOOKS_PATH, roughness=roughness)
+            self.mesh = MeshPart(stage, MESH_PATH, faces=faces, face_uv=face_uv,
+                                 topology=topology)
+            bind_material(self.mesh.prim, material)
+            if blocks is not None:
+                self.blocks = _blocks_part(stage, blocks)
+            if fire is not None and _pool_count(fire, "fire"):
+                self.fire = _particles_part(
+                    stage, FIRE_PATH, fire, proto="Flame",
+                    material=define_flame_material(stage, LOOKS_PATH),
+                    primvars={TEMPERATURE_PRIMVAR: (
+                        Sdf.ValueTypeNames.FloatArray,
+                        "Particle temperature in [0, 1]: 1 at spawn, 0 at death.")},
+                )
+            if smoke is not None and _pool_count(smoke, "smoke"):
+                self.smoke = _particles_part(
+                    stage, SMOKE_PATH, smoke, proto="Puff",
+                    material=define_smoke_material(stage, LOOKS_PATH),
+                    primvars={
+                        OPACITY_PRIMVAR: (Sdf.ValueTypeNames.FloatArray,
+                                          "Particle opacity in [0, 1]; fades as it ages."),
+                        "displayOpacity": (Sdf.ValueTypeNames.FloatArray,
+                                           "= burn:opacity, for renderers and materials."),
+                    },
+                )
+            # a frame count, capped by bytes so a 1 M-vertex bake does not hold a gigabyte unsaved
+            frame_bytes = max(1, sum(p.frame_bytes for p in self._parts()))
+            self.save_every = max(1, min(self.save_every, config.SAVE_EVERY_BYTES // frame_bytes))
+            self._save()  # the static scene reaches disk now; frames append to it
+        except BaseException:
+            self.abort()
+            raise
+
+    def _create_stage(self) -> Usd.Stage:
+        # CreateNew refuses a path whose layer is still open: another live writer in this
+        # process for the same target. (A leftover temp file on disk is simply overwritten.)
+        if Sdf.Layer.Find(str(self.temp)):
+            raise RuntimeError(f"{self.temp}: another writer in this process holds this target")
+        try:
+            return Usd.Stage.CreateNew(str(self.temp))
+        except Tf.ErrorException:
+            raise InputError(self.target, f"cannot create the temporary {self.temp.name}") from None
+
+    def _parts(self) -> list:
+        return [p for p in (self.mesh, self.blocks, self.fire, self.smoke) if p is not None]
+
+    # -- frames -----------------------------------------------------------------------------
+
+    def write_frame(self, frame: int, *, points, normals, colors, temperature, char, state,
+                    faces=None, face_ids=None, blocks=None, fire=None, smoke=None) -> None:
+        """Sample every part at time code ``frame``. All arrays are checked before any is
+        written: a bad frame raises ValueError and writes nothing.
+
+        Mesh: as in MeshPart.write (faces, face_ids only for varying topology).
+        blocks (when the cache has blocks, else None): dict(positions (B, 3) float32,
+            orientations (B, 4) float32 unit quaternions (i, j, k, real), invisible_ids (K,)
+            int64 the removed blocks' ids; K may be 0).
+        fire (when the cache has a fire pool, else None): dict(positions (N, 3) float32,
+            velocities (N, 3) float32 units per second, scales (N, 3) float32 diameters or (N,)
+            uniform ones, ids (N,) int64 unique (a new id per spawn), invisible_ids (K,) int64
+            the dead slots' ids, temperature (N,) float32 in [0, 1], colors (N, 3) float32).
+        smoke: the same with opacity (N,) float32 in [0, 1] in place of temperature.
+        N is the pool's count, every frame.
+        """
+        if self._stage is None:
+            raise RuntimeError("write_frame on a closed CacheWriter")
+        frame = int(frame)
+        if not self.start_frame <= frame <= self.end_frame:
+            raise ValueError(f"frame {frame} is outside [{self.start_frame}, {self.end_frame}]")
+        if self._last_frame is not None and frame <= self._last_frame:
+            raise ValueError(f"frame {frame} does not follow frame {self._last_frame}")
+        commits = [self.mesh.prepare(
+            points=points, normals=normals, colors=colors, temperature=temperature, char=char,
+            state=state, faces=faces, face_ids=face_ids,
+        )]
+        if self.blocks is None:
+            if blocks is not None:
+                raise ValueError("blocks: this cache has no blocks (CacheWriter blocks=None)")
+        else:
+            if blocks is None:
+                raise ValueError("blocks: this cache has blocks; every frame needs their arrays")
+            d = _frame_dict(blocks, _BLOCK_KEYS, "blocks")
+            commits.append(self.blocks.prepare(
+                positions=d["positions"], orientations=d["orientations"],
+                invisible_ids=d["invisible_ids"],
+            ))
+        for name, d in (("fire", fire), ("smoke", smoke)):
+            commit = self._prepare_pool(name, d)
+            if commit is not None:
+                commits.append(commit)
+        time = Usd.TimeCode(frame)
+        with Sdf.ChangeBlock():  # one change notification per frame, not one per attribute
+            for commit in commits:
+                commit(time)
+        self._last_frame = frame
+        self.frames_written += 1
+        self._unsaved += 1
+        if self._unsaved >= self.save_every:
+            self._save()
+
+    def _prepare_pool(self, name: str, d):
+        """The commit for one particle pool's frame, or None where the pool writes nothing."""
+        part = getattr(self, name)
+        keys, value_key, value_primvars = _POOLS[name]
+        if d is None:
+            if part is not None:
+                raise ValueError(f"{name}: this cache has a {name} pool; every frame needs it")
+            return None
+        d = _frame_dict(d, keys, name)
+        if part is None:
+            if not self._pools[name]:
+                raise ValueError(f"{name}: this cache has no {name} pool (CacheWriter {name}=None)")
+            # a count-0 pool writes nothing, but non-empty arrays for it are a caller's bug
+            if any(np.asarray(v).size for v in d.values()):
+                raise ValueError(f"{name}: the pool's count is 0, its arrays must be empty")
+            return None
+        n = part.count
+        primvars = {"displayColor": d["colors"], **{p: d[value_key] for p in value_primvars}}
+        return part.prepare(
+            positions=d["positions"], velocities=d["velocities"],
+            scales=_particle_scales(d["scales"], n, f"{name}.scales"), ids=d["ids"],
+            # protoIndices every frame alongside ids: some importers read them as a pair
+            proto_indices=np.zeros(n, np.int32), invisible_ids=d["invisible_ids"],
+            primvars=primvars,
+        )
+
+    def _save(self) -> None:
+        try:
+            saved = self._stage.GetRootLayer().Save()
+        except Tf.ErrorException:
+            saved = False
+        if not saved:  # disk full, folder gone: the bake fails (exit 1), the caller aborts
+            raise BurnbakeError(f"{self.temp}: saving the cache failed")
+        self._unsaved = 0
+
+    # -- lifecycle --------------------------------------------------------------------------
+
+    def close(self) -> pathlib.Path:
+        """Final save, then rename the temp onto the target; returns the target.
+
+        On failure the temp is removed and the error re-raised: the target is never half-written.
+        """
+        if self._stage is None:
+            raise RuntimeError("close on a closed or aborted CacheWriter")
+        try:
+            self._save()
+            self._release()
+            os.replace(self.temp, self.target)
+        except BaseException:
+            self.abort()
+            raise
+        return self.target
+
+    def abort(self) -> None:
+        """Drop the stage and remove the temp file; the target is untouched. Safe to repeat."""
+        self._release()
+        try:
+            self.temp.unlink()
+        except FileNotFoundError:
+            pass
+
+    def _release(self) -> None:
+        # Dropping the last reference closes the layer (and its mapping of the temp file).
+        self._stage = None
+        self.mesh = self.blocks = self.fire = self.smoke = None
+
+    def __enter__(self) -> CacheWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
