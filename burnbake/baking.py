@@ -144,6 +144,11 @@ class _WriterThread:
         self.thread.join()
 
 
+def _live(pool: dict | None) -> int:
+    """Live particles in a pool's frame dict (0 for no pool)."""
+    return 0 if pool is None else len(pool["ids"]) - len(pool["invisible_ids"])
+
+
 def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
             up_axis: str = "Y"):
     """Refine, resolve the preset, build the Model and a Simulation with its heat sources.
@@ -246,7 +251,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     report.prepare_seconds = time.perf_counter() - t_start
 
     if device == "auto" and not quiet:
-        print(f"burnbake: device auto: using the {backend.name.upper()} backend", file=sys.stderr)
+        print(f"burnbake: device auto: using {backend.summary}", file=sys.stderr)
     blocks = None
     if model.structure:
         g = model.blocks
@@ -265,12 +270,17 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     t_sim = 0.0
     thread = _WriterThread(writer)
     try:
+        # fresh arrays each frame (the writer thread still holds the previous ones); frame
+        # i + 1's steps are launched before frame i is collected, so on a GPU they run while
+        # frame i's outputs come back
+        collect = sim.request_outputs()
         for i in range(total):
             t0 = time.perf_counter()
-            if i > 0:
+            if i + 1 < total:
                 sim.advance(substeps)
-            # fresh arrays each frame: the writer thread still holds the previous ones
-            data = sim.outputs()
+            data = collect()
+            if i + 1 < total:
+                collect = sim.request_outputs()
             out = data.mesh
             t_sim += time.perf_counter() - t0
             thread.put(start + i, dict(points=out.points, normals=out.normals,
@@ -278,11 +288,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
                                        char=out.char, state=out.state, faces=data.faces,
                                        face_ids=data.face_ids, blocks=data.blocks,
                                        fire=data.fire, smoke=data.smoke))
-            s = sim.state.pools
-            report.fire_live_max = max(report.fire_live_max, int(s.fire.alive.sum()))
-            report.smoke_live_max = max(report.smoke_live_max, int(s.smoke.alive.sum()))
+            report.fire_live_max = max(report.fire_live_max, _live(data.fire))
+            report.smoke_live_max = max(report.smoke_live_max, _live(data.smoke))
             if progress is not None:
-                progress(i + 1, total, sim.state.step, time.perf_counter() - t_start)
+                progress(i + 1, total, substeps * i, time.perf_counter() - t_start)
         thread.finish()
         writer.close()
     except BaseException:
@@ -291,6 +300,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         writer.abort()  # nothing is left behind
         raise
 
+    backend.to_host(sim.state)  # the device's state, for the summary below
     # states over the welded vertices (output copies would count split vertices twice)
     welded_state = sim.frame(FrameOutputs.empty(model.vertex_count)).state
     counts = np.bincount(welded_state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)

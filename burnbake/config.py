@@ -34,3 +34,11 @@ MAX_BLOCK_CELLS = 64
 OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
+# CUDA launch sizes (backends/cuda*.py; tests patch tiny values so small inputs cross block
+# boundaries): threads per block of every kernel, and at most this many blocks per grid-stride
+# launch (each thread then loops over elements a grid apart).
+CUDA_THREADS_PER_BLOCK = 256
+CUDA_MAX_BLOCKS = 4096
+# The step loop in one cooperative launch per call (passes separated by grid syncs), or one
+# launch per pass per step (what `burnbake bench` times stage by stage).
+CUDA_FUSED_STEPS = True

@@ -73,8 +73,37 @@ def retarget(dispatcher, compile_fn, cache: dict):
 def cuda_device(dispatcher):
     """The CUDA device-function compilation of a registered physics function.
 
-    Imports numba.cuda only when called: a CPU bake never gets here.
+    Imports numba.cuda only when called: a CPU bake never gets here. Under the CUDA simulator
+    (NUMBA_ENABLE_CUDASIM=1) see :func:`_simulated`.
     """
-    from numba import cuda
+    from numba import config, cuda
 
+    if config.ENABLE_CUDASIM:
+        return _simulated(dispatcher)
     return retarget(dispatcher, lambda f: cuda.jit(device=True)(f), _CUDA_CACHE)
+
+
+def _simulated(dispatcher):
+    """The simulator's stand-in for a device function: the CPU compilation of the same source,
+    called with the simulator's device arrays unwrapped to the NumPy arrays they hold.
+
+    The simulator runs kernels as Python, and NumPy 2's scalar rules are not numba's (a float32
+    times a Python float is float32 in NumPy, float64 on both compiled targets), which would
+    move arrival steps and so integer states. Compiled, the physics keeps the arithmetic the
+    CUDA target types it with; the launchers (grid-stride loops, grid syncs, serial stages,
+    streams, copies) still run in the simulator. tests/test_cuda_ptx.py compiles the physics
+    for the real target.
+    """
+    from numba.cuda.simulator.cudadrv.devicearray import (FakeCUDAArray,
+                                                          FakeWithinKernelCUDAArray)
+
+    def host(a):
+        if isinstance(a, FakeWithinKernelCUDAArray):
+            a = a._item
+        return a._ary if isinstance(a, FakeCUDAArray) else a
+
+    def call(*args):
+        return dispatcher(*[host(a) for a in args])
+
+    call.__name__ = call.__qualname__ = dispatcher.py_func.__name__
+    return call

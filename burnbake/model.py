@@ -216,6 +216,23 @@ class FrameOutputs:
         )
 
 
+@dataclass
+class FrameArrays:
+    """What a backend hands back for one frame, in fresh host arrays (a writer may hold them).
+
+    mesh: FrameOutputs over the output vertices (the welded ones with blocks off). orient
+    (B, 4) float32 and removed_step (B,) int32: the blocks' (None with blocks off). fire,
+    smoke: particles.particle_frame's dicts (None for a pool of 0). step: the step they are of.
+    """
+
+    mesh: FrameOutputs
+    orient: np.ndarray | None
+    removed_step: np.ndarray | None
+    fire: dict | None
+    smoke: dict | None
+    step: int
+
+
 def vertex_fans(faces: np.ndarray, vertex_count: int):
     """CSR of incident triangles per vertex: (fan_ptr (V+1,), fan_a (3F,), fan_c (3F,)) int32.
 

@@ -177,13 +177,13 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int):
         values = np.empty(N, np.float32)
         colors = np.empty((N, 3), np.float32)
         kernel(pool.vel, pool.age, pool.life, pool.alive, p, velocities, scales, values, colors)
-        out.append({
-            "positions": pool.pos.copy(),
-            "velocities": velocities,
-            "scales": scales,
-            "ids": pool.ids.copy(),
-            "invisible_ids": pool.ids[pool.alive == 0].copy(),
-            extra: values,
-            "colors": colors,
-        })
+        out.append(pool_frame(pool.pos.copy(), pool.ids.copy(), pool.alive, velocities, scales,
+                              values, colors, extra))
     return out[0], out[1]
+
+
+def pool_frame(positions, ids, alive, velocities, scales, values, colors, extra: str) -> dict:
+    """One pool's particle_frame dict from its arrays (held, not copied; alive (N,) uint8 picks
+    the invisible ids); ``extra`` names values: "temperature" (fire) or "opacity" (smoke)."""
+    return {"positions": positions, "velocities": velocities, "scales": scales, "ids": ids,
+            "invisible_ids": ids[alive == 0].copy(), extra: values, "colors": colors}

@@ -14,8 +14,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 
 from . import config
-from .model import FrameOutputs, Model, State
-from .particles import particle_frame
+from .model import FrameArrays, FrameOutputs, Model, State
 from .physics.rng import STREAM_SPAWN, uniform
 
 
@@ -52,7 +51,6 @@ class Simulation:
         self.min_spacing = float(min_spacing)
         self.max_sources = int(max_sources)
         self._graph = None
-        self._welded = None  # scratch for the welded outputs the skinning reads
         if metric == "surface":
             e = model.edges
             w = np.linalg.norm(
@@ -75,6 +73,7 @@ class Simulation:
     def burning_mask(self) -> np.ndarray:
         """(V,) bool: vertices BURNING at the current step."""
         s, m = self.state, self.model
+        self.backend.to_host(s, ("heat_step", "L"))  # on a GPU the device copy is the live one
         n = s.step
         return (m.L0 > 0) & (s.heat_step <= n - m.delay) & (s.L > 0)
 
@@ -124,7 +123,6 @@ class Simulation:
     def frame(self, out: FrameOutputs) -> FrameOutputs:
         """The welded mesh's outputs at the current step, rest frame (no block transforms)."""
         self.backend.frame(self.model, self.state, out)
-        out.points[...] = self.state.pos
         return out
 
     def outputs(self) -> "FrameData":
@@ -133,21 +131,23 @@ class Simulation:
         With blocks on, the mesh is skinned by the block transforms onto the output topology;
         removed faces collapse (constant) or are left out (varying).
         """
-        m, s = self.model, self.state
-        fire, smoke = particle_frame(s.pools, m.particles, s.step)
+        return self.request_outputs()()
+
+    def request_outputs(self):
+        """Start the current step's outputs; returns the function that waits for them and
+        returns the FrameData. On a GPU the output kernels and copies are only enqueued here,
+        so steps advanced before that function is called overlap the copies."""
+        collect = self.backend.outputs(self.model, self.state)
+        return lambda: self._frame_data(collect())
+
+    def _frame_data(self, f: FrameArrays) -> "FrameData":
+        m = self.model
         if not m.structure:
-            return FrameData(mesh=self.frame(FrameOutputs.empty(m.vertex_count)), fire=fire,
-                             smoke=smoke)
-        if self._welded is None:
-            self._welded = FrameOutputs.empty(m.vertex_count)
-        welded = self.frame(self._welded)
-        self.backend.block_matrices(m, s)
-        out = FrameOutputs.empty(m.topology.vertex_count)
-        self.backend.skin(m, s, welded, out)
-        removed = s.removed()
-        data = FrameData(mesh=out, fire=fire, smoke=smoke, blocks=dict(
+            return FrameData(mesh=f.mesh, fire=f.fire, smoke=f.smoke)
+        removed = f.removed_step <= f.step
+        data = FrameData(mesh=f.mesh, fire=f.fire, smoke=f.smoke, blocks=dict(
             positions=m.blocks.midpoint.astype(np.float32),
-            orientations=quat_multiply(s.orient, m.blocks.axes).astype(np.float32),
+            orientations=quat_multiply(f.orient, m.blocks.axes).astype(np.float32),
             invisible_ids=np.nonzero(removed)[0].astype(np.int64),
         ))
         if m.topology.mode == "varying":

@@ -14,6 +14,8 @@ import numpy as np
 from numba import prange
 
 from ..jit import FASTMATH
+from ..model import FrameArrays, FrameOutputs
+from ..particles import particle_frame
 from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
                               turn_block)
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
@@ -136,6 +138,16 @@ class CpuBackend:
     """Runs the physics on the CPU; arrays stay in host memory (no copies)."""
 
     name = "cpu"
+    summary = "the CPU backend"
+
+    def __init__(self):
+        self._welded = None  # scratch for the welded outputs the skinning reads
+
+    def to_host(self, state, names=None) -> None:
+        """Nothing to copy: the host State is the state (CudaBackend copies it back)."""
+
+    def to_device(self, model, state) -> None:
+        """Nothing to copy: the host State is the state."""
 
     def theta(self, rest, seed: int, frequency: float) -> np.ndarray:
         out = np.empty(len(rest), dtype=np.float32)
@@ -171,12 +183,13 @@ class CpuBackend:
         state.step += count
 
     def frame(self, model, state, out) -> None:
-        """Fill a FrameOutputs with the state's normals, colours, temperature, char and states
-        per welded vertex (rest frame)."""
+        """Fill a FrameOutputs with the state's points, normals, colours, temperature, char and
+        states per welded vertex (rest frame)."""
         frame_kernel(state.step, state.pos, state.L, state.heat_step, model.L0, model.delay,
                      float(model.cooldown), model.ember, model.fan_ptr, model.fan_a, model.fan_c,
                      model.base_color, model.char_color, model.ember_color, model.up,
                      out.normals, out.colors, out.temperature, out.char, out.state)
+        out.points[...] = state.pos
 
     def block_matrices(self, model, state) -> None:
         """state.mats (B, 3, 4) from the blocks' orientations."""
@@ -191,3 +204,26 @@ class CpuBackend:
                     welded.char, welded.state, state.removed_step, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
                     out.normals, out.colors, out.temperature, out.char, out.state)
+
+    def outputs(self, model, state):
+        """This step's frame outputs (model.FrameArrays in fresh arrays), computed now; returns
+        the function that returns them (CudaBackend's waits for its copies there).
+
+        With blocks on, the mesh is skinned by the block transforms onto the output topology.
+        """
+        fire, smoke = particle_frame(state.pools, model.particles, state.step)
+        orient = removed_step = None
+        if not model.structure:
+            mesh = FrameOutputs.empty(model.vertex_count)
+            self.frame(model, state, mesh)
+        else:
+            if self._welded is None or len(self._welded.state) != model.vertex_count:
+                self._welded = FrameOutputs.empty(model.vertex_count)
+            self.frame(model, state, self._welded)
+            self.block_matrices(model, state)
+            mesh = FrameOutputs.empty(model.topology.vertex_count)
+            self.skin(model, state, self._welded, mesh)
+            orient, removed_step = state.orient.copy(), state.removed_step.copy()
+        arrays = FrameArrays(mesh=mesh, orient=orient, removed_step=removed_step, fire=fire,
+                             smoke=smoke, step=state.step)
+        return lambda: arrays

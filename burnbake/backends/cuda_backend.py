@@ -1,0 +1,295 @@
+"""The CUDA backend: the host driver of backends/cuda*.py's kernels.
+
+``CudaBackend`` has CpuBackend's methods. The first call for a State copies it (and its Model)
+to the device, where it stays for the whole bake; the host State's arrays are then a snapshot,
+refreshed by ``to_host`` (a spawn check, the end of a bake, a test). Kernels run on one compute
+stream in order, so a step never waits for the host. ``outputs`` enqueues a frame's output
+kernels, then copies their results into pinned host buffers on a second stream while the next
+steps run on the first; the host waits once a frame, in the function it returns.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import config as numba_config
+from numba import cuda
+
+from .. import config
+from ..model import FrameArrays, FrameOutputs
+from ..particles import pool_frame
+from . import cuda as K
+from . import cuda_particles as KP
+from .cuda_state import STATE_ARRAYS, DeviceModel, DeviceState, FrameBuffers
+
+
+def simulated() -> bool:
+    """Whether numba.cuda is the simulator (NUMBA_ENABLE_CUDASIM=1): kernels run as Python."""
+    return bool(numba_config.ENABLE_CUDASIM)
+
+
+class CudaBackend:
+    """Runs the physics on the current CUDA device; the state lives in device memory.
+
+    bytes_to_device, bytes_to_host: host↔device traffic so far (the bench's per-frame figure).
+    """
+
+    name = "cuda"
+
+    def __init__(self):
+        dev = cuda.get_current_device()
+        cc = ".".join(str(c) for c in dev.compute_capability)
+        label = "the simulator" if simulated() else getattr(dev, "name", b"GPU")
+        label = label.decode() if isinstance(label, bytes) else label
+        self.summary = f"the CUDA backend on {label} (compute capability {cc})"
+        self.stream = cuda.stream()
+        self.copy_stream = cuda.stream()
+        self.bytes_to_device = 0
+        self.bytes_to_host = 0
+        self._model = self._dm = self._state = self._ds = self._fb = None
+        self._keep = []  # temporaries a queued kernel still reads (freed after the next wait)
+        self._cooperative = {}  # tpb → (specialised steps_kernel, most co-resident blocks)
+
+    # -- memory --------------------------------------------------------------------------------
+
+    def _bind(self, model, state):
+        """The device copies of model and state, made on first sight. Moving to another State
+        first brings the previous one's arrays back to its host copy."""
+        if self._model is not model:
+            self._dm = DeviceModel(model, self.stream)
+            self._fb = FrameBuffers(model)
+            self.bytes_to_device += self._dm.nbytes
+            self._model = model
+        if self._state is not state:
+            if self._state is not None:
+                self.to_host(self._state)
+            self._ds = DeviceState(state, self.stream)
+            self.bytes_to_device += self._ds.nbytes
+            self._state = state
+        return self._dm, self._ds
+
+    def to_device(self, model, state) -> None:
+        """Copy the host State into device memory (after the host changed it: a bench reset)."""
+        self._state = None
+        self._bind(model, state)
+
+    def to_host(self, state, names=None) -> None:
+        """Copy the device state into the host State's arrays: ``names`` from State's fields
+        (and "pools"), or all. Waits for the compute stream."""
+        if state is not self._state:
+            return  # never bound: the host copy is the state
+        names = STATE_ARRAYS + ("pools",) if names is None else names
+        self.bytes_to_host += self._ds.to_host(state, names, self.stream)
+        self.stream.synchronize()
+        self._keep.clear()
+
+    def _launch(self, kernel, elements: int):
+        """``kernel`` configured on the compute stream for a grid-stride loop over elements."""
+        tpb = config.CUDA_THREADS_PER_BLOCK
+        blocks = min(max(1, math.ceil(elements / tpb)), config.CUDA_MAX_BLOCKS)
+        return kernel[blocks, tpb, self.stream]
+
+    def _launch_cooperative(self, args, elements: int):
+        """steps_kernel configured for a cooperative launch: at most as many blocks as can be
+        resident at once (a grid sync needs every block running), at most what elements need."""
+        tpb = config.CUDA_THREADS_PER_BLOCK
+        if tpb not in self._cooperative:
+            if simulated():  # the simulator runs a cooperative grid as one block
+                self._cooperative[tpb] = (K.steps_kernel, 1)
+            else:
+                kernel = K.steps_kernel.specialize(*args)
+                overload = next(iter(kernel.overloads.values()))
+                self._cooperative[tpb] = (kernel, overload.max_cooperative_grid_blocks(tpb))
+        kernel, most = self._cooperative[tpb]
+        blocks = min(most, max(1, math.ceil(elements / tpb)), config.CUDA_MAX_BLOCKS)
+        return kernel[blocks, tpb, self.stream]
+
+    # -- CpuBackend's methods ------------------------------------------------------------------
+
+    def theta(self, rest, seed: int, frequency: float) -> np.ndarray:
+        rest_d = cuda.to_device(np.ascontiguousarray(rest, np.float32), stream=self.stream)
+        out = cuda.device_array(len(rest), np.float32, stream=self.stream)
+        self._launch(K.theta_kernel, len(rest))(out, rest_d, np.int64(seed), float(frequency))
+        host = out.copy_to_host(stream=self.stream)
+        self.stream.synchronize()
+        self.bytes_to_device += rest_d.nbytes
+        self.bytes_to_host += host.nbytes
+        return host
+
+    def arrival(self, model, state, vertex: int, start_step: int, surface_dist=None) -> None:
+        """Fold a heat source at rest vertex ``vertex`` starting at ``start_step`` into heat_step."""
+        dm, ds = self._bind(model, state)
+        use_surface = surface_dist is not None
+        dist = dm.no_surface
+        if use_surface:
+            dist = cuda.to_device(np.ascontiguousarray(surface_dist, np.float64),
+                                  stream=self.stream)
+            self.bytes_to_device += dist.nbytes
+            self._keep.append(dist)
+        self._launch(K.arrival_kernel, model.vertex_count)(
+            ds.heat_step, dm.rest, dm.theta, int(vertex), model.amplitude, model.delta_r,
+            model.psi, int(start_step), dist, use_surface)
+
+    def step(self, model, state, count: int = 1) -> None:
+        """Advance the state by ``count`` steps: enqueued, not waited for."""
+        if count <= 0:
+            return
+        dm, ds = self._bind(model, state)
+        if config.CUDA_FUSED_STEPS:
+            args = (count, state.step, ds.pos, ds.pos_next, *self._step_args(model, dm, ds),
+                    ds.fire_prefix, ds.smoke_prefix)
+            elements = max(model.vertex_count, model.block_count, model.particles.fire_count,
+                           model.particles.smoke_count)
+            self._launch_cooperative(args, elements)(*args)
+        else:
+            for s in range(count):
+                self._step_staged(model, dm, ds, state.step + s + 1, s % 2 == 1)
+        if count % 2:
+            ds.swap()
+        state.step += count
+
+    def _step_args(self, model, dm, ds) -> tuple:
+        """steps_kernel's arguments after count, n0, pos_a, pos_b (CpuBackend.step's order)."""
+        return (ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block, dm.beta, dm.rho,
+                dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay, model.relative,
+                model.k_scale, model.t_max, model.min_edge, model.gravity, model.dt, model.up,
+                model.floor, model.use_floor, model.structure, dm.member_ptr, dm.members,
+                dm.rest, model.cooldown, dm.midpoint, ds.orient, ds.removed_step,
+                dm.neighbor_ptr, dm.neighbors, dm.gamma, model.rotation_mode, model.seed,
+                ds.weight, ds.burning, ds.smolder, ds.lost, ds.alive, ds.own, ds.own_next,
+                model.propagation, model.removal, ds.stamp, ds.target, ds.queue, ds.flags,
+                model.particles_on, ds.mats, dm.lookup, dm.dims, dm.to_grid, model.rigid,
+                *ds.pool_arrays(), dm.fire_params, dm.smoke_params)
+
+    def _step_staged(self, model, dm, ds, n: int, odd: bool) -> None:
+        """Step n as one launch per pass (the fused kernel's passes, in its order)."""
+        src, dst = (ds.pos_next, ds.pos) if odd else (ds.pos, ds.pos_next)
+        own_prev, own = (ds.own_next, ds.own) if odd else (ds.own, ds.own_next)
+        nb = model.block_count
+        self._launch(K.vertex_kernel, model.vertex_count)(
+            n, src, dst, ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block, dm.beta,
+            dm.rho, dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay, model.relative,
+            model.k_scale, model.t_max, model.min_edge, model.gravity, model.dt, model.up,
+            model.floor, model.use_floor)
+        if model.structure or model.particles_on:
+            self._launch(K.tally_kernel, nb)(
+                n, dm.member_ptr, dm.members, dm.rest, ds.L, ds.heat_step, dm.L0, model.delay,
+                model.cooldown, dm.midpoint, ds.orient, ds.removed_step, dm.neighbor_ptr,
+                dm.neighbors, dm.gamma, dm.rho, model.rotation_mode, model.seed, model.up,
+                ds.weight, ds.burning, ds.smolder, ds.lost, ds.alive, own)
+        if model.structure:
+            self._launch(K.turn_kernel, nb)(n, own, own_prev, dm.neighbor_ptr, dm.neighbors,
+                                            ds.alive, model.propagation, ds.removed_step,
+                                            ds.orient)
+            if model.removal:
+                self._launch(K.remove_kernel, 1)(n, ds.weight, ds.lost, ds.removed_step,
+                                                 dm.neighbor_ptr, dm.neighbors, ds.stamp,
+                                                 ds.target, ds.queue, ds.flags)
+        if model.particles_on:
+            if model.structure:
+                self._launch(K.matrix_kernel, nb)(ds.orient, dm.midpoint, ds.mats)
+            KP.particles_step(
+                self._launch, n, *ds.pool_arrays(), dm.fire_params, dm.smoke_params, ds.burning,
+                ds.smolder, dm.member_ptr, dm.members, dm.rest, dst, ds.L, ds.heat_step, dm.L0,
+                dm.fan_ptr, dm.fan_a, dm.fan_c, dm.lookup, dm.dims, dm.to_grid, ds.mats,
+                model.delay, model.cooldown, model.rigid, model.seed, model.up, ds.fire_prefix,
+                ds.smoke_prefix)
+
+    def frame(self, model, state, out) -> None:
+        """Fill a host FrameOutputs with the state's points, normals, colours, temperature, char
+        and states per welded vertex (rest frame); waits for the copies."""
+        dm, ds = self._bind(model, state)
+        w = self._fb.welded
+        self._enqueue_frame(model, state, dm, ds, w)
+        ds.pos.copy_to_host(out.points, stream=self.stream)
+        for f in ("normals", "colors", "temperature", "char", "state"):
+            getattr(w, f).copy_to_host(getattr(out, f), stream=self.stream)
+        self.stream.synchronize()
+        self.bytes_to_host += sum(a.nbytes for a in (out.points, out.normals, out.colors,
+                                                     out.temperature, out.char, out.state))
+
+    def _enqueue_frame(self, model, state, dm, ds, w) -> None:
+        self._launch(K.frame_kernel, model.vertex_count)(
+            state.step, ds.pos, ds.L, ds.heat_step, dm.L0, model.delay, float(model.cooldown),
+            model.ember, dm.fan_ptr, dm.fan_a, dm.fan_c, dm.base_color, dm.char_color,
+            dm.ember_color, model.up, w.normals, w.colors, w.temperature, w.char, w.state)
+
+    def block_matrices(self, model, state) -> None:
+        """The device state's mats (B, 3, 4) from the blocks' orientations."""
+        dm, ds = self._bind(model, state)
+        self._launch(K.matrix_kernel, model.block_count)(ds.orient, dm.midpoint, ds.mats)
+
+    def skin(self, model, state, welded, out) -> None:
+        """Output vertices in world space (MODEL §5.5) from the host ``welded`` outputs into the
+        host ``out``; needs block_matrices() first. (outputs() skins on the device without the
+        round trip.)"""
+        dm, ds = self._bind(model, state)
+        w = self._fb.welded
+        for f in ("normals", "colors", "temperature", "char", "state"):
+            getattr(w, f).copy_to_device(getattr(welded, f), stream=self.stream)
+        self._enqueue_skin(model, state, dm, ds, w, self._fb.mesh)
+        for f in ("points", "normals", "colors", "temperature", "char", "state"):
+            getattr(self._fb.mesh, f).copy_to_host(getattr(out, f), stream=self.stream)
+        self.stream.synchronize()
+
+    def _enqueue_skin(self, model, state, dm, ds, w, o) -> None:
+        self._launch(K.skin_kernel, model.topology.vertex_count)(
+            state.step, dm.src, dm.block, model.topology.mode == "constant", model.rigid, dm.rest,
+            ds.pos, w.normals, w.colors, w.temperature, w.char, w.state, ds.removed_step,
+            dm.midpoint, dm.lookup, dm.dims, dm.to_grid, ds.mats, model.up, model.floor,
+            model.use_floor, o.points, o.normals, o.colors, o.temperature, o.char, o.state)
+
+    # -- the frame pipeline --------------------------------------------------------------------
+
+    def outputs(self, model, state):
+        """Enqueue this step's frame outputs and their copies to pinned host memory; returns a
+        function that waits for the copies and returns them (model.FrameArrays). Steps
+        launched before it is called run while the copies do."""
+        dm, ds = self._bind(model, state)
+        fb, s = self._fb, self.stream
+        self._enqueue_frame(model, state, dm, ds, fb.welded)
+        if model.structure:
+            self._launch(K.matrix_kernel, model.block_count)(ds.orient, dm.midpoint, ds.mats)
+            self._enqueue_skin(model, state, dm, ds, fb.welded, fb.mesh)
+            fb.back["orient"].copy_to_device(ds.orient, stream=s)
+            fb.back["removed_step"].copy_to_device(ds.removed_step, stream=s)
+        else:
+            fb.mesh.points.copy_to_device(ds.pos, stream=s)
+        pools = (("fire", ds.fire, dm.fire_params, KP.fire_frame_kernel),
+                 ("smoke", ds.smoke, dm.smoke_params, KP.smoke_frame_kernel))
+        for name, (pos, vel, age, life, ids, alive, _), params, kernel in pools:
+            if f"{name}.ids" not in fb.back:
+                continue
+            b = {k.split(".", 1)[1]: d for k, d in fb.back.items() if k.startswith(name + ".")}
+            self._launch(kernel, len(ids))(vel, age, life, alive, params, b["velocities"],
+                                           b["scales"], b["values"], b["colors"])
+            b["positions"].copy_to_device(pos, stream=s)
+            b["ids"].copy_to_device(ids, stream=s)
+            b["alive"].copy_to_device(alive, stream=s)
+        # the copies wait for the output kernels, not for the steps enqueued after them
+        ready = cuda.event()
+        ready.record(s)
+        ready.wait(self.copy_stream)
+        fb.copy_back(self.copy_stream)
+        done = cuda.event()
+        done.record(self.copy_stream)
+        self.bytes_to_host += fb.nbytes
+        step = state.step
+
+        def collect() -> FrameArrays:
+            done.synchronize()
+            got = fb.take()
+            mesh = FrameOutputs(**{k.split(".", 1)[1]: a for k, a in got.items()
+                                   if k.startswith("mesh.")})
+            fire, smoke = (
+                pool_frame(got[f"{p}.positions"], got[f"{p}.ids"], got[f"{p}.alive"],
+                           got[f"{p}.velocities"], got[f"{p}.scales"], got[f"{p}.values"],
+                           got[f"{p}.colors"], extra)
+                if f"{p}.ids" in got else None
+                for p, extra in (("fire", "temperature"), ("smoke", "opacity")))
+            return FrameArrays(mesh=mesh, orient=got.get("orient"),
+                               removed_step=got.get("removed_step"), fire=fire, smoke=smoke,
+                               step=step)
+
+        return collect

@@ -1,0 +1,311 @@
+"""The CUDA backend under numba's simulator, against the CPU: run by test_cuda_sim.py as its own
+pytest session with NUMBA_ENABLE_CUDASIM=1 (it must be set before numba is imported).
+
+Launch sizes are patched tiny (4 threads a block, at most 3 blocks) so every input crosses
+block boundaries and every thread's grid-stride loop runs more than once. Under the simulator
+the physics runs as its CPU compilation (jit._simulated): these tests check the launchers,
+the step loop's order and syncs, the device memory and the frame pipeline; test_cuda_ptx.py
+compiles the kernels for the GPU.
+"""
+
+import copy
+import inspect
+import os
+
+import numpy as np
+import pytest
+import trimesh
+
+pytestmark = pytest.mark.skipif(os.environ.get("NUMBA_ENABLE_CUDASIM") != "1",
+                                reason="run by test_cuda_sim.py with NUMBA_ENABLE_CUDASIM=1")
+
+# a burn fast enough that a few frames see blocks removed and both pools live
+FAST = ["burn.burn_time=0.15", "heat.spread_speed=3", "burn.ignition_delay=0",
+        "refine.max_edge=null", "particles.fire.count=300", "particles.smoke.count=200",
+        "particles.fire.lifetime=0.1", "particles.smoke.lifetime=0.15",
+        "particles.smoke.smolder_rate=20"]
+TPB, BLOCKS = 4, 3
+
+
+@pytest.fixture(autouse=True)
+def tiny_launches(monkeypatch):
+    from burnbake import config
+
+    monkeypatch.setattr(config, "CUDA_THREADS_PER_BLOCK", TPB)
+    monkeypatch.setattr(config, "CUDA_MAX_BLOCKS", BLOCKS)
+
+
+def _sphere(overrides=(), backend=None, preset="wood"):
+    from burnbake.backends.cpu import CpuBackend
+    from burnbake.baking import prepare
+    from burnbake.preset import load_preset
+    from conftest import rest_mesh
+
+    s = trimesh.creation.icosphere(2)
+    p = load_preset(preset, FAST + ["structure.blocks=[2,2,2]"] + list(overrides))
+    return prepare(rest_mesh(s.vertices, s.faces), p, backend or CpuBackend(), fps=24.0,
+                   substeps=2, seed=3)
+
+
+def _assert_same(cpu, gpu, what, scale=1.0):
+    cpu, gpu = np.asarray(cpu), np.asarray(gpu)
+    assert cpu.shape == gpu.shape and cpu.dtype == gpu.dtype, what
+    if cpu.dtype.kind == "f":
+        np.testing.assert_allclose(gpu, cpu, atol=1e-5 * scale, rtol=0, err_msg=what)
+    else:
+        assert np.array_equal(cpu, gpu), what
+
+
+# -- each launcher against its CPU twin ----------------------------------------------------------
+
+def _argnames(fn) -> list[str]:
+    return list(inspect.signature(getattr(fn, "py_func", fn)).parameters)
+
+
+def _changed(before: dict, after: dict) -> bool:
+    return any(isinstance(v, np.ndarray) and not np.array_equal(v, after[k])
+               for k, v in before.items())
+
+
+# pure outputs of the recorded launchers, overwritten in full by each call
+POISONED = {"matrix_kernel": ("mats",), "theta_kernel": ("out",),
+            "frame_kernel": ("normals", "colors", "temp_out", "char_out", "state_out"),
+            "skin_kernel": ("points", "normals", "colors", "temp", "char", "state"),
+            "fire_frame_kernel": ("velocities", "scales", "temperature", "colors"),
+            "smoke_frame_kernel": ("velocities", "scales", "opacity", "colors")}
+
+
+@pytest.fixture(scope="module")
+def cases():
+    """Per launcher, (inputs by argument name, the CPU twin's results by name).
+
+    Recorded: every CPU launcher called from Python during a short block and particle bake
+    of a sphere (the last call of each). Then the last recorded step taken apart pass by pass
+    on the CPU, each pass's inputs being the previous pass's results, for the passes the CPU
+    runs inside its fused loop (and the CUDA-only ones: a vertex pass, removal, prefix sums).
+    """
+    import burnbake.backends.cpu as cpu
+    import burnbake.backends.cpu_particles as cpu_particles
+    from burnbake.physics.blocks import remove_blocks
+    from burnbake.physics.particles import block_prefix
+
+    out = {}
+
+    def recorder(kernel):
+        def call(*args):
+            names = _argnames(kernel)
+            for a, v in zip(names, args):  # an element a launcher skips keeps the poison
+                if a in POISONED.get(kernel.py_func.__name__, ()):
+                    v[...] = np.nan if v.dtype.kind == "f" else -7
+            before = copy.deepcopy(args)
+            kernel(*args)
+            out[kernel.py_func.__name__] = (dict(zip(names, before)),
+                                            dict(zip(names, copy.deepcopy(args))))
+        return call
+
+    saved = [(m, name, getattr(m, name)) for m, names in (
+        (cpu, ("steps_kernel", "frame_kernel", "skin_kernel", "matrix_kernel", "arrival_kernel",
+               "theta_kernel")),
+        (cpu_particles, ("fire_frame_kernel", "smoke_frame_kernel"))) for name in names]
+    for m, name, kernel in saved:
+        setattr(m, name, recorder(kernel))
+    try:
+        model, sim = _sphere(["heat.metric=surface"])
+        for _ in range(10):
+            sim.advance(2)
+            sim.outputs()
+    finally:
+        for m, name, kernel in saved:
+            setattr(m, name, kernel)
+    assert sim.state.removed().any() and sim.state.pools.fire.alive.any()
+
+    # the recorded step's inputs, then its passes one by one at step n
+    s = copy.deepcopy(out["steps_kernel"][0])
+    s.update(n=s["n0"] + 1, count=1)
+
+    def run(name, fn, args, renames=None):
+        """Run a CPU pass on scope s; record its inputs and results under `name` by the
+        pass's argument names (renamed into s's where the pass calls them otherwise)."""
+        names = [(a, (renames or {}).get(a, a)) for a in args]
+        before = {a: copy.deepcopy(s[k]) for a, k in names}
+        fn(*[s[k] for _, k in names])
+        out[name] = (before, {a: copy.deepcopy(s[k]) for a, k in names})
+
+    fire = dict(pos="fire_pos", vel="fire_vel", age="fire_age", life="fire_life",
+                alive="fire_alive", death_step="fire_death", params="fire_params",
+                ids="fire_ids")
+    smoke = {k: v.replace("fire", "smoke") for k, v in fire.items()}
+    # the vertex pass: the CPU's steps_kernel with blocks and particles off
+    vertex_names = ["n", "pos_in", "pos_out"] + _argnames(cpu.steps_kernel)[4:25]
+    vertex_renames = dict(pos_in="pos_a", pos_out="pos_b")
+    off = dict(s, blocks_on=False, particles_on=False)
+    before = {a: copy.deepcopy(off[vertex_renames.get(a, a)]) for a in vertex_names}
+    cpu.steps_kernel(*[off[a] for a in _argnames(cpu.steps_kernel)])
+    out["vertex_kernel"] = (before, {a: copy.deepcopy(off[vertex_renames.get(a, a)])
+                                     for a in vertex_names})
+    run("tally_kernel", cpu.tally_kernel, _argnames(cpu.tally_kernel), dict(own="own_b"))
+    run("turn_kernel", cpu.turn_kernel, _argnames(cpu.turn_kernel),
+        dict(own="own_b", own_prev="own_a"))
+    # removal candidates: two standing blocks burnt out, whatever the tally said
+    standing = np.nonzero(s["removed_step"] > s["n"])[0]
+    s["weight"][standing[:2]] = 0
+    s["lost"][standing[:2]] = 1
+    run("remove_kernel", remove_blocks, _argnames(remove_blocks))
+    run("matrix_kernel_step", cpu.matrix_kernel, _argnames(cpu.matrix_kernel))
+    nb1 = len(s["weight"]) + 1
+    s["fire_prefix"], s["smoke_prefix"] = np.zeros(nb1, np.int64), np.zeros(nb1, np.int64)
+    particles = copy.deepcopy(s)
+
+    def prefixes(burning, smolder, fire_prefix, smoke_prefix):  # cpu particles_step's start
+        if block_prefix(burning, fire_prefix) == 0:
+            raise AssertionError("the recorded step burns nothing")
+        block_prefix(smolder, smoke_prefix)
+
+    run("prefix_kernel", prefixes, ["burning", "smolder", "fire_prefix", "smoke_prefix"])
+    run("fire_kernel", cpu_particles.fire_kernel, _argnames(cpu_particles.fire_kernel),
+        dict(fire, prefix="fire_prefix", vpos="pos_b"))
+    run("smoke_kernel", cpu_particles.smoke_kernel, _argnames(cpu_particles.smoke_kernel),
+        smoke)
+    run("smolder_kernel", cpu_particles.smolder_kernel, _argnames(cpu_particles.smolder_kernel),
+        dict(smoke, prefix="smoke_prefix", vpos="pos_b"))
+    s = particles  # the whole particle step again, from the same inputs
+    run("particles_step", cpu_particles.particles_step, _argnames(cpu_particles.particles_step),
+        dict(pos="pos_b"))
+    return out, model
+
+
+def _cuda_launcher(name):
+    import burnbake.backends.cuda as K
+    import burnbake.backends.cuda_particles as KP
+
+    return getattr(K, name, None) or getattr(KP, name)
+
+
+LAUNCHERS = ["steps_kernel", "frame_kernel", "skin_kernel", "matrix_kernel", "arrival_kernel",
+             "theta_kernel", "fire_frame_kernel", "smoke_frame_kernel", "vertex_kernel",
+             "tally_kernel", "turn_kernel", "remove_kernel", "matrix_kernel_step",
+             "prefix_kernel", "fire_kernel", "smoke_kernel", "smolder_kernel", "particles_step"]
+
+
+@pytest.mark.parametrize("name", LAUNCHERS)
+def test_each_cuda_launcher_matches_its_cpu_twin(cases, name):
+    from numba import cuda
+
+    recorded, model = cases
+    before, cpu_after = recorded[name]
+    assert _changed(before, cpu_after), "the case must give the launcher work"
+    launcher = _cuda_launcher(name.replace("_step", "") if name != "particles_step" else name)
+    names = [a for a in _argnames(launcher) if a != "launch"]
+    inputs = dict(before)
+    for a in set(names) - set(inputs):  # the GPU's scratch for the prefix sums
+        assert a in ("fire_prefix", "smoke_prefix"), a
+        inputs[a] = np.zeros(len(before["burning"]) + 1, np.int64)
+    dev = {a: cuda.to_device(v) if isinstance(v, np.ndarray) else v
+           for a, v in copy.deepcopy(inputs).items()}
+    args = [dev[a] for a in names]
+    if name == "particles_step":
+        launcher(lambda kernel, elements: kernel[BLOCKS, TPB], *args)
+    else:
+        # cooperative in the simulator: one block, whose grid syncs are block barriers
+        launcher[1 if name == "steps_kernel" else BLOCKS, TPB](*args)
+    for a, value in cpu_after.items():
+        if isinstance(value, np.ndarray):
+            _assert_same(value, dev[a].copy_to_host(), f"{name}: {a}", model.diagonal)
+
+
+# -- the backend: its methods, the frame pipeline, whole bakes ------------------------------------
+
+def _assert_same_frames(a, b, diagonal):
+    for f in ("points", "normals", "colors", "temperature", "char", "state"):
+        _assert_same(getattr(a.mesh, f), getattr(b.mesh, f), f"mesh.{f}", diagonal)
+    for part in ("faces", "face_ids"):
+        assert (getattr(a, part) is None) == (getattr(b, part) is None), part
+        if getattr(a, part) is not None:
+            _assert_same(getattr(a, part), getattr(b, part), part)
+    for part in ("blocks", "fire", "smoke"):
+        x, y = getattr(a, part), getattr(b, part)
+        assert x.keys() == y.keys(), part
+        for k in x:
+            _assert_same(x[k], y[k], f"{part}.{k}", diagonal)
+
+
+@pytest.mark.parametrize("fused,topology", [(True, "constant"), (False, "constant"),
+                                            (True, "varying")])
+def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology):
+    from burnbake import config
+    from burnbake.backends.cuda_backend import CudaBackend
+    from burnbake.backends.cuda_state import STATE_ARRAYS
+
+    monkeypatch.setattr(config, "CUDA_FUSED_STEPS", fused)
+    # new sources spawn (their arrivals along the surface), so the host's spawn checks read
+    # the device's state
+    extra = ["heat.spread=multi", "heat.spawn.interval=0.05", "heat.spawn.min_spacing=0.05",
+             "heat.metric=surface", f"structure.topology={topology}"]
+    cpu_model, cpu = _sphere(extra)
+    gpu_model, gpu = _sphere(extra, backend=CudaBackend())
+    _assert_same(cpu_model.theta, gpu_model.theta, "theta")
+    for count in (1, 2, 3, 5, 9, 10):  # odd and even counts: the ping-pong buffers
+        cpu.advance(count)
+        gpu.advance(count)
+        _assert_same_frames(cpu.outputs(), gpu.outputs(), cpu_model.diagonal)
+    gpu.backend.to_host(gpu.state)
+    for name in STATE_ARRAYS:
+        _assert_same(getattr(cpu.state, name), getattr(gpu.state, name), name, cpu_model.diagonal)
+    for a, b in zip(cpu.state.pools.arrays(), gpu.state.pools.arrays()):
+        _assert_same(a, b, "pools", cpu_model.diagonal)
+    assert cpu.state.sources == gpu.state.sources and len(cpu.state.sources) > 1
+    assert cpu.state.removed().any() and cpu.state.pools.smoke.alive.any()
+
+
+def _sphere_file(tmp_path):
+    path = tmp_path / "sphere.ply"
+    trimesh.creation.icosphere(3).export(path)
+    return path
+
+
+def test_a_cuda_bake_waits_for_the_gpu_once_a_frame(tmp_path, monkeypatch):
+    from numba import cuda
+
+    from burnbake.baking import bake
+
+    waits = []
+    for cls in (type(cuda.stream()), type(cuda.event())):
+        monkeypatch.setattr(cls, "synchronize", lambda self: waits.append(type(self).__name__))
+    frames = 6
+    report = bake(_sphere_file(tmp_path), output=tmp_path / "x.usdc", frames=f"1:{frames}",
+                  device="cuda", overrides=FAST + ["heat.spread=single"])
+    assert report.device == "cuda" and report.fire_live_max > 0
+    # one wait a frame for its copies; one for Θ before the bake, two for its summary
+    assert len(waits) <= frames + 3, waits
+
+
+RABBIT = FAST + ["structure.blocks=[3,3,3]"]
+
+
+@pytest.fixture(scope="module")
+def rabbit_cpu(tmp_path_factory):
+    from burnbake.baking import bake
+    from conftest import MODELS
+
+    if not MODELS.is_dir():
+        pytest.skip("../shared/models is not present")
+    out = tmp_path_factory.mktemp("rabbit") / "cpu.usdc"
+    report = bake(MODELS / "rabbit.obj", output=out, frames="1:8", device="cpu",
+                  overrides=RABBIT)
+    assert report.blocks_removed > 0 and report.smoke_live_max > 0 and report.burnt_fraction > 0
+    return out
+
+
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "staged"])
+def test_a_rabbit_bake_on_cuda_writes_the_cpu_cache(rabbit_cpu, tmp_path, monkeypatch, fused):
+    from burnbake import config
+    from burnbake.baking import bake
+    from burnbake.io.usd.compare import compare_caches
+    from conftest import MODELS
+
+    monkeypatch.setattr(config, "CUDA_FUSED_STEPS", fused)
+    out = tmp_path / "gpu.usdc"
+    bake(MODELS / "rabbit.obj", output=out, frames="1:8", device="cuda", overrides=RABBIT)
+    result = compare_caches(rabbit_cpu, out)
+    assert result.same, result.differences[:5]
+    assert result.samples > 200
