@@ -1,10 +1,11 @@
-"""Guard for the CUDA backend to come: every per-element physics function compiles to PTX.
+"""The GPU code is GPU code: every physics function and every CUDA kernel compiles to PTX.
 
 Each registered function (burnbake.jit.PHYSICS) is recompiled with cuda.jit(device=True) and
 called from a small kernel, which compile_ptx turns into PTX for sm_80, with the argument types
-the CPU kernels actually used. Needs the `cuda` extra (numba-cuda with the toolkit wheels); no
-GPU. Anything CPU-only in shared physics code (object mode, a numpy allocation, a Python
-container) fails here.
+the CPU kernels actually used. Every kernel of backends/cuda*.py is compiled for sm_80 and
+sm_90 with the argument types a short simulated bake launched it with. Needs the `cuda` extra
+(numba-cuda with the toolkit wheels); no GPU. Anything CPU-only in shared physics code (object
+mode, a numpy allocation, a Python container) fails here.
 """
 
 import importlib.util
@@ -146,3 +147,118 @@ def test_every_physics_function_compiles_to_ptx(cuda_mod, tmp_path):
     # the whole step is among them: what the CUDA launchers will call
     assert {"burnbake.physics.vertex.step_vertex", "burnbake.physics.vertex.frame_vertex",
             "burnbake.physics.vertex.arrival_vertex"} <= set(compiled)
+
+
+# -- the CUDA kernels ------------------------------------------------------------------------------
+
+CCS = ((8, 0), (9, 0))
+
+
+def _record_kernel_signatures(mesh_path, out_dir):
+    """Runs under NUMBA_ENABLE_CUDASIM=1 (see the test): short bakes on both step loops,
+    recording every kernel launch's argument types. Returns {"module:kernel": [signature]}, a
+    signature a list of "int64" / "float64" / "bool" or [dtype, ndim, layout] per argument,
+    and every kernel the modules define (launched or not) as an empty list."""
+    import json
+
+    import numba
+
+    import burnbake.backends.cuda as K
+    import burnbake.backends.cuda_particles as KP
+    from burnbake import config
+    from burnbake.baking import bake
+
+    config.CUDA_THREADS_PER_BLOCK, config.CUDA_MAX_BLOCKS = 4, 2
+    signatures = {}
+
+    def spec(value):
+        t = numba.typeof(value)
+        return [str(t.dtype), t.ndim, t.layout] if hasattr(t, "ndim") else str(t)
+
+    class Recorder:
+        def __init__(self, key, kernel):
+            self.key, self.kernel = key, kernel
+
+        def __getitem__(self, launch):
+            configured = self.kernel[launch]
+
+            def call(*args):
+                signatures[self.key].add(json.dumps([spec(a) for a in args]))
+                return configured(*args)
+            return call
+
+    for module in (K, KP):
+        for name, obj in list(vars(module).items()):
+            if type(obj).__name__ == "FakeCUDAKernel" and not obj._device:
+                key = f"{module.__name__}:{name}"
+                signatures[key] = set()
+                setattr(module, name, Recorder(key, obj))
+    for fused in (True, False):
+        config.CUDA_FUSED_STEPS = fused
+        bake(mesh_path, output=f"{out_dir}/sig{fused}.usdc", frames="1:3", device="cuda",
+             overrides=["refine.max_edge=null", "heat.metric=surface", "structure.blocks=[2,2,2]",
+                        "particles.fire.count=20", "particles.smoke.count=10"])
+    return {k: [json.loads(s) for s in sorted(v)] for k, v in signatures.items()}
+
+
+def _compile_kernels_to_ptx(signatures):
+    """Runs without the simulator: {"module:kernel": PTX bytes} over every recorded signature
+    and both CCS targets."""
+    import numba.cuda.dispatcher
+    import numpy as np
+    from numba import cuda, types
+    from numba.np.numpy_support import from_dtype
+
+    numba.cuda.dispatcher.get_current_device = lambda: _FakeDevice()
+    scalars = {"int64": types.int64, "float64": types.float64, "bool": types.boolean}
+
+    def typ(s):
+        return types.Array(from_dtype(np.dtype(s[0])), s[1], s[2]) if isinstance(s, list) \
+            else scalars[s]
+
+    sizes = {}
+    for key, sigs in signatures.items():
+        module, _, name = key.partition(":")
+        kernel = getattr(importlib.import_module(module), name)
+        sizes[key] = 0
+        for sig in sigs:
+            argtypes = tuple(typ(s) for s in sig)
+            for cc in CCS:
+                ptx, _ = cuda.compile_ptx(kernel.py_func, argtypes, cc=cc)
+                assert ".entry" in ptx and f".target sm_{cc[0]}{cc[1]}" in ptx, (key, cc)
+                sizes[key] += len(ptx)
+    return sizes
+
+
+def test_every_cuda_kernel_compiles_to_ptx(cuda_mod, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import trimesh
+
+    mesh = tmp_path / "sphere.ply"
+    trimesh.creation.icosphere(2).export(mesh)
+    tests = os.path.dirname(os.path.abspath(__file__))
+    record = ("import json, sys; sys.path.insert(0, %r); import test_cuda_ptx as t; "
+              "print(json.dumps(t._record_kernel_signatures(%r, %r)))" % (tests, str(mesh),
+                                                                         str(tmp_path)))
+    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", NUMBA_NUM_THREADS="1")
+    run = subprocess.run([sys.executable, "-c", record], env=env, capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-3000:]
+    signatures = json.loads(run.stdout.strip().splitlines()[-1])
+    never = [k for k, sigs in signatures.items() if not sigs]
+    assert not never, f"kernels no bake launched, so not compiled: {never}"
+    assert len(signatures) >= 16
+    (tmp_path / "signatures.json").write_text(json.dumps(signatures))
+    compile_ = ("import json, sys; sys.path.insert(0, %r); import test_cuda_ptx as t; "
+                "print(json.dumps(t._compile_kernels_to_ptx(json.load(open(%r)))))"
+                % (tests, str(tmp_path / "signatures.json")))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop("NUMBA_ENABLE_CUDASIM", None)
+    run = subprocess.run([sys.executable, "-c", compile_], env=env, capture_output=True,
+                         text=True, timeout=900, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-3000:]
+    sizes = json.loads(run.stdout.strip().splitlines()[-1])
+    assert set(sizes) == set(signatures) and all(sizes.values())
