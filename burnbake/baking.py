@@ -62,6 +62,8 @@ class BakeReport:
     burnt_fraction: float = 0.0
     state_fractions: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    bytes_to_device: int = 0  # host → device traffic (CUDA), model and state included
+    bytes_to_host: int = 0  # device → host: the frames and the summary (CUDA)
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -310,6 +312,8 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     report.seconds = time.perf_counter() - t_start
     report.simulate_seconds = t_sim
     report.steps_per_second = sim.state.step / t_sim if t_sim > 0 else 0.0
+    report.bytes_to_device = int(getattr(backend, "bytes_to_device", 0))
+    report.bytes_to_host = int(getattr(backend, "bytes_to_host", 0))
     report.burnt_fraction = float(counts[BURNT])
     report.state_fractions = {name: float(c) for name, c in zip(STATE_NAMES, counts)}
     return report

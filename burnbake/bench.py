@@ -276,8 +276,10 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
     return out
 
 
-def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) -> dict:
-    """A whole bake against writing the same arrays through the same writer, no simulation."""
+def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print,
+               device: str = "cpu") -> dict:
+    """A whole bake on ``device`` against writing the same arrays through the same writer, no
+    simulation."""
     import trimesh
 
     from .baking import bake
@@ -287,10 +289,10 @@ def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) ->
     path = workdir / "sphere.ply"
     trimesh.Trimesh(v, f, process=False).export(path)
     out = workdir / "bake.usdc"
-    log(f"bench bake: {len(v):,} vertices, {frames} frames")
+    log(f"bench bake: {len(v):,} vertices, {frames} frames on {device}")
     t0 = time.perf_counter()
     report = bake(path, output=out, preset="wood", frames=f"1:{frames}",
-                  overrides=["refine.max_edge=null"], device="cpu")
+                  overrides=["refine.max_edge=null"], device=device)
     t_bake = time.perf_counter() - t0
     # write-only: arrays of the bake's shapes through the same writer, each frame different
     # (identical frames would let the crate store one copy and flatter the writer)
@@ -312,6 +314,8 @@ def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) ->
         "bake_s": t_bake, "prepare_s": report.prepare_seconds,
         "simulate_s": report.simulate_seconds, "write_only_s": t_write,
         "vs_write": t_bake / t_write, "cache_mb": out.stat().st_size / 1e6,
+        "bytes_to_host_per_frame": report.bytes_to_host / frames,
+        "bytes_to_device_per_frame": report.bytes_to_device / frames,
     }
 
 
@@ -334,47 +338,69 @@ def bench_warm(workdir: pathlib.Path, log=print) -> dict:
     return {"case": "warm 1-frame bake", "first_s": times[0], "warm_s": min(times[1:])}
 
 
-def run_bench(quick: bool = False, models=None, log=print) -> dict:
-    """Run every case; returns a JSON-able dict with the results, the goals and the machine."""
+def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") -> dict:
+    """Run every case on ``device`` (cpu, cuda, or all: both side by side); returns a JSON-able
+    dict with the results, the goals and the machine. InputError for cuda without a GPU."""
     import trimesh
 
     from .mesh import from_arrays, load_mesh
+
+    if device not in ("cpu", "cuda", "all"):
+        from .errors import InputError
+
+        raise InputError("--device", f"expected cpu, cuda or all, got {device!r}")
+    if device != "cpu":
+        from .backends import select_backend
+
+        select_backend("cuda", quiet=True)  # no GPU: one line and exit 2, before any work
 
     models = pathlib.Path(models) if models else (
         pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "models")
     if not (models / "bunny.ply").exists():
         models = pathlib.Path.cwd().parent / "shared" / "models"
+    cpu = device in ("cpu", "all")
     kernels = []
     bunny = models / "bunny.ply"
-    if bunny.exists():
-        mesh = load_mesh(bunny)
+    mesh = load_mesh(bunny) if bunny.exists() else None
+    if mesh is not None and cpu:
         kernels.append(bench_kernel("bunny", mesh, log=log))
         kernels.append(bench_kernel("bunny mid-bake", mesh, log=log, mid_bake=True))
-    else:
+    elif mesh is None:
         log(f"bench: {bunny} not found; skipping the bunny case")
     freq = 100 if quick else 316
     v, f = geodesic_sphere(freq)
     sphere = from_arrays(v, f, source="sphere")
     label = f"sphere {len(v) / 1e6:.2f}M" if len(v) > 500_000 else f"sphere {len(v) // 1000}K"
-    kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
-    kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log,
-                                mid_bake=True))
     blocks = []
-    scene = None
-    if bunny.exists():
-        blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
-        scene = bench_scene("bunny", mesh, log=log)
-    blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log))
+    scene = whole = warm = cuda = None
+    if cpu:
+        kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
+        kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3,
+                                    log=log, mid_bake=True))
+        if mesh is not None:
+            blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
+            scene = bench_scene("bunny", mesh, log=log)
+        blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3,
+                                   log=log))
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
         tmp = pathlib.Path(tmp)
-        whole = bench_bake(100, 24 if quick else 240, tmp, log=log)
-        warm = bench_warm(tmp, log=log)
+        frames = 24 if quick else 240
+        if cpu:
+            whole = bench_bake(100, frames, tmp, log=log)
+            warm = bench_warm(tmp, log=log)
+        if device != "cpu":
+            from .bench_cuda import run_cuda_bench
+
+            cuda = run_cuda_bench(mesh, sphere, label,
+                                  lambda d: bench_bake(100, frames, tmp, log=log, device=d),
+                                  quick=quick, log=log)
     return {
-        "quick": quick,
+        "quick": quick, "device": device,
         "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
-        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm, "goals": GOALS,
+        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm,
+        "goals": GOALS, "cuda": cuda,
     }
 
 
@@ -382,8 +408,9 @@ def format_table(r: dict) -> str:
     """The results as plain-text tables (what the closing notes quote)."""
     lines = [f"burnbake bench ({'quick' if r['quick'] else 'full'}; "
              f"{r['machine']['numba_threads']} numba threads)", ""]
-    lines.append(f"{'case':<24}{'burning':>8}{'vertices':>10}{'step ms':>10}{'steps/s':>10}"
-                 f"{'Mupd/s':>9}{'numpy ms':>10}{'x numpy':>9}{'floor ms':>10}{'x floor':>9}")
+    if r["kernels"]:
+        lines.append(f"{'case':<24}{'burning':>8}{'vertices':>10}{'step ms':>10}{'steps/s':>10}"
+                     f"{'Mupd/s':>9}{'numpy ms':>10}{'x numpy':>9}{'floor ms':>10}{'x floor':>9}")
     for k in r["kernels"]:
         lines.append(
             f"{k['case']:<24}{k['burning']:>8.0%}{k['vertices']:>10,}{k['step_ms']:>10.3f}{k['steps_per_s']:>10,.0f}"
@@ -410,7 +437,13 @@ def format_table(r: dict) -> str:
                   f"{'particles (§8)':<26}{p - bl:>9.3f}{(p - bl) / p:>8.0%}",
                   f"{'whole step':<26}{p:>9.3f}{'':>8}  = {sc['steps_per_s']:,.0f} steps/s",
                   f"{'frame outputs (per frame)':<26}{sc['frame_ms']:>9.3f}"]
-    b = r["bake"]
+    if r.get("cuda"):
+        from .bench_cuda import format_cuda_table
+
+        lines += format_cuda_table(r)
+    b = r.get("bake")
+    if not b:  # --device cuda: the CPU cases were not run
+        return "\n".join(lines)
     lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
               f"{'cache MB':>10}",
               f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}{b['write_only_s']:>14.2f}"

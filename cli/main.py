@@ -195,16 +195,41 @@ def presets_show(name):
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON on stdout.")
 @click.option("--models", default=None, type=click.Path(file_okay=False),
               help="Folder with bunny.ply [default: ../shared/models if present].")
-def bench(quick, as_json, models):
+@click.option("--device", default="cpu", show_default=True,
+              type=click.Choice(["cpu", "cuda", "all"]),
+              help="Measure the CPU, the CUDA backend, or both side by side.")
+def bench(quick, as_json, models, device):
     """Measure the kernels and a whole bake (steps/s, vertex-updates/s, ratios)."""
     from burnbake.bench import format_table, run_bench
 
-    results = run_bench(quick=quick, models=models,
+    results = run_bench(quick=quick, models=models, device=device,
                         log=lambda m: click.echo(f"burnbake: {m}", err=True))
     if as_json:
         click.echo(json.dumps(results, indent=2))
     else:
         click.echo(format_table(results))
+
+
+@cli.command()
+@click.argument("first", type=click.Path(dir_okay=False))
+@click.argument("second", type=click.Path(dir_okay=False))
+@click.option("--tolerance", default=1e-5, show_default=True, type=float,
+              help="Largest float difference: times the diagonal D for lengths, as is for the "
+                   "rest; integers, states and ids must be equal.")
+def compare(first, second, tolerance):
+    """Compare two caches sample by sample (a CPU and a CUDA bake); exit 1 if they differ."""
+    from burnbake.io.usd.compare import compare_caches
+
+    result = compare_caches(first, second, tolerance)
+    worst = max(result.worst.values(), default=0.0)
+    for line in result.differences[:20]:
+        click.echo(line)
+    if result.same:
+        _err(f"same: {result.samples:,} samples, largest float difference {worst:.3g} "
+             f"(D for lengths)")
+        return EXIT_OK
+    _err(f"differ: {len(result.differences)} attributes ({result.samples:,} samples compared)")
+    return EXIT_FAILED
 
 
 class Terminated(Exception):

@@ -296,16 +296,34 @@ def rabbit_cpu(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("fused", [True, False], ids=["fused", "staged"])
-def test_a_rabbit_bake_on_cuda_writes_the_cpu_cache(rabbit_cpu, tmp_path, monkeypatch, fused):
-    from burnbake import config
+def test_a_rabbit_bake_on_cuda_writes_the_cpu_cache(rabbit_cpu, tmp_path):
+    # the fused step loop (the staged one is checked pass by pass and by the backend test)
     from burnbake.baking import bake
     from burnbake.io.usd.compare import compare_caches
     from conftest import MODELS
 
-    monkeypatch.setattr(config, "CUDA_FUSED_STEPS", fused)
     out = tmp_path / "gpu.usdc"
     bake(MODELS / "rabbit.obj", output=out, frames="1:8", device="cuda", overrides=RABBIT)
     result = compare_caches(rabbit_cpu, out)
     assert result.same, result.differences[:5]
     assert result.samples > 200
+
+
+def test_the_cuda_bench_runs(tmp_path):
+    # what a session with a GPU will run, on tiny inputs (the simulator's times mean nothing)
+    from burnbake import bench, bench_cuda
+    from burnbake.mesh import from_arrays
+
+    v, f = bench.geodesic_sphere(4)
+    mesh = from_arrays(v, f, source="sphere")
+    small = ["particles.fire.count=30", "particles.smoke.count=20"]
+    cuda = {"gpu": bench_cuda.gpu_info(), "goals": bench_cuda.GOALS,
+            "scene": bench_cuda.bench_cuda_scene("tiny", mesh, steps_in=6, count=2, repeats=1,
+                                                 overrides=small),
+            "kernel": bench_cuda.bench_cuda_kernel("sphere", mesh, count=2, repeats=1),
+            "bake": bench.bench_bake(4, 3, tmp_path, device="cuda")}
+    assert cuda["bake"]["bytes_to_host_per_frame"] > 0
+    table = bench.format_table({"quick": True, "machine": {"numba_threads": 1}, "kernels": [],
+                                "cuda": cuda})
+    for words in ("GPU step by stage", "one launch per pass", "MB/frame back", "all burning"):
+        assert words in table, table
