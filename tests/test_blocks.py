@@ -219,8 +219,8 @@ def test_skinning_matches_the_reference(extra):
     for _ in range(6):
         sim.advance(12)
         data = sim.outputs()
-        pts, nrm = reference_skin(model, sim.state.pos, sim._welded.normals, sim.state.orient,
-                                  sim.state.removed_step, sim.state.step)
+        pts, nrm = reference_skin(model, sim.state.pos, sim.backend._welded.normals,
+                                  sim.state.orient, sim.state.removed_step, sim.state.step)
         np.testing.assert_allclose(data.mesh.points, pts, rtol=0, atol=2e-6)
         np.testing.assert_allclose(data.mesh.normals, nrm, rtol=0, atol=2e-5)
     assert np.abs(sim.state.orient[:, :3]).max() > 0.05  # the blocks did turn

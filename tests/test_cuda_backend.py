@@ -81,7 +81,8 @@ def test_every_cpu_launcher_has_a_cuda_twin():
     assert len(launchers) >= 14
     missing = []
     for (module, name), cpu in sorted(launchers.items()):
-        twin_module = importlib.import_module(f"burnbake.backends.{module.replace('cpu', 'cuda', 1)}")
+        twin_module = importlib.import_module(
+            f"burnbake.backends.{module.replace('cpu', 'cuda', 1)}")
         twin = getattr(twin_module, name, None)
         if twin is None:
             missing.append(f"{module}.{name}")

@@ -118,7 +118,7 @@ class CudaBackend:
         return host
 
     def arrival(self, model, state, vertex: int, start_step: int, surface_dist=None) -> None:
-        """Fold a heat source at rest vertex ``vertex`` starting at ``start_step`` into heat_step."""
+        """Fold a heat source at rest vertex ``vertex`` from ``start_step`` into heat_step."""
         dm, ds = self._bind(model, state)
         use_surface = surface_dist is not None
         dist = dm.no_surface
