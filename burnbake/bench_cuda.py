@@ -15,6 +15,8 @@ Each timing starts from the same saved state, copied to the device before the ti
 
 from __future__ import annotations
 
+import numpy as np
+
 GOALS = {
     "scene_steps_per_s": 20_000.0,  # the paper's scene, whole step, on an H100
     "step_ms_1m": 0.1,  # a 1 M-vertex step
@@ -99,11 +101,13 @@ def bench_cuda_kernel(name, mesh, *, count=100, repeats=3, log=print) -> dict:
                                           "burn.burn_time=100000", "burn.ignition_delay=0"])
     backend.to_host(sim.state)
     sim.state.heat_step[:] = 0  # everything inside the boundary and burning from step 1
+    backend.to_device(model, sim.state)
+    burning = float(np.mean(sim.burning_mask()))
     ms = _gpu_steps(backend, model, sim.state, count, repeats)
     V = model.vertex_count
-    log(f"bench cuda {name}: {V:,} vertices, {ms * 1e3:.1f} µs a step")
-    return {"case": name, "vertices": V, "step_ms": ms, "steps_per_s": 1e3 / ms,
-            "vertex_updates_per_s": V / ms * 1e3}
+    log(f"bench cuda {name}: {V:,} vertices, {burning:.0%} burning, {ms * 1e3:.1f} µs a step")
+    return {"case": name, "vertices": V, "burning": burning, "step_ms": ms,
+            "steps_per_s": 1e3 / ms, "vertex_updates_per_s": V / ms * 1e3}
 
 
 def gpu_info() -> dict:

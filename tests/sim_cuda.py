@@ -322,7 +322,7 @@ def test_the_cuda_bench_runs(tmp_path):
                                                  overrides=small),
             "kernel": bench_cuda.bench_cuda_kernel("sphere", mesh, count=2, repeats=1),
             "bake": bench.bench_bake(4, 3, tmp_path, device="cuda")}
-    assert cuda["bake"]["bytes_to_host_per_frame"] > 0
+    assert cuda["bake"]["bytes_to_host_per_frame"] > 0 and cuda["kernel"]["burning"] == 1.0
     table = bench.format_table({"quick": True, "machine": {"numba_threads": 1}, "kernels": [],
                                 "cuda": cuda})
     for words in ("GPU step by stage", "one launch per pass", "MB/frame back", "all burning"):
