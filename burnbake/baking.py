@@ -10,6 +10,8 @@ shared memory cost more than they saved.)
 from __future__ import annotations
 
 import hashlib
+import math
+import os
 import pathlib
 import queue
 import sys
@@ -19,12 +21,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from . import config
+from . import config, interrupt
 from .version import __version__
 from .errors import InputError
 from .model import FrameOutputs, build_model
 from .physics import BURNT, STATE_NAMES
 from .physics.particles import SIZE as P_SIZE
+from .physics.rng import reduce_seed
 from .sim import Simulation, lowest_vertex, snap_to_vertices
 
 
@@ -55,6 +58,7 @@ class BakeReport:
     fire_live_max: int = 0
     smoke_live_max: int = 0
     sources: list = field(default_factory=list)
+    estimated_bytes: int = 0
     seconds: float = 0.0
     prepare_seconds: float = 0.0
     simulate_seconds: float = 0.0
@@ -154,6 +158,7 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     from .mesh import refine
     from .preset import resolve_length, resolve_point, resolve_vertex_params
 
+    seed = reduce_seed(seed)
     dt = 1.0 / (fps * substeps)
     if the_preset.refine.max_edge is not None:
         rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
@@ -175,10 +180,15 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     return model, sim
 
 
+def _free_bytes(folder: pathlib.Path) -> int:
+    st = os.statvfs(folder)
+    return st.f_bavail * st.f_frsize
+
+
 def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
          substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
          device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
-         progress=None, quiet: bool = True) -> BakeReport:
+         progress=None, quiet: bool = True, wait: bool = False) -> BakeReport:
     """Burn ``mesh`` (a path trimesh reads) with ``preset`` (a built-in name or a YAML path) and
     write a USD cache to ``output`` (.usdc).
 
@@ -186,24 +196,35 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     later frame is ``substeps`` steps of 1 / (fps · substeps) s. ignite: absolute points (x, y, z)
     snapped to the nearest vertex (default: the preset's sources, else the lowest vertex along
     up). overrides: 'key.path=value' strings applied to the preset. progress: called as
-    progress(done_frames, total_frames, steps, seconds) after each frame.
-    Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
+    progress(done_frames, total_frames, steps, seconds) after each frame. seed: any integer
+    (rng.reduce_seed). wait: when another bake holds the target's lock, wait for it (else
+    TargetBusy, a BurnbakeError naming it).
+    Raises InputError for bad input (nothing is written), including a cache estimated larger
+    than the free space of its file system, and BurnbakeError if the bake fails.
     """
     from .backends import select_backend
     from .io.usd import BlocksSpec, CacheWriter, ParticleSpec, check_target
+    from .io.usd.scene import cache_bytes
+    from .io.usd.target import TargetLock, size_text
     from .mesh import load_mesh
     from .preset import load_preset, preset_warnings
 
     t_start = time.perf_counter()
     start, end = parse_frames(frames)
-    if not fps > 0:
-        raise InputError("--fps", f"expected a number > 0, got {fps}")
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError("--fps", f"expected a finite number > 0, got {fps}")
     if up_axis not in ("Y", "Z"):
         raise InputError("--up-axis", f"expected Y or Z, got {up_axis!r}")
-    if not meters_per_unit > 0:
-        raise InputError("--meters-per-unit", f"expected a number > 0, got {meters_per_unit}")
+    if not (math.isfinite(meters_per_unit) and meters_per_unit > 0):
+        raise InputError("--meters-per-unit",
+                         f"expected a finite number > 0, got {meters_per_unit}")
+    seed = reduce_seed(seed)
     mesh_path = pathlib.Path(mesh)
-    check_target(output)
+    folder = check_target(output).parent
+    if not wait:  # another bake of this target: fail now, not after loading (else wait below)
+        peek = TargetLock(output).acquire()
+        peek.release()
+        _say_removed(peek.removed, quiet)
     backend = select_backend(device, quiet=True)
     the_preset = load_preset(preset, overrides)
     substeps = int(substeps if substeps is not None else the_preset.substeps)
@@ -211,9 +232,11 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         raise InputError("--substeps", f"expected an integer in [1, 64], got {substeps}")
 
     rest_mesh = load_mesh(mesh_path, up_axis=up_axis, count=False)
+    interrupt.checkpoint()
     warnings = list(preset_warnings(the_preset, rest_mesh))
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
                          ignite=ignite, up_axis=up_axis)
+    interrupt.checkpoint()
     sources = [v for v, _ in sim.state.sources]
     settings = dict(seed=int(seed), frames=(start, end), fps=float(fps), substeps=substeps,
                     sources=tuple(sources), up_axis=up_axis, meters_per_unit=float(meters_per_unit))
@@ -244,6 +267,21 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
     )
     report.prepare_seconds = time.perf_counter() - t_start
+    total = end - start + 1
+    frame_bytes, report.estimated_bytes = cache_bytes(
+        frames=total, vertices=model.topology.vertex_count, faces=len(model.topology.faces),
+        uv=model.face_uv is not None, topology=report.topology,
+        blocks=model.blocks.count if model.structure else 0,
+        fire=report.fire_count, smoke=report.smoke_count)
+    free = _free_bytes(folder)
+    if report.estimated_bytes > free:
+        raise InputError("--frames", (
+            f"{start}:{end} is {total:,} frames of about {size_text(frame_bytes)}, "
+            f"{size_text(report.estimated_bytes)} in all; expected a cache that fits the "
+            f"{size_text(free)} free in {folder}"))
+    if not quiet:
+        print(f"burnbake: will write about {size_text(report.estimated_bytes)} "
+              f"({total:,} frames) to {output}", file=sys.stderr)
 
     if device == "auto" and not quiet:
         print(f"burnbake: device auto: using the {backend.name.upper()} backend", file=sys.stderr)
@@ -260,12 +298,16 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         roughness=the_preset.look.roughness, topology=report.topology, blocks=blocks,
         fire=ParticleSpec(model.particles.fire_count, float(model.particles.fire[P_SIZE])),
         smoke=ParticleSpec(model.particles.smoke_count, float(model.particles.smoke[P_SIZE])),
+        wait=wait, on_wait=None if quiet else (
+            lambda holder: print(f"burnbake: waiting for {holder}, which is writing {output}",
+                                 file=sys.stderr)),
     )
-    total = end - start + 1
+    _say_removed(writer.removed, quiet)
     t_sim = 0.0
     thread = _WriterThread(writer)
     try:
         for i in range(total):
+            interrupt.checkpoint()
             t0 = time.perf_counter()
             if i > 0:
                 sim.advance(substeps)
@@ -303,3 +345,12 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     report.burnt_fraction = float(counts[BURNT])
     report.state_fractions = {name: float(c) for name, c in zip(STATE_NAMES, counts)}
     return report
+
+
+def _say_removed(removed, quiet: bool) -> None:
+    from .io.usd.target import size_text
+
+    for r in removed:
+        if r.removed and not quiet:
+            print(f"burnbake: removed the stale temporary {r.path.name} ({size_text(r.size)}, "
+                  f"{r.reason})", file=sys.stderr)

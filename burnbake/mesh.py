@@ -288,18 +288,30 @@ def _load_scene(path: Path, ext: str):
     return loaded
 
 
+# an index 0 in a face line (v, vt or vn): OBJ counts from 1, and trimesh would read 0 as -1,
+# the last vertex
+_OBJ_ZERO_INDEX = re.compile(rb"^[ \t]*f[ \t][^\n]*?(?<![\w.+-])[-+]?0+(?=[/ \t\r\n]|$)",
+                             re.MULTILINE)
+
+
 def _obj_split(path: Path) -> dict:
     """trimesh OBJ options: one geometry per `o` object, or per `g` group when there are no `o`s.
 
     So parts are nameable by regions (trimesh's default splits by material only, and calls a
     material it can't find in a missing .mtl "material_0"); splitting by both would name parts
-    "object_group".
+    "object_group". A face with an index 0 is refused (InputError naming the line).
     """
     try:
         with open(path, "rb") as handle:
-            has_objects = re.search(rb"^[ \t]*o[ \t]", handle.read(), re.MULTILINE) is not None
+            text = handle.read()
     except OSError:
         return {}
+    zero = _OBJ_ZERO_INDEX.search(text)
+    if zero is not None:
+        line = text.count(b"\n", 0, zero.start()) + 1
+        raise _refuse(f"{path}: line {line}",
+                      "face index 0; expected OBJ indices from 1 (or negative, counting back)")
+    has_objects = re.search(rb"^[ \t]*o[ \t]", text, re.MULTILINE) is not None
     return {"split_objects": True} if has_objects else {"split_groups": True}
 
 
@@ -400,7 +412,8 @@ def _flatten(scene, where: str) -> list[_Part]:
         if faces.min() < 0 or faces.max() >= len(vertices):
             raise _refuse(where, f"geometry {geom_name!r} has face indices outside its vertices")
         transform = np.asarray(transform, dtype=np.float64)
-        vertices = vertices @ transform[:3, :3].T + transform[:3, 3]
+        with np.errstate(all="ignore"):  # an inf coordinate is refused in _prepare, in one line
+            vertices = vertices @ transform[:3, :3].T + transform[:3, 3]
         uv = _visual_uv(geom)
         face_uv = None if uv is None else uv[faces].astype(np.float32)
         if np.linalg.det(transform[:3, :3]) < 0:

@@ -23,8 +23,11 @@ def snap_to_vertices(rest: np.ndarray, points) -> list[int]:
     """Indices of the rest vertices nearest to each point (ties: the lowest index)."""
     out = []
     for p in points:
-        d2 = np.sum((rest.astype(np.float64) - np.asarray(p, np.float64)) ** 2, axis=1)
-        out.append(int(np.argmin(d2)))
+        d = rest.astype(np.float64) - np.asarray(p, np.float64)
+        scale = np.abs(d).max()
+        if scale > 0:  # a point 1e308 away: squares would overflow, ratios do not
+            d /= scale
+        out.append(int(np.argmin(np.sum(d * d, axis=1))))
     return out
 
 

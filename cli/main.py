@@ -7,11 +7,12 @@ progress go to stderr, data (--json, tables) to stdout. Every failure is one lin
 from __future__ import annotations
 
 import json
+import signal
 import sys
 
 import click
 
-from burnbake import __version__
+from burnbake import __version__, interrupt
 from burnbake.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, BurnbakeError, InputError
 
 
@@ -98,10 +99,13 @@ def cli():
               help="The mesh's up axis (gravity points down it); written as the stage upAxis.")
 @click.option("--meters-per-unit", default=1.0, show_default=True, type=float,
               help="The stage's metersPerUnit.")
+@click.option("--wait/--no-wait", default=False, show_default=True,
+              help="When another bake is writing the same output: wait for it to finish, or "
+                   "fail at once (exit 1) naming it.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, quiet, as_json):
+         meters_per_unit, wait, quiet, as_json):
     """Burn MESH with a preset and write a USD cache."""
     from burnbake.baking import bake as run_bake
 
@@ -110,6 +114,7 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
         mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
         seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
         meters_per_unit=meters_per_unit, progress=None if quiet else _Progress(), quiet=quiet,
+        wait=wait,
     )
     for w in report.warnings:
         _err(f"warning: {w}")
@@ -167,6 +172,31 @@ def info(cache, as_json, every):
         click.echo(f"  {ci.frames[i]:>5}  {cells}")
 
 
+@cli.command()
+@click.argument("path", type=click.Path())
+@click.option("--dry-run", "-n", is_flag=True, help="List what would be removed; remove nothing.")
+def clean(path, dry_run):
+    """Remove the temporaries and locks that killed bakes left under PATH (a folder tree).
+
+    A file whose bake still runs (its lock is held, or its process is alive) is kept.
+    """
+    import pathlib
+
+    from burnbake.io.usd.target import clean_tree, size_text
+
+    if not pathlib.Path(path).exists():
+        raise InputError(path, "no such file or folder")
+    found = clean_tree(path, dry_run=dry_run)
+    verb = "would remove" if dry_run else "removed"
+    for r in found:
+        click.echo(f"{verb if r.removed else 'kept'} {r.path}  ({size_text(r.size)}, {r.reason})")
+    gone = [r for r in found if r.removed]
+    kept = len(found) - len(gone)
+    click.echo(f"{verb} {len(gone)} file{'s' * (len(gone) != 1)} "
+               f"({size_text(sum(r.size for r in gone))})"
+               + (f"; kept {kept} in use" if kept else "") + f" under {path}")
+
+
 @cli.group()
 def presets():
     """List the built-in presets or show one in full."""
@@ -207,37 +237,39 @@ def bench(quick, as_json, models):
         click.echo(format_table(results))
 
 
-class Terminated(Exception):
-    """SIGTERM arrived (a farm cancelling the job): unwind so the partial cache is removed."""
-
-
-def _on_sigterm(signum, frame):
-    raise Terminated()
-
-
 def run(invoke) -> int:
-    """Call ``invoke()``; one line on stderr for every failure; the exit code 0, 1 or 2."""
-    import signal
-    import threading
+    """Call ``invoke()``; one line on stderr for every failure; the exit code 0, 1 or 2.
 
-    previous = None
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    A SIGINT or SIGTERM (a farm cancelling the job) unwinds the bake, whose temporary is
+    removed, and ends with exit 1 and one line saying whether the cache was written.
+    """
+    restore = interrupt.install()
     try:
         return _exit_code(invoke)
-    finally:  # a host process calling main() (or CliRunner) gets its own handler back
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+    finally:  # a host process calling main() (or CliRunner) gets its own handlers back
+        restore()
 
 
 def _exit_code(invoke) -> int:
     try:
         result = invoke()
+        interrupt.checkpoint()  # a signal whose raise a library swallowed
+    except BaseException as e:
+        signum = interrupt.pending()
+        # whatever a library made of the signal (an IndexError, "cannot be read as a mesh"),
+        # the signal is the cause
+        if signum is None and not isinstance(e, (KeyboardInterrupt, click.exceptions.Abort)):
+            return _failure(e)
+        _err(interrupt.describe(signum if signum is not None else signal.SIGINT))
+        return EXIT_FAILED
+    return result if isinstance(result, int) else EXIT_OK
+
+
+def _failure(error: BaseException) -> int:
+    try:
+        raise error
     except click.exceptions.Exit as e:
         return e.exit_code
-    except click.exceptions.Abort:  # click's form of KeyboardInterrupt (Ctrl-C, SIGINT)
-        _err("interrupted; nothing was written")
-        return EXIT_FAILED
     except click.ClickException as e:  # bad flags or arguments: one line, not click's usage block
         _err(e.format_message().replace("\n", " "))
         return EXIT_BAD_INPUT
@@ -247,12 +279,6 @@ def _exit_code(invoke) -> int:
     except BurnbakeError as e:
         _err(f"bake failed: {e}")
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        _err("interrupted; nothing was written")
-        return EXIT_FAILED
-    except Terminated:
-        _err("terminated; nothing was written")
-        return EXIT_FAILED
     except Exception as e:  # an unexpected failure is still one line; BURNBAKE_DEBUG shows it all
         import os
 
@@ -260,7 +286,6 @@ def _exit_code(invoke) -> int:
             raise
         _err(f"bake failed: {type(e).__name__}: {e}".replace("\n", " "))
         return EXIT_FAILED
-    return result if isinstance(result, int) else EXIT_OK
 
 
 def main(argv=None):

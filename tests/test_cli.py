@@ -174,7 +174,7 @@ def test_an_interrupted_bake_leaves_no_file(mesh, tmp_path, sig):
 
     exe = shutil.which("burnbake") or str(__import__("pathlib").Path(sys.executable).with_name("burnbake"))
     out = tmp_path / "long.usdc"
-    proc = subprocess.Popen([exe, "bake", str(mesh), "--output", str(out), "--frames", "1:1000000",
+    proc = subprocess.Popen([exe, "bake", str(mesh), "--output", str(out), "--frames", "1:5000",
                              "--device", "cpu"], stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     for line in proc.stderr:  # wait until frames are being written

@@ -223,7 +223,7 @@ def test_temp_then_rename(tmp_path, sphere):
     assert w.temp.parent == tmp_path and w.temp.name.endswith(".tmp.usdc")
     assert w.temp.name.startswith(".out.usdc.")
     w.write_frame(1, **frame_arrays(vertices, 1))
-    assert os.listdir(tmp_path) == [w.temp.name]
+    assert sorted(os.listdir(tmp_path)) == sorted([w.temp.name, ".out.usdc.lock"])
     assert w.close() == target
     assert os.listdir(tmp_path) == ["out.usdc"]
     assert read_cache_info(target).frames == [1]

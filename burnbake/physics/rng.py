@@ -51,3 +51,10 @@ def hash4(seed, stream, index, step):
 def uniform(seed, stream, index, step):
     """A float64 uniform in [0, 1) from the 53 high bits of hash4."""
     return float(hash4(seed, stream, index, step) >> _S11) * _INV53
+
+
+def reduce_seed(seed) -> int:
+    """Any integer as the seed the hash takes: modulo 2**64, as the signed 64-bit integer
+    with those bits (0 .. 2**63 - 1 and negative seeds are kept; 2**63 -> -2**63, 2**64 -> 0).
+    Plain Python: bake() reduces a --seed once, so every seed is accepted."""
+    return (int(seed) + 2**63) % 2**64 - 2**63

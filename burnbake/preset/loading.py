@@ -210,6 +210,9 @@ def _read_spec(spec: "str | Path") -> tuple[str, str, str]:
             )
         if path.is_dir():
             raise InputError(label, "expected a .yaml/.yml preset file, got a folder")
+        if not path.is_file():  # a FIFO or a device: opening it could block forever
+            raise InputError(label, "expected a regular .yaml/.yml preset file, got a FIFO, "
+                                    "socket or device")
         if path.suffix.lower() not in _PRESET_SUFFIXES:
             raise InputError(label, f"expected a .yaml/.yml preset file, got '{path.suffix or path.name}'")
         try:
@@ -380,7 +383,8 @@ def _to_input_error(exc: ValidationError, label: str, overrides: Sequence[tuple]
         err = next((e for e in errors if e["type"] == "extra_forbidden" and tuple(e["loc"][:-1]) == parent), err)
     loc, message = _error_message(err)
     for path in reversed(overrides):
-        if loc[: len(path)] == path:
+        # the error is inside what the override set, or at a key it added (--set heaat.x=1)
+        if loc[: len(path)] == path or (loc and path[: len(loc)] == loc):
             rest = _dotted(loc) if len(loc) > len(path) else ""
             return InputError(f"--set {_dotted(path)}", f"{rest}: {message}" if rest else message)
     return InputError(f"{label}: {_dotted(loc)}" if loc else label, message)

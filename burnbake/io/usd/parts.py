@@ -44,10 +44,6 @@ class MeshPart:
         self.n_faces = len(faces)
         self.min_vertices = int(faces.max()) + 1
         self.n_vertices: int | None = None  # fixed by the first frame
-        # per frame: points, normals, colors (3 float32 each), temperature, char, state (4 bytes)
-        self.frame_bytes = len(np.unique(faces)) * (3 * 4 * 3 + 4 * 3)
-        if self.varying:  # per face: 3 indices and a count, and 3 st indices
-            self.frame_bytes += self.n_faces * 4 * (4 + (3 if face_uv is not None else 0))
 
         mesh = UsdGeom.Mesh.Define(stage, path)
         self.prim = mesh.GetPrim()
@@ -219,7 +215,6 @@ class InstancerPart:
             raise ValueError("prototypes: an instancer needs at least one")
         self.label = path.name.lower()  # prefixes its error messages: "fire.ids: ..."
         self.count = int(count)
-        self.frame_bytes = 0  # per-frame estimate for the save cap; set by whoever builds it
         instancer = UsdGeom.PointInstancer.Define(stage, path)
         self.prim = instancer.GetPrim()
         protos_path = path.AppendChild("Prototypes")

@@ -12,6 +12,9 @@ from burnbake.errors import InputError
 
 from .names import (BLOCKS_PATH, CHAR_PRIMVAR, INSTANCERS, MESH_PATH, ROOT_PATH, STATE_NAMES,
                     STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
+from .target import parse_temp, pid_alive
+
+_INCOMPLETE = "not a complete burnbake cache"
 
 
 @dataclass
@@ -48,6 +51,12 @@ def _open_stage(path) -> Usd.Stage:
         raise InputError(p, "no such file")
     if not p.is_file():
         raise InputError(p, "not a file, expected a .usdc cache")
+    temp = parse_temp(p)
+    if temp is not None:
+        name, pid = temp
+        who = f"pid {pid}, still running" if pid_alive(pid) else f"pid {pid}, no longer running"
+        raise InputError(p, f"an unfinished temporary of a bake of {name} ({who}); "
+                            f"{_INCOMPLETE} (burnbake clean removes those left behind)")
     try:
         stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
     except Tf.ErrorException:
@@ -65,14 +74,27 @@ def _as_stage(path_or_stage) -> Usd.Stage:
 
 
 def read_cache_info(path) -> CacheInfo:
-    """Summarise a cache; InputError for a missing or non-USD file, or one without /Burn/Mesh."""
+    """Summarise a cache; InputError for a missing or non-USD file, a burnbake temporary, or
+    one without /Burn/Mesh, its points or its burn:state primvar."""
     stage = _open_stage(path)
+    try:
+        return _cache_info(stage, path)
+    except (TypeError, ValueError, IndexError, Tf.ErrorException) as e:  # arrays that disagree
+        raise InputError(path, f"{_INCOMPLETE} ({type(e).__name__} reading it)") from None
+
+
+def _cache_info(stage: Usd.Stage, path) -> CacheInfo:
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath(MESH_PATH))
     frames = [int(t) for t in mesh.GetPointsAttr().GetTimeSamples()]
     first = Usd.TimeCode(frames[0]) if frames else Usd.TimeCode.Default()
     points = mesh.GetPointsAttr().Get(first)
     counts = mesh.GetFaceVertexCountsAttr().Get(first)
-    state_attr = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(STATE_PRIMVAR).GetAttr()
+    state = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(STATE_PRIMVAR)
+    if not frames or points is None or len(points) == 0:
+        raise InputError(path, f"{_INCOMPLETE}: {MESH_PATH} has no points at any frame")
+    if not state or not state.GetAttr().HasAuthoredValue():
+        raise InputError(path, f"{_INCOMPLETE}: {MESH_PATH} has no {STATE_PRIMVAR} primvar")
+    state_attr = state.GetAttr()
 
     fractions: dict[str, list[float]] = {name: [] for name in STATE_NAMES}
     for f in frames:

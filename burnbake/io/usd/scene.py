@@ -44,6 +44,27 @@ class ParticleSpec:
     size: float = 1.0
 
 
+def cache_bytes(*, frames: int, vertices: int, faces: int, uv: bool = False,
+                topology: str = "constant", blocks: int = 0, fire: int = 0,
+                smoke: int = 0) -> tuple[int, int]:
+    """(bytes one frame adds, bytes of the whole cache) for ``frames`` frames of a mesh of
+    ``vertices`` output vertices and ``faces`` triangles, with ``blocks`` guide blocks and pools
+    of ``fire`` and ``smoke`` particles: the arrays as written, before the crate compresses
+    its integer arrays, so a little over what lands on disk. The writer's save cap and the
+    bake's size check both use it."""
+    # per vertex: points, normals, colors (3 float32 each); temperature, char, state (4 bytes)
+    frame = vertices * (3 * 4 * 3 + 4 * 3)
+    # per face: a count and 3 indices, and 3 st indices; once, or every frame when varying
+    topo = faces * 4 * (4 + (3 if uv else 0))
+    frame += topo if topology == "varying" else 0
+    frame += blocks * (12 + 8 + 8)  # positions, quath orientations, an invisible id
+    # per particle: positions, velocities, scales, colours (12 each), id and invisible id
+    # (8 each), protoIndex (4), and one float per float primvar (fire 1, smoke 2)
+    frame += fire * (4 * 12 + 2 * 8 + 4 + 4) + smoke * (4 * 12 + 2 * 8 + 4 + 8)
+    static = topo + (faces * 3 * 8 if uv else 0) + blocks * 40 + (64 << 10)  # + prims, looks
+    return frame, static + frames * frame
+
+
 def _blocks_part(stage: Usd.Stage, spec: BlocksSpec) -> InstancerPart:
     mid = _checked(spec.midpoints, np.float32, (None, 3), "blocks.midpoints")
     b = len(mid)
@@ -59,7 +80,6 @@ def _blocks_part(stage: Usd.Stage, spec: BlocksSpec) -> InstancerPart:
     # removed does, per frame.
     part.write(Usd.TimeCode.Default(), positions=mid, proto_indices=np.zeros(b, np.int32),
                ids=spec.ids, scales=spec.scales)
-    part.frame_bytes = b * (12 + 8 + 8)  # positions, quath orientations, an invisible id
     return part
 
 
@@ -82,9 +102,6 @@ def _particles_part(stage: Usd.Stage, path: Sdf.Path, spec: ParticleSpec, *, pro
                          primvars=primvars)
     part.prim.SetCustomDataByKey("burnbake:particleSize", float(spec.size))
     bind_material(part.prototypes[0].GetPrim(), material)
-    # positions, velocities, scales, colours (12 each), id and invisible id (8 each),
-    # protoIndex (4), one float per float primvar
-    part.frame_bytes = count * (4 * 12 + 2 * 8 + 4 + 4 * (len(primvars) - 1))
     return part
 
 

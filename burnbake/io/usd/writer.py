@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 
 import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom
 
-from burnbake import config
+from burnbake import config, interrupt
 from burnbake.errors import BurnbakeError, InputError
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
@@ -16,7 +17,8 @@ from .names import (FIRE_PATH, LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR, ROOT_PATH
                     TEMPERATURE_PRIMVAR, _SUFFIXES)
 from .parts import MeshPart
 from .scene import (_BLOCK_KEYS, _POOLS, BlocksSpec, ParticleSpec, _blocks_part, _frame_dict,
-                    _particle_scales, _particles_part, _pool_count)
+                    _particle_scales, _particles_part, _pool_count, cache_bytes)
+from .target import TargetLock, temp_path
 
 
 def check_target(path) -> pathlib.Path:
@@ -32,6 +34,13 @@ def check_target(path) -> pathlib.Path:
     if not os.access(folder, os.W_OK | os.X_OK):
         raise InputError(target, "output folder is not writable")
     return target
+
+
+def _tf_reason(error: Exception) -> str:
+    """The first message of a Tf error, without its C++ location ("No space left on device")."""
+    messages = re.findall(r" : '(.*)'\s*$", str(error), re.MULTILINE)
+    text = messages[0] if messages else " ".join(str(error).split())
+    return text.rsplit(": ", 1)[-1] or "USD gave no reason"
 
 
 def _set_stage_metadata(stage, *, fps, start_frame, end_frame, up_axis, meters_per_unit):
@@ -78,6 +87,11 @@ class CacheWriter:
     frames (a crate layer appends on save, so memory stays flat), renamed into place by close().
     Frames are time codes; they must increase and lie in [start_frame, end_frame]. Use from one
     thread. As a context manager: close() on success, abort() on an exception.
+
+    The writer holds the target's lock (target.TargetLock) from construction to close() or
+    abort(); when another writer holds it, ``wait`` waits for it (calling ``on_wait(holder)``
+    first), else TargetBusy is raised. Taking the lock removes the temporaries earlier
+    writers left behind (``removed``).
     """
 
     def __init__(
@@ -98,13 +112,15 @@ class CacheWriter:
         blocks: BlocksSpec | None = None,
         fire: ParticleSpec | None = None,
         smoke: ParticleSpec | None = None,
+        wait: bool = False,
+        on_wait=None,
     ):
         self.target = check_target(path)
         if save_every < 1:
             raise ValueError(f"save_every: expected >= 1, got {save_every}")
         self.save_every = int(save_every)  # capped by bytes once the parts exist
         self.start_frame, self.end_frame = int(start_frame), int(end_frame)
-        self.temp = self.target.with_name(f".{self.target.name}.{os.getpid()}.tmp.usdc")
+        self.temp = temp_path(self.target)
         custom = _plain_dict(metadata or {})
 
         self._stage: Usd.Stage | None = None
@@ -115,6 +131,8 @@ class CacheWriter:
         self._last_frame: int | None = None
         self._unsaved = 0
         self.frames_written = 0
+        self._lock = TargetLock(self.target).acquire(wait=wait, on_wait=on_wait)
+        self.removed = self._lock.removed
         try:
             self._stage = stage = self._create_stage()
             _set_stage_metadata(
@@ -151,8 +169,13 @@ class CacheWriter:
                     },
                 )
             # a frame count, capped by bytes so a 1 M-vertex bake does not hold a gigabyte unsaved
-            frame_bytes = max(1, sum(p.frame_bytes for p in self._parts()))
-            self.save_every = max(1, min(self.save_every, config.SAVE_EVERY_BYTES // frame_bytes))
+            self.frame_bytes = cache_bytes(
+                frames=0, vertices=len(np.unique(faces)), faces=self.mesh.n_faces,
+                uv=face_uv is not None, topology=topology,
+                **{k: getattr(self, k).count if getattr(self, k) else 0
+                   for k in ("blocks", "fire", "smoke")})[0]
+            self.save_every = max(1, min(self.save_every,
+                                         config.SAVE_EVERY_BYTES // max(1, self.frame_bytes)))
             self._save()  # the static scene reaches disk now; frames append to it
         except BaseException:
             self.abort()
@@ -165,8 +188,9 @@ class CacheWriter:
             raise RuntimeError(f"{self.temp}: another writer in this process holds this target")
         try:
             return Usd.Stage.CreateNew(str(self.temp))
-        except Tf.ErrorException:
-            raise InputError(self.target, f"cannot create the temporary {self.temp.name}") from None
+        except Tf.ErrorException as e:  # a full disk, a quota: the bake fails (exit 1)
+            raise BurnbakeError(f"{self.target}: cannot create the temporary {self.temp.name}: "
+                                f"{_tf_reason(e)}") from None
 
     def _parts(self) -> list:
         return [p for p in (self.mesh, self.blocks, self.fire, self.smoke) if p is not None]
@@ -252,12 +276,13 @@ class CacheWriter:
         )
 
     def _save(self) -> None:
+        reason = "USD gave no reason"
         try:
             saved = self._stage.GetRootLayer().Save()
-        except Tf.ErrorException:
-            saved = False
+        except Tf.ErrorException as e:
+            saved, reason = False, _tf_reason(e)
         if not saved:  # disk full, folder gone: the bake fails (exit 1), the caller aborts
-            raise BurnbakeError(f"{self.temp}: saving the cache failed")
+            raise BurnbakeError(f"{self.temp}: saving the cache failed: {reason}")
         self._unsaved = 0
 
     # -- lifecycle --------------------------------------------------------------------------
@@ -272,10 +297,14 @@ class CacheWriter:
         try:
             self._save()
             self._release()
-            os.replace(self.temp, self.target)
+            interrupt.checkpoint()  # a signal already received: no commit
+            with interrupt.deferred():  # renamed and recorded as one step, whatever signal comes
+                os.replace(self.temp, self.target)
+                interrupt.note_written(self.target)
         except BaseException:
             self.abort()
             raise
+        self._lock.release()  # after the rename: see target.py
         return self.target
 
     def abort(self) -> None:
@@ -285,6 +314,7 @@ class CacheWriter:
             self.temp.unlink()
         except FileNotFoundError:
             pass
+        self._lock.release()  # after the temp is gone: see target.py
 
     def _release(self) -> None:
         # Dropping the last reference closes the layer (and its mapping of the temp file).
