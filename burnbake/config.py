@@ -4,6 +4,11 @@
 WELD_TOLERANCE = 1e-6
 # Triangles with an edge shorter than this fraction of D are skipped by the displacement (MODEL §4).
 MIN_EDGE = 1e-9
+# A mesh's bounding-box diagonal D must lie in this range (file units): trimesh's hull and box
+# fits lose a smaller mesh to their absolute tolerances, and a larger one overflows the float32
+# squares of distances in the kernels.
+MIN_DIAGONAL = 1e-6
+MAX_DIAGONAL = 1e12
 # Refinement may not grow the mesh past this many triangles (a max_edge that is too small).
 MAX_REFINED_FACES = 6_000_000
 # A face is degenerate when twice its area is below this fraction of D²: a right triangle with legs

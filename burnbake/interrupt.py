@@ -90,8 +90,13 @@ def install():
 
 
 def mute() -> None:
-    """The run's outcome is decided and reported: later signals are recorded, never raised."""
+    """The run's outcome is decided and reported: a later signal changes nothing. For a
+    process about to exit: the signals are ignored from here on (the interpreter's shutdown
+    would put back the defaults, and a second signal then would kill it)."""
     _state.muted = True
+    if threading.current_thread() is threading.main_thread():
+        for s in SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
 
 
 def pending() -> int | None:

@@ -572,10 +572,17 @@ def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where,
             f"inf; the first is vertex {int(np.flatnonzero(bad)[0])}); expected finite numbers",
         )
     pieces_before = count_pieces(faces) if count else -1
-    diagonal = bbox_diagonal(vertices[np.unique(faces)])
+    used = vertices[np.unique(faces)]
+    with np.errstate(over="ignore", invalid="ignore"):  # 1e308 coordinates: refused below
+        diagonal = bbox_diagonal(used)
     if diagonal == 0.0:
         raise _refuse(
             where, "all vertices coincide (zero extent); expected a mesh with a nonzero size"
+        )
+    if not config.MIN_DIAGONAL <= diagonal <= config.MAX_DIAGONAL:
+        raise _refuse(
+            where, f"bounding-box diagonal {diagonal:.3g}; expected {config.MIN_DIAGONAL:g} to "
+                   f"{config.MAX_DIAGONAL:g} units; scale the file and give its unit with --meters-per-unit"
         )
 
     keep, inverse = _weld_map(vertices, config.WELD_TOLERANCE * diagonal)

@@ -26,6 +26,9 @@ def check_target(path) -> pathlib.Path:
     target = pathlib.Path(path)
     if target.suffix.lower() not in _SUFFIXES:
         raise InputError(target, "output must end with .usdc or .usd (written as a USD crate)")
+    if len(target.name.encode("utf-8", "surrogateescape")) > 255:
+        raise InputError(target.name[:40] + "...", f"file name of {len(target.name.encode())} "
+                         "bytes; expected at most 255 (the file system's limit)")
     folder = target.parent
     if not folder.is_dir():
         raise InputError(target, "output folder does not exist")

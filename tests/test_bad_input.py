@@ -1,0 +1,275 @@
+"""The bad-input corpus: meshes, presets, flags and caches burnbake must refuse (issue 11).
+
+Every case runs the command line through click's CliRunner (the same run() the installed
+command calls; a few through the installed command too) and asserts the contract: the exit
+code, exactly one line on stderr that names the file or flag, no traceback, no Python warning,
+nothing left in the output folder, and every input byte for byte as it was.
+"""
+
+import hashlib
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from click.testing import CliRunner
+
+from burnbake.cli.main import cli
+
+TRIANGLE = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+TETRA_FACES = "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+TETRA = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n" + TETRA_FACES
+
+
+def _stage(path: Path, *, points: bool, state: bool) -> None:
+    """A stage with /Burn/Mesh, with or without its points and burn:state primvar."""
+    from pxr import Sdf, Usd, UsdGeom, Vt
+
+    stage = Usd.Stage.CreateNew(str(path))
+    mesh = UsdGeom.Mesh.Define(stage, "/Burn/Mesh")
+    if points:
+        mesh.CreateFaceVertexCountsAttr([3])
+        mesh.CreateFaceVertexIndicesAttr([0, 1, 2])
+        mesh.CreatePointsAttr().Set(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (0, 1, 0)]), 1)
+    if state:
+        pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("burn:state", Sdf.ValueTypeNames.IntArray)
+        pv.Set(Vt.IntArray([0, 2, 3]), 1)
+    stage.GetRootLayer().Save()
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory):
+    """A folder of bad (and a few good) inputs, made once."""
+    d = tmp_path_factory.mktemp("inputs")
+    trimesh.creation.icosphere(1).export(d / "ball.obj")
+    files = {
+        "zero.obj": TRIANGLE + "f 0 1 2\n",
+        "vt0.obj": TRIANGLE + "vt 0 0\nf 1/1 2/1 3/1\nf 1/0 2/1 3/1\n",
+        "outside.obj": TRIANGLE + "f 1 2 9\n",
+        "inf.obj": "v 0 0 0\nv 1 0 inf\nv 0 1 0\nf 1 2 3\n",
+        "nan.obj": "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n",
+        "huge.obj": "v 0 0 0\nv 1e308 0 0\nv -1e308 1e308 0\nf 1 2 3\n",
+        "tiny.obj": "v 0 0 0\nv 1e-20 0 0\nv 0 1e-20 0\nv 0 0 1e-20\n" + TETRA_FACES,
+        "points.obj": TRIANGLE,
+        "flat.obj": "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n",
+        "same.obj": "v 1 1 1\nv 1 1 1\nv 1 1 1\nf 1 2 3\n",
+        "empty.obj": "",
+        "notes.txt": TETRA,
+        "trunc.ply": "ply\nformat ascii 1.0\nelement vertex 100\nproperty float x\n"
+                     "property float y\nproperty float z\nelement face 1\n"
+                     "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n",
+        "unknown.yaml": "heaat: {spread_speed: 0.1}\n",
+        "range.yaml": "deform: {density: 1.5}\n",
+        "type.yaml": "burn: {burn_time: fast}\n",
+        "syntax.yaml": "heat: {spread_speed: 0.1\n",
+        "list.yaml": "- heat\n- burn\n",
+        "dup.yaml": "heat: {spread_speed: 0.1}\nheat: {spread_speed: 0.2}\n",
+        "bomb.yaml": "a: &a [x, x, x, x, x, x, x, x, x]\n"
+                     + "".join(f"{k}: &{k} [{', '.join(['*' + p] * 9)}]\n"
+                               for p, k in zip("abcdefgh", "bcdefghi")),
+        "deep.yaml": "a: " + "[" * 200 + "]" * 200 + "\n",
+        "preset.txt": "heat: {spread_speed: 0.1}\n",
+    }
+    for name, text in files.items():
+        (d / name).write_text(text)
+    (d / "latin1.yaml").write_bytes(b"# caf\xe9\nheat: {spread_speed: 0.1}\n")
+    (d / "big.yaml").write_text("# " + "x" * (1 << 20) + "\n")
+    rng = np.random.default_rng(11)
+    for name in ("junk.ply", "junk.stl", "junk.glb"):
+        (d / name).write_bytes(rng.bytes(4096))
+    (d / "junk.usdc").write_bytes(b"PXR-USDC" + rng.bytes(512))
+    (d / "empty.usdc").write_bytes(b"")
+    (d / "folder.obj").mkdir()
+    (d / "folder.yaml").mkdir()
+    (d / "folder.usdc").mkdir()
+    for name in ("fifo.obj", "fifo.yaml", "fifo.usdc"):
+        os.mkfifo(d / name)
+    from pxr import Usd
+
+    other = Usd.Stage.CreateNew(str(d / "nomesh.usdc"))
+    other.DefinePrim("/Other")
+    other.GetRootLayer().Save()
+    _stage(d / "nopoints.usdc", points=False, state=True)
+    _stage(d / "nostate.usdc", points=True, state=False)
+    # a complete-looking cache under a temporary's name (a killed bake's leftover)
+    _stage(d / ".t.usdc.4194999.tmp.usdc", points=True, state=True)
+    return d
+
+
+def _snapshot(folder: Path) -> dict:
+    """Name -> (mode, size, mtime, sha256) of everything in ``folder``; FIFOs are not read."""
+    out = {}
+    for p in sorted(folder.iterdir()):
+        st = p.lstat()
+        digest = (hashlib.sha256(p.read_bytes()).hexdigest()
+                  if stat.S_ISREG(st.st_mode) else None)
+        out[p.name] = (st.st_mode, st.st_size, st.st_mtime_ns, digest)
+    return out
+
+
+B = "bake {in}/ball.obj -q -o {out}/o.usdc --frames 1:2"
+# (id, command line, exit code, what the one line must contain)
+CASES = [
+    # meshes
+    ("mesh-missing", "bake {in}/nope.obj -o {out}/o.usdc", 2, ["nope.obj", "not found"]),
+    ("mesh-folder", "bake {in}/folder.obj -o {out}/o.usdc", 2, ["folder.obj"]),
+    ("mesh-fifo", "bake {in}/fifo.obj -o {out}/o.usdc", 2, ["fifo.obj", "not a file"]),
+    ("mesh-device", "bake /dev/null -o {out}/o.usdc", 2, ["/dev/null"]),
+    ("mesh-empty", "bake {in}/empty.obj -o {out}/o.usdc", 2, ["empty.obj", "empty"]),
+    ("mesh-format", "bake {in}/notes.txt -o {out}/o.usdc", 2, ["notes.txt", "unsupported"]),
+    ("obj-index-0", "bake {in}/zero.obj -o {out}/o.usdc", 2, ["zero.obj: line 4", "index 0"]),
+    ("obj-vt-index-0", "bake {in}/vt0.obj -o {out}/o.usdc", 2, ["vt0.obj: line 6", "index 0"]),
+    ("obj-index-outside", "bake {in}/outside.obj -o {out}/o.usdc", 2, ["outside.obj"]),
+    ("obj-inf", "bake {in}/inf.obj -o {out}/o.usdc", 2, ["inf.obj", "non-finite"]),
+    ("obj-nan", "bake {in}/nan.obj -o {out}/o.usdc", 2, ["nan.obj", "non-finite"]),
+    ("obj-huge", "bake {in}/huge.obj -o {out}/o.usdc", 2, ["huge.obj", "diagonal"]),
+    ("obj-tiny", "bake {in}/tiny.obj -o {out}/o.usdc", 2, ["tiny.obj", "diagonal"]),
+    ("obj-points", "bake {in}/points.obj -o {out}/o.usdc", 2, ["points.obj", "point cloud"]),
+    ("obj-flat", "bake {in}/flat.obj -o {out}/o.usdc", 2, ["flat.obj", "degenerate"]),
+    ("obj-coincide", "bake {in}/same.obj -o {out}/o.usdc", 2, ["same.obj", "coincide"]),
+    ("ply-truncated", "bake {in}/trunc.ply -o {out}/o.usdc", 2, ["trunc.ply"]),
+    ("ply-junk", "bake {in}/junk.ply -o {out}/o.usdc", 2, ["junk.ply"]),
+    ("stl-junk", "bake {in}/junk.stl -o {out}/o.usdc", 2, ["junk.stl"]),
+    ("glb-junk", "bake {in}/junk.glb -o {out}/o.usdc", 2, ["junk.glb"]),
+    # presets
+    ("preset-missing", B + " --preset {in}/nope.yaml", 2, ["nope.yaml", "no such file"]),
+    ("preset-unknown-name", B + " --preset wod", 2, ["wod", "did you mean 'wood'"]),
+    ("preset-folder", B + " --preset {in}/folder.yaml", 2, ["folder.yaml", "folder"]),
+    ("preset-fifo", B + " --preset {in}/fifo.yaml", 2, ["fifo.yaml", "FIFO"]),
+    ("preset-device", B + " --preset /dev/zero", 2, ["/dev/zero"]),
+    ("preset-suffix", B + " --preset {in}/preset.txt", 2, ["preset.txt", ".yaml"]),
+    ("preset-not-utf8", B + " --preset {in}/latin1.yaml", 2, ["latin1.yaml", "UTF-8"]),
+    ("preset-syntax", B + " --preset {in}/syntax.yaml", 2, ["syntax.yaml", "line"]),
+    ("preset-list", B + " --preset {in}/list.yaml", 2, ["list.yaml", "mapping"]),
+    ("preset-unknown-key", B + " --preset {in}/unknown.yaml", 2,
+     ["unknown.yaml: heaat", "did you mean 'heat'"]),
+    ("preset-range", B + " --preset {in}/range.yaml", 2, ["range.yaml: deform.density", "1.5"]),
+    ("preset-type", B + " --preset {in}/type.yaml", 2, ["type.yaml: burn.burn_time", "fast"]),
+    ("preset-duplicate", B + " --preset {in}/dup.yaml", 2, ["dup.yaml", "duplicate key"]),
+    ("preset-alias-bomb", B + " --preset {in}/bomb.yaml", 2, ["bomb.yaml", "alias"]),
+    ("preset-deep", B + " --preset {in}/deep.yaml", 2, ["deep.yaml", "deep"]),
+    ("preset-too-big", B + " --preset {in}/big.yaml", 2, ["big.yaml", "1 MiB"]),
+    ("presets-show-unknown", "presets show nope", 2, ["nope", "unknown preset"]),
+    # flags
+    ("set-unknown-key", B + " --set heaat.x=1", 2, ["--set heaat", "did you mean 'heat'"]),
+    ("set-unknown-leaf", B + " --set heat.spred_speed=1", 2, ["--set heat.spred_speed"]),
+    ("set-range", B + " --set heat.spread_speed=-1", 2, ["--set heat.spread_speed"]),
+    ("set-no-value", B + " --set heat", 2, ["--set", "key.path=value"]),
+    ("set-yaml", B + " --set heat.spread_speed=[", 2, ["--set heat.spread_speed", "YAML"]),
+    ("fps-inf", B + " --fps inf", 2, ["--fps", "finite"]),
+    ("fps-nan", B + " --fps nan", 2, ["--fps", "finite"]),
+    ("fps-zero", B + " --fps 0", 2, ["--fps"]),
+    ("fps-negative", B + " --fps -24", 2, ["--fps"]),
+    ("fps-text", B + " --fps fast", 2, ["--fps"]),
+    ("mpu-inf", B + " --meters-per-unit inf", 2, ["--meters-per-unit", "finite"]),
+    ("mpu-nan", B + " --meters-per-unit nan", 2, ["--meters-per-unit", "finite"]),
+    ("mpu-zero", B + " --meters-per-unit 0", 2, ["--meters-per-unit"]),
+    ("frames-too-many", "bake {in}/ball.obj -q -o {out}/o.usdc --frames 1:100000000", 2,
+     ["--frames", "100,000,000 frames", "free"]),
+    ("frames-reversed", B + " --frames 5:1", 2, ["--frames", "START <= END"]),
+    ("frames-text", B + " --frames a:b", 2, ["--frames", "START:END"]),
+    ("substeps-zero", B + " --substeps 0", 2, ["--substeps"]),
+    ("substeps-many", B + " --substeps 1000", 2, ["--substeps"]),
+    ("seed-text", B + " --seed lucky", 2, ["--seed"]),
+    ("ignite-two", B + " --ignite 1,2", 2, ["--ignite", "X,Y,Z"]),
+    ("ignite-nan", B + " --ignite nan,0,0", 2, ["--ignite", "finite"]),
+    ("ignite-inf", B + " --ignite 0,inf,0", 2, ["--ignite", "finite"]),
+    ("device-cuda", B + " --device cuda", 2, ["cuda"]),
+    ("up-axis", B + " --up-axis X", 2, ["--up-axis"]),
+    ("unknown-flag", B + " --bogus", 2, ["--bogus"]),
+    ("output-suffix", "bake {in}/ball.obj -o {out}/o.abc", 2, ["o.abc", ".usdc"]),
+    ("output-no-folder", "bake {in}/ball.obj -o {out}/no/o.usdc", 2, ["folder does not exist"]),
+    ("output-is-folder", "bake {in}/ball.obj -o {in}/folder.usdc", 2, ["folder.usdc", "folder"]),
+    ("output-name-too-long", "bake {in}/ball.obj -o {out}/" + "n" * 252 + ".usdc", 2,
+     ["257 bytes", "at most 255"]),
+    # caches for info
+    ("info-missing", "info {in}/nope.usdc", 2, ["nope.usdc", "no such file"]),
+    ("info-folder", "info {in}/folder.usdc", 2, ["folder.usdc"]),
+    ("info-fifo", "info {in}/fifo.usdc", 2, ["fifo.usdc", "not a file"]),
+    ("info-junk", "info {in}/junk.usdc", 2, ["junk.usdc", "not a USD file"]),
+    ("info-empty", "info {in}/empty.usdc", 2, ["empty.usdc"]),
+    ("info-no-mesh", "info {in}/nomesh.usdc", 2, ["nomesh.usdc", "not a burnbake cache"]),
+    ("info-no-points", "info {in}/nopoints.usdc", 2,
+     ["nopoints.usdc", "not a complete burnbake cache"]),
+    ("info-no-state", "info {in}/nostate.usdc", 2,
+     ["nostate.usdc", "not a complete burnbake cache", "burn:state"]),
+    ("info-temporary", "info {in}/.t.usdc.4194999.tmp.usdc", 2,
+     ["unfinished temporary", "t.usdc", "no longer running", "burnbake clean"]),
+    ("clean-missing", "clean {in}/nope", 2, ["nope", "no such file"]),
+]
+
+
+def _argv(line: str, inp: Path, out: Path) -> list[str]:
+    return [a.replace("{in}", str(inp)).replace("{out}", str(out)) for a in line.split()]
+
+
+def _check(code, stderr, out, before, inp, want_code, fragments):
+    lines = stderr.strip().splitlines()
+    assert code == want_code, stderr
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("burnbake: ") and "Traceback" not in stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+    assert sorted(p.name for p in out.iterdir()) == []  # nothing half-written, no lock left
+    assert _snapshot(inp) == before  # inputs untouched
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_bad_input(case, inputs, tmp_path):
+    _, line, want_code, fragments = case
+    before = _snapshot(inputs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = CliRunner().invoke(cli, _argv(line, inputs, tmp_path))
+    noisy = [w for w in caught if not issubclass(w.category, DeprecationWarning)]
+    assert noisy == [], [str(w.message) for w in noisy]  # a numpy RuntimeWarning, say
+    _check(r.exit_code, r.stderr, tmp_path, before, inputs, want_code, fragments)
+
+
+INSTALLED = ["obj-index-0", "preset-fifo", "fps-inf", "info-temporary", "obj-inf"]
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if c[0] in INSTALLED], ids=INSTALLED)
+def test_bad_input_installed_command(case, inputs, tmp_path):
+    """The same through the console script (its entry point, its warnings filter)."""
+    exe = shutil.which("burnbake") or str(Path(sys.executable).with_name("burnbake"))
+    _, line, want_code, fragments = case
+    before = _snapshot(inputs)
+    r = subprocess.run([exe, *_argv(line, inputs, tmp_path)], capture_output=True, text=True,
+                       timeout=120, env={**os.environ, "PYTHONWARNINGS": "always"})
+    _check(r.returncode, r.stderr, tmp_path, before, inputs, want_code, fragments)
+
+
+ACCEPTED = [
+    # (id, command line): inputs that look odd but are right, baked as documented
+    ("seed-2**64", B + f" --seed {2**64 + 7}"),
+    ("seed-negative", B + " --seed -3"),
+    ("ignite-far", B + " --ignite 1e308,1e308,1e308"),
+    ("obj-latin1-comment", "bake {in}/latin1.obj -q -o {out}/o.usdc --frames 1:2"),
+    ("output-250-bytes", "bake {in}/ball.obj -q -o {out}/" + "n" * 245 + ".usdc --frames 1:2"),
+]
+
+
+@pytest.mark.parametrize("case", ACCEPTED, ids=[c[0] for c in ACCEPTED])
+def test_accepted_input(case, inputs, tmp_path):
+    (inputs / "latin1.obj").write_bytes(b"# caf\xe9 \xb0C\n" + TETRA.encode())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = CliRunner().invoke(cli, _argv(case[1], inputs, tmp_path))
+    assert r.exit_code == 0 and r.stderr == "", r.stderr
+    assert [w for w in caught if not issubclass(w.category, DeprecationWarning)] == []
+    assert [p.suffix for p in tmp_path.iterdir()] == [".usdc"]  # the cache alone
+
+
+def test_seeds_reduce_modulo_2_64():
+    from burnbake.physics.rng import reduce_seed
+
+    assert [reduce_seed(s) for s in (0, 7, -1, 2**63 - 1)] == [0, 7, -1, 2**63 - 1]
+    assert reduce_seed(2**63) == -2**63 and reduce_seed(2**64 + 7) == 7
+    assert reduce_seed(-1) == reduce_seed(2**64 - 1) and reduce_seed(10**30) < 2**63
