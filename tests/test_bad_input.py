@@ -79,6 +79,7 @@ def inputs(tmp_path_factory):
     for name, text in files.items():
         (d / name).write_text(text)
     (d / "latin1.yaml").write_bytes(b"# caf\xe9\nheat: {spread_speed: 0.1}\n")
+    (d / "latin1.obj").write_bytes(b"# caf\xe9 \xb0C\n" + TETRA.encode())
     (d / "big.yaml").write_text("# " + "x" * (1 << 20) + "\n")
     rng = np.random.default_rng(11)
     for name in ("junk.ply", "junk.stl", "junk.glb"):
@@ -258,7 +259,6 @@ ACCEPTED = [
 
 @pytest.mark.parametrize("case", ACCEPTED, ids=[c[0] for c in ACCEPTED])
 def test_accepted_input(case, inputs, tmp_path):
-    (inputs / "latin1.obj").write_bytes(b"# caf\xe9 \xb0C\n" + TETRA.encode())
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         r = CliRunner().invoke(cli, _argv(case[1], inputs, tmp_path))

@@ -1,0 +1,313 @@
+"""Faults: SIGKILL, SIGTERM and SIGINT at random moments, two signals at once, two writers of
+one target, and the temporaries a killed bake leaves (issue 11).
+
+Seeded runs of the installed command on a small mesh; each checks the contract: exit 1 and
+one line that says whether the cache was written; the target either the previous cache byte
+for byte or a complete new one; no temporary or lock left behind, except after a SIGKILL,
+whose temporary the next bake of the target (or `burnbake clean`) removes.
+"""
+
+import os
+import random
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import trimesh
+from click.testing import CliRunner
+
+import burnbake
+from burnbake import interrupt
+from burnbake.cli.main import cli
+from burnbake.io.usd import read_cache_info
+
+pytestmark = pytest.mark.skipif(not Path("/proc/self/status").exists(),
+                                reason="reads signal masks from /proc")
+EXE = shutil.which("burnbake") or str(Path(sys.executable).with_name("burnbake"))
+NO_PARTICLES = ["--set", "particles.fire.count=0", "--set", "particles.smoke.count=0"]
+
+
+@pytest.fixture(scope="module")
+def ball(tmp_path_factory):
+    """(mesh, previous cache bytes): a small mesh and a 3-frame cache of it, baked in-process
+    (which also warms the kernel cache the subprocesses load)."""
+    d = tmp_path_factory.mktemp("ball")
+    mesh = d / "ball.obj"
+    trimesh.creation.icosphere(2).export(mesh)
+    burnbake.bake(mesh, output=d / "previous.usdc", frames="1:3", seed=5)
+    return mesh, (d / "previous.usdc").read_bytes()
+
+
+def _handlers_in(pid: int) -> bool:
+    """Whether ``pid`` catches SIGTERM yet (burnbake's handler is in), or has exited."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    except OSError:
+        pass
+    return True
+
+
+def _bake(mesh, out, *extra, quiet=True):
+    args = [EXE, "bake", str(mesh), "-o", str(out), "--frames", "1:3", "--device", "cpu", *extra]
+    return subprocess.Popen(args + (["-q"] if quiet else []), stderr=subprocess.PIPE, text=True)
+
+
+def _others(folder: Path, *keep: str) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name not in keep)
+
+
+def _complete(path: Path, frames=(1, 2, 3)) -> bool:
+    info = read_cache_info(path)
+    return info.frames == list(frames) and info.vertices > 0
+
+
+# (signal, second signal or None) for each seeded run; delays are drawn from the seed
+RUNS = [("SIGTERM", None), ("SIGTERM", "SIGTERM"), ("SIGINT", None), ("SIGINT", "SIGTERM"),
+        ("SIGKILL", None), ("SIGKILL", None)]
+
+
+def test_signals_at_random_moments(ball, tmp_path):
+    mesh, previous = ball
+    rng = random.Random(11)
+    # a run takes 2-5 s here, six at once on two cores: signals land from the start-up to
+    # after the commit
+    plan = [(first, second, rng.uniform(0.0, 5.0), rng.uniform(0.0, 0.01))
+            for first, second in RUNS]
+    results = [None] * len(plan)
+
+    def one(i):
+        first, second, delay, gap = plan[i]
+        folder = tmp_path / f"run{i}"
+        folder.mkdir()
+        (folder / "t.usdc").write_bytes(previous)
+        proc = _bake(mesh, folder / "t.usdc")
+        while not _handlers_in(proc.pid):
+            time.sleep(0.002)
+        time.sleep(delay)
+        proc.send_signal(getattr(signal, first))
+        if second:
+            time.sleep(gap)
+            proc.send_signal(getattr(signal, second))
+        err = proc.stderr.read()
+        results[i] = (proc.wait(timeout=120), err, folder)
+
+    threads = [threading.Thread(target=one, args=(i,)) for i in range(len(plan))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+
+    killed = []
+    for (first, second, delay, _), (rc, err, folder) in zip(plan, results):
+        what = f"{first}+{second} at {delay:.2f}s: rc {rc}, {err!r}"
+        target = folder / "t.usdc"
+        new = target.read_bytes() != previous
+        assert not new or _complete(target), what  # the old cache or a whole new one
+        if first == "SIGKILL":
+            assert rc == -signal.SIGKILL and err == "", what
+            killed.append(folder)
+            continue
+        lines = err.strip().splitlines()
+        if rc == 0:  # done before the signal landed
+            assert new and err == "", what
+        else:
+            assert rc == 1 and len(lines) == 1, what
+            word = "terminated" if first == "SIGTERM" else "interrupted"
+            if new:
+                assert lines[0] == f"burnbake: {word} after the cache was written: {target} is complete"
+            else:
+                assert lines[0] == f"burnbake: {word}; nothing was written", what
+        assert _others(folder, "t.usdc") == [], what  # no temporary, no lock
+
+    # a SIGKILL's leftovers (if it came late enough to leave any): the next bake of the
+    # target removes them, and so does `burnbake clean`
+    first_kill, second_kill = killed
+    burnbake.bake(mesh, output=first_kill / "t.usdc", frames="1:3")
+    assert _others(first_kill, "t.usdc") == [] and _complete(first_kill / "t.usdc")
+    kept = (second_kill / "t.usdc").read_bytes()
+    assert CliRunner().invoke(cli, ["clean", str(second_kill)]).exit_code == 0
+    assert _others(second_kill, "t.usdc") == [] and (second_kill / "t.usdc").read_bytes() == kept
+
+
+def test_a_killed_bake_is_cleaned_up(ball, tmp_path):
+    """SIGKILL once the temporary exists; `burnbake clean` removes it, not a live bake's."""
+    mesh, previous = ball
+    dead, live = tmp_path / "dead", tmp_path / "live"
+    dead.mkdir()
+    (dead / "t.usdc").write_bytes(previous)
+    proc = _bake(mesh, dead / "t.usdc")
+    while not any(p.name.endswith(".tmp.usdc") for p in dead.iterdir()):
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.002)
+    proc.kill()
+    assert proc.wait() == -signal.SIGKILL
+    leftovers = _others(dead, "t.usdc")
+    temp = next(n for n in leftovers if n.endswith(".tmp.usdc"))
+    assert temp == f".t.usdc.{proc.pid}.tmp.usdc"
+    r = CliRunner().invoke(cli, ["info", str(dead / temp)])
+    assert r.exit_code == 2 and "unfinished temporary" in r.stderr
+
+    live.mkdir()
+    writer = subprocess.Popen([EXE, "bake", str(mesh), "-o", str(live / "t.usdc"), "-q",
+                               "--frames", "1:4000", *NO_PARTICLES], stderr=subprocess.PIPE)
+    try:
+        while not any(p.name.endswith(".tmp.usdc") for p in live.iterdir()):
+            assert writer.poll() is None
+            time.sleep(0.005)
+        r = CliRunner().invoke(cli, ["clean", "--dry-run", str(tmp_path)])
+        assert r.exit_code == 0 and _others(dead, "t.usdc") == leftovers
+        r = CliRunner().invoke(cli, ["clean", str(tmp_path)])
+        assert r.exit_code == 0, r.stderr
+        assert f"removed {dead / temp}" in r.stdout and "pid" in r.stdout
+        assert f"being written by pid {writer.pid}" in r.stdout
+        assert _others(dead, "t.usdc") == [] and (dead / "t.usdc").read_bytes() == previous
+        assert len(_others(live)) == 2  # the live bake's temporary and lock
+    finally:
+        writer.send_signal(signal.SIGTERM)
+    assert writer.wait(timeout=60) == 1 and _others(live) == []
+
+
+def test_two_writers_of_one_target(ball, tmp_path):
+    """The second fails at once naming the first (--no-wait, the default) or waits (--wait)."""
+    mesh, _ = ball
+    out = tmp_path / "t.usdc"
+    first = subprocess.Popen([EXE, "bake", str(mesh), "-o", str(out), "-q", "--frames", "1:4000",
+                              *NO_PARTICLES], stderr=subprocess.PIPE, text=True)
+    lock = tmp_path / ".t.usdc.lock"
+    while not (lock.exists() and "pid=" in lock.read_text()):
+        assert first.poll() is None, first.stderr.read()
+        time.sleep(0.005)
+    r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(out), "-q", "--frames", "1:2"])
+    assert r.exit_code == 1 and len(r.stderr.strip().splitlines()) == 1
+    assert f"pid {first.pid} on host {socket.gethostname()}" in r.stderr
+    assert "another bake" in r.stderr and "--wait" in r.stderr
+
+    second = subprocess.Popen([EXE, "bake", str(mesh), "-o", str(out), "--frames", "1:2",
+                               "--wait"], stderr=subprocess.PIPE, text=True)
+    for line in second.stderr:  # it loads and prepares, then waits for the lock
+        if "waiting for" in line:
+            break
+    assert f"waiting for pid {first.pid} on host" in line
+    first.send_signal(signal.SIGTERM)
+    assert first.wait(timeout=60) == 1
+    assert first.stderr.read().strip() == "burnbake: terminated; nothing was written"
+    assert second.wait(timeout=120) == 0, second.stderr.read()
+    assert _complete(out, (1, 2)) and _others(tmp_path, "t.usdc") == []
+
+
+# ---- the same moments in-process, hit exactly --------------------------------------------
+
+
+def test_a_signal_at_the_rename_says_the_cache_was_written(ball, tmp_path, monkeypatch):
+    from burnbake.io.usd import writer as usd_writer
+
+    real = os.replace
+
+    def replace_then_signal(src, dst):
+        real(src, dst)
+        os.kill(os.getpid(), signal.SIGTERM)  # lands inside the deferred commit
+
+    monkeypatch.setattr(usd_writer.os, "replace", replace_then_signal)
+    out = tmp_path / "t.usdc"
+    r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:3"])
+    assert r.exit_code == 1
+    assert r.stderr == f"burnbake: terminated after the cache was written: {out} is complete\n"
+    assert _complete(out) and _others(tmp_path, "t.usdc") == []
+
+
+@pytest.mark.parametrize("swallowed", [False, True])
+def test_sigterm_while_loading_is_not_bad_input(ball, tmp_path, monkeypatch, swallowed):
+    """trimesh parsing when SIGTERM comes; with ``swallowed`` it turns the signal into its own
+    error (as its ``except BaseException`` blocks do): still exit 1, not 2."""
+    from burnbake import mesh as mesh_module
+
+    real = mesh_module.trimesh.load
+
+    def load(*a, **k):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.01)
+        except BaseException as e:
+            if not swallowed:
+                raise
+            raise ValueError(f"could not parse: {e!r}") from None
+        return real(*a, **k)
+
+    monkeypatch.setattr(mesh_module.trimesh, "load", load)
+    out = tmp_path / "t.usdc"
+    r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:3"])
+    assert (r.exit_code, r.stderr) == (1, "burnbake: terminated; nothing was written\n")
+    assert _others(tmp_path) == []
+
+
+def test_a_second_signal_during_the_cleanup(ball, tmp_path, monkeypatch):
+    """SIGTERM mid-bake, then SIGINT while the temporary is being removed: the clean-up ends."""
+    from burnbake.io.usd.writer import CacheWriter
+
+    write, abort = CacheWriter.write_frame, CacheWriter.abort
+
+    def write_frame(self, frame, **arrays):
+        if frame == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return write(self, frame, **arrays)
+
+    def abort_signalled(self):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)
+        abort(self)
+
+    monkeypatch.setattr(CacheWriter, "write_frame", write_frame)
+    monkeypatch.setattr(CacheWriter, "abort", abort_signalled)
+    out = tmp_path / "t.usdc"
+    r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:5"])
+    assert (r.exit_code, r.stderr) == (1, "burnbake: terminated; nothing was written\n")
+    assert _others(tmp_path) == []
+
+
+def test_an_import_or_a_ctypes_callback_cannot_swallow_a_signal(tmp_path, monkeypatch, capfd):
+    """A module that catches BaseException while importing, and a ctypes callback (which drops
+    any exception with a traceback): the signal stays pending for the next checkpoint."""
+    import ctypes
+
+    (tmp_path / "greedy_module.py").write_text(
+        "import os, signal, time\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    time.sleep(0.01)\n"
+        "    swallowed = False\n"
+        "except BaseException:\n"
+        "    swallowed = True\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    restore = interrupt.install()
+    try:
+        import greedy_module
+
+        assert greedy_module.swallowed is False and interrupt.pending() == signal.SIGTERM
+        with pytest.raises(interrupt.Interrupted):
+            interrupt.checkpoint()
+    finally:
+        restore()
+
+    @ctypes.CFUNCTYPE(None)
+    def callback():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)
+
+    restore = interrupt.install()
+    try:
+        callback()  # the handler raises inside it; ctypes drops that
+        assert interrupt.pending() == signal.SIGINT
+        with pytest.raises(interrupt.Interrupted):
+            interrupt.checkpoint()
+    finally:
+        restore()
+    assert "Exception ignored" not in capfd.readouterr().err
