@@ -280,7 +280,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             f"{size_text(report.estimated_bytes)} in all; expected a cache that fits the "
             f"{size_text(free)} free in {folder}"))
     if not quiet:
-        print(f"burnbake: will write about {size_text(report.estimated_bytes)} "
+        print(f"burnbake: will write up to about {size_text(report.estimated_bytes)} "
               f"({total:,} frames) to {output}", file=sys.stderr)
 
     if device == "auto" and not quiet:

@@ -582,7 +582,7 @@ def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where,
     if not config.MIN_DIAGONAL <= diagonal <= config.MAX_DIAGONAL:
         raise _refuse(
             where, f"bounding-box diagonal {diagonal:.3g}; expected {config.MIN_DIAGONAL:g} to "
-                   f"{config.MAX_DIAGONAL:g} units; scale the file and give its unit with --meters-per-unit"
+                   f"{config.MAX_DIAGONAL:g} units (scale the file; --meters-per-unit names the unit)"
         )
 
     keep, inverse = _weld_map(vertices, config.WELD_TOLERANCE * diagonal)

@@ -123,7 +123,8 @@ def test_signals_at_random_moments(ball, tmp_path):
             assert rc == 1 and len(lines) == 1, what
             word = "terminated" if first == "SIGTERM" else "interrupted"
             if new:
-                assert lines[0] == f"burnbake: {word} after the cache was written: {target} is complete"
+                assert lines[0] == (f"burnbake: {word} after the cache was written: "
+                                    f"{target} is complete"), what
             else:
                 assert lines[0] == f"burnbake: {word}; nothing was written", what
         assert _others(folder, "t.usdc") == [], what  # no temporary, no lock
@@ -311,3 +312,50 @@ def test_an_import_or_a_ctypes_callback_cannot_swallow_a_signal(tmp_path, monkey
     finally:
         restore()
     assert "Exception ignored" not in capfd.readouterr().err
+
+
+# ---- a full disk ---------------------------------------------------------------------------
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 512 kB tmpfs (mounting needs root; skipped elsewhere)."""
+    folder = tmp_path / "disk"
+    folder.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(folder)],
+                       capture_output=True)
+    if r.returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", str(folder)], check=True)
+
+
+def test_a_full_disk_says_why(ball, small_disk):
+    from burnbake.errors import BurnbakeError
+    from burnbake.io.usd import CacheWriter
+
+    mesh = trimesh.creation.icosphere(2)
+    faces = mesh.faces.astype("int32")
+    (small_disk / "fill").write_bytes(b"\0" * (512 << 10))  # the disk is full before the start
+    r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(small_disk / "t.usdc"), "-q"])
+    assert r.exit_code == 2 and len(r.stderr.splitlines()) == 1
+    assert "--frames" in r.stderr and "0 bytes free" in r.stderr
+    with pytest.raises(BurnbakeError, match="cannot create the temporary .*No space left"):
+        CacheWriter(small_disk / "t.usdc", faces=faces, fps=24, start_frame=1, end_frame=9)
+    (small_disk / "fill").unlink()
+
+    # the disk fills as frames are saved: the reason, and nothing left behind
+    w = CacheWriter(small_disk / "t.usdc", faces=faces, fps=24, start_frame=1, end_frame=999,
+                    save_every=1)
+    v = len(mesh.vertices)
+    arrays = dict(points=mesh.vertices.astype("float32"), normals=mesh.vertex_normals.astype(
+        "float32"), colors=mesh.vertices.astype("float32"), temperature=[0.0] * v,
+        char=[0.0] * v, state=[0] * v)
+    with pytest.raises(BurnbakeError, match="saving the cache failed: .*No space left"):
+        for frame in range(1, 1000):
+            arrays["points"] = arrays["points"] * 1.001  # new values: nothing to deduplicate
+            w.write_frame(frame, **arrays)
+    w.abort()
+    assert _others(small_disk) == []

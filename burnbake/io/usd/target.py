@@ -190,9 +190,16 @@ class TargetLock:
             since = time.strftime("%Y-%m-%dT%H:%M:%S")
             line = (f"pid={os.getpid()} host={socket.gethostname()} command={self.command} "
                     f"since={since}\n")
-            os.ftruncate(self.fd, 0)
-            os.pwrite(self.fd, line.encode(), 0)
-            self.removed = _remove_stale(self.target.parent, stem(self.target))
+            try:
+                os.ftruncate(self.fd, 0)
+                os.pwrite(self.fd, line.encode(), 0)
+            except OSError:  # a full disk: the lock holds all the same, only unnamed
+                pass
+            try:
+                self.removed = _remove_stale(self.target.parent, stem(self.target))
+            except BaseException:
+                self.release()
+                raise
         return self
 
     def release(self) -> None:
@@ -273,7 +280,7 @@ def clean_tree(root, *, dry_run: bool = False) -> list[Removed]:
     out: list[Removed] = []
     for folder, name in sorted(found):
         lock = folder / f".{name}.lock"
-        had_lock = lock.exists()
+        had_lock, lock_size = lock.exists(), _size(lock)
         try:
             fd = _lock_fd(lock, wait=False)
         except _Busy as e:
@@ -286,6 +293,6 @@ def clean_tree(root, *, dry_run: bool = False) -> list[Removed]:
         finally:
             _unlock(lock, fd, remove=not (had_lock and dry_run))
         if had_lock and fd is not None:
-            out.append(Removed(lock, 0, True, "no bake holds it"))
+            out.append(Removed(lock, lock_size, True, "no bake holds it"))
     return out
 
