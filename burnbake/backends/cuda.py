@@ -127,11 +127,12 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                 grid.sync()
             continue
         # removal, the prefix sums and the block transforms read and write disjoint arrays:
-        # one phase (the transforms read the orientations the turns just wrote)
-        if first == 0:
-            if blocks_on and removal:
-                remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
-                              target, queue, flags)
+        # one phase (the transforms read the orientations the turns just wrote), the two
+        # serial parts on threads of different warps so that they overlap
+        if first == 0 and blocks_on and removal:
+            remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp, target,
+                          queue, flags)
+        if first == min(32, stride - 1):
             emission_prefix(burning, smolder, fire_prefix, smoke_prefix)
         if blocks_on:
             for b in range(first, nb, stride):
