@@ -48,6 +48,12 @@ def _gpu_steps(backend, model, state, count: int, repeats: int) -> float:
     return best
 
 
+def _backend():
+    from .backends import select_backend
+
+    return select_backend("cuda", quiet=True)
+
+
 def _prepare(mesh, backend, overrides, steps_in: int = 0):
     from .baking import prepare
     from .preset import load_preset
@@ -63,7 +69,6 @@ def bench_cuda_scene(name, mesh, *, steps_in=120, count=200, repeats=3, override
     """The paper's scene on the GPU: ms a step by stage (fused), and one launch per pass.
     overrides: preset overrides for every stage (tests shrink the pools)."""
     from . import config
-    from .backends.cuda_backend import CudaBackend
 
     stages = (("vertices", ["structure.enabled=false", "particles.fire.count=0",
                             "particles.smoke.count=0"]),
@@ -71,7 +76,7 @@ def bench_cuda_scene(name, mesh, *, steps_in=120, count=200, repeats=3, override
               ("particles", []))
     out = {"case": name, "steps_in": steps_in, "count": count}
     for label, stage in stages:
-        backend = CudaBackend()
+        backend = _backend()
         model, sim = _prepare(mesh, backend, list(overrides) + stage, steps_in)
         out[f"{label}_ms"] = _gpu_steps(backend, model, sim.state, count, repeats)
         if label == "particles":
@@ -93,9 +98,7 @@ def bench_cuda_scene(name, mesh, *, steps_in=120, count=200, repeats=3, override
 
 def bench_cuda_kernel(name, mesh, *, count=100, repeats=3, log=print) -> dict:
     """Every vertex BURNING (bench.bench_kernel's worst case), blocks and particles off."""
-    from .backends.cuda_backend import CudaBackend
-
-    backend = CudaBackend()
+    backend = _backend()
     model, sim = _prepare(mesh, backend, ["heat.spread=single", "structure.enabled=false",
                                           "particles.fire.count=0", "particles.smoke.count=0",
                                           "burn.burn_time=100000", "burn.ignition_delay=0"])
