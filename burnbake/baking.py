@@ -260,6 +260,8 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         roughness=the_preset.look.roughness, topology=report.topology, blocks=blocks,
         fire=ParticleSpec(model.particles.fire_count, float(model.particles.fire[P_SIZE])),
         smoke=ParticleSpec(model.particles.smoke_count, float(model.particles.smoke[P_SIZE])),
+        particle_schema=the_preset.particles.schema, primvars=the_preset.cache.primvars,
+        velocities=the_preset.cache.velocities,
     )
     total = end - start + 1
     t_sim = 0.0

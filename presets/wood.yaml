@@ -77,6 +77,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     drag: 1.0              # 1/s
     opacity: 0.6           # at birth, fading to 0 at death
     smolder_rate: 0.5      # 1/s: respawns over cooling BURNT surface after the flames
+  schema: both             # in the cache: instancer | points (live particles) | both
 
 refine:
   max_edge: 0.03           # D: subdivide until no edge is longer (null = off)
@@ -88,3 +89,7 @@ look:                      # displayColor: base → char → ember glow
   roughness: 0.8
 
 regions: []                # per-vertex overrides (box / sphere / material / vertex_color)
+
+cache:                     # what the USD cache stores besides points, normals, topology
+  primvars: [displayColor, "burn:temperature", "burn:char", "burn:state"]   # per vertex
+  velocities: true         # mesh velocities (units/s) for motion blur

@@ -96,7 +96,7 @@ def test_mesh_schema(baked, sphere):
     assert pvs.GetPrimvar("displayColor").GetInterpolation() == UsdGeom.Tokens.vertex
     for name, type_name in (("burn:temperature", Sdf.ValueTypeNames.FloatArray),
                             ("burn:char", Sdf.ValueTypeNames.FloatArray),
-                            ("burn:state", Sdf.ValueTypeNames.IntArray)):
+                            ("burn:state", Sdf.ValueTypeNames.UCharArray)):
         pv = pvs.GetPrimvar(name)
         assert pv.GetInterpolation() == UsdGeom.Tokens.vertex
         assert pv.GetTypeName() == type_name
@@ -292,8 +292,8 @@ def test_bad_frame_writes_nothing(tmp_path, sphere):
 
 @pytest.mark.parametrize("name,message", [
     ("missing/out.usdc", "output folder does not exist"),
-    ("out.abc", "must end with .usdc or .usd"),
-    ("out.usda", "must end with .usdc or .usd"),
+    ("out.abc", "must end with .usdc, .usd"),
+    ("out.usdz", "must end with .usdc, .usd"),
 ])
 def test_bad_target(tmp_path, sphere, name, message):
     with pytest.raises(InputError, match=message) as e:
@@ -662,7 +662,8 @@ def test_particles_round_trip(full, kind, proto, own):
     name = kind.capitalize()
     n = POOLS[kind]
     pi = UsdGeom.PointInstancer(stage.GetPrimAtPath(f"/Burn/{name}"))
-    assert pi and not pi.GetPurposeAttr().HasAuthoredValue()  # default purpose: rendered
+    # the proxy of /Burn/<name>Points (particle_schema both, the default)
+    assert pi and pi.GetPurposeAttr().Get() == UsdGeom.Tokens.proxy
     sphere_path = Sdf.Path(f"/Burn/{name}/Prototypes/{proto}")
     assert pi.GetPrototypesRel().GetTargets() == [sphere_path]
     sphere = UsdGeom.Sphere(stage.GetPrimAtPath(sphere_path))
@@ -859,7 +860,7 @@ def test_bad_specs_refused(tmp_path, sphere, kw, message):
 
 def test_instancer_bytes_cap_save_every(tmp_path, sphere, monkeypatch):
     faces = sphere[1]
-    mesh_bytes = len(np.unique(faces)) * 48
+    mesh_bytes = len(np.unique(faces)) * 57  # points, normals, velocities, colours, 2 floats, state
     monkeypatch.setattr(usd_writer.config, "SAVE_EVERY_BYTES", mesh_bytes * 10)
     kw = dict(faces=faces, fps=24, start_frame=1, end_frame=2, save_every=50)
     w = CacheWriter(tmp_path / "a.usdc", **kw)
@@ -891,3 +892,188 @@ def test_direct_copy_of_instancer_types(tmp_path, sphere, monkeypatch):
 def test_read_instancer_frame_name(full):
     with pytest.raises(ValueError, match="Blocks"):
         usd.read_instancer_frame(full, "Sparks", 1)
+
+
+# ---- particles as Points, mesh velocities, what is written, text output -------------------
+
+
+def live_rows(d, frame_dict_key):
+    """The rows of a pool frame's array for its live particles (ids not in invisible_ids)."""
+    live = ~np.isin(d["ids"], d["invisible_ids"])
+    return np.asarray(d[frame_dict_key])[live]
+
+
+@pytest.mark.parametrize("kind,own", [
+    ("fire", ("burn:temperature",)), ("smoke", ("burn:opacity", "displayOpacity"))])
+def test_points_round_trip(full, kind, own):
+    """/Burn/FirePoints and /Burn/SmokePoints hold the live particles, their count varying per
+    frame, with widths, velocities, ids and the pool's primvars; the render half of a pair."""
+    stage = Usd.Stage.Open(str(full))
+    name = f"{kind.capitalize()}Points"
+    points = UsdGeom.Points(stage.GetPrimAtPath(f"/Burn/{name}"))
+    assert points and points.GetPurposeAttr().Get() == UsdGeom.Tokens.render
+    assert points.GetProxyPrimRel().GetTargets() == [Sdf.Path(f"/Burn/{kind.capitalize()}")]
+    assert points.GetWidthsInterpolation() == UsdGeom.Tokens.vertex
+    pvs = UsdGeom.PrimvarsAPI(points)
+    for pv_name in ("displayColor",) + own:
+        assert pvs.GetPrimvar(pv_name).GetInterpolation() == UsdGeom.Tokens.vertex
+    material, _ = UsdShade.MaterialBindingAPI(points.GetPrim()).ComputeBoundMaterial()
+    assert material.GetPath() == Sdf.Path(f"/Burn/Looks/{'Flame' if kind == 'fire' else 'Smoke'}")
+    value_key = "temperature" if kind == "fire" else "opacity"
+    counts = []
+    for f in VARYING_FRAMES:
+        got = usd.read_points_frame(stage, name, f)
+        want = pool_frame(kind, f)
+        m = len(live_rows(want, "ids"))
+        counts.append(len(got["positions"]))
+        assert {len(v) for v in got.values()} == {m}, f
+        for key in ("positions", "velocities", "ids"):
+            np.testing.assert_array_equal(got[key], live_rows(want, key), err_msg=key)
+        scales = live_rows(want, "scales")
+        widths = scales.mean(axis=1) if scales.ndim == 2 else scales
+        np.testing.assert_allclose(got["widths"], widths, rtol=1e-6)
+        np.testing.assert_array_equal(got["displayColor"], live_rows(want, "colors"))
+        for pv_name in own:
+            np.testing.assert_array_equal(got[pv_name], live_rows(want, value_key))
+        ext = np.asarray(points.GetExtentAttr().Get(f))
+        want_ext = np.asarray(UsdGeom.Points.ComputeExtent(
+            Vt.Vec3fArray.FromNumpy(got["positions"]), Vt.FloatArray.FromNumpy(got["widths"])))
+        np.testing.assert_allclose(ext, want_ext, rtol=1e-6)
+    assert len(set(counts)) > 1  # a varying count: live particles only
+    if kind == "smoke":
+        assert counts[1] == 0  # every puff dead at frame 2: an empty Points sample
+
+
+def test_points_and_info_schema(full, tmp_path, sphere):
+    vertices, faces = sphere
+    assert read_cache_info(full).particle_schema == "both"
+    for schema in ("points", "instancer"):
+        path = tmp_path / f"{schema}.usdc"
+        with full_writer(path, faces, particle_schema=schema) as w:
+            for f in VARYING_FRAMES:
+                w.write_frame(f, **full_frame(vertices, faces, f))
+        stage = Usd.Stage.Open(str(path))
+        info = read_cache_info(path)
+        assert info.particle_schema == schema
+        for kind in ("fire", "smoke"):
+            n = POOLS[kind]
+            instancer = UsdGeom.PointInstancer(stage.GetPrimAtPath(f"/Burn/{kind.capitalize()}"))
+            points = UsdGeom.Points(stage.GetPrimAtPath(f"/Burn/{kind.capitalize()}Points"))
+            assert bool(instancer) == (schema == "instancer")
+            assert bool(points) == (schema == "points")
+            alone = instancer or points  # alone: the default purpose, drawn everywhere
+            assert not alone.GetPurposeAttr().HasAuthoredValue()
+            live = info.fire_live if kind == "fire" else info.smoke_live
+            assert live == [n - len(pool_hidden(kind, n, f)) for f in VARYING_FRAMES]
+        assert validation_errors(stage) == []
+    with pytest.raises(ValueError, match="particle_schema"):
+        full_writer(tmp_path / "x.usdc", faces, particle_schema="sprites")
+    assert not (tmp_path / "x.usdc").exists()
+
+
+def test_points_refuse_bad_frames(tmp_path, sphere):
+    """Points-only: a pool frame with a short array writes nothing (the instancer is not there
+    to catch it)."""
+    vertices, faces = sphere
+    w = full_writer(tmp_path / "p.usdc", faces, particle_schema="points")
+    frame = full_frame(vertices, faces, 1)
+    frame["fire"] = dict(frame["fire"], velocities=frame["fire"]["velocities"][:2])
+    with pytest.raises(ValueError, match="velocities"):
+        w.write_frame(1, **frame)
+    w.write_frame(1, **full_frame(vertices, faces, 1))  # the bad frame left nothing behind
+    w.close()
+    got = usd.read_points_frame(tmp_path / "p.usdc", "FirePoints", 1)
+    assert len(got["positions"]) == len(live_rows(pool_frame("fire", 1), "ids"))
+
+
+def test_mesh_velocities_are_the_frame_difference(tmp_path, sphere):
+    """velocities(f) = (P(f+1) − P(f)) · fps, so USD's velocity extrapolation lands exactly on
+    the next frame; the last frame repeats the one before it."""
+    frames = range(3, 8)
+    path = bake(tmp_path / "v.usdc", sphere, frames=frames, fps=30.0, save_every=2)
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Burn/Mesh"))
+    assert [int(t) for t in mesh.GetVelocitiesAttr().GetTimeSamples()] == list(frames)
+    pts = {f: read_mesh_frame(stage, f)["points"].astype(np.float64) for f in frames}
+    for f in frames:
+        vel = read_mesh_frame(stage, f)["velocities"]
+        nxt = f + 1 if f + 1 in pts else f
+        want = (pts[nxt] - pts[nxt - 1]) * 30.0
+        np.testing.assert_allclose(vel, want, rtol=1e-5, atol=1e-6)
+        assert np.abs(vel).max() > 0
+    # halfway between frames: the velocity extrapolation is the linear interpolation
+    half = np.asarray(mesh.ComputePointsAtTime(4.5, 4))
+    np.testing.assert_allclose(half, (pts[4] + pts[5]) / 2, atol=1e-6)
+
+
+def test_mesh_velocities_single_frame_and_off(tmp_path, sphere):
+    one = Usd.Stage.Open(str(bake(tmp_path / "one.usdc", sphere, frames=range(1, 2))))
+    np.testing.assert_array_equal(read_mesh_frame(one, 1)["velocities"], 0)  # nothing moved
+    off = Usd.Stage.Open(str(bake(tmp_path / "off.usdc", sphere, velocities=False)))
+    assert not UsdGeom.Mesh(off.GetPrimAtPath("/Burn/Mesh")).GetVelocitiesAttr().HasAuthoredValue()
+    assert "velocities" not in read_mesh_frame(off, 1)
+
+
+def test_chosen_primvars_only(tmp_path, sphere):
+    path = bake(tmp_path / "p.usdc", sphere, primvars=("displayColor", "burn:temperature"))
+    stage = Usd.Stage.Open(str(path))
+    pvs = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Burn/Mesh"))
+    names = {str(pv.GetPrimvarName()) for pv in pvs.GetAuthoredPrimvars()}
+    assert names == {"displayColor", "burn:temperature"}
+    frame = read_mesh_frame(stage, 2)
+    np.testing.assert_array_equal(frame["temperature"], frame_arrays(sphere[0], 2)["temperature"])
+    assert "char" not in frame and "state" not in frame
+    info = read_cache_info(path)
+    assert info.frames == list(FRAMES) and info.state_fractions == {}
+    full_size = bake(tmp_path / "all.usdc", sphere).stat().st_size
+    assert path.stat().st_size < full_size
+    with pytest.raises(ValueError, match="primvars"):
+        bake(tmp_path / "bad.usdc", sphere, primvars=("burn:heat",))
+    assert not (tmp_path / "bad.usdc").exists()
+
+
+def test_state_is_uchar_and_refused_out_of_range(tmp_path, sphere):
+    vertices, faces = sphere
+    with CacheWriter(tmp_path / "s.usdc", faces=faces, fps=24, start_frame=1, end_frame=1) as w:
+        with pytest.raises(ValueError, match="state"):
+            w.write_frame(1, **dict(frame_arrays(vertices, 1), state=np.full(len(vertices), 300)))
+        w.write_frame(1, **frame_arrays(vertices, 1))
+    stage = Usd.Stage.Open(str(tmp_path / "s.usdc"))
+    attr = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Burn/Mesh")).GetPrimvar("burn:state").GetAttr()
+    assert attr.GetTypeName() == Sdf.ValueTypeNames.UCharArray
+    np.testing.assert_array_equal(attr.Get(1), (np.arange(len(vertices)) + 1) % 5)
+
+
+def test_root_kind_component(baked):
+    stage = Usd.Stage.Open(str(baked[0]))
+    root = stage.GetPrimAtPath("/Burn")
+    assert Usd.ModelAPI(root).GetKind() == "component"
+    assert root.IsModel() and root.IsComponent()
+
+
+def test_usda_output_is_text_and_equal(tmp_path, sphere):
+    """A .usda target streams through a crate temp and is exported to text at close: the same
+    scene, array for array, and no temp left behind."""
+    vertices, faces = sphere
+    for name in ("t.usda", "t.usdc"):
+        with full_writer(tmp_path / name, faces, save_every=1) as w:
+            for f in VARYING_FRAMES:
+                w.write_frame(f, **full_frame(vertices, faces, f))
+    assert sorted(os.listdir(tmp_path)) == ["t.usda", "t.usdc"]
+    assert (tmp_path / "t.usda").read_text().startswith("#usda 1.0")
+    text, crate = (Usd.Stage.Open(str(tmp_path / n)) for n in ("t.usda", "t.usdc"))
+    for f in VARYING_FRAMES:
+        for key, value in read_mesh_frame(crate, f).items():
+            np.testing.assert_array_equal(read_mesh_frame(text, f)[key], value, err_msg=key)
+        for key, value in usd.read_points_frame(crate, "FirePoints", f).items():
+            np.testing.assert_array_equal(usd.read_points_frame(text, "FirePoints", f)[key], value)
+    assert read_cache_info(tmp_path / "t.usda").frames == list(VARYING_FRAMES)
+    assert validation_errors(text) == []
+
+
+def test_usda_abort_leaves_nothing(tmp_path, sphere):
+    vertices, faces = sphere
+    w = CacheWriter(tmp_path / "a.usda", faces=faces, fps=24, start_frame=1, end_frame=2)
+    w.write_frame(1, **frame_arrays(vertices, 1))
+    w.abort()
+    assert os.listdir(tmp_path) == []

@@ -26,12 +26,12 @@ from .loading import (builtin_presets, list_presets, load_preset, preset_warning
                       preset_yaml)
 from .regions import (VertexParams, burn_steps, resolve_length, resolve_point,
                       resolve_vertex_params)
-from .schema import (Box, Burn, Deform, Fire, Heat, Irregularity, Look, ParticlePool, Particles,
+from .schema import (Box, Burn, Cache, Deform, Fire, Heat, Irregularity, Look, ParticlePool, Particles,
                      Preset, Refine, Region, RegionSet, Smoke, Spawn, Sphere, Structure,
                      VertexColorSelector)
 
 __all__ = [
-    "Box", "Burn", "Deform", "Fire", "Heat", "Irregularity", "Look", "ParticlePool", "Particles",
+    "Box", "Burn", "Cache", "Deform", "Fire", "Heat", "Irregularity", "Look", "ParticlePool", "Particles",
     "Preset", "Refine", "Region", "RegionSet", "Smoke", "Spawn", "Sphere", "Structure",
     "VertexColorSelector", "VertexParams", "builtin_presets", "burn_steps", "list_presets",
     "load_preset", "preset_warnings", "preset_yaml", "resolve_length", "resolve_point",

@@ -7,6 +7,7 @@ import hashlib
 import json
 import types
 import typing
+import warnings
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
@@ -331,12 +332,38 @@ class Smoke(ParticlePool):
     smolder_rate: NonNeg = 0.5  # 1/s: chance per second a dead slot respawns over cooling BURNT surface
 
 
-class Particles(_Base):
-    """Procedural fire and smoke (MODEL §8)."""
+# `schema` shadows BaseModel.schema (pydantic v1's deprecated method, not used here): the key
+# the issue and users name, so keep it and silence the one warning defining it gives.
+with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", message='Field name "schema"', category=UserWarning)
 
-    wind: Vec3 = (0.0, 0.0, 0.0)  # D/s (relative), added to both pools' motion
-    fire: Fire = Field(default_factory=Fire)
-    smoke: Smoke = Field(default_factory=Smoke)
+    class Particles(_Base):
+        """Procedural fire and smoke (MODEL §8)."""
+
+        wind: Vec3 = (0.0, 0.0, 0.0)  # D/s (relative), added to both pools' motion
+        fire: Fire = Field(default_factory=Fire)
+        smoke: Smoke = Field(default_factory=Smoke)
+        # how the cache stores the pools: PointInstancers (/Burn/Fire, /Burn/Smoke), Points of
+        # the live particles (/Burn/FirePoints, /Burn/SmokePoints), or both (instancer proxy,
+        # points render)
+        schema: Literal["instancer", "points", "both"] = "both"
+
+
+# The mesh's per-vertex primvars a cache can hold (io/usd/names.MESH_PRIMVARS; a test keeps
+# the two equal: the schema does not import the writer).
+MESH_PRIMVARS = ("displayColor", "burn:temperature", "burn:char", "burn:state")
+_MeshPrimvar = Literal["displayColor", "burn:temperature", "burn:char", "burn:state"]
+
+
+def _unique(names):
+    return tuple(dict.fromkeys(names))  # a name listed twice is written once
+
+
+class Cache(_Base):
+    """What the USD cache stores besides points, normals and topology (MODEL §10)."""
+
+    primvars: Annotated[tuple[_MeshPrimvar, ...], AfterValidator(_unique)] = MESH_PRIMVARS
+    velocities: StrictBool = True  # the mesh's velocities (units/s), for motion blur
 
 
 class Refine(_Base):
@@ -451,6 +478,7 @@ class Preset(_Base):
     refine: Refine = Field(default_factory=Refine)
     look: Look = Field(default_factory=Look)
     regions: tuple[Region, ...] = Field(default=(), max_length=1024)
+    cache: Cache = Field(default_factory=Cache)
 
     # Where it was loaded from, for messages; not part of the value (eq, hash, dump ignore it).
     _source: str = PrivateAttr(default="")

@@ -11,6 +11,10 @@
                    displayColor, burn:temperature (one value per instance) per frame
       Smoke        the same with Prototypes/Puff, and primvars displayColor, burn:opacity,
                    displayOpacity
+      FirePoints   Points (particles.schema points or both): the live flames only, per frame
+                   points, widths, velocities, ids, extent and Fire's primvars per point;
+                   purpose render beside a proxy Fire instancer (both), else default
+      SmokePoints  the same for the smoke pool
       Looks        Scope of UsdPreviewSurface materials: Burnt (the mesh), Flame, Smoke
 
 `CacheWriter` owns the stage, its metadata, the periodic saves and the temp-file/rename lifecycle.
@@ -21,24 +25,28 @@ any part has touched the stage.
 
 The package, by what its modules hold: names (prim paths, primvar names), vt (numpy → Vt
 arrays, extents), looks (materials), parts (MeshPart, InstancerPart), scene (blocks and particle
-pools), writer (CacheWriter), reader (info and frames). It takes numpy arrays and plain values;
+pools), points (the pools as UsdGeom.Points), writer (CacheWriter), reader (info and frames). It takes numpy arrays and plain values;
 it knows nothing of numba, presets or click.
 """
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from .names import (BLOCKS_PATH, CHAR_PRIMVAR, FIRE_PATH, INSTANCERS, LOOKS_PATH, MESH_PATH,
-                    OPACITY_PRIMVAR, ROOT_PATH, SMOKE_PATH, STATE_NAMES, STATE_PRIMVAR,
+from .names import (BLOCKS_PATH, CHAR_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH, INSTANCERS,
+                    LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR, PARTICLE_SCHEMAS, POINTS, ROOT_PATH,
+                    SMOKE_PATH, SMOKE_POINTS_PATH, STATE_NAMES, STATE_PRIMVAR,
                     TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from .parts import InstancerPart, MeshPart
-from .reader import CacheInfo, read_cache_info, read_instancer_frame, read_mesh_frame
+from .points import PointsPart
+from .reader import (CacheInfo, read_cache_info, read_instancer_frame, read_mesh_frame,
+                     read_points_frame)
 from .scene import BlocksSpec, ParticleSpec
 from .writer import CacheWriter, check_target
 
 __all__ = [
-    "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "INSTANCERS", "LOOKS_PATH", "MESH_PATH",
-    "OPACITY_PRIMVAR", "ROOT_PATH", "SMOKE_PATH", "STATE_NAMES", "STATE_PRIMVAR",
-    "TEMPERATURE_PRIMVAR", "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheWriter",
-    "InstancerPart", "MeshPart", "ParticleSpec", "bind_material", "check_target",
-    "define_flame_material", "define_looks", "define_smoke_material", "read_cache_info",
-    "read_instancer_frame", "read_mesh_frame",
+    "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "FIRE_POINTS_PATH", "INSTANCERS", "LOOKS_PATH",
+    "MESH_PATH", "OPACITY_PRIMVAR", "PARTICLE_SCHEMAS", "POINTS", "ROOT_PATH", "SMOKE_PATH",
+    "SMOKE_POINTS_PATH", "STATE_NAMES", "STATE_PRIMVAR", "TEMPERATURE_PRIMVAR", "TOPOLOGIES",
+    "BlocksSpec", "CacheInfo", "CacheWriter", "InstancerPart", "MeshPart", "ParticleSpec",
+    "PointsPart", "bind_material", "check_target", "define_flame_material", "define_looks",
+    "define_smoke_material", "read_cache_info", "read_instancer_frame", "read_mesh_frame",
+    "read_points_frame",
 ]

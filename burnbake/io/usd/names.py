@@ -15,6 +15,12 @@ BLOCKS_PATH = ROOT_PATH.AppendChild("Blocks")
 FIRE_PATH = ROOT_PATH.AppendChild("Fire")
 SMOKE_PATH = ROOT_PATH.AppendChild("Smoke")
 INSTANCERS = {"Blocks": BLOCKS_PATH, "Fire": FIRE_PATH, "Smoke": SMOKE_PATH}
+# The pools as UsdGeom.Points (live particles only), beside their instancers (points.py).
+FIRE_POINTS_PATH = ROOT_PATH.AppendChild("FirePoints")
+SMOKE_POINTS_PATH = ROOT_PATH.AppendChild("SmokePoints")
+POINTS = {"FirePoints": FIRE_POINTS_PATH, "SmokePoints": SMOKE_POINTS_PATH}
+# particles.schema: which prims a pool is written as
+PARTICLE_SCHEMAS = ("instancer", "points", "both")
 
 
 TEMPERATURE_PRIMVAR = "burn:temperature"
@@ -24,7 +30,10 @@ OPACITY_PRIMVAR = "burn:opacity"
 
 TOPOLOGIES = ("constant", "varying")
 
-_SUFFIXES = (".usdc", ".usd")
+# The mesh's per-vertex primvars, all written by default (cache.primvars chooses).
+MESH_PRIMVARS = ("displayColor", TEMPERATURE_PRIMVAR, CHAR_PRIMVAR, STATE_PRIMVAR)
+
+_SUFFIXES = (".usdc", ".usd", ".usda")  # .usda: written as a crate, exported to text at close
 
 # GfRange3f's empty box, (FLT_MAX, -FLT_MAX): what USD's own extent computations give for an
 # instancer with every instance hidden, and what UsdGeomBBoxCache reads as "nothing here".

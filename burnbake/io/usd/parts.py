@@ -12,8 +12,10 @@ from collections.abc import Callable
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
-from .names import CHAR_PRIMVAR, STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR, TOPOLOGIES
-from .vt import _checked, _checked_ints, _extent, _floats, _instancer_extent, _ints, _to_vt, _vec3f
+from .names import (CHAR_PRIMVAR, MESH_PRIMVARS, STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR,
+                    TOPOLOGIES)
+from .vt import (_checked, _checked_ints, _extent, _floats, _instancer_extent, _to_vt, _uchars,
+                 _vec3f)
 
 
 Commit = Callable[[Usd.TimeCode], None]  # writes one prepared frame of a part at a time code
@@ -28,12 +30,31 @@ class MeshPart:
     topology : "constant" (faceVertexCounts/Indices and st written once) or "varying"
                (faceVertexCounts/Indices and st's indices sampled at every frame from write()'s
                faces and face_ids; st's values, the distinct uvs of the full list, once)
+    primvars : the per-vertex primvars written, a subset of MESH_PRIMVARS (default all); write()
+               still takes every array and ignores the others
+    velocities : author ``velocities`` (units per second) at every frame; ``fps`` is the
+               stage's time codes per second they are measured in
+
+    Velocities are the forward difference of the points, (P(f') − P(f)) · fps / (f' − f) for
+    the next frame f', so USD's velocity extrapolation (UsdGeomPointBased.ComputePointsAtTime)
+    gives exactly the linear interpolation between frames; frame f's is therefore written when
+    frame f' arrives, and the last frame repeats the one before it (finish(); zeros for a
+    single frame). Both topologies keep the point count and order every frame (varying drops
+    faces, not points), so this holds for either.
     """
 
     def __init__(self, stage: Usd.Stage, path: Sdf.Path, *, faces, face_uv=None,
-                 topology: str = "constant"):
+                 topology: str = "constant", primvars=MESH_PRIMVARS, velocities: bool = True,
+                 fps: float = 24.0):
         if topology not in TOPOLOGIES:
             raise ValueError(f"topology: expected one of {TOPOLOGIES}, got {topology!r}")
+        unknown = [p for p in primvars if p not in MESH_PRIMVARS]
+        if unknown:
+            raise ValueError(f"primvars: expected names from {MESH_PRIMVARS}, got {unknown}")
+        if not fps > 0:
+            raise ValueError(f"fps: expected > 0, got {fps!r}")
+        self.primvars = tuple(p for p in MESH_PRIMVARS if p in primvars)
+        self.fps = float(fps)
         faces = _checked(faces, np.int32, (None, 3), "faces")
         if len(faces) == 0:
             raise ValueError("faces: the mesh has no triangles")
@@ -44,8 +65,11 @@ class MeshPart:
         self.n_faces = len(faces)
         self.min_vertices = int(faces.max()) + 1
         self.n_vertices: int | None = None  # fixed by the first frame
-        # per frame: points, normals, colors (3 float32 each), temperature, char, state (4 bytes)
-        self.frame_bytes = len(np.unique(faces)) * (3 * 4 * 3 + 4 * 3)
+        # per frame: points, normals (and velocities, colours: 3 float32 each), temperature,
+        # char (4 bytes), state (1)
+        sizes = {"displayColor": 12, TEMPERATURE_PRIMVAR: 4, CHAR_PRIMVAR: 4, STATE_PRIMVAR: 1}
+        self.frame_bytes = len(np.unique(faces)) * (
+            24 + 12 * bool(velocities) + sum(sizes[p] for p in self.primvars))
         if self.varying:  # per face: 3 indices and a count, and 3 st indices
             self.frame_bytes += self.n_faces * 4 * (4 + (3 if face_uv is not None else 0))
 
@@ -84,23 +108,32 @@ class MeshPart:
         self._normals = mesh.CreateNormalsAttr()
         mesh.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
         self._extent = mesh.CreateExtentAttr()
-        self._colors = mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).GetAttr()
+        self._velocities = mesh.CreateVelocitiesAttr() if velocities else None
+        self._prev: tuple | None = None  # (time code, (V, 3) float32 points) of the last frame
+        self._last_velocity: Vt.Vec3fArray | None = None
 
         def vertex_primvar(name, type_name, doc):
             pv = primvars.CreatePrimvar(name, type_name, UsdGeom.Tokens.vertex)
             pv.GetAttr().SetDocumentation(doc)
             return pv.GetAttr()
 
-        floats, ints = Sdf.ValueTypeNames.FloatArray, Sdf.ValueTypeNames.IntArray
-        self._temperature = vertex_primvar(
-            TEMPERATURE_PRIMVAR, floats, "Vertex temperature in [0, 1]; 1 at ignition."
-        )
-        self._char = vertex_primvar(
-            CHAR_PRIMVAR, floats, "Char = 1 - L/L0: 0 fresh, 1 burnt out (0 for INERT)."
-        )
+        floats = Sdf.ValueTypeNames.FloatArray
         states = ", ".join(f"{i} {n.upper()}" for i, n in enumerate(STATE_NAMES))
-        self._state = vertex_primvar(STATE_PRIMVAR, ints, f"Vertex state: {states}.")
-        self._state.SetCustomDataByKey("states", {str(i): n for i, n in enumerate(STATE_NAMES)})
+        # name → (how to define it, how a frame's array converts); only the chosen are made
+        define = {
+            "displayColor": lambda: mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).GetAttr(),
+            TEMPERATURE_PRIMVAR: lambda: vertex_primvar(
+                TEMPERATURE_PRIMVAR, floats, "Vertex temperature in [0, 1]; 1 at ignition."),
+            CHAR_PRIMVAR: lambda: vertex_primvar(
+                CHAR_PRIMVAR, floats, "Char = 1 - L/L0: 0 fresh, 1 burnt out (0 for INERT)."),
+            # uchar: the smallest integer type Blender (an INT8 attribute) and Houdini read
+            STATE_PRIMVAR: lambda: vertex_primvar(
+                STATE_PRIMVAR, Sdf.ValueTypeNames.UCharArray, f"Vertex state: {states}."),
+        }
+        self._attrs = {name: define[name]() for name in self.primvars}
+        if STATE_PRIMVAR in self._attrs:
+            self._attrs[STATE_PRIMVAR].SetCustomDataByKey(
+                "states", {str(i): n for i, n in enumerate(STATE_NAMES)})
 
     def prepare(self, *, points, normals, colors, temperature, char, state, faces=None,
                 face_ids=None) -> Commit:
@@ -114,22 +147,42 @@ class MeshPart:
             (self._points, _to_vt(Vt.Vec3fArray, pts)),
             (self._extent, _extent(pts)),
             (self._normals, _vec3f(normals, n, "normals")),
-            (self._colors, _vec3f(colors, n, "colors")),
-            (self._temperature, _floats(temperature, n, "temperature")),
-            (self._char, _floats(char, n, "char")),
-            (self._state, _ints(state, n, "state")),
         ]
+        convert = {"displayColor": lambda: _vec3f(colors, n, "colors"),
+                   TEMPERATURE_PRIMVAR: lambda: _floats(temperature, n, "temperature"),
+                   CHAR_PRIMVAR: lambda: _floats(char, n, "char"),
+                   STATE_PRIMVAR: lambda: _uchars(state, n, "state")}
+        values += [(attr, convert[name]()) for name, attr in self._attrs.items()]
         if self.varying:
             values += self._topology(faces, face_ids, n)
         elif faces is not None or face_ids is not None:
             raise ValueError("faces: the topology is constant, given once to the constructor")
+        pts = pts.copy()  # kept for the next frame's difference; the caller may reuse its array
 
         def commit(time: Usd.TimeCode) -> None:
             self.n_vertices = n
             for attr, value in values:
                 attr.Set(value, time)
+            if self._velocities is not None:
+                if self._prev is not None:  # the previous frame's velocity, now that P(f') is known
+                    t0, p0 = self._prev
+                    rate = self.fps / (time.GetValue() - t0.GetValue())
+                    step = (pts.astype(np.float64) - p0) * rate
+                    self._last_velocity = _to_vt(Vt.Vec3fArray, step.astype(np.float32))
+                    self._velocities.Set(self._last_velocity, t0)
+                self._prev = (time, pts)
 
         return commit
+
+    def finish(self) -> None:
+        """The last frame's velocities: the one before it repeated (zeros after one frame)."""
+        if self._velocities is None or self._prev is None:
+            return
+        time, pts = self._prev
+        last = self._last_velocity
+        self._velocities.Set(last if last is not None else
+                             _to_vt(Vt.Vec3fArray, np.zeros_like(pts)), time)
+        self._prev = None
 
     def _topology(self, faces, face_ids, n_points: int) -> list:
         """This frame's faceVertexCounts/Indices (and st indices) for varying topology."""

@@ -10,8 +10,8 @@ from pxr import Tf, Usd, UsdGeom
 
 from burnbake.errors import InputError
 
-from .names import (BLOCKS_PATH, CHAR_PRIMVAR, INSTANCERS, MESH_PATH, ROOT_PATH, STATE_NAMES,
-                    STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
+from .names import (BLOCKS_PATH, CHAR_PRIMVAR, INSTANCERS, MESH_PATH, POINTS, ROOT_PATH,
+                    STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
 
 
 @dataclass
@@ -36,7 +36,9 @@ class CacheInfo:
     # per frame (aligned with `frames`); the instancer lists are empty when it is absent
     blocks_removed: list[int] = field(default_factory=list)  # len(invisibleIds)
     fire_live: list[int] = field(default_factory=list)  # pool length - len(invisibleIds)
-    smoke_live: list[int] = field(default_factory=list)
+    smoke_live: list[int] = field(default_factory=list)  # (or the Points' length, without one)
+    # how the pools are written: "instancer", "points", "both", or "" without particles
+    particle_schema: str = ""
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -72,10 +74,12 @@ def read_cache_info(path) -> CacheInfo:
     first = Usd.TimeCode(frames[0]) if frames else Usd.TimeCode.Default()
     points = mesh.GetPointsAttr().Get(first)
     counts = mesh.GetFaceVertexCountsAttr().Get(first)
-    state_attr = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(STATE_PRIMVAR).GetAttr()
+    state_pv = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(STATE_PRIMVAR)
+    state_attr = state_pv.GetAttr() if state_pv else None
 
-    fractions: dict[str, list[float]] = {name: [] for name in STATE_NAMES}
-    for f in frames:
+    # without burn:state (cache.primvars left it out) there are no fractions to give
+    fractions: dict[str, list[float]] = {name: [] for name in STATE_NAMES} if state_attr else {}
+    for f in frames if state_attr else ():
         s = np.asarray(state_attr.Get(f))
         hist = np.bincount(s[(s >= 0) & (s < len(STATE_NAMES))], minlength=len(STATE_NAMES))
         for name, c in zip(STATE_NAMES, hist):
@@ -93,11 +97,17 @@ def read_cache_info(path) -> CacheInfo:
     if instancer:
         blocks = len(instancer.GetProtoIndicesAttr().Get(first) or ())
         removed = lengths(instancer.GetInvisibleIdsAttr())
+    kinds = set()
     for name in live:
         instancer = UsdGeom.PointInstancer(stage.GetPrimAtPath(INSTANCERS[name]))
+        cloud = UsdGeom.Points(stage.GetPrimAtPath(POINTS[f"{name}Points"]))
+        kinds |= {"instancer"} if instancer else set()
+        kinds |= {"points"} if cloud else set()
         if instancer:
             pool = lengths(instancer.GetProtoIndicesAttr())
             live[name] = [n - k for n, k in zip(pool, lengths(instancer.GetInvisibleIdsAttr()))]
+        elif cloud:
+            live[name] = lengths(cloud.GetPointsAttr())
     varying = mesh.GetFaceVertexIndicesAttr().GetNumTimeSamples() > 0
     return CacheInfo(
         path=str(path),
@@ -117,13 +127,15 @@ def read_cache_info(path) -> CacheInfo:
         blocks_removed=removed,
         fire_live=live["Fire"],
         smoke_live=live["Smoke"],
+        particle_schema="both" if len(kinds) == 2 else "".join(kinds),
     )
 
 
 def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
-    """The mesh arrays at ``frame``: points, normals, colors (V, 3) float32; temperature, char
-    (V,) float32; state (V,) int32. Also faces (F, 3) int32 and, when present, face_uv
-    (F, 3, 2) float32, both that frame's (varying topology) or the fixed ones."""
+    """The mesh arrays at ``frame``: points, normals (V, 3) float32; the primvars written (all
+    by default): colors (V, 3) float32, temperature, char (V,) float32, state (V,) int32;
+    velocities (V, 3) float32 where authored. Also faces (F, 3) int32 and, when present,
+    face_uv (F, 3, 2) float32, both that frame's (varying topology) or the fixed ones."""
     stage = _as_stage(path_or_stage)
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath(MESH_PATH))
     if not mesh:
@@ -138,12 +150,18 @@ def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
     out = {
         "points": get(mesh.GetPointsAttr(), np.float32, (-1, 3)),
         "normals": get(mesh.GetNormalsAttr(), np.float32, (-1, 3)),
-        "colors": get(mesh.GetDisplayColorAttr(), np.float32, (-1, 3)),
-        "temperature": get(primvars.GetPrimvar(TEMPERATURE_PRIMVAR).GetAttr(), np.float32, (-1,)),
-        "char": get(primvars.GetPrimvar(CHAR_PRIMVAR).GetAttr(), np.float32, (-1,)),
-        "state": get(primvars.GetPrimvar(STATE_PRIMVAR).GetAttr(), np.int32, (-1,)),
         "faces": get(mesh.GetFaceVertexIndicesAttr(), np.int32, (-1, 3)),
     }
+    # the primvars cache.primvars wrote (all by default), and velocities where authored
+    for key, name, dtype, shape in (("colors", "displayColor", np.float32, (-1, 3)),
+                                    ("temperature", TEMPERATURE_PRIMVAR, np.float32, (-1,)),
+                                    ("char", CHAR_PRIMVAR, np.float32, (-1,)),
+                                    ("state", STATE_PRIMVAR, np.int32, (-1,))):
+        pv = primvars.GetPrimvar(name)
+        if pv and pv.GetAttr().HasAuthoredValue():
+            out[key] = get(pv.GetAttr(), dtype, shape)
+    if mesh.GetVelocitiesAttr().HasAuthoredValue():
+        out["velocities"] = get(mesh.GetVelocitiesAttr(), np.float32, (-1, 3))
     st = primvars.GetPrimvar("st")
     if st:
         out["face_uv"] = np.array(st.ComputeFlattened(t), np.float32).reshape(-1, 3, 2)
@@ -189,3 +207,35 @@ def read_instancer_frame(path_or_stage, name: str, frame: int) -> dict[str, np.n
             out[str(pv.GetPrimvarName())] = np.array(value)
     return out
 
+
+
+def read_points_frame(path_or_stage, name: str, frame: int) -> dict[str, np.ndarray]:
+    """The arrays of Points prim ``name`` ("FirePoints" or "SmokePoints") at ``frame``: the
+    live particles, M of them. positions, velocities (M, 3) float32; widths (M,) float32; ids
+    (M,) int64; and each primvar under its name as (M,) or (M, 3) float32. InputError when the
+    cache has no such prim."""
+    if name not in POINTS:
+        raise ValueError(f"name: expected one of {sorted(POINTS)}, got {name!r}")
+    stage = _as_stage(path_or_stage)
+    points = UsdGeom.Points(stage.GetPrimAtPath(POINTS[name]))
+    if not points:
+        raise InputError(stage.GetRootLayer().identifier, f"no points at {POINTS[name]}")
+    t = Usd.TimeCode(frame)
+
+    def get(attr, dtype, shape):
+        v = attr.Get(t)
+        if v is None:  # nothing authored: no points
+            return np.zeros((0, *shape[1:]), dtype)
+        return np.array(v, dtype=dtype).reshape(shape)
+
+    out = {
+        "positions": get(points.GetPointsAttr(), np.float32, (-1, 3)),
+        "velocities": get(points.GetVelocitiesAttr(), np.float32, (-1, 3)),
+        "widths": get(points.GetWidthsAttr(), np.float32, (-1,)),
+        "ids": get(points.GetIdsAttr(), np.int64, (-1,)),
+    }
+    for pv in UsdGeom.PrimvarsAPI(points).GetPrimvarsWithValues():
+        value = pv.ComputeFlattened(t)
+        if value is not None:
+            out[str(pv.GetPrimvarName())] = np.array(value, np.float32)
+    return out

@@ -52,6 +52,7 @@ _VT_LAYOUTS = (
     (Vt.Vec2fArray, np.float32, (2,)),
     (Vt.FloatArray, np.float32, ()),
     (Vt.IntArray, np.int32, ()),
+    (Vt.UCharArray, np.uint8, ()),
     (Vt.Int64Array, np.int64, ()),
     (Vt.QuathArray, np.float16, (4,)),
 )
@@ -86,6 +87,14 @@ def _floats(a, n: int | None, name: str) -> Vt.FloatArray:
 
 def _ints(a, n: int | None, name: str) -> Vt.IntArray:
     return _to_vt(Vt.IntArray, _checked(a, np.int32, (n,), name))
+
+
+def _uchars(a, n: int | None, name: str) -> Vt.UCharArray:
+    """Small non-negative integers (< 256) as a UCharArray; others refused."""
+    raw = _checked_ints(a, np.int64, (n,), name)
+    if raw.size and (raw.min() < 0 or raw.max() > 255):
+        raise ValueError(f"{name}: expected integers in [0, 255]")
+    return _to_vt(Vt.UCharArray, raw.astype(np.uint8))
 
 
 def _extent(points: np.ndarray) -> Vt.Vec3fArray:

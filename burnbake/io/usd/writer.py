@@ -6,15 +6,17 @@ import os
 import pathlib
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdGeom
+from pxr import Kind, Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from burnbake import config
 from burnbake.errors import BurnbakeError, InputError
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from .names import (FIRE_PATH, LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR, ROOT_PATH, SMOKE_PATH,
+from .names import (FIRE_PATH, FIRE_POINTS_PATH, LOOKS_PATH, MESH_PATH, MESH_PRIMVARS, OPACITY_PRIMVAR,
+                    PARTICLE_SCHEMAS, ROOT_PATH, SMOKE_PATH, SMOKE_POINTS_PATH,
                     TEMPERATURE_PRIMVAR, _SUFFIXES)
 from .parts import MeshPart
+from .points import PointsPart, pair_proxy, pool_points
 from .scene import (_BLOCK_KEYS, _POOLS, BlocksSpec, ParticleSpec, _blocks_part, _frame_dict,
                     _particle_scales, _particles_part, _pool_count)
 
@@ -23,7 +25,8 @@ def check_target(path) -> pathlib.Path:
     """The output path, refused (InputError) before any work if it cannot be written."""
     target = pathlib.Path(path)
     if target.suffix.lower() not in _SUFFIXES:
-        raise InputError(target, "output must end with .usdc or .usd (written as a USD crate)")
+        raise InputError(target, "output must end with .usdc, .usd (both written as a USD crate) "
+                         "or .usda (text)")
     folder = target.parent
     if not folder.is_dir():
         raise InputError(target, "output folder does not exist")
@@ -74,8 +77,15 @@ class CacheWriter:
     /Burn/Blocks, /Burn/Fire, /Burn/Smoke when ``blocks``, ``fire``, ``smoke`` are given (a
     ParticleSpec of count 0 writes no instancer).
 
+    /Burn has kind component. particle_schema: "instancer" (/Burn/Fire, /Burn/Smoke), "points"
+    (/Burn/FirePoints, /Burn/SmokePoints, the live particles) or "both" (points.py says how the
+    two are paired). primvars: the mesh's per-vertex primvars (MESH_PRIMVARS, default all);
+    velocities: the mesh's velocities (MeshPart says how they are computed).
+
     Written to a temporary ``.<name>.<pid>.tmp.usdc`` beside the target, saved every ``save_every``
     frames (a crate layer appends on save, so memory stays flat), renamed into place by close().
+    A ``.usda`` target is streamed the same way and exported to text by close() (a text layer
+    is rewritten whole on every save, so it could not stream).
     Frames are time codes; they must increase and lie in [start_frame, end_frame]. Use from one
     thread. As a context manager: close() on success, abort() on an exception.
     """
@@ -98,18 +108,29 @@ class CacheWriter:
         blocks: BlocksSpec | None = None,
         fire: ParticleSpec | None = None,
         smoke: ParticleSpec | None = None,
+        particle_schema: str = "both",
+        primvars=MESH_PRIMVARS,
+        velocities: bool = True,
     ):
         self.target = check_target(path)
+        if particle_schema not in PARTICLE_SCHEMAS:
+            raise ValueError(f"particle_schema: expected one of {PARTICLE_SCHEMAS}, "
+                             f"got {particle_schema!r}")
         if save_every < 1:
             raise ValueError(f"save_every: expected >= 1, got {save_every}")
         self.save_every = int(save_every)  # capped by bytes once the parts exist
         self.start_frame, self.end_frame = int(start_frame), int(end_frame)
         self.temp = self.target.with_name(f".{self.target.name}.{os.getpid()}.tmp.usdc")
+        # .usda: frames stream into the crate temp (text layers cannot append on save); close()
+        # exports it to this text temp, which is what gets renamed into place
+        self.text_temp = (self.temp.with_suffix(".usda")
+                          if self.target.suffix.lower() == ".usda" else None)
         custom = _plain_dict(metadata or {})
 
         self._stage: Usd.Stage | None = None
         self.mesh: MeshPart | None = None
         self.blocks = self.fire = self.smoke = None  # InstancerPart, or None when absent
+        self.points: dict[str, PointsPart] = {}  # "fire"/"smoke" → its Points, when written
         # the pools asked for, so a count-0 pool (no part) still takes fire=/smoke= frames
         self._pools = {"fire": fire is not None, "smoke": smoke is not None}
         self._last_frame: int | None = None
@@ -123,15 +144,18 @@ class CacheWriter:
             )
             root = UsdGeom.Xform.Define(stage, ROOT_PATH).GetPrim()
             stage.SetDefaultPrim(root)
+            Usd.ModelAPI(root).SetKind(Kind.Tokens.component)  # one asset: referenceable whole
             if custom:
                 root.SetCustomData(custom)
             material = define_looks(stage, LOOKS_PATH, roughness=roughness)
             self.mesh = MeshPart(stage, MESH_PATH, faces=faces, face_uv=face_uv,
-                                 topology=topology)
+                                 topology=topology, primvars=primvars, velocities=velocities,
+                                 fps=fps)
             bind_material(self.mesh.prim, material)
             if blocks is not None:
                 self.blocks = _blocks_part(stage, blocks)
-            if fire is not None and _pool_count(fire, "fire"):
+            instancers = particle_schema != "points"
+            if fire is not None and _pool_count(fire, "fire") and instancers:
                 self.fire = _particles_part(
                     stage, FIRE_PATH, fire, proto="Flame",
                     material=define_flame_material(stage, LOOKS_PATH),
@@ -139,7 +163,7 @@ class CacheWriter:
                         Sdf.ValueTypeNames.FloatArray,
                         "Particle temperature in [0, 1]: 1 at spawn, 0 at death.")},
                 )
-            if smoke is not None and _pool_count(smoke, "smoke"):
+            if smoke is not None and _pool_count(smoke, "smoke") and instancers:
                 self.smoke = _particles_part(
                     stage, SMOKE_PATH, smoke, proto="Puff",
                     material=define_smoke_material(stage, LOOKS_PATH),
@@ -150,6 +174,8 @@ class CacheWriter:
                                            "= burn:opacity, for renderers and materials."),
                     },
                 )
+            if particle_schema != "instancer":
+                self._define_points(stage, fire, smoke)
             # a frame count, capped by bytes so a 1 M-vertex bake does not hold a gigabyte unsaved
             frame_bytes = max(1, sum(p.frame_bytes for p in self._parts()))
             self.save_every = max(1, min(self.save_every, config.SAVE_EVERY_BYTES // frame_bytes))
@@ -168,8 +194,30 @@ class CacheWriter:
         except Tf.ErrorException:
             raise InputError(self.target, f"cannot create the temporary {self.temp.name}") from None
 
+    def _define_points(self, stage, fire, smoke) -> None:
+        """/Burn/FirePoints and /Burn/SmokePoints for the pools that have slots (points.py)."""
+        for name, spec, path, look in (
+                ("fire", fire, FIRE_POINTS_PATH, "Flame"), ("smoke", smoke, SMOKE_POINTS_PATH, "Smoke")):
+            if spec is None or not _pool_count(spec, name):
+                continue
+            primvars = {p: (Sdf.ValueTypeNames.FloatArray, "One value per live particle.")
+                        for p in _POOLS[name][2]}
+            part = PointsPart(stage, path, primvars={
+                "displayColor": (Sdf.ValueTypeNames.Color3fArray, "Linear RGB per particle."),
+                **primvars})
+            # positions, velocities (12 each), a width (4), an id (8), a colour (12), the floats
+            part.frame_bytes = int(spec.count) * (12 + 12 + 4 + 8 + 12 + 4 * len(primvars))
+            material = stage.GetPrimAtPath(LOOKS_PATH.AppendChild(look))  # the instancer's
+            bind_material(part.prim, UsdShade.Material(material) if material else (
+                define_flame_material if name == "fire" else define_smoke_material)(stage, LOOKS_PATH))
+            instancer = getattr(self, name)
+            if instancer is not None:
+                pair_proxy(instancer.prim, part.prim)
+            self.points[name] = part
+
     def _parts(self) -> list:
-        return [p for p in (self.mesh, self.blocks, self.fire, self.smoke) if p is not None]
+        return [p for p in (self.mesh, self.blocks, self.fire, self.smoke, *self.points.values())
+                if p is not None]
 
     # -- frames -----------------------------------------------------------------------------
 
@@ -228,12 +276,18 @@ class CacheWriter:
     def _prepare_pool(self, name: str, d):
         """The commit for one particle pool's frame, or None where the pool writes nothing."""
         part = getattr(self, name)
+        points = self.points.get(name)
         keys, value_key, value_primvars = _POOLS[name]
         if d is None:
-            if part is not None:
+            if part is not None or points is not None:
                 raise ValueError(f"{name}: this cache has a {name} pool; every frame needs it")
             return None
         d = _frame_dict(d, keys, name)
+        if points is not None:  # the live particles as Points, checked before anything is written
+            instanced = None if part is None else self._prepare_instancer(name, part, d)
+            live = points.prepare(**pool_points(d, {"displayColor": d["colors"], **{
+                p: d[value_key] for p in value_primvars}}))
+            return live if instanced is None else lambda time: (instanced(time), live(time))
         if part is None:
             if not self._pools[name]:
                 raise ValueError(f"{name}: this cache has no {name} pool (CacheWriter {name}=None)")
@@ -241,6 +295,11 @@ class CacheWriter:
             if any(np.asarray(v).size for v in d.values()):
                 raise ValueError(f"{name}: the pool's count is 0, its arrays must be empty")
             return None
+        return self._prepare_instancer(name, part, d)
+
+    def _prepare_instancer(self, name: str, part, d):
+        """The commit for one pool's PointInstancer frame (``d`` checked by _frame_dict)."""
+        _, value_key, value_primvars = _POOLS[name]
         n = part.count
         primvars = {"displayColor": d["colors"], **{p: d[value_key] for p in value_primvars}}
         return part.prepare(
@@ -270,9 +329,21 @@ class CacheWriter:
         if self._stage is None:
             raise RuntimeError("close on a closed or aborted CacheWriter")
         try:
+            self.mesh.finish()  # the last frame's velocities
             self._save()
+            done = self.temp
+            if self.text_temp is not None:
+                try:
+                    exported = self._stage.GetRootLayer().Export(str(self.text_temp))
+                except Tf.ErrorException:
+                    exported = False
+                if not exported:
+                    raise BurnbakeError(f"{self.text_temp}: writing the text cache failed")
+                done = self.text_temp
             self._release()
-            os.replace(self.temp, self.target)
+            os.replace(done, self.target)
+            if done != self.temp:
+                self.temp.unlink()
         except BaseException:
             self.abort()
             raise
@@ -281,15 +352,18 @@ class CacheWriter:
     def abort(self) -> None:
         """Drop the stage and remove the temp file; the target is untouched. Safe to repeat."""
         self._release()
-        try:
-            self.temp.unlink()
-        except FileNotFoundError:
-            pass
+        for temp in (self.temp, self.text_temp):
+            try:
+                if temp is not None:
+                    temp.unlink()
+            except FileNotFoundError:
+                pass
 
     def _release(self) -> None:
         # Dropping the last reference closes the layer (and its mapping of the temp file).
         self._stage = None
         self.mesh = self.blocks = self.fire = self.smoke = None
+        self.points = {}
 
     def __enter__(self) -> CacheWriter:
         return self
