@@ -18,6 +18,8 @@ MAX_PRESET_NODES = 100_000
 MAX_PRESET_DEPTH = 32
 # Maximum number of YAML alias expansions in a preset (alias bombs are refused fast).
 MAX_PRESET_ALIASES = 64
+# Presets an `extends` chain may hold (a cycle is refused anyway; this bounds a long one).
+MAX_PRESET_EXTENDS = 16
 # The .usdc cache is saved every this many frames (a crate appends on save: memory stays flat).
 SAVE_EVERY_FRAMES = 24
 # ... or sooner, once this many bytes of frames are unsaved (keeps RSS flat on big meshes).

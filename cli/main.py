@@ -30,6 +30,21 @@ def _point(text: str):
     return values
 
 
+def _primvar_list(text: str) -> list[str]:
+    """--primvars NAME,...|none → the names, each one the cache can hold."""
+    from burnbake.preset.schema import MESH_PRIMVARS
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if names == ["none"]:
+        return []
+    bad = [n for n in names if n not in MESH_PRIMVARS]
+    if bad or not names:
+        got = f"'{bad[0]}'" if bad else "nothing"
+        raise InputError("--primvars", f"expected some of {', '.join(MESH_PRIMVARS)} (comma-"
+                                       f"separated) or none, got {got}")
+    return names
+
+
 class _Progress:
     """Progress lines a CI log can read: at most one every `every` seconds, and the last frame.
 
@@ -98,14 +113,26 @@ def cli():
               help="The mesh's up axis (gravity points down it); written as the stage upAxis.")
 @click.option("--meters-per-unit", default=1.0, show_default=True, type=float,
               help="The stage's metersPerUnit.")
+@click.option("--primvars", default=None, metavar="NAME,...",
+              help="The mesh's per-vertex primvars to write: some of displayColor, "
+                   "burn:temperature, burn:char, burn:state, or none "
+                   "[default: the preset's cache.primvars, all].")
+@click.option("--particles", "particle_schema", default=None,
+              type=click.Choice(["instancer", "points", "both"]),
+              help="Write fire and smoke as PointInstancers, as Points of the live particles, "
+                   "or both [default: the preset's particles.schema, both].")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, quiet, as_json):
+         meters_per_unit, primvars, particle_schema, quiet, as_json):
     """Burn MESH with a preset and write a USD cache."""
     from burnbake.baking import bake as run_bake
 
     points = [_point(p) for p in ignite]
+    if primvars is not None:  # the flags are --set overrides, checked here to name the flag
+        overrides = (*overrides, f"cache.primvars={json.dumps(_primvar_list(primvars))}")
+    if particle_schema is not None:
+        overrides = (*overrides, f"particles.schema={particle_schema}")
     report = run_bake(
         mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
         seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
@@ -173,12 +200,27 @@ def presets():
 
 
 @presets.command("list")
-def presets_list():
-    """The built-in presets, one a line."""
-    from burnbake.preset import list_presets
+@click.option("--json", "as_json", is_flag=True, help="Print the list as JSON on stdout.")
+def presets_list(as_json):
+    """Every preset a name reaches, one a line: name, where it comes from, description.
 
-    for name, description in list_presets():
-        click.echo(f"{name:<10} {description}")
+    The folders of BURNBAKE_PRESET_PATH are searched first, in order, then the built-ins; a
+    preset hidden by an earlier one of the same name says so."""
+    from burnbake.preset.loading import preset_catalog, preset_folders
+
+    for folder in preset_folders():
+        if not folder.is_dir():
+            _err(f"warning: BURNBAKE_PRESET_PATH: {folder}: no such folder")
+    catalog = preset_catalog()
+    if as_json:
+        click.echo(json.dumps(catalog, indent=2))
+        return
+    rows = [(e["name"], e["source"] + (f" (hidden by {e['hidden_by']})" if e["hidden_by"] else ""),
+             e["description"]) for e in catalog]
+    width = max(len(n) for n, _, _ in rows)
+    where = max(len(w) for _, w, _ in rows)
+    for name, source, description in rows:
+        click.echo(f"{name:<{width}}  {source:<{where}}  {description}")
 
 
 @presets.command("show")

@@ -185,3 +185,35 @@ def test_an_interrupted_bake_leaves_no_file(mesh, tmp_path, sig):
     assert proc.wait(timeout=60) == 1
     assert "nothing was written" in rest.strip().splitlines()[-1]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_presets_list_shows_sources(tmp_path, monkeypatch):
+    (tmp_path / "wood.yaml").write_text("extends: wood\ndescription: studio wood\n")
+    monkeypatch.setenv("BURNBAKE_PRESET_PATH", str(tmp_path))
+    r = invoke("presets", "list")
+    assert r.exit_code == 0
+    lines = r.stdout.splitlines()
+    assert lines[0].split()[:2] == ["wood", str(tmp_path / "wood.yaml")]
+    hidden = next(line for line in lines if "hidden by" in line)
+    assert hidden.split()[:2] == ["wood", "built-in"]
+    r = invoke("presets", "list", "--json")
+    assert json.loads(r.stdout)[0]["description"] == "studio wood"
+
+
+def test_primvars_and_particles_flags(mesh, tmp_path):
+    from pxr import Usd, UsdGeom
+
+    out = tmp_path / "p.usda"
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:4", "--primvars",
+               "displayColor,burn:state", "--particles", "points", "--quiet")
+    assert r.exit_code == 0, r.stderr
+    stage = Usd.Stage.Open(str(out))
+    names = {str(p.GetPrimvarName()) for p in
+             UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Burn/Mesh")).GetAuthoredPrimvars()}
+    assert names == {"displayColor", "burn:state"}
+    assert stage.GetPrimAtPath("/Burn/FirePoints") and not stage.GetPrimAtPath("/Burn/Fire")
+    r = invoke("bake", mesh, "--output", tmp_path / "q.usdc", "--primvars", "burn:heat")
+    assert r.exit_code == 2 and not (tmp_path / "q.usdc").exists()
+    assert r.stderr.strip() == ("burnbake: --primvars: expected some of displayColor, "
+                                "burn:temperature, burn:char, burn:state (comma-separated) or "
+                                "none, got 'burn:heat'")

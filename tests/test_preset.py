@@ -1,6 +1,7 @@
 """Presets: schema, loading, messages, safety, and regions resolved to per-vertex constants."""
 
 import hashlib
+import os
 import json
 import time
 from dataclasses import dataclass
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from burnbake import config
 from burnbake.errors import InputError
@@ -63,6 +65,7 @@ def make_mesh(colors: bool = True) -> StandInMesh:
 @pytest.fixture(autouse=True)
 def _in_tmp(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # presets load by relative path, so messages read "mine.yaml: ..."
+    monkeypatch.delenv("BURNBAKE_PRESET_PATH", raising=False)  # names reach the built-ins only
 
 
 def write(tmp_path: Path, text: str, name: str = "mine.yaml") -> Path:
@@ -726,3 +729,130 @@ def test_resolve_point_and_length():
     assert resolve_point(rel, mesh, (0, 0, 0)).dtype == np.float64
     assert resolve_length(rel, mesh, 0.5) == pytest.approx(0.5 * np.sqrt(18))
     assert resolve_length(absolute, mesh, 0.5) == 0.5
+
+
+# ------------------------------------------------------------------------------ extends, search path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def changed_keys(a: dict, b: dict, prefix: str = "") -> set:
+    """Dotted keys whose values differ between two model_dump()s (nested mappings walked)."""
+    out = set()
+    for key in a.keys() | b.keys():
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out |= changed_keys(x, y, f"{prefix}{key}.")
+        elif x != y:
+            out.add(f"{prefix}{key}")
+    return out
+
+
+def readme_example() -> str:
+    """The README's "wood with metal screws" preset block, as a user would copy it."""
+    text = README.read_text()
+    start = text.index("# my_chair.yaml")
+    return text[start:text.index("```", start)]
+
+
+def test_readme_example_is_wood_with_screws(tmp_path):
+    example = readme_example()
+    assert "extends: wood" in example
+    chair = load_text(tmp_path, example, name="my_chair.yaml")
+    wood = load_preset("wood")
+    own = yaml.safe_load(example)
+    own_keys = {f"{k}.{sk}" if isinstance(v, dict) else k
+                for k, v in own.items() if k != "extends" for sk in (v if isinstance(v, dict) else [k])}
+    assert changed_keys(chair.model_dump(), wood.model_dump()) == own_keys
+    assert chair.regions[0].set.burn_time == 0 and chair.name == "my_chair"
+
+
+def test_extends_chain_merges_mappings_and_replaces_lists(tmp_path):
+    write(tmp_path, "description: base\nheat: {spread_speed: 0.3, sources: [[0, 0, 0]]}\n"
+          "burn: {burn_time: 5.0}\n", "base.yaml")
+    write(tmp_path, "extends: base.yaml\nheat: {metric: surface}\nlook: {roughness: 0.2}\n",
+          "mid.yaml")
+    child = load_text(tmp_path, "extends: ./mid.yaml\nheat: {sources: [[1, 1, 1]]}\n"
+                      "burn: {flammability: 7}\n", name="child.yaml")
+    assert child.name == "child"  # never inherited
+    assert child.description == "base"
+    assert (child.heat.spread_speed, child.heat.metric) == (0.3, "surface")  # merged key by key
+    assert child.heat.sources == ((1.0, 1.0, 1.0),)  # a list is replaced whole
+    assert (child.burn.flammability, child.burn.burn_time) == (7, None)  # the pair's other half goes
+    assert child.look.roughness == 0.2
+    default = Preset()
+    assert child.deform == default.deform  # what no layer sets is the schema's default
+
+
+def test_extends_paths_are_relative_to_the_file(tmp_path):
+    (tmp_path / "lib").mkdir()
+    write(tmp_path, "burn: {burn_time: 9.0}\n", "lib/base.yaml")
+    write(tmp_path, "extends: base.yaml\n", "lib/leaf.yaml")
+    (tmp_path / "elsewhere").mkdir()
+    os.chdir(tmp_path / "elsewhere")  # the autouse fixture's monkeypatch restores the cwd
+    assert load_preset(tmp_path / "lib" / "leaf.yaml").burn.burn_time == 9.0
+
+
+@pytest.mark.parametrize("files,message", [
+    ({"a.yaml": "extends: b.yaml\n", "b.yaml": "extends: ./a.yaml\n"},
+     "a.yaml: extends: expected a chain without cycles, got a.yaml -> b.yaml -> a.yaml"),
+    ({"a.yaml": "extends: a.yaml\n"}, "expected a chain without cycles, got a.yaml -> a.yaml"),
+    ({"a.yaml": "extends: 3\n"}, "a.yaml: extends: expected a preset name or a path"),
+    ({"a.yaml": "extends: ''\n"}, "a.yaml: extends: expected a preset name or a path"),
+    ({"a.yaml": "extends: woood\n"}, "woood: unknown preset (did you mean 'wood'?)"),
+    ({"a.yaml": "extends: gone.yaml\n"}, "expected an existing preset file"),
+])
+def test_extends_refused_in_one_line(tmp_path, files, message):
+    for name, text in files.items():
+        write(tmp_path, text, name)
+    with pytest.raises(InputError) as info:
+        load_preset("a.yaml")
+    assert message in str(info.value) and "\n" not in str(info.value)
+    assert info.value.exit_code == 2
+
+
+def test_extends_error_names_the_file_that_set_the_key(tmp_path):
+    write(tmp_path, "deform: {density: 1.5}\n", "parent.yaml")
+    with pytest.raises(InputError) as info:
+        load_text(tmp_path, "extends: parent.yaml\nburn: {burn_time: 1.0}\n", name="kid.yaml")
+    assert str(info.value).startswith("parent.yaml: deform.density: expected a number in (0, 1)")
+    msg = error_of(tmp_path, "extends: parent.yaml\ndeform: {density: 2.0}\n", name="kid.yaml")
+    assert msg.startswith("kid.yaml: deform.density")  # the child's own value is the bad one
+
+
+def test_preset_path_searched_before_builtins(tmp_path, monkeypatch):
+    studio, shared = tmp_path / "studio", tmp_path / "shared"
+    studio.mkdir(), shared.mkdir()
+    # a show's wood on a studio's wood on the built-in wood: `extends: wood` in a wood.yaml
+    # reaches the next wood down the search order, never itself
+    (studio / "wood.yaml").write_text("extends: wood\ndescription: show wood\n"
+                                      "heat: {spread_speed: 0.05}\n")
+    (shared / "wood.yaml").write_text("extends: wood\nlook: {roughness: 0.3}\n")
+    (shared / "chair.yml").write_text("extends: wood\nburn: {burn_time: 6.0}\n")
+    monkeypatch.setenv("BURNBAKE_PRESET_PATH", f"{studio}{os.pathsep}{shared}")
+    wood = load_preset("wood")
+    builtin = load_preset(str(README.parent / "presets" / "wood.yaml"))
+    assert wood.description == "show wood" and wood.heat.spread_speed == 0.05
+    assert changed_keys(wood.model_dump(), builtin.model_dump()) == {
+        "description", "heat.spread_speed", "look.roughness"}
+    chair = load_preset("chair")  # in the second folder; its wood is the first folder's
+    assert (chair.burn.burn_time, chair.heat.spread_speed, chair.name) == (6.0, 0.05, "chair")
+
+    from burnbake.preset.loading import preset_catalog
+
+    rows = [(e["name"], e["source"], e["hidden_by"]) for e in preset_catalog()]
+    assert rows[:3] == [("wood", str(studio / "wood.yaml"), None),
+                        ("chair", str(shared / "chair.yml"), None),
+                        ("wood", str(shared / "wood.yaml"), str(studio / "wood.yaml"))]
+    assert ("wood", "built-in", str(studio / "wood.yaml")) in rows
+    assert [r[0] for r in rows[3:]] == BUILTINS
+
+
+def test_preset_catalog_survives_a_broken_file(tmp_path, monkeypatch):
+    (tmp_path / "bad.yaml").write_text("heat: {spread_speed: -1}\n")
+    monkeypatch.setenv("BURNBAKE_PRESET_PATH", str(tmp_path))
+    from burnbake.preset.loading import preset_catalog
+
+    bad = preset_catalog()[0]
+    assert bad["name"] == "bad" and bad["description"].startswith("error: ")
+    assert "heat.spread_speed" in bad["description"]

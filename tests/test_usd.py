@@ -1077,3 +1077,13 @@ def test_usda_abort_leaves_nothing(tmp_path, sphere):
     w.write_frame(1, **frame_arrays(vertices, 1))
     w.abort()
     assert os.listdir(tmp_path) == []
+
+
+def test_preset_knows_the_writers_names():
+    """cache.primvars and particles.schema accept exactly what the writer writes."""
+    from typing import get_args
+
+    from burnbake.preset import schema
+
+    assert schema.MESH_PRIMVARS == usd.MESH_PRIMVARS
+    assert get_args(schema.Particles.model_fields["schema"].annotation) == usd.PARTICLE_SCHEMAS

@@ -1,9 +1,17 @@
-"""Loading presets: a safe YAML loader with limits, built-in names and paths, --set overrides,
-validation errors turned into one line, and the public load / dump / list / warn functions."""
+"""Loading presets: a safe YAML loader with limits, names (the studio search path, then the
+built-ins) and paths, ``extends`` chains, --set overrides, validation errors turned into one
+line, and the public load / dump / list / warn functions.
+
+Where a NAME is looked for: each folder of BURNBAKE_PRESET_PATH in order (NAME.yaml, then
+NAME.yml), then the built-ins. ``extends: NAME|PATH`` starts a preset from another one (a PATH
+is relative to the extending file); the child's keys replace the parent's, mappings merged key
+by key, lists (regions, sources, colours) replaced whole; ``name`` is never inherited.
+"""
 
 
 
 import difflib
+import os
 import re
 from importlib import resources
 from pathlib import Path
@@ -177,6 +185,44 @@ def builtin_presets() -> list[str]:
     return sorted(p.name[: -len(".yaml")] for p in root.iterdir() if p.name.endswith(".yaml"))
 
 
+PRESET_PATH_VAR = "BURNBAKE_PRESET_PATH"
+BUILTIN = "built-in"  # the source of a built-in preset, as `presets list` shows it
+
+
+def preset_folders() -> list[Path]:
+    """The folders of BURNBAKE_PRESET_PATH (os.pathsep-separated), in search order."""
+    return [Path(p) for p in os.environ.get(PRESET_PATH_VAR, "").split(os.pathsep) if p.strip()]
+
+
+def _studio_file(name: str, after: "Path | None" = None) -> "Path | None":
+    """The first NAME.yaml / NAME.yml in the search path; with ``after`` (the resolved file
+    whose ``extends`` names it), the first one after that file in the search order, so a
+    studio wood.yaml that says ``extends: wood`` builds on the next wood down (a shared
+    folder's, else the built-in), never on itself."""
+    candidates = [folder / f"{name}{suffix}" for folder in preset_folders()
+                  for suffix in _PRESET_SUFFIXES]
+    candidates = [c for c in candidates if c.is_file()]
+    resolved = [c.resolve() for c in candidates]
+    if after is not None and after in resolved:
+        candidates = candidates[resolved.index(after) + 1:]
+    return candidates[0] if candidates else None
+
+
+class _Builtin(str):
+    """A built-in preset's name, not looked up in the search path (`presets list` loads each)."""
+
+    @property
+    def name(self) -> str:
+        return str.__str__(self)
+
+
+def _is_name(spec) -> bool:
+    """A bare preset name (looked up), as opposed to a path to a file."""
+    text = str(spec)
+    return (isinstance(spec, str) and bool(text) and "/" not in text and "\\" not in text
+            and Path(text).suffix.lower() not in _PRESET_SUFFIXES)
+
+
 def _size_text(n: int) -> str:
     return f"{n >> 20} MiB" if n and n % (1 << 20) == 0 else f"{n} bytes"
 
@@ -186,27 +232,35 @@ def _too_big(where: str, size: int | None) -> InputError:
     return InputError(where, f"expected a preset of at most {_size_text(config.MAX_PRESET_BYTES)}, got {got}")
 
 
-def _read_spec(spec: "str | Path") -> tuple[str, str, str]:
-    """(label for messages, default name, text)."""
+def _read_spec(spec: "str | Path", after: "Path | None" = None) -> tuple[str, str, str, Any]:
+    """(label for messages, default name, text, identity). identity is ("built-in", name) or
+    the resolved file path: what an ``extends`` cycle is detected by. A name is looked up in
+    the search path (after the file ``after``, see _studio_file), then among the built-ins."""
     names = builtin_presets()
     limit = config.MAX_PRESET_BYTES
+    if isinstance(spec, _Builtin):
+        spec = spec.name  # a built-in by name, whatever the search path holds
+    elif _is_name(spec):
+        spec = _studio_file(spec, after) or spec
     if isinstance(spec, str) and spec in names:
         label = f"{spec}.yaml"
         data = (resources.files("burnbake.presets") / label).read_bytes()
         if len(data) > limit:
             raise _too_big(label, len(data))
         stem = spec
+        identity: Any = (BUILTIN, spec)
     else:
         label = str(spec)
         path = Path(spec)
         if not path.exists():
             if path.suffix.lower() in _PRESET_SUFFIXES or "/" in label or "\\" in label:
                 raise InputError(label, "expected an existing preset file, got no such file")
-            close = difflib.get_close_matches(label, names, n=1)
+            close = difflib.get_close_matches(label, names + _studio_names(), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
+            where = f" in {PRESET_PATH_VAR} or" if preset_folders() else ""
             raise InputError(
-                label, f"unknown preset{hint}: expected a built-in preset ({', '.join(names)}) "
-                "or a path to a .yaml/.yml file"
+                label, f"unknown preset{hint}: expected a preset name{where} among the "
+                f"built-ins ({', '.join(names)}), or a path to a .yaml/.yml file"
             )
         if path.is_dir():
             raise InputError(label, "expected a .yaml/.yml preset file, got a folder")
@@ -223,11 +277,115 @@ def _read_spec(spec: "str | Path") -> tuple[str, str, str]:
         if len(data) > limit:
             raise _too_big(label, None)
         stem = path.stem
+        identity = path.resolve()
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise InputError(label, f"expected UTF-8 text, got an undecodable byte at offset {e.start}") from None
-    return label, stem, text
+    return label, stem, text, identity
+
+
+def _studio_names() -> list[str]:
+    """The preset names the search path offers (for did-you-mean and `presets list`)."""
+    found = []
+    for folder in preset_folders():
+        if folder.is_dir():
+            found += [p.stem for p in sorted(folder.iterdir())
+                      if p.suffix.lower() in _PRESET_SUFFIXES and p.is_file()]
+    return list(dict.fromkeys(found))
+
+
+# --------------------------------------------------------------------------------------------
+# extends: a preset built on another
+
+
+class _Layer:
+    """One preset file of an extends chain: its label, its own raw keys (without extends)."""
+
+    def __init__(self, label: str, raw: dict):
+        self.label = label
+        self.raw = raw
+
+
+def _read_raw(spec, after=None) -> tuple[str, str, Any, dict]:
+    """(label, stem, identity, raw mapping) of one preset file, ``extends`` still in it."""
+    label, stem, text, identity = _read_spec(spec, after)
+    raw = _parse_yaml(text, label)
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise InputError(label, f"expected a mapping of preset keys at the top level, got {_kind(raw)}")
+    return label, stem, identity, _tree_copy(raw)
+
+
+def _parent_spec(value, label: str, identity):
+    """What an ``extends`` value names: a NAME as is, a PATH relative to the extending file
+    (joined to the path the file was reached by, so messages show paths as the user gave them)."""
+    if not isinstance(value, str) or not value.strip():
+        raise InputError(f"{label}: extends",
+                         f"expected a preset name or a path to a .yaml/.yml file, got {_fmt(value)}")
+    value = value.strip()
+    if _is_name(value):
+        return value
+    path = Path(value).expanduser()
+    if not path.is_absolute():
+        if not isinstance(identity, Path):
+            raise InputError(f"{label}: extends", f"a built-in preset cannot extend a relative path, got {_fmt(value)}")
+        path = Path(label).parent / path
+    return path
+
+
+def _chain(spec) -> tuple[str, str, list[_Layer]]:
+    """The extends chain from ``spec`` up: (label, stem of ``spec``, layers child first)."""
+    label, stem, identity, raw = _read_raw(spec)
+    layers = [_Layer(label, raw)]
+    seen = [(identity, label)]
+    while "extends" in raw:
+        parent = _parent_spec(raw.pop("extends"), layers[-1].label, identity)
+        if len(layers) > config.MAX_PRESET_EXTENDS:
+            raise InputError(f"{label}: extends", f"expected a chain of at most "
+                             f"{config.MAX_PRESET_EXTENDS} presets, got more")
+        # a NAME is looked for after the file naming it: a studio wood.yaml may extend wood
+        after = identity if isinstance(identity, Path) and isinstance(parent, str) else None
+        parent_label, _, identity, raw = _read_raw(parent, after)
+        if any(identity == known for known, _ in seen):
+            cycle = " -> ".join([lab for _, lab in seen] + [parent_label])
+            raise InputError(f"{label}: extends", f"expected a chain without cycles, got {cycle}")
+        seen.append((identity, parent_label))
+        layers.append(_Layer(parent_label, raw))
+    return label, stem, layers
+
+
+def _merge(base: dict, child: dict) -> dict:
+    """``child`` over ``base``: mappings merged key by key, anything else replaced; setting one
+    of a pair (burn_time / flammability, ...) drops the other from ``base``."""
+    out = dict(base)
+    for key, value in child.items():
+        partner = _PAIRS.get(key)
+        if partner is not None and value is not None and partner not in child:
+            out.pop(partner, None)
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _owner(loc: Sequence[Any], layers: list[_Layer]) -> str:
+    """The label of the first layer (child first) that sets the key at ``loc``: where an error
+    found in the merged preset was written."""
+    for layer in layers:
+        node: Any = layer.raw
+        for part in loc:
+            if isinstance(node, dict) and part in node:
+                node = node[part]
+            elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+                node = node[part]
+            else:
+                break
+        else:
+            return layer.label
+    return layers[0].label
 
 
 # --------------------------------------------------------------------------------------------
@@ -398,12 +556,13 @@ def load_preset(spec: "str | Path", overrides: Sequence[str] = ()) -> Preset:
     """
     if isinstance(overrides, str):
         overrides = (overrides,)
-    label, stem, text = _read_spec(spec)
-    raw = _parse_yaml(text, label)
-    if raw is None:
-        raw = {}
-    if not isinstance(raw, dict):
-        raise InputError(label, f"expected a mapping of preset keys at the top level, got {_kind(raw)}")
+    label, stem, layers = _chain(spec)
+    raw: dict = {}
+    for layer in reversed(layers):  # the root of the chain first, the file asked for last
+        own = {k: v for k, v in layer.raw.items() if k != "name"}  # a name is never inherited
+        raw = _merge(raw, own)
+    if "name" in layers[0].raw:
+        raw["name"] = layers[0].raw["name"]
     raw = _tree_copy(raw)
     done: list[tuple] = []
     for item in overrides:
@@ -412,7 +571,8 @@ def load_preset(spec: "str | Path", overrides: Sequence[str] = ()) -> Preset:
     try:
         preset = Preset.model_validate(raw)
     except ValidationError as e:
-        raise _to_input_error(e, label, done) from None
+        loc = tuple(e.errors(include_url=False)[0]["loc"])
+        raise _to_input_error(e, _owner(loc, layers), done) from None
     except RecursionError:
         raise InputError(label, "expected a preset nested at most a few levels deep") from None
     preset._source = label
@@ -450,6 +610,31 @@ def preset_yaml(preset: Preset) -> str:
 def list_presets() -> list[tuple[str, str]]:
     """(name, description) of each built-in preset, sorted by name."""
     return [(p.name, p.description) for p in (load_preset(n) for n in builtin_presets())]
+
+
+def preset_catalog() -> list[dict]:
+    """Every preset a NAME can reach, in search order: the BURNBAKE_PRESET_PATH folders' files,
+    then the built-ins. Each: name, source (the file, or "built-in"), description (or, for a
+    file that does not load, "error: ..."), hidden_by (the source that a NAME reaches first,
+    when that is another one; else None)."""
+    entries = []
+    for folder in preset_folders():
+        if folder.is_dir():
+            entries += [(p.stem, p) for p in sorted(folder.iterdir())
+                        if p.suffix.lower() in _PRESET_SUFFIXES and p.is_file()]
+    entries += [(name, BUILTIN) for name in builtin_presets()]
+    first: dict[str, str] = {}
+    out = []
+    for name, source in entries:
+        try:
+            description = load_preset(source if source != BUILTIN else _Builtin(name)).description
+        except InputError as e:
+            description = f"error: {e}"
+        shown = str(source)
+        out.append({"name": name, "source": shown, "description": description,
+                    "hidden_by": first.get(name)})
+        first.setdefault(name, shown)
+    return out
 
 
 def preset_warnings(preset: Preset, mesh: Any = None) -> list[str]:

@@ -31,7 +31,8 @@ it knows nothing of numba, presets or click.
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
 from .names import (BLOCKS_PATH, CHAR_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH, INSTANCERS,
-                    LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR, PARTICLE_SCHEMAS, POINTS, ROOT_PATH,
+                    LOOKS_PATH, MESH_PATH, MESH_PRIMVARS, OPACITY_PRIMVAR, PARTICLE_SCHEMAS,
+                    POINTS, ROOT_PATH,
                     SMOKE_PATH, SMOKE_POINTS_PATH, STATE_NAMES, STATE_PRIMVAR,
                     TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from .parts import InstancerPart, MeshPart
@@ -43,7 +44,7 @@ from .writer import CacheWriter, check_target
 
 __all__ = [
     "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "FIRE_POINTS_PATH", "INSTANCERS", "LOOKS_PATH",
-    "MESH_PATH", "OPACITY_PRIMVAR", "PARTICLE_SCHEMAS", "POINTS", "ROOT_PATH", "SMOKE_PATH",
+    "MESH_PATH", "MESH_PRIMVARS", "OPACITY_PRIMVAR", "PARTICLE_SCHEMAS", "POINTS", "ROOT_PATH", "SMOKE_PATH",
     "SMOKE_POINTS_PATH", "STATE_NAMES", "STATE_PRIMVAR", "TEMPERATURE_PRIMVAR", "TOPOLOGIES",
     "BlocksSpec", "CacheInfo", "CacheWriter", "InstancerPart", "MeshPart", "ParticleSpec",
     "PointsPart", "bind_material", "check_target", "define_flame_material", "define_looks",
