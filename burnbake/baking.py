@@ -56,9 +56,13 @@ class BakeReport:
     smoke_live_max: int = 0
     sources: list = field(default_factory=list)
     seconds: float = 0.0
-    prepare_seconds: float = 0.0
-    simulate_seconds: float = 0.0
-    steps_per_second: float = 0.0
+    prepare_seconds: float = 0.0  # everything before the first frame: load + compile_seconds
+    load_seconds: float = 0.0  # the preset and the mesh read
+    compile_seconds: float = 0.0  # the model built, the kernels compiled or loaded, frame 1 out
+    compiled: bool = False  # kernels were compiled (a cold numba cache), not loaded
+    simulate_seconds: float = 0.0  # the simulation steps alone
+    frame_seconds: float = 0.0  # the frames' outputs (normals, colours, skinning, particles)
+    steps_per_second: float = 0.0  # steps / simulate_seconds: compile and load excluded
     burnt_fraction: float = 0.0
     state_fractions: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
@@ -84,6 +88,15 @@ def parse_frames(spec) -> tuple[int, int]:
     if end < start:
         raise InputError("--frames", f"expected START <= END, got {start}:{end}")
     return start, end
+
+
+def _phase(progress, name: str, **info) -> None:
+    """Tell ``progress`` what the bake is doing, if it listens (an object with .phase()):
+    "load", then "compile" (kernels not in numba's cache: the first run) or "prepare", then
+    "bake" (frames follow), then "finish" (the last frames written, the file committed)."""
+    listen = getattr(progress, "phase", None)
+    if listen is not None:
+        listen(name, **info)
 
 
 def _inputs_hash(mesh_path: pathlib.Path, preset_hash: str, **settings) -> str:
@@ -145,11 +158,13 @@ class _WriterThread:
 
 
 def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
-            up_axis: str = "Y"):
+            up_axis: str = "Y", before_kernels=None):
     """Refine, resolve the preset, build the Model and a Simulation with its heat sources.
 
     ignite: absolute points (snapped to vertices); default: the preset's sources, else the
-    lowest vertex along up. Returns (model, simulation).
+    lowest vertex along up. before_kernels: called once the inputs are checked (refinement,
+    regions), before the first kernel is launched (compiled on a cold cache).
+    Returns (model, simulation).
     """
     from .mesh import refine
     from .preset import resolve_length, resolve_point, resolve_vertex_params
@@ -158,6 +173,8 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     if the_preset.refine.max_edge is not None:
         rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
     params = resolve_vertex_params(the_preset, rest_mesh, dt)
+    if before_kernels is not None:
+        before_kernels()
     model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
                         up_axis=up_axis, theta_fn=backend.theta)
     if ignite:
@@ -186,7 +203,8 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     later frame is ``substeps`` steps of 1 / (fps · substeps) s. ignite: absolute points (x, y, z)
     snapped to the nearest vertex (default: the preset's sources, else the lowest vertex along
     up). overrides: 'key.path=value' strings applied to the preset. progress: called as
-    progress(done_frames, total_frames, steps, seconds) after each frame.
+    progress(done_frames, total_frames, steps, seconds) after each frame; if it also has a
+    phase(name, **info) method, that is called as each phase starts (see _phase).
     Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
     """
     from .backends import select_backend
@@ -205,6 +223,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     mesh_path = pathlib.Path(mesh)
     check_target(output)
     backend = select_backend(device, quiet=True)
+    _phase(progress, "load", mesh=str(mesh_path))
     the_preset = load_preset(preset, overrides)
     substeps = int(substeps if substeps is not None else the_preset.substeps)
     if not 1 <= substeps <= 64:
@@ -212,8 +231,20 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
 
     rest_mesh = load_mesh(mesh_path, up_axis=up_axis, count=False)
     warnings = list(preset_warnings(the_preset, rest_mesh))
+    compiled_before = getattr(backend, "kernels_compiled", lambda: 0)()
+    t_load = t_start
+
+    def kernels_next():  # the inputs are checked: the rest compiles (or loads) the kernels
+        nonlocal t_load
+        t_load = time.perf_counter()
+        cached = getattr(backend, "kernels_cached", lambda: None)()
+        _phase(progress, "prepare" if cached else "compile", cached=cached)
+
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
-                         ignite=ignite, up_axis=up_axis)
+                         ignite=ignite, up_axis=up_axis, before_kernels=kernels_next)
+    # every kernel compiled (or loaded) now, and frame 1 out: the frame loop times the bake alone
+    sim.warm()
+    first = sim.outputs()
     sources = [v for v, _ in sim.state.sources]
     settings = dict(seed=int(seed), frames=(start, end), fps=float(fps), substeps=substeps,
                     sources=tuple(sources), up_axis=up_axis, meters_per_unit=float(meters_per_unit))
@@ -238,12 +269,14 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         preset_hash=the_preset.hash(), inputs_hash=inputs_hash, seed=int(seed),
         device=backend.name, start_frame=start, end_frame=end, fps=float(fps),
         substeps=substeps, steps=0, vertices=model.vertex_count, faces=model.face_count,
-        blocks=model.blocks.count, sources=[], warnings=warnings,
+        blocks=model.blocks.count if model.structure else 0, sources=[], warnings=warnings,
         output_vertices=model.topology.vertex_count,
         topology="varying" if model.topology.mode == "varying" else "constant",
         fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
     )
-    report.prepare_seconds = time.perf_counter() - t_start
+    report.load_seconds = t_load - t_start
+    report.compile_seconds = time.perf_counter() - t_load
+    report.compiled = getattr(backend, "kernels_compiled", lambda: 0)() > compiled_before
 
     if device == "auto" and not quiet:
         print(f"burnbake: device auto: using the {backend.name.upper()} backend", file=sys.stderr)
@@ -264,17 +297,21 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         velocities=the_preset.cache.velocities,
     )
     total = end - start + 1
-    t_sim = 0.0
+    t_sim = t_frames = 0.0
+    report.prepare_seconds = time.perf_counter() - t_start
+    _phase(progress, "bake", total=total, steps_per_frame=substeps)
     thread = _WriterThread(writer)
     try:
         for i in range(total):
             t0 = time.perf_counter()
             if i > 0:
                 sim.advance(substeps)
+            t1 = time.perf_counter()
             # fresh arrays each frame: the writer thread still holds the previous ones
-            data = sim.outputs()
+            data = sim.outputs() if i > 0 else first
             out = data.mesh
-            t_sim += time.perf_counter() - t0
+            t_sim += t1 - t0
+            t_frames += time.perf_counter() - t1
             thread.put(start + i, dict(points=out.points, normals=out.normals,
                                        colors=out.colors, temperature=out.temperature,
                                        char=out.char, state=out.state, faces=data.faces,
@@ -285,6 +322,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             report.smoke_live_max = max(report.smoke_live_max, int(s.smoke.alive.sum()))
             if progress is not None:
                 progress(i + 1, total, sim.state.step, time.perf_counter() - t_start)
+        _phase(progress, "finish", output=str(output))
         thread.finish()
         writer.close()
     except BaseException:
@@ -296,11 +334,12 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     # states over the welded vertices (output copies would count split vertices twice)
     welded_state = sim.frame(FrameOutputs.empty(model.vertex_count)).state
     counts = np.bincount(welded_state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)
-    report.blocks_removed = int(sim.state.removed().sum())
+    report.blocks_removed = int(sim.state.removed().sum()) if model.structure else 0
     report.steps = sim.state.step
     report.sources = [list(s) for s in sim.state.sources]
     report.seconds = time.perf_counter() - t_start
     report.simulate_seconds = t_sim
+    report.frame_seconds = t_frames
     report.steps_per_second = sim.state.step / t_sim if t_sim > 0 else 0.0
     report.burnt_fraction = float(counts[BURNT])
     report.state_fractions = {name: float(c) for name, c in zip(STATE_NAMES, counts)}

@@ -107,6 +107,13 @@ class Simulation:
                 self.add_source(v, s.step)
                 return
 
+    def warm(self) -> None:
+        """Compile (or load from numba's cache) everything a step calls, taking no step: the
+        backend's kernels, and the host-side draw that places spawned sources."""
+        getattr(self.backend, "warm", lambda model, state: None)(self.model, self.state)
+        if self.spread == "multi":
+            uniform(self.model.seed, STREAM_SPAWN, 0, 0)  # the types _maybe_spawn passes
+
     def step(self) -> None:
         self.advance(1)
 

@@ -6,6 +6,7 @@ progress go to stderr, data (--json, tables) to stdout. Every failure is one lin
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 
@@ -43,35 +44,6 @@ def _primvar_list(text: str) -> list[str]:
         raise InputError("--primvars", f"expected some of {', '.join(MESH_PRIMVARS)} (comma-"
                                        f"separated) or none, got {got}")
     return names
-
-
-class _Progress:
-    """Progress lines a CI log can read: at most one every `every` seconds, and the last frame.
-
-    Rates and the ETA are measured from the first frame on, so loading and compiling do not
-    distort them.
-    """
-
-    def __init__(self, every: float = 2.0):
-        self.every = every
-        self.last = -1e9
-        self.first = None  # (seconds, steps) when the first frame was out
-
-    def __call__(self, done, total, steps, seconds):
-        if self.first is None:
-            self.first = (seconds, steps)
-        if done != total and seconds - self.last < self.every:
-            return
-        self.last = seconds
-        t0, s0 = self.first
-        span = seconds - t0
-        if done > 1 and span > 0:
-            rate = f"{(steps - s0) / span:,.0f} steps/s"
-            eta = f"ETA {(total - done) * span / (done - 1):.1f}s"
-        else:
-            rate, eta = "- steps/s", "ETA -"
-        click.echo(f"burnbake: frame {done}/{total}  steps {steps}  {rate}  "
-                   f"elapsed {seconds:.1f}s  {eta}", err=True)
 
 
 class BurnbakeGroup(click.Group):
@@ -127,28 +99,46 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
          meters_per_unit, primvars, particle_schema, quiet, as_json):
     """Burn MESH with a preset and write a USD cache."""
     from burnbake.baking import bake as run_bake
+    from burnbake.cli.progress import BakeProgress
 
     points = [_point(p) for p in ignite]
     if primvars is not None:  # the flags are --set overrides, checked here to name the flag
         overrides = (*overrides, f"cache.primvars={json.dumps(_primvar_list(primvars))}")
     if particle_schema is not None:
         overrides = (*overrides, f"particles.schema={particle_schema}")
-    report = run_bake(
-        mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
-        seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
-        meters_per_unit=meters_per_unit, progress=None if quiet else _Progress(), quiet=quiet,
-    )
+    display = None if quiet else BakeProgress()  # phases, frames, rates on stderr
+    with display or contextlib.nullcontext():
+        report = run_bake(
+            mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
+            seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
+            meters_per_unit=meters_per_unit, progress=display, quiet=quiet,
+        )
     for w in report.warnings:
         _err(f"warning: {w}")
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))
     elif not quiet:
+        blocks = f", {report.blocks_removed}/{report.blocks} blocks removed" if report.blocks else ""
+        kernels = "compiled" if report.compiled else "loaded"
         _err(
             f"wrote {report.output}: {report.end_frame - report.start_frame + 1} frames, "
-            f"{report.vertices:,} vertices, {report.steps} steps at "
-            f"{report.steps_per_second:,.0f} steps/s, {report.burnt_fraction:.0%} burnt, "
-            f"{report.blocks_removed}/{report.blocks} blocks removed, {report.seconds:.1f}s"
+            f"{_vertex_counts(report.vertices, report.output_vertices)}, {report.steps} steps "
+            f"at {report.steps_per_second:,.0f} steps/s (the simulation alone; kernels "
+            f"{kernels} in {report.compile_seconds:.1f}s), {report.burnt_fraction:.0%} burnt"
+            f"{blocks}, {report.seconds:.1f}s"
         )
+
+
+def _vertex_counts(welded: int | None, written: int) -> str:
+    """What bake and info both say of the mesh: welded vertices and the points written (more
+    where constant topology splits vertices between blocks)."""
+    if welded is None or welded == written:
+        return f"{written:,} vertices"
+    return f"{welded:,} welded vertices written as {written:,} points (split where blocks meet)"
+
+
+def _megabytes(n: int) -> str:
+    return f"{n / 1e6:.2f} MB"
 
 
 @cli.command()
@@ -168,8 +158,19 @@ def info(cache, as_json, every):
     click.echo(f"{ci.path}")
     click.echo(f"  frames      {ci.start_frame}:{ci.end_frame} at {ci.fps:g} fps "
                f"({len(ci.frames)} sampled)")
-    click.echo(f"  mesh        {ci.vertices:,} vertices, {ci.faces:,} triangles, "
+    welded = meta.get("vertices") if isinstance(meta, dict) else None
+    click.echo(f"  mesh        {_vertex_counts(welded, ci.vertices)}, {ci.faces:,} triangles, "
                f"uv {'yes' if ci.has_uv else 'no'}")
+    if ci.frames:
+        per_frame = ", ".join(f"{name} {_megabytes(n)}" for name, n in ci.frame_bytes.items())
+        click.echo(f"  size        {_megabytes(ci.file_bytes)} on disk, "
+                   f"{_megabytes(ci.file_bytes // len(ci.frames))} a frame; arrays at frame "
+                   f"{ci.sample_frame}: {per_frame}")
+    if ci.particle_schema:
+        click.echo(f"  particles   {ci.particle_schema} ("
+                   + {"instancer": "/Burn/Fire, /Burn/Smoke",
+                      "points": "/Burn/FirePoints, /Burn/SmokePoints",
+                      "both": "Points render, instancers proxy"}[ci.particle_schema] + ")")
     click.echo(f"  stage       upAxis {ci.up_axis}, metersPerUnit {ci.meters_per_unit:g}")
     for key in ("source", "preset", "preset_hash", "seed", "version", "inputs_hash"):
         if key in meta:

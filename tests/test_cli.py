@@ -217,3 +217,32 @@ def test_primvars_and_particles_flags(mesh, tmp_path):
     assert r.stderr.strip() == ("burnbake: --primvars: expected some of displayColor, "
                                 "burn:temperature, burn:char, burn:state (comma-separated) or "
                                 "none, got 'burn:heat'")
+
+
+def test_bake_and_info_agree_on_vertex_counts(mesh, tmp_path):
+    """Both say the welded vertices and the points written (split where blocks meet)."""
+    out = tmp_path / "agree.usdc"
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:2")
+    assert r.exit_code == 0, r.stderr
+    said = r.stderr.splitlines()[-1]
+    counts = said.split(" frames, ")[1].split(", ")[0]
+    assert "welded vertices written as" in counts
+    info = invoke("info", out)
+    assert f"  mesh        {counts}, " in info.stdout
+    assert "a frame; arrays at frame" in info.stdout  # bytes per frame, from the file
+
+
+def test_structure_off_reports_no_blocks(mesh, tmp_path):
+    out = tmp_path / "flat.usdc"
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:2", "--set",
+               "structure.enabled=false")
+    assert r.exit_code == 0, r.stderr
+    assert "blocks" not in r.stderr.splitlines()[-1]
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:2", "--set",
+               "structure.enabled=false", "--json", "--quiet")
+    report = json.loads(r.stdout)
+    assert (report["blocks"], report["blocks_removed"]) == (0, 0)
+    assert report["vertices"] == report["output_vertices"]
+    info = invoke("info", out)
+    assert "blocks" not in info.stdout and "removed" not in info.stdout
+    assert json.loads(invoke("info", out, "--json").stdout)["blocks"] == 0

@@ -17,7 +17,7 @@ from ..jit import FASTMATH
 from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
                               turn_block)
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
-from .cpu_particles import particles_step
+from .cpu_particles import fire_frame_kernel, particles_step, smoke_frame_kernel
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
@@ -150,8 +150,9 @@ class CpuBackend:
                        model.delta_r, model.psi, int(start_step), dist, use_surface)
 
     def step(self, model, state, count: int = 1) -> None:
-        """Advance the state by ``count`` steps (positions and own rotations double-buffered)."""
-        if count <= 0:
+        """Advance the state by ``count`` steps (positions and own rotations double-buffered).
+        ``count`` 0 takes no step but compiles the kernel for these arrays (warm())."""
+        if count < 0:
             return
         g = model.blocks
         steps_kernel(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
@@ -169,6 +170,26 @@ class CpuBackend:
         if count % 2:
             state.swap()
         state.step += count
+
+    def warm(self, model, state) -> None:
+        """Compile (or load from numba's disk cache) the step kernel for this model's arrays
+        without taking a step, so a bake's first frames time the simulation alone."""
+        self.step(model, state, 0)
+
+    @staticmethod
+    def kernels_cached() -> bool | None:
+        """Whether numba's disk cache already holds every kernel a bake launches (a warm
+        start: loading them takes a second or two); False when they will be compiled (the
+        first run, or after an upgrade); None when numba's cache cannot be inspected."""
+        try:  # numba's own index of cached overloads; empty when the source changed
+            return all(k._cache._cache_file._load_index() for k in _BAKE_KERNELS)
+        except Exception:
+            return None
+
+    @staticmethod
+    def kernels_compiled() -> int:
+        """How many kernel compilations this process has done (not loaded from the cache)."""
+        return sum(sum(k.stats.cache_misses.values()) for k in _BAKE_KERNELS)
 
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's normals, colours, temperature, char and states
@@ -191,3 +212,8 @@ class CpuBackend:
                     welded.char, welded.state, state.removed_step, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
                     out.normals, out.colors, out.temperature, out.char, out.state)
+
+
+# what a bake launches from the host (the step kernel's callees compile into it)
+_BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, matrix_kernel, arrival_kernel,
+                 theta_kernel, fire_frame_kernel, smoke_frame_kernel)

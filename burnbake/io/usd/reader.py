@@ -39,6 +39,11 @@ class CacheInfo:
     smoke_live: list[int] = field(default_factory=list)  # (or the Points' length, without one)
     # how the pools are written: "instancer", "points", "both", or "" without particles
     particle_schema: str = ""
+    file_bytes: int = 0  # the file's size
+    # prim name under /Burn → bytes of its time-sampled arrays at `sample_frame` (uncompressed:
+    # what a reader holds in memory for one frame; the crate compresses integer arrays)
+    frame_bytes: dict[str, int] = field(default_factory=dict)
+    sample_frame: int | None = None  # the frame frame_bytes is measured at (the middle one)
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -128,7 +133,24 @@ def read_cache_info(path) -> CacheInfo:
         fire_live=live["Fire"],
         smoke_live=live["Smoke"],
         particle_schema="both" if len(kinds) == 2 else "".join(kinds),
+        file_bytes=pathlib.Path(path).stat().st_size,
+        frame_bytes=_frame_bytes(stage, frames[len(frames) // 2]) if frames else {},
+        sample_frame=frames[len(frames) // 2] if frames else None,
     )
+
+
+def _frame_bytes(stage: Usd.Stage, frame: int) -> dict[str, int]:
+    """Bytes of each prim's time-sampled values at ``frame``, by prim name, largest first."""
+    out = {}
+    for prim in stage.Traverse():
+        total = 0
+        for attr in prim.GetAttributes():
+            if attr.GetNumTimeSamples():
+                value = attr.Get(frame)
+                total += np.asarray(value).nbytes if value is not None else 0
+        if total:
+            out[str(prim.GetPath().MakeRelativePath(ROOT_PATH))] = total
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
 
 
 def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
