@@ -8,8 +8,8 @@ Cases (full / --quick):
 - a whole bake of a ~100 K-vertex sphere, 240 frames (24 with --quick), against writing the
   same arrays through the same USD writer with no simulation;
 - blocks on and off half way through a bake (steps/s, frame outputs);
-- the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and its
-  split between vertices, blocks and particles;
+- the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and
+  each of its stages (vertices, blocks, particles) timed on its own;
 - a warm 1-frame bake as a subprocess of the installed command (wall time).
 """
 
@@ -223,56 +223,74 @@ _STATE_ARRAYS = ("pos", "pos_next", "L", "orient", "own", "own_next", "weight", 
                  "smolder", "lost", "alive", "removed_step", "mats", "flags")
 
 
+def _kernel_time(fn, before, repeats: int, min_seconds: float = 0.2) -> float:
+    """Best-of-`repeats` seconds per call of ``fn`` alone: ``before()`` (the state it starts
+    from) runs before every call and is not timed, so nothing is measured by subtraction."""
+    before()
+    fn()  # warm (compile, caches)
+    best = float("inf")
+    for _ in range(repeats):
+        calls, spent = 0, 0.0
+        while spent < min_seconds:
+            before()
+            t0 = time.perf_counter()
+            fn()
+            spent += time.perf_counter() - t0
+            calls += 1
+        best = min(best, spent / calls)
+    return best
+
+
 def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -> dict:
     """The paper's scene: a wood bake of ``rest_mesh`` ignited at its base, ``steps_in`` steps
-    in (the bunny: ~60% of it burning, the pools full), one whole step timed with the stages
-    switched on one by one — vertices (heat, burn, internal deformation), + blocks (tally,
-    turns, removal), + particles (3000 fire, 1800 smoke) — so the split is the differences.
-    Each timed step starts from the same saved state (the restore is timed and subtracted).
+    in (the bunny: ~60% of it burning, the pools full). Each stage's kernels are timed on their
+    own from the same saved state (the stages before it run untimed first): vertices (heat,
+    burn, internal deformation), blocks (tally, turns, removal), particles (block transforms,
+    3000 fire and 1800 smoke); then the whole fused step, also timed directly.
     """
     from .backends.cpu import CpuBackend
     from .baking import prepare
     from .preset import load_preset
 
     backend = CpuBackend()
-    stages = (("vertices", ["structure.enabled=false", "particles.fire.count=0",
-                            "particles.smoke.count=0"]),
-              ("blocks", ["particles.fire.count=0", "particles.smoke.count=0"]),
-              ("particles", []))
+    model, sim = prepare(rest_mesh, load_preset("wood", ["refine.max_edge=null"]), backend,
+                         fps=24.0, substeps=2, seed=0)
+    sim.advance(steps_in)
+    state = sim.state
+    saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
+    pools = state.pools.copy()
+    n = state.step
+
+    def restore():
+        for k, a in saved.items():
+            np.copyto(getattr(state, k), a)
+        for a, b in zip(state.pools.arrays(), pools.arrays()):
+            np.copyto(a, b)
+        state.step = n
+
+    stages = [("vertices", backend.vertex_stage), ("blocks", backend.blocks_stage),
+              ("particles", backend.particles_stage)]
     out = {"case": name, "steps_in": steps_in}
-    for label, overrides in stages:
-        preset = load_preset("wood", ["refine.max_edge=null"] + overrides)
-        model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=2, seed=0)
-        sim.advance(steps_in)
-        state = sim.state
-        saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
-        pools = state.pools.copy()
-        n = state.step
-
-        def restore():
-            for k, a in saved.items():
-                np.copyto(getattr(state, k), a)
-            for a, b in zip(state.pools.arrays(), pools.arrays()):
-                np.copyto(a, b)
-            state.step = n
-
-        def one_step():
+    for i, (label, stage) in enumerate(stages):
+        def before(earlier=stages[:i]):
             restore()
-            backend.step(model, state)
+            for _, run in earlier:
+                run(model, state)
 
-        t = _best(one_step, repeats) - _best(restore, repeats)
-        out[f"{label}_ms"] = t * 1e3
-        if label == "particles":
-            out["fire_live"] = int(pools.fire.alive.sum())
-            out["smoke_live"] = int(pools.smoke.alive.sum())
-            out["fire_count"] = model.particles.fire_count
-            out["smoke_count"] = model.particles.smoke_count
-            out["frame_ms"] = _best(sim.outputs, repeats) * 1e3
-        out["vertices"] = model.vertex_count
-        out["triangles"] = model.face_count
-        out["burning"] = float(np.mean(sim.burning_mask()))
-    out["steps_per_s"] = 1e3 / out["particles_ms"]
-    log(f"bench scene {name}: {out['particles_ms']:.3f} ms a whole step")
+        out[f"{label}_ms"] = _kernel_time(lambda: stage(model, state), before, repeats) * 1e3
+    out["stages_ms"] = sum(out[f"{label}_ms"] for label, _ in stages)
+    out["step_ms"] = _kernel_time(lambda: backend.step(model, state), restore, repeats) * 1e3
+    restore()
+    out["fire_live"] = int(pools.fire.alive.sum())
+    out["smoke_live"] = int(pools.smoke.alive.sum())
+    out["fire_count"] = model.particles.fire_count
+    out["smoke_count"] = model.particles.smoke_count
+    out["vertices"] = model.vertex_count
+    out["triangles"] = model.face_count
+    out["burning"] = float(np.mean(sim.burning_mask()))
+    out["frame_ms"] = _best(sim.outputs, repeats) * 1e3
+    out["steps_per_s"] = 1e3 / out["step_ms"]
+    log(f"bench scene {name}: {out['step_ms']:.3f} ms a whole step")
     return out
 
 
@@ -399,17 +417,20 @@ def format_table(r: dict) -> str:
                 f"{k['frame_ms_off']:>14.2f}{k['frame_ms_on']:>8.2f}")
     sc = r.get("scene")
     if sc:
-        v, bl, p = sc["vertices_ms"], sc["blocks_ms"], sc["particles_ms"]
+        total = sc["stages_ms"]
         lines += ["", f"the paper's scene: {sc['case']}, {sc['triangles']:,} triangles, "
                   f"{sc['fire_count']} fire + {sc['smoke_count']} smoke particles "
                   f"({sc['fire_live']} + {sc['smoke_live']} alive), {sc['burning']:.0%} burning, "
-                  f"{sc['steps_in']} steps in",
-                  f"{'stage':<26}{'ms/step':>9}{'share':>8}",
-                  f"{'vertices (heat, burn, §4)':<26}{v:>9.3f}{v / p:>8.0%}",
-                  f"{'blocks (§5-6)':<26}{bl - v:>9.3f}{(bl - v) / p:>8.0%}",
-                  f"{'particles (§8)':<26}{p - bl:>9.3f}{(p - bl) / p:>8.0%}",
-                  f"{'whole step':<26}{p:>9.3f}{'':>8}  = {sc['steps_per_s']:,.0f} steps/s",
-                  f"{'frame outputs (per frame)':<26}{sc['frame_ms']:>9.3f}"]
+                  f"{sc['steps_in']} steps in; each stage timed on its own",
+                  f"{'stage':<28}{'ms/step':>9}{'share':>8}"]
+        for key, label in (("vertices", "vertices (heat, burn, §4)"), ("blocks", "blocks (§5-6)"),
+                           ("particles", "particles (§8)")):
+            ms = sc[f"{key}_ms"]
+            lines.append(f"{label:<28}{ms:>9.3f}{ms / total:>8.0%}")
+        lines += [f"{'the stages, one by one':<28}{total:>9.3f}",
+                  f"{'whole step (fused, timed)':<28}{sc['step_ms']:>9.3f}{'':>8}  = "
+                  f"{sc['steps_per_s']:,.0f} steps/s",
+                  f"{'frame outputs (per frame)':<28}{sc['frame_ms']:>9.3f}"]
     b = r["bake"]
     lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
               f"{'cache MB':>10}",

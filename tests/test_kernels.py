@@ -179,3 +179,28 @@ def test_surface_metric_does_not_jump_across_air():
     assert (surf.state.heat_step[n:] == NEVER).all()
     assert (surf.state.heat_step[:n] < NEVER).all()
     assert (eucl.state.heat_step[n:] < NEVER).all()
+
+
+def test_stages_on_their_own_are_the_fused_step():
+    """vertex_stage, blocks_stage, particles_stage (what `burnbake bench` times one by one)
+    take exactly the fused step: same positions, fuel, blocks and pools, array for array."""
+    mesh = rest_mesh(trimesh.creation.icosphere(3).vertices, trimesh.creation.icosphere(3).faces)
+    model, fused = make_sim(mesh, ["heat.spread_speed=1.0", "burn.burn_time=0.3"])
+    _, staged = make_sim(mesh, ["heat.spread_speed=1.0", "burn.burn_time=0.3"])
+    fused.advance(40)
+    staged.advance(40)  # burning, blocks turning, flames alive
+    for _ in range(12):
+        fused.advance(1)
+        s = staged.state
+        staged.backend.vertex_stage(model, s)
+        staged.backend.blocks_stage(model, s)
+        staged.backend.particles_stage(model, s)
+        s.swap()
+        s.step += 1
+    a, b = fused.state, staged.state
+    assert a.step == b.step
+    for name in ("pos", "L", "orient", "own", "weight", "removed_step", "burning"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    for x, y in zip(a.pools.arrays(), b.pools.arrays()):
+        np.testing.assert_array_equal(x, y)
+    assert a.pools.fire.alive.any() and np.abs(a.orient[:, :3]).max() > 0  # all stages did work

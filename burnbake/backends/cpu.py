@@ -154,22 +154,58 @@ class CpuBackend:
         ``count`` 0 takes no step but compiles the kernel for these arrays (warm())."""
         if count < 0:
             return
+        self._launch(model, state, count, model.structure, model.particles_on)
+        if count % 2:
+            state.swap()
+        state.step += count
+
+    def _launch(self, model, state, count: int, blocks_on: bool, particles_on: bool) -> None:
         g = model.blocks
         steps_kernel(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
                      model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
-                     model.dt, model.up, model.floor, model.use_floor, model.structure,
+                     model.dt, model.up, model.floor, model.use_floor, blocks_on,
                      g.member_ptr, g.members, model.rest, model.cooldown, g.midpoint,
                      state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
                      model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own, state.own_next, model.propagation,
                      model.removal, state.stamp, state.target, state.queue, state.flags,
-                     model.particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
+                     particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
                      *state.pools.arrays(), model.particles.fire, model.particles.smoke)
-        if count % 2:
-            state.swap()
-        state.step += count
+
+    # -- one step's stages on their own, as the fused loop runs them for its first step
+    # (burnbake bench times each directly). Step n = state.step + 1 is left half taken: the new
+    # positions in state.pos_next, no swap, state.step unchanged; call them in this order.
+
+    def vertex_stage(self, model, state) -> None:
+        """Step n's vertex pass (heat, burn, internal deformation): L and state.pos_next."""
+        self._launch(model, state, 1, False, False)
+
+    def blocks_stage(self, model, state) -> None:
+        """Step n's blocks after its vertex pass: the tally, the turns, the removal test."""
+        g, n = model.blocks, state.step + 1
+        tally_kernel(n, g.member_ptr, g.members, model.rest, state.L, state.heat_step, model.L0,
+                     model.delay, model.cooldown, g.midpoint, state.orient, state.removed_step,
+                     g.neighbor_ptr, g.neighbors, model.gamma, model.rho, model.rotation_mode,
+                     model.seed, model.up, state.weight, state.burning, state.smolder,
+                     state.lost, state.alive, state.own_next)
+        turn_kernel(n, state.own_next, state.own, g.neighbor_ptr, g.neighbors, state.alive,
+                    model.propagation, state.removed_step, state.orient)
+        if model.removal:
+            remove_blocks(n, state.weight, state.lost, state.removed_step, g.neighbor_ptr,
+                          g.neighbors, state.stamp, state.target, state.queue, state.flags)
+
+    def particles_stage(self, model, state) -> None:
+        """Step n's fire and smoke after its blocks: the block transforms, both pools."""
+        g, n = model.blocks, state.step + 1
+        if model.structure:
+            matrix_kernel(state.orient, g.midpoint, state.mats)
+        particles_step(n, *state.pools.arrays(), model.particles.fire, model.particles.smoke,
+                       state.burning, state.smolder, g.member_ptr, g.members, model.rest,
+                       state.pos_next, state.L, state.heat_step, model.L0, model.fan_ptr,
+                       model.fan_a, model.fan_c, g.lookup, g.dims, g.to_grid, state.mats,
+                       model.delay, model.cooldown, model.rigid, model.seed, model.up)
 
     def warm(self, model, state) -> None:
         """Compile (or load from numba's disk cache) the step kernel for this model's arrays
