@@ -1,5 +1,7 @@
 """Per-element physics: plain functions with the paper's names, compiled for CPU and CUDA.
 
+"MODEL §N" throughout the code is section N of docs/model.md, the model as implemented.
+
 rng      counter-based hash random numbers (MODEL §9)
 noise    coherent 3-D value noise (heat boundary, MODEL §2) and curl noise (particles, §8)
 heat     heat boundary and arrival steps (MODEL §2)
