@@ -199,12 +199,8 @@ def read_instancer_frame(path_or_stage, name: str, frame: int) -> dict[str, np.n
     as (N,) or (N, 3) float32 (keys absent where nothing is authored; invisible_ids is then
     empty). InputError when the cache has no such instancer.
     """
-    if name not in INSTANCERS:
-        raise ValueError(f"name: expected one of {sorted(INSTANCERS)}, got {name!r}")
-    stage = _as_stage(path_or_stage)
-    instancer = UsdGeom.PointInstancer(stage.GetPrimAtPath(INSTANCERS[name]))
-    if not instancer:
-        raise InputError(stage.GetRootLayer().identifier, f"no instancer at {INSTANCERS[name]}")
+    stage, instancer = _named_prim(path_or_stage, INSTANCERS, name, UsdGeom.PointInstancer,
+                                   "instancer")  # the stage: held while its prims are read
     t = Usd.TimeCode(frame)
 
     def get(attr, dtype, shape):
@@ -223,12 +219,29 @@ def read_instancer_frame(path_or_stage, name: str, frame: int) -> dict[str, np.n
     if out["invisible_ids"] is None:  # none authored: none hidden
         out["invisible_ids"] = np.zeros(0, np.int64)
     out = {k: v for k, v in out.items() if v is not None}
-    for pv in UsdGeom.PrimvarsAPI(instancer).GetPrimvarsWithValues():
+    return {**out, **_primvar_arrays(instancer, t)}
+
+
+def _named_prim(path_or_stage, table: dict, name: str, schema, what: str):
+    """(stage, the ``schema`` prim ``table[name]``) of a cache; ValueError for a name not in
+    ``table``, InputError when the cache has none there."""
+    if name not in table:
+        raise ValueError(f"name: expected one of {sorted(table)}, got {name!r}")
+    stage = _as_stage(path_or_stage)
+    prim = schema(stage.GetPrimAtPath(table[name]))
+    if not prim:
+        raise InputError(stage.GetRootLayer().identifier, f"no {what} at {table[name]}")
+    return stage, prim
+
+
+def _primvar_arrays(prim, t: Usd.TimeCode) -> dict[str, np.ndarray]:
+    """Each primvar of ``prim`` with a value at ``t``, flattened, under its name."""
+    out = {}
+    for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvarsWithValues():
         value = pv.ComputeFlattened(t)
         if value is not None:
             out[str(pv.GetPrimvarName())] = np.array(value)
     return out
-
 
 
 def read_points_frame(path_or_stage, name: str, frame: int) -> dict[str, np.ndarray]:
@@ -236,12 +249,7 @@ def read_points_frame(path_or_stage, name: str, frame: int) -> dict[str, np.ndar
     live particles, M of them. positions, velocities (M, 3) float32; widths (M,) float32; ids
     (M,) int64; and each primvar under its name as (M,) or (M, 3) float32. InputError when the
     cache has no such prim."""
-    if name not in POINTS:
-        raise ValueError(f"name: expected one of {sorted(POINTS)}, got {name!r}")
-    stage = _as_stage(path_or_stage)
-    points = UsdGeom.Points(stage.GetPrimAtPath(POINTS[name]))
-    if not points:
-        raise InputError(stage.GetRootLayer().identifier, f"no points at {POINTS[name]}")
+    stage, points = _named_prim(path_or_stage, POINTS, name, UsdGeom.Points, "points")
     t = Usd.TimeCode(frame)
 
     def get(attr, dtype, shape):
@@ -256,8 +264,4 @@ def read_points_frame(path_or_stage, name: str, frame: int) -> dict[str, np.ndar
         "widths": get(points.GetWidthsAttr(), np.float32, (-1,)),
         "ids": get(points.GetIdsAttr(), np.int64, (-1,)),
     }
-    for pv in UsdGeom.PrimvarsAPI(points).GetPrimvarsWithValues():
-        value = pv.ComputeFlattened(t)
-        if value is not None:
-            out[str(pv.GetPrimvarName())] = np.array(value, np.float32)
-    return out
+    return {**out, **{k: v.astype(np.float32) for k, v in _primvar_arrays(points, t).items()}}
