@@ -66,7 +66,8 @@ def cli():
 @click.option("--preset", "preset", default="wood", show_default=True,
               help="A built-in preset name (burnbake presets list) or a YAML file.")
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
-              help="The cache to write (.usdc); written whole or not at all.")
+              help="The cache to write: .usdc or .usd (a crate), .usda (text); written "
+                   "whole or not at all.")
 @click.option("--frames", default="1:240", show_default=True,
               help="START:END, inclusive; START is the state at t = 0.")
 @click.option("--fps", default=24.0, show_default=True, type=float, help="Frames per second.")
@@ -147,7 +148,8 @@ def _megabytes(n: int) -> str:
 @click.option("--every", default=0, type=int,
               help="Table row every N frames [default: about 12 rows].")
 def info(cache, as_json, every):
-    """Summarise a cache: frames, counts, burn progress over time, metadata."""
+    """Summarise a cache: frames, vertex counts, size a frame, burn progress over time,
+    metadata."""
     from burnbake.io.usd import read_cache_info
 
     ci = read_cache_info(cache)
