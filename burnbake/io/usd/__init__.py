@@ -25,8 +25,8 @@ any part has touched the stage.
 
 The package, by what its modules hold: names (prim paths, primvar names), vt (numpy → Vt
 arrays, extents), looks (materials), parts (MeshPart, InstancerPart), scene (blocks and particle
-pools), points (the pools as UsdGeom.Points), writer (CacheWriter), reader (info and frames). It takes numpy arrays and plain values;
-it knows nothing of numba, presets or click.
+pools), points (the pools as UsdGeom.Points), writer (CacheWriter), reader (info and frames).
+It takes numpy arrays and plain values; it knows nothing of numba, presets or click.
 """
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
@@ -44,10 +44,10 @@ from .writer import CacheWriter, check_target
 
 __all__ = [
     "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "FIRE_POINTS_PATH", "INSTANCERS", "LOOKS_PATH",
-    "MESH_PATH", "MESH_PRIMVARS", "OPACITY_PRIMVAR", "PARTICLE_SCHEMAS", "POINTS", "ROOT_PATH", "SMOKE_PATH",
-    "SMOKE_POINTS_PATH", "STATE_NAMES", "STATE_PRIMVAR", "TEMPERATURE_PRIMVAR", "TOPOLOGIES",
-    "BlocksSpec", "CacheInfo", "CacheWriter", "InstancerPart", "MeshPart", "ParticleSpec",
-    "PointsPart", "bind_material", "check_target", "define_flame_material", "define_looks",
-    "define_smoke_material", "read_cache_info", "read_instancer_frame", "read_mesh_frame",
-    "read_points_frame",
+    "MESH_PATH", "MESH_PRIMVARS", "OPACITY_PRIMVAR", "PARTICLE_SCHEMAS", "POINTS", "ROOT_PATH",
+    "SMOKE_PATH", "SMOKE_POINTS_PATH", "STATE_NAMES", "STATE_PRIMVAR", "TEMPERATURE_PRIMVAR",
+    "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheWriter", "InstancerPart", "MeshPart",
+    "ParticleSpec", "PointsPart", "bind_material", "check_target", "define_flame_material",
+    "define_looks", "define_smoke_material", "read_cache_info", "read_instancer_frame",
+    "read_mesh_frame", "read_points_frame",
 ]

@@ -12,8 +12,8 @@ from burnbake import config
 from burnbake.errors import BurnbakeError, InputError
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from .names import (FIRE_PATH, FIRE_POINTS_PATH, LOOKS_PATH, MESH_PATH, MESH_PRIMVARS, OPACITY_PRIMVAR,
-                    PARTICLE_SCHEMAS, ROOT_PATH, SMOKE_PATH, SMOKE_POINTS_PATH,
+from .names import (FIRE_PATH, FIRE_POINTS_PATH, LOOKS_PATH, MESH_PATH, MESH_PRIMVARS,
+                    OPACITY_PRIMVAR, PARTICLE_SCHEMAS, ROOT_PATH, SMOKE_PATH, SMOKE_POINTS_PATH,
                     TEMPERATURE_PRIMVAR, _SUFFIXES)
 from .parts import MeshPart
 from .points import PointsPart, pair_proxy, pool_points
@@ -70,6 +70,13 @@ def _plain_dict(d: dict, where: str = "metadata") -> dict:
         else:
             raise TypeError(f"{where}.{k}: {type(v).__name__} is not str/int/float/dict")
     return out
+
+
+_POINT_DOCS = {  # the Points' float primvars, one value per live particle
+    TEMPERATURE_PRIMVAR: "Particle temperature in [0, 1]: 1 at spawn, 0 at death.",
+    OPACITY_PRIMVAR: "Particle opacity in [0, 1]; fades as it ages.",
+    "displayOpacity": "= burn:opacity, for renderers and materials.",
+}
 
 
 class CacheWriter:
@@ -196,20 +203,20 @@ class CacheWriter:
 
     def _define_points(self, stage, fire, smoke) -> None:
         """/Burn/FirePoints and /Burn/SmokePoints for the pools that have slots (points.py)."""
-        for name, spec, path, look in (
-                ("fire", fire, FIRE_POINTS_PATH, "Flame"), ("smoke", smoke, SMOKE_POINTS_PATH, "Smoke")):
+        pools = (("fire", fire, FIRE_POINTS_PATH, "Flame", define_flame_material),
+                 ("smoke", smoke, SMOKE_POINTS_PATH, "Smoke", define_smoke_material))
+        for name, spec, path, look, define_material in pools:
             if spec is None or not _pool_count(spec, name):
                 continue
-            primvars = {p: (Sdf.ValueTypeNames.FloatArray, "One value per live particle.")
-                        for p in _POOLS[name][2]}
+            primvars = {p: (Sdf.ValueTypeNames.FloatArray, _POINT_DOCS[p]) for p in _POOLS[name][2]}
             part = PointsPart(stage, path, primvars={
                 "displayColor": (Sdf.ValueTypeNames.Color3fArray, "Linear RGB per particle."),
                 **primvars})
             # positions, velocities (12 each), a width (4), an id (8), a colour (12), the floats
             part.frame_bytes = int(spec.count) * (12 + 12 + 4 + 8 + 12 + 4 * len(primvars))
             material = stage.GetPrimAtPath(LOOKS_PATH.AppendChild(look))  # the instancer's
-            bind_material(part.prim, UsdShade.Material(material) if material else (
-                define_flame_material if name == "fire" else define_smoke_material)(stage, LOOKS_PATH))
+            bind_material(part.prim, UsdShade.Material(material) if material
+                          else define_material(stage, LOOKS_PATH))
             instancer = getattr(self, name)
             if instancer is not None:
                 pair_proxy(instancer.prim, part.prim)
