@@ -20,7 +20,7 @@ def select_backend(device: str = "auto", *, quiet: bool = False):
     if device == "cuda":
         raise InputError(
             "--device cuda",
-            "the CUDA backend is not available yet in this version of burnbake; use --device cpu",
+            "this version of burnbake has no CUDA backend (bakes run on the CPU); use --device cpu",
         )
     from .cpu import CpuBackend
 
