@@ -109,6 +109,24 @@ def _best(fn, repeats: int, min_seconds: float = 0.2) -> float:
     return best
 
 
+def _kernel_time(fn, before, repeats: int, min_seconds: float = 0.2) -> float:
+    """Best-of-`repeats` seconds per call of ``fn`` alone: ``before()`` (the state it starts
+    from) runs before every call and is not timed, so nothing is measured by subtraction."""
+    before()
+    fn()  # warm (compile, caches)
+    best = float("inf")
+    for _ in range(repeats):
+        calls, spent = 0, 0.0
+        while spent < min_seconds:
+            before()
+            t0 = time.perf_counter()
+            fn()
+            spent += time.perf_counter() - t0
+            calls += 1
+        best = min(best, spent / calls)
+    return best
+
+
 def _mid_bake(model, state) -> None:
     """Put the state where a default bake is half way: half the vertices heated, each with the
     fuel it would have left (L falls by one per step from ignition)."""
@@ -145,13 +163,13 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
     n = state.step
     L_saved = state.L.copy()
 
-    def one_step():
+    def reset():
         # the same step every time, so a repeated measurement does not drift into a burnt mesh
         state.step = n
         np.copyto(state.L, L_saved)
-        backend.step(model, state)  # one step a call
 
-    t_step = _best(one_step, repeats)
+    # one step a call, the reset before it untimed
+    t_step = _kernel_time(lambda: backend.step(model, state), reset, repeats)
     state.step = n
     t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n),
                   1 if V > 200_000 else repeats, min_seconds=0.0)
@@ -200,11 +218,7 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
             for k, a in saved.items():
                 np.copyto(getattr(state, k), a)
 
-        def one_step():
-            reset()
-            backend.step(model, state)
-
-        t_step = _best(one_step, repeats)
+        t_step = _kernel_time(lambda: backend.step(model, state), reset, repeats)
         reset()
         backend.step(model, state, 8)  # a few steps in, so some blocks have turned
         t_frame = _best(sim.outputs, repeats)
@@ -221,24 +235,6 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
 
 _STATE_ARRAYS = ("pos", "pos_next", "L", "orient", "own", "own_next", "weight", "burning",
                  "smolder", "lost", "alive", "removed_step", "mats", "flags")
-
-
-def _kernel_time(fn, before, repeats: int, min_seconds: float = 0.2) -> float:
-    """Best-of-`repeats` seconds per call of ``fn`` alone: ``before()`` (the state it starts
-    from) runs before every call and is not timed, so nothing is measured by subtraction."""
-    before()
-    fn()  # warm (compile, caches)
-    best = float("inf")
-    for _ in range(repeats):
-        calls, spent = 0, 0.0
-        while spent < min_seconds:
-            before()
-            t0 = time.perf_counter()
-            fn()
-            spent += time.perf_counter() - t0
-            calls += 1
-        best = min(best, spent / calls)
-    return best
 
 
 def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -> dict:
