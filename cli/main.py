@@ -6,6 +6,7 @@ progress go to stderr, data (--json, tables) to stdout. Every failure is one lin
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import sys
@@ -31,33 +32,19 @@ def _point(text: str):
     return values
 
 
-class _Progress:
-    """Progress lines a CI log can read: at most one every `every` seconds, and the last frame.
+def _primvar_list(text: str) -> list[str]:
+    """--primvars NAME,...|none → the names, each one the cache can hold."""
+    from burnbake.preset.schema import MESH_PRIMVARS
 
-    Rates and the ETA are measured from the first frame on, so loading and compiling do not
-    distort them.
-    """
-
-    def __init__(self, every: float = 2.0):
-        self.every = every
-        self.last = -1e9
-        self.first = None  # (seconds, steps) when the first frame was out
-
-    def __call__(self, done, total, steps, seconds):
-        if self.first is None:
-            self.first = (seconds, steps)
-        if done != total and seconds - self.last < self.every:
-            return
-        self.last = seconds
-        t0, s0 = self.first
-        span = seconds - t0
-        if done > 1 and span > 0:
-            rate = f"{(steps - s0) / span:,.0f} steps/s"
-            eta = f"ETA {(total - done) * span / (done - 1):.1f}s"
-        else:
-            rate, eta = "- steps/s", "ETA -"
-        click.echo(f"burnbake: frame {done}/{total}  steps {steps}  {rate}  "
-                   f"elapsed {seconds:.1f}s  {eta}", err=True)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if names == ["none"]:
+        return []
+    bad = [n for n in names if n not in MESH_PRIMVARS]
+    if bad or not names:
+        got = f"'{bad[0]}'" if bad else "nothing"
+        raise InputError("--primvars", f"expected some of {', '.join(MESH_PRIMVARS)} (comma-"
+                                       f"separated) or none, got {got}")
+    return names
 
 
 class BurnbakeGroup(click.Group):
@@ -80,7 +67,8 @@ def cli():
 @click.option("--preset", "preset", default="wood", show_default=True,
               help="A built-in preset name (burnbake presets list) or a YAML file.")
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
-              help="The cache to write (.usdc); written whole or not at all.")
+              help="The cache to write: .usdc or .usd (a crate), .usda (text); written "
+                   "whole or not at all.")
 @click.option("--frames", default="1:240", show_default=True,
               help="START:END, inclusive; START is the state at t = 0.")
 @click.option("--fps", default=24.0, show_default=True, type=float, help="Frames per second.")
@@ -99,34 +87,63 @@ def cli():
               help="The mesh's up axis (gravity points down it); written as the stage upAxis.")
 @click.option("--meters-per-unit", default=1.0, show_default=True, type=float,
               help="The stage's metersPerUnit.")
+@click.option("--primvars", default=None, metavar="NAME,...",
+              help="The mesh's per-vertex primvars to write: some of displayColor, "
+                   "burn:temperature, burn:char, burn:state, or none "
+                   "[default: the preset's cache.primvars, all].")
+@click.option("--particles", "particle_schema", default=None,
+              type=click.Choice(["instancer", "points", "both"]),
+              help="Write fire and smoke as PointInstancers, as Points of the live particles, "
+                   "or both [default: the preset's particles.schema, both].")
 @click.option("--wait/--no-wait", default=False, show_default=True,
               help="When another bake is writing the same output: wait for it to finish, or "
                    "fail at once (exit 1) naming it.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, wait, quiet, as_json):
+         meters_per_unit, primvars, particle_schema, wait, quiet, as_json):
     """Burn MESH with a preset and write a USD cache."""
     from burnbake.baking import bake as run_bake
+    from burnbake.cli.progress import BakeProgress
 
     points = [_point(p) for p in ignite]
-    report = run_bake(
-        mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
-        seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
-        meters_per_unit=meters_per_unit, progress=None if quiet else _Progress(), quiet=quiet,
-        wait=wait,
-    )
+    if primvars is not None:  # the flags are --set overrides, checked here to name the flag
+        overrides = (*overrides, f"cache.primvars={json.dumps(_primvar_list(primvars))}")
+    if particle_schema is not None:
+        overrides = (*overrides, f"particles.schema={particle_schema}")
+    display = None if quiet else BakeProgress()  # phases, frames, rates on stderr
+    with display or contextlib.nullcontext():
+        report = run_bake(
+            mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
+            seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
+            meters_per_unit=meters_per_unit, progress=display, quiet=quiet, wait=wait,
+        )
     for w in report.warnings:
         _err(f"warning: {w}")
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))
     elif not quiet:
+        blocks = f", {report.blocks_removed}/{report.blocks} blocks removed" if report.blocks else ""
+        kernels = "compiled" if report.compiled else "loaded"
         _err(
             f"wrote {report.output}: {report.end_frame - report.start_frame + 1} frames, "
-            f"{report.vertices:,} vertices, {report.steps} steps at "
-            f"{report.steps_per_second:,.0f} steps/s, {report.burnt_fraction:.0%} burnt, "
-            f"{report.blocks_removed}/{report.blocks} blocks removed, {report.seconds:.1f}s"
+            f"{_vertex_counts(report.vertices, report.output_vertices)}, {report.steps} steps "
+            f"at {report.steps_per_second:,.0f} steps/s (the simulation alone; kernels "
+            f"{kernels} in {report.compile_seconds:.1f}s), {report.burnt_fraction:.0%} burnt"
+            f"{blocks}, {report.seconds:.1f}s"
         )
+
+
+def _vertex_counts(welded: int | None, written: int) -> str:
+    """What bake and info both say of the mesh: welded vertices and the points written (more
+    where constant topology splits vertices between blocks)."""
+    if welded is None or welded == written:
+        return f"{written:,} vertices"
+    return f"{welded:,} welded vertices written as {written:,} points (split where blocks meet)"
+
+
+def _megabytes(n: int) -> str:
+    return f"{n / 1e6:.2f} MB"
 
 
 @cli.command()
@@ -135,7 +152,8 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
 @click.option("--every", default=0, type=int,
               help="Table row every N frames [default: about 12 rows].")
 def info(cache, as_json, every):
-    """Summarise a cache: frames, counts, burn progress over time, metadata."""
+    """Summarise a cache: frames, vertex counts, size a frame, burn progress over time,
+    metadata."""
     from burnbake.io.usd import read_cache_info
 
     ci = read_cache_info(cache)
@@ -146,8 +164,19 @@ def info(cache, as_json, every):
     click.echo(f"{ci.path}")
     click.echo(f"  frames      {ci.start_frame}:{ci.end_frame} at {ci.fps:g} fps "
                f"({len(ci.frames)} sampled)")
-    click.echo(f"  mesh        {ci.vertices:,} vertices, {ci.faces:,} triangles, "
+    welded = meta.get("vertices") if isinstance(meta, dict) else None
+    click.echo(f"  mesh        {_vertex_counts(welded, ci.vertices)}, {ci.faces:,} triangles, "
                f"uv {'yes' if ci.has_uv else 'no'}")
+    if ci.frames:
+        per_frame = ", ".join(f"{name} {_megabytes(n)}" for name, n in ci.frame_bytes.items())
+        click.echo(f"  size        {_megabytes(ci.file_bytes)} on disk, "
+                   f"{_megabytes(ci.file_bytes // len(ci.frames))} a frame; arrays at frame "
+                   f"{ci.sample_frame}: {per_frame}")
+    if ci.particle_schema:
+        click.echo(f"  particles   {ci.particle_schema} ("
+                   + {"instancer": "/Burn/Fire, /Burn/Smoke",
+                      "points": "/Burn/FirePoints, /Burn/SmokePoints",
+                      "both": "Points render, instancers proxy"}[ci.particle_schema] + ")")
     click.echo(f"  stage       upAxis {ci.up_axis}, metersPerUnit {ci.meters_per_unit:g}")
     for key in ("source", "preset", "preset_hash", "seed", "version", "inputs_hash"):
         if key in meta:
@@ -203,12 +232,27 @@ def presets():
 
 
 @presets.command("list")
-def presets_list():
-    """The built-in presets, one a line."""
-    from burnbake.preset import list_presets
+@click.option("--json", "as_json", is_flag=True, help="Print the list as JSON on stdout.")
+def presets_list(as_json):
+    """Every preset a name reaches, one a line: name, where it comes from, description.
 
-    for name, description in list_presets():
-        click.echo(f"{name:<10} {description}")
+    The folders of BURNBAKE_PRESET_PATH are searched first, in order, then the built-ins; a
+    preset hidden by an earlier one of the same name says so."""
+    from burnbake.preset.loading import preset_catalog, preset_folders
+
+    for folder in preset_folders():
+        if not folder.is_dir():
+            _err(f"warning: BURNBAKE_PRESET_PATH: {folder}: no such folder")
+    catalog = preset_catalog()
+    if as_json:
+        click.echo(json.dumps(catalog, indent=2))
+        return
+    rows = [(e["name"], e["source"] + (f" (hidden by {e['hidden_by']})" if e["hidden_by"] else ""),
+             e["description"]) for e in catalog]
+    width = max(len(n) for n, _, _ in rows)
+    where = max(len(w) for _, w, _ in rows)
+    for name, source, description in rows:
+        click.echo(f"{name:<{width}}  {source:<{where}}  {description}")
 
 
 @presets.command("show")
