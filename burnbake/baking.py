@@ -60,9 +60,14 @@ class BakeReport:
     sources: list = field(default_factory=list)
     estimated_bytes: int = 0
     seconds: float = 0.0
-    prepare_seconds: float = 0.0
-    simulate_seconds: float = 0.0
-    steps_per_second: float = 0.0
+    prepare_seconds: float = 0.0  # everything before the first frame: load + compile_seconds
+    load_seconds: float = 0.0  # the preset and the mesh read
+    compile_seconds: float = 0.0  # the model built, the kernels compiled or loaded, frame 1 out
+    compiled: bool = False  # kernels were compiled (a cold numba cache), not loaded
+    simulate_seconds: float = 0.0  # the simulation steps alone
+    frame_seconds: float = 0.0  # the frames' outputs (normals, colours, skinning, particles);
+    # 0 on CUDA, where they overlap the steps and count in simulate_seconds
+    steps_per_second: float = 0.0  # steps / simulate_seconds: compile and load excluded
     burnt_fraction: float = 0.0
     state_fractions: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
@@ -90,6 +95,15 @@ def parse_frames(spec) -> tuple[int, int]:
     if end < start:
         raise InputError("--frames", f"expected START <= END, got {start}:{end}")
     return start, end
+
+
+def _phase(progress, name: str, **info) -> None:
+    """Tell ``progress`` what the bake is doing, if it listens (an object with .phase()):
+    "load", then "compile" (kernels not in numba's cache: the first run) or "prepare", then
+    "bake" (frames follow), then "finish" (the last frames written, the file committed)."""
+    listen = getattr(progress, "phase", None)
+    if listen is not None:
+        listen(name, **info)
 
 
 def _inputs_hash(mesh_path: pathlib.Path, preset_hash: str, **settings) -> str:
@@ -156,11 +170,13 @@ def _live(pool: dict | None) -> int:
 
 
 def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
-            up_axis: str = "Y"):
+            up_axis: str = "Y", before_kernels=None):
     """Refine, resolve the preset, build the Model and a Simulation with its heat sources.
 
     ignite: absolute points (snapped to vertices); default: the preset's sources, else the
-    lowest vertex along up. Returns (model, simulation).
+    lowest vertex along up. before_kernels: called once the inputs are checked (refinement,
+    regions), before the first kernel is launched (compiled on a cold cache).
+    Returns (model, simulation).
     """
     from .mesh import refine
     from .preset import resolve_length, resolve_point, resolve_vertex_params
@@ -170,6 +186,8 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     if the_preset.refine.max_edge is not None:
         rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
     params = resolve_vertex_params(the_preset, rest_mesh, dt)
+    if before_kernels is not None:
+        before_kernels()
     model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
                         up_axis=up_axis, theta_fn=backend.theta)
     if ignite:
@@ -203,9 +221,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     later frame is ``substeps`` steps of 1 / (fps · substeps) s. ignite: absolute points (x, y, z)
     snapped to the nearest vertex (default: the preset's sources, else the lowest vertex along
     up). overrides: 'key.path=value' strings applied to the preset. progress: called as
-    progress(done_frames, total_frames, steps, seconds) after each frame. seed: any integer
-    (rng.reduce_seed). wait: when another bake holds the target's lock, wait for it (else
-    TargetBusy, a BurnbakeError naming it).
+    progress(done_frames, total_frames, steps, seconds) after each frame; if it also has a
+    phase(name, **info) method, that is called as each phase starts (see _phase). seed: any
+    integer (rng.reduce_seed). wait: when another bake holds the target's lock, wait for it
+    (else TargetBusy, a BurnbakeError naming it).
     Raises InputError for bad input (nothing is written), including a cache estimated larger
     than the free space of its file system, and BurnbakeError if the bake fails.
     """
@@ -233,6 +252,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         peek.release()
         _say_removed(peek.removed, quiet)
     backend = select_backend(device, quiet=True)
+    _phase(progress, "load", mesh=str(mesh_path))
     the_preset = load_preset(preset, overrides)
     substeps = int(substeps if substeps is not None else the_preset.substeps)
     if not 1 <= substeps <= 64:
@@ -241,8 +261,21 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     rest_mesh = load_mesh(mesh_path, up_axis=up_axis, count=False)
     interrupt.checkpoint()
     warnings = list(preset_warnings(the_preset, rest_mesh))
+    compiled_before = getattr(backend, "kernels_compiled", lambda: 0)()
+    t_load = t_start
+
+    def kernels_next():  # the inputs are checked: the rest compiles (or loads) the kernels
+        nonlocal t_load
+        t_load = time.perf_counter()
+        cached = getattr(backend, "kernels_cached", lambda: None)()
+        _phase(progress, "prepare" if cached else "compile", cached=cached)
+
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
-                         ignite=ignite, up_axis=up_axis)
+                         ignite=ignite, up_axis=up_axis, before_kernels=kernels_next)
+    interrupt.checkpoint()
+    # every kernel compiled (or loaded) now, and frame 1 out: the frame loop times the bake alone
+    sim.warm()
+    first = sim.outputs()
     interrupt.checkpoint()
     sources = [v for v, _ in sim.state.sources]
     settings = dict(seed=int(seed), frames=(start, end), fps=float(fps), substeps=substeps,
@@ -268,18 +301,21 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         preset_hash=the_preset.hash(), inputs_hash=inputs_hash, seed=int(seed),
         device=backend.name, start_frame=start, end_frame=end, fps=float(fps),
         substeps=substeps, steps=0, vertices=model.vertex_count, faces=model.face_count,
-        blocks=model.blocks.count, sources=[], warnings=warnings,
+        blocks=model.blocks.count if model.structure else 0, sources=[], warnings=warnings,
         output_vertices=model.topology.vertex_count,
         topology="varying" if model.topology.mode == "varying" else "constant",
         fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
     )
-    report.prepare_seconds = time.perf_counter() - t_start
+    report.load_seconds = t_load - t_start
+    report.compile_seconds = time.perf_counter() - t_load
+    report.compiled = getattr(backend, "kernels_compiled", lambda: 0)() > compiled_before
     total = end - start + 1
     frame_bytes, report.estimated_bytes = cache_bytes(
         frames=total, vertices=model.topology.vertex_count, faces=len(model.topology.faces),
         uv=model.face_uv is not None, topology=report.topology,
         blocks=model.blocks.count if model.structure else 0,
-        fire=report.fire_count, smoke=report.smoke_count)
+        fire=report.fire_count, smoke=report.smoke_count, primvars=the_preset.cache.primvars,
+        velocities=the_preset.cache.velocities, particle_schema=the_preset.particles.schema)
     free = _free_bytes(folder)
     if report.estimated_bytes > free:
         raise InputError("--frames", (
@@ -305,28 +341,34 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         roughness=the_preset.look.roughness, topology=report.topology, blocks=blocks,
         fire=ParticleSpec(model.particles.fire_count, float(model.particles.fire[P_SIZE])),
         smoke=ParticleSpec(model.particles.smoke_count, float(model.particles.smoke[P_SIZE])),
+        particle_schema=the_preset.particles.schema, primvars=the_preset.cache.primvars,
+        velocities=the_preset.cache.velocities,
         wait=wait, on_wait=None if quiet else (
             lambda holder: print(f"burnbake: waiting for {holder}, which is writing {output}",
                                  file=sys.stderr)),
     )
     _say_removed(writer.removed, quiet)
-    t_sim = 0.0
+    t_sim = t_frames = 0.0
+    report.prepare_seconds = time.perf_counter() - t_start
+    _phase(progress, "bake", total=total, steps_per_frame=substeps)
     thread = _WriterThread(writer)
     try:
         # fresh arrays each frame (the writer thread still holds the previous ones); frame
         # i + 1's steps are launched before frame i is collected, so on a GPU they run while
-        # frame i's outputs come back
-        collect = sim.request_outputs()
+        # frame i's outputs come back (frame START's came out before the loop)
+        collect = lambda: first  # noqa: E731
         for i in range(total):
             interrupt.checkpoint()
             t0 = time.perf_counter()
             if i + 1 < total:
                 sim.advance(substeps)
+            t1 = time.perf_counter()
             data = collect()
             if i + 1 < total:
                 collect = sim.request_outputs()
             out = data.mesh
-            t_sim += time.perf_counter() - t0
+            t_sim += t1 - t0
+            t_frames += time.perf_counter() - t1
             thread.put(start + i, dict(points=out.points, normals=out.normals,
                                        colors=out.colors, temperature=out.temperature,
                                        char=out.char, state=out.state, faces=data.faces,
@@ -336,6 +378,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             report.smoke_live_max = max(report.smoke_live_max, _live(data.smoke))
             if progress is not None:
                 progress(i + 1, total, substeps * i, time.perf_counter() - t_start)
+        _phase(progress, "finish", output=str(output))
         thread.finish()
         writer.close()
     except BaseException:
@@ -348,11 +391,15 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     # states over the welded vertices (output copies would count split vertices twice)
     welded_state = sim.frame(FrameOutputs.empty(model.vertex_count)).state
     counts = np.bincount(welded_state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)
-    report.blocks_removed = int(sim.state.removed().sum())
+    report.blocks_removed = int(sim.state.removed().sum()) if model.structure else 0
     report.steps = sim.state.step
     report.sources = [list(s) for s in sim.state.sources]
     report.seconds = time.perf_counter() - t_start
+    if getattr(backend, "asynchronous", False):
+        # the host launches a GPU's steps and waits for them with the frames: one figure
+        t_sim, t_frames = t_sim + t_frames, 0.0
     report.simulate_seconds = t_sim
+    report.frame_seconds = t_frames
     report.steps_per_second = sim.state.step / t_sim if t_sim > 0 else 0.0
     report.bytes_to_device = int(getattr(backend, "bytes_to_device", 0))
     report.bytes_to_host = int(getattr(backend, "bytes_to_host", 0))

@@ -1,19 +1,21 @@
 """`burnbake bench --device cuda|all`: the CUDA backend, timed by CUDA events.
 
 Cases (full / --quick):
-- the paper's scene (the bunny, wood, 3000 fire and 1800 smoke particles, 120 steps in): one
-  fused launch of many steps, whole and with the stages switched on one by one (vertices;
-  + blocks; + particles: the split is the differences, as bench.bench_scene's), and the same
-  step as one launch per pass (what host-side launches would cost);
-- a geodesic sphere of ~1 M vertices (100 K with --quick), every vertex BURNING: ms a step;
+- the paper's scene (the bunny, wood, 3000 fire and 1800 smoke particles, 120 steps in), as
+  bench.bench_scene on the CPU: each stage's kernels on their own (vertices; blocks;
+  particles), the whole fused step, and by the host's clock a frame's launch of `substeps`
+  steps and the step as one launch per pass (what Python's launches cost);
+- a geodesic sphere of ~1 M vertices (100 K with --quick), every vertex BURNING: µs a step;
 - a whole bake on the GPU against writing the same cache alone (bench.bench_bake), with the
   host↔device bytes per frame.
 
-Each timing starts from the same saved state, copied to the device before the timed launch
-(the copy is not timed). Needs a CUDA GPU (the simulator runs it too, with meaningless times).
+Each timing starts from the same saved state, restored on the device before the timed launch
+(untimed). Needs a CUDA GPU (the simulator runs it too, with meaningless times).
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
@@ -23,28 +25,55 @@ GOALS = {
 }
 
 
-def _gpu_steps(backend, model, state, count: int, repeats: int) -> float:
-    """Best GPU milliseconds per step of ``count`` steps from ``state`` (restored each time)."""
+def _spacer_kernel():
     from numba import cuda
 
-    from .backends.cuda_state import STATE_ARRAYS
+    @cuda.jit
+    def spacer(ms):
+        # keeps the GPU busy while the host queues the timed launches behind it
+        for _ in range(ms):
+            cuda.nanosleep(1_000_000)
 
-    backend.to_host(state)
-    saved = {k: getattr(state, k).copy() for k in STATE_ARRAYS}
-    pools, n = state.pools.copy(), state.step
-    best = float("inf")
-    for i in range(repeats + 1):  # the first compiles
-        for k, a in saved.items():
-            setattr(state, k, a.copy())
-        state.pools, state.step = pools.copy(), n
-        backend.to_device(model, state)
+    return spacer
+
+
+def _gpu_time(backend, fn, before, repeats: int) -> float:
+    """Best GPU milliseconds of ``fn``'s launches, bracketed by CUDA events; ``before()`` (the
+    state fn starts from) is enqueued ahead of each, outside the brackets. A spacer kernel
+    first holds the GPU while the host queues them all, so the events time the kernels, not
+    how fast Python launches them."""
+    from numba import cuda
+
+    from .backends.cuda_backend import simulated
+
+    before()
+    fn()  # compiles
+    backend.stream.synchronize()
+    if not simulated():
+        _spacer_kernel()[1, 1, backend.stream](20 + 2 * repeats)
+    pairs = []
+    for _ in range(repeats):
+        before()
         start, end = cuda.event(), cuda.event()
         start.record(backend.stream)
-        backend.step(model, state, count)
+        fn()
         end.record(backend.stream)
-        end.synchronize()
+        pairs.append((start, end))
+    pairs[-1][1].synchronize()
+    return min(start.elapsed_time(end) for start, end in pairs)
+
+
+def _wall_time(backend, fn, before, repeats: int) -> float:
+    """Best host milliseconds of ``fn`` until the GPU is done (launches included)."""
+    best = float("inf")
+    for i in range(repeats + 1):  # the first compiles
+        before()
+        backend.stream.synchronize()
+        t0 = time.perf_counter()
+        fn()
+        backend.stream.synchronize()
         if i:
-            best = min(best, start.elapsed_time(end) / count)
+            best = min(best, (time.perf_counter() - t0) * 1e3)
     return best
 
 
@@ -64,40 +93,56 @@ def _prepare(mesh, backend, overrides, steps_in: int = 0):
     return model, sim
 
 
-def bench_cuda_scene(name, mesh, *, steps_in=120, count=200, repeats=3, overrides=(),
-                     log=print) -> dict:
-    """The paper's scene on the GPU: ms a step by stage (fused), and one launch per pass.
-    overrides: preset overrides for every stage (tests shrink the pools)."""
+def bench_cuda_scene(name, mesh, *, steps_in=120, repeats=5, overrides=(), log=print) -> dict:
+    """The paper's scene on the GPU, as bench.bench_scene on the CPU: each stage's kernels
+    timed on their own from the same saved state (the stages before it run untimed first),
+    then the whole fused step; also a frame's launch of `substeps` steps and the step as one
+    launch per pass, by the host's clock (what Python's launches cost). overrides: preset
+    overrides (tests shrink the pools)."""
     from . import config
 
-    stages = (("vertices", ["structure.enabled=false", "particles.fire.count=0",
-                            "particles.smoke.count=0"]),
-              ("blocks", ["particles.fire.count=0", "particles.smoke.count=0"]),
-              ("particles", []))
-    out = {"case": name, "steps_in": steps_in, "count": count}
-    for label, stage in stages:
-        backend = _backend()
-        model, sim = _prepare(mesh, backend, list(overrides) + stage, steps_in)
-        out[f"{label}_ms"] = _gpu_steps(backend, model, sim.state, count, repeats)
-        if label == "particles":
-            config_fused = config.CUDA_FUSED_STEPS
-            config.CUDA_FUSED_STEPS = False
-            try:  # a few steps are enough: each is ~10 launches
-                out["staged_ms"] = _gpu_steps(backend, model, sim.state, min(count, 20),
-                                              repeats)
-            finally:
-                config.CUDA_FUSED_STEPS = config_fused
-            out["fire_count"] = model.particles.fire_count
-            out["smoke_count"] = model.particles.smoke_count
-        out["vertices"] = model.vertex_count
-        out["triangles"] = model.face_count
-    out["steps_per_s"] = 1e3 / out["particles_ms"]
-    log(f"bench cuda scene {name}: {out['particles_ms'] * 1e3:.1f} µs a whole step")
+    backend = _backend()
+    model, sim = _prepare(mesh, backend, overrides, steps_in)
+    state = sim.state
+    restore = backend.saved(model, state)
+    stages = [("vertices", backend.vertex_stage), ("blocks", backend.blocks_stage),
+              ("particles", backend.particles_stage)]
+    out = {"case": name, "steps_in": steps_in}
+    for i, (label, stage) in enumerate(stages):
+        def before(earlier=stages[:i]):
+            restore()
+            for _, run in earlier:
+                run(model, state)
+
+        out[f"{label}_ms"] = _gpu_time(backend, lambda: stage(model, state), before, repeats)
+    out["stages_ms"] = sum(out[f"{label}_ms"] for label, _ in stages)
+    out["step_ms"] = _gpu_time(backend, lambda: backend.step(model, state), restore, repeats)
+    substeps = model.substeps
+    out["frame_step_ms"] = _wall_time(
+        backend, lambda: backend.step(model, state, substeps), restore, repeats) / substeps
+    fused, config.CUDA_FUSED_STEPS = config.CUDA_FUSED_STEPS, False
+    try:
+        out["staged_ms"] = _wall_time(backend, lambda: backend.step(model, state), restore,
+                                      repeats)
+    finally:
+        config.CUDA_FUSED_STEPS = fused
+    restore()
+    backend.to_host(state)
+    out["fire_live"] = int(state.pools.fire.alive.sum())
+    out["smoke_live"] = int(state.pools.smoke.alive.sum())
+    out["fire_count"] = model.particles.fire_count
+    out["smoke_count"] = model.particles.smoke_count
+    out["vertices"] = model.vertex_count
+    out["triangles"] = model.face_count
+    out["burning"] = float(np.mean(sim.burning_mask()))
+    out["steps_per_s"] = 1e3 / out["step_ms"]
+    log(f"bench cuda scene {name}: {out['step_ms'] * 1e3:.1f} µs a whole step (GPU)")
     return out
 
 
-def bench_cuda_kernel(name, mesh, *, count=100, repeats=3, log=print) -> dict:
-    """Every vertex BURNING (bench.bench_kernel's worst case), blocks and particles off."""
+def bench_cuda_kernel(name, mesh, *, repeats=5, log=print) -> dict:
+    """Every vertex BURNING (bench.bench_kernel's worst case), blocks and particles off: one
+    fused step's GPU time."""
     backend = _backend()
     model, sim = _prepare(mesh, backend, ["heat.spread=single", "structure.enabled=false",
                                           "particles.fire.count=0", "particles.smoke.count=0",
@@ -106,7 +151,8 @@ def bench_cuda_kernel(name, mesh, *, count=100, repeats=3, log=print) -> dict:
     sim.state.heat_step[:] = 0  # everything inside the boundary and burning from step 1
     backend.to_device(model, sim.state)
     burning = float(np.mean(sim.burning_mask()))
-    ms = _gpu_steps(backend, model, sim.state, count, repeats)
+    restore = backend.saved(model, sim.state)
+    ms = _gpu_time(backend, lambda: backend.step(model, sim.state), restore, repeats)
     V = model.vertex_count
     log(f"bench cuda {name}: {V:,} vertices, {burning:.0%} burning, {ms * 1e3:.1f} µs a step")
     return {"case": name, "vertices": V, "burning": burning, "step_ms": ms,
@@ -131,9 +177,10 @@ def gpu_info() -> dict:
 
 def run_cuda_bench(mesh, sphere, sphere_label, bake_case, *, quick: bool, log=print) -> dict:
     """The CUDA cases: bake_case(device) runs bench.bench_bake on that device."""
-    scene = bench_cuda_scene("bunny", mesh, count=50 if quick else 200, log=log) \
+    repeats = 3 if quick else 5
+    scene = bench_cuda_scene("bunny", mesh, repeats=repeats, log=log) \
         if mesh is not None else None
-    kernel = bench_cuda_kernel(sphere_label, sphere, count=20 if quick else 100, log=log)
+    kernel = bench_cuda_kernel(sphere_label, sphere, repeats=repeats, log=log)
     return {"gpu": gpu_info(), "scene": scene, "kernel": kernel, "bake": bake_case("cuda"),
             "goals": GOALS}
 
@@ -150,7 +197,7 @@ def format_cuda_table(r: dict) -> list[str]:
     if sc:
         cpu = f"{cpu_scene['steps_per_s']:,.0f}" if cpu_scene else "-"
         lines.append(f"{'paper scene: ' + sc['case']:<30}{sc['vertices']:>11,}{cpu:>13}"
-                     f"{sc['steps_per_s']:>14,.0f}{sc['particles_ms'] * 1e3:>14.1f}"
+                     f"{sc['steps_per_s']:>14,.0f}{sc['step_ms'] * 1e3:>14.1f}"
                      f"  >= {GOALS['scene_steps_per_s']:,.0f} steps/s")
     k = c["kernel"]
     cpu = cpu_kernels.get(k["case"])
@@ -159,17 +206,23 @@ def format_cuda_table(r: dict) -> list[str]:
                  f"{k['steps_per_s']:>14,.0f}{k['step_ms'] * 1e3:>14.1f}"
                  f"  <= {GOALS['step_ms_1m'] * 1e3:.0f} µs a step at 1 M")
     if sc:
-        v, bl, p = sc["vertices_ms"], sc["blocks_ms"], sc["particles_ms"]
+        total = sc["stages_ms"]
         lines += ["", f"GPU step by stage, the paper's scene ({sc['fire_count']} fire + "
-                  f"{sc['smoke_count']} smoke, {sc['steps_in']} steps in; one fused launch "
-                  f"of {sc['count']} steps)",
-                  f"{'stage':<26}{'µs/step':>9}{'share':>8}",
-                  f"{'vertices (heat, burn, §4)':<26}{v * 1e3:>9.1f}{v / p:>8.0%}",
-                  f"{'blocks (§5-6)':<26}{(bl - v) * 1e3:>9.1f}{(bl - v) / p:>8.0%}",
-                  f"{'particles (§8)':<26}{(p - bl) * 1e3:>9.1f}{(p - bl) / p:>8.0%}",
-                  f"{'whole step':<26}{p * 1e3:>9.1f}",
-                  f"{'one launch per pass':<26}{sc['staged_ms'] * 1e3:>9.1f}"
-                  f"  (x{sc['staged_ms'] / p:.1f}: host-side launches)"]
+                  f"{sc['smoke_count']} smoke, {sc['fire_live']} + {sc['smoke_live']} alive, "
+                  f"{sc['burning']:.0%} burning, {sc['steps_in']} steps in; CUDA events, each "
+                  f"stage on its own)",
+                  f"{'stage':<30}{'µs/step':>9}{'share':>8}"]
+        for key, label in (("vertices", "vertices (heat, burn, §4)"), ("blocks", "blocks (§5-6)"),
+                           ("particles", "particles (§8)")):
+            us = sc[f"{key}_ms"] * 1e3
+            lines.append(f"{label:<30}{us:>9.1f}{us / (total * 1e3):>8.0%}")
+        lines += [f"{'the stages, one by one':<30}{total * 1e3:>9.1f}",
+                  f"{'whole step (fused, one launch)':<30}{sc['step_ms'] * 1e3:>9.1f}"
+                  f"{'':>8}  = {sc['steps_per_s']:,.0f} steps/s",
+                  f"{'a frame as a bake launches it':<30}{sc['frame_step_ms'] * 1e3:>9.1f}"
+                  f"{'':>8}  host clock, per step (launch included)",
+                  f"{'one launch per pass':<30}{sc['staged_ms'] * 1e3:>9.1f}"
+                  f"{'':>8}  host clock (Python's launches)"]
     b = c["bake"]
     lines += ["", f"{'bake on CUDA':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}"
               f"{'x write':>9}{'MB/frame back':>15}{'MB/frame in':>13}",

@@ -318,9 +318,9 @@ def test_the_cuda_bench_runs(tmp_path):
     mesh = from_arrays(v, f, source="sphere")
     small = ["particles.fire.count=30", "particles.smoke.count=20"]
     cuda = {"gpu": bench_cuda.gpu_info(), "goals": bench_cuda.GOALS,
-            "scene": bench_cuda.bench_cuda_scene("tiny", mesh, steps_in=6, count=2, repeats=1,
+            "scene": bench_cuda.bench_cuda_scene("tiny", mesh, steps_in=6, repeats=1,
                                                  overrides=small),
-            "kernel": bench_cuda.bench_cuda_kernel("sphere", mesh, count=2, repeats=1),
+            "kernel": bench_cuda.bench_cuda_kernel("sphere", mesh, repeats=1),
             "bake": bench.bench_bake(4, 3, tmp_path, device="cuda")}
     assert cuda["bake"]["bytes_to_host_per_frame"] > 0 and cuda["kernel"]["burning"] == 1.0
     table = bench.format_table({"quick": True, "machine": {"numba_threads": 1}, "kernels": [],

@@ -23,6 +23,8 @@ from . import cuda as K
 from . import cuda_particles as KP
 from .cuda_state import STATE_ARRAYS, DeviceModel, DeviceState, FrameBuffers
 
+STAGES = ("vertices", "blocks", "particles")
+
 
 def simulated() -> bool:
     """Whether numba.cuda is the simulator (NUMBA_ENABLE_CUDASIM=1): kernels run as Python."""
@@ -36,6 +38,7 @@ class CudaBackend:
     """
 
     name = "cuda"
+    asynchronous = True  # step() and outputs() only enqueue: the host waits in collect()
 
     def __init__(self):
         dev = cuda.get_current_device()
@@ -83,6 +86,28 @@ class CudaBackend:
         self.bytes_to_host += self._ds.to_host(state, names, self.stream)
         self.stream.synchronize()
         self._keep.clear()
+
+    def saved(self, model, state):
+        """The device state copied aside; returns the function that restores it (copies on
+        the device, enqueued, and state.step): a bench's reset between timed launches."""
+        dm, ds = self._bind(model, state)
+        names = STATE_ARRAYS + ("fire", "smoke")
+        aside = {}
+        for name in names:
+            arrays = getattr(ds, name)
+            for i, a in enumerate(arrays if isinstance(arrays, list) else [arrays]):
+                aside[name, i] = cuda.device_array_like(a, stream=self.stream)
+                aside[name, i].copy_to_device(a, stream=self.stream)
+        n = state.step
+
+        def restore():
+            for (name, i), a in aside.items():
+                arrays = getattr(ds, name)
+                (arrays[i] if isinstance(arrays, list) else arrays).copy_to_device(
+                    a, stream=self.stream)
+            state.step = n
+
+        return restore
 
     def _launch(self, kernel, elements: int):
         """``kernel`` configured on the compute stream for a grid-stride loop over elements."""
@@ -132,8 +157,9 @@ class CudaBackend:
             model.psi, int(start_step), dist, use_surface)
 
     def step(self, model, state, count: int = 1) -> None:
-        """Advance the state by ``count`` steps: enqueued, not waited for."""
-        if count <= 0:
+        """Advance the state by ``count`` steps: enqueued, not waited for. ``count`` 0 takes
+        no step but compiles the step kernel for these arrays (warm())."""
+        if count < 0:
             return
         dm, ds = self._bind(model, state)
         if config.CUDA_FUSED_STEPS:
@@ -148,6 +174,10 @@ class CudaBackend:
         if count % 2:
             ds.swap()
         state.step += count
+
+    def warm(self, model, state) -> None:
+        """Compile (or load from numba's disk cache) the step kernel without taking a step."""
+        self.step(model, state, 0)
 
     def _step_args(self, model, dm, ds) -> tuple:
         """steps_kernel's arguments after count, n0, pos_a, pos_b (CpuBackend.step's order)."""
@@ -166,19 +196,25 @@ class CudaBackend:
         """Step n as one launch per pass (the fused kernel's passes, in its order)."""
         src, dst = (ds.pos_next, ds.pos) if odd else (ds.pos, ds.pos_next)
         own_prev, own = (ds.own_next, ds.own) if odd else (ds.own, ds.own_next)
+        self._passes(model, dm, ds, n, src, dst, own_prev, own, STAGES)
+
+    def _passes(self, model, dm, ds, n, src, dst, own_prev, own, stages) -> None:
+        """The passes of step n in ``stages`` (of STAGES), positions src → dst and the blocks'
+        own rotations own_prev → own."""
         nb = model.block_count
-        self._launch(K.vertex_kernel, model.vertex_count)(
-            n, src, dst, ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block, dm.beta,
-            dm.rho, dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay, model.relative,
-            model.k_scale, model.t_max, model.min_edge, model.gravity, model.dt, model.up,
-            model.floor, model.use_floor)
-        if model.structure or model.particles_on:
+        if "vertices" in stages:
+            self._launch(K.vertex_kernel, model.vertex_count)(
+                n, src, dst, ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block,
+                dm.beta, dm.rho, dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay,
+                model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
+                model.dt, model.up, model.floor, model.use_floor)
+        if "blocks" in stages and (model.structure or model.particles_on):
             self._launch(K.tally_kernel, nb)(
                 n, dm.member_ptr, dm.members, dm.rest, ds.L, ds.heat_step, dm.L0, model.delay,
                 model.cooldown, dm.midpoint, ds.orient, ds.removed_step, dm.neighbor_ptr,
                 dm.neighbors, dm.gamma, dm.rho, model.rotation_mode, model.seed, model.up,
                 ds.weight, ds.burning, ds.smolder, ds.lost, ds.alive, own)
-        if model.structure:
+        if "blocks" in stages and model.structure:
             self._launch(K.turn_kernel, nb)(n, own, own_prev, dm.neighbor_ptr, dm.neighbors,
                                             ds.alive, model.propagation, ds.removed_step,
                                             ds.orient)
@@ -186,7 +222,7 @@ class CudaBackend:
                 self._launch(K.remove_kernel, 1)(n, ds.weight, ds.lost, ds.removed_step,
                                                  dm.neighbor_ptr, dm.neighbors, ds.stamp,
                                                  ds.target, ds.queue, ds.flags)
-        if model.particles_on:
+        if "particles" in stages and model.particles_on:
             if model.structure:
                 self._launch(K.matrix_kernel, nb)(ds.orient, dm.midpoint, ds.mats)
             KP.particles_step(
@@ -195,6 +231,27 @@ class CudaBackend:
                 dm.fan_ptr, dm.fan_a, dm.fan_c, dm.lookup, dm.dims, dm.to_grid, ds.mats,
                 model.delay, model.cooldown, model.rigid, model.seed, model.up, ds.fire_prefix,
                 ds.smoke_prefix)
+
+    # one step's stages on their own, as CpuBackend's (burnbake bench times each): step
+    # n = state.step + 1 is left half taken (the new positions in the device's pos_next, no
+    # swap, state.step unchanged); call them in this order. Enqueued, not waited for.
+
+    def vertex_stage(self, model, state) -> None:
+        """Step n's vertex pass (heat, burn, internal deformation)."""
+        self._stage(model, state, "vertices")
+
+    def blocks_stage(self, model, state) -> None:
+        """Step n's blocks after its vertex pass: the tally, the turns, the removal test."""
+        self._stage(model, state, "blocks")
+
+    def particles_stage(self, model, state) -> None:
+        """Step n's fire and smoke after its blocks: the block transforms, both pools."""
+        self._stage(model, state, "particles")
+
+    def _stage(self, model, state, stage: str) -> None:
+        dm, ds = self._bind(model, state)
+        self._passes(model, dm, ds, state.step + 1, ds.pos, ds.pos_next, ds.own, ds.own_next,
+                     (stage,))
 
     def frame(self, model, state, out) -> None:
         """Fill a host FrameOutputs with the state's points, normals, colours, temperature, char

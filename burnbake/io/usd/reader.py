@@ -10,8 +10,8 @@ from pxr import Tf, Usd, UsdGeom
 
 from burnbake.errors import InputError
 
-from .names import (BLOCKS_PATH, CHAR_PRIMVAR, INSTANCERS, MESH_PATH, ROOT_PATH, STATE_NAMES,
-                    STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
+from .names import (BLOCKS_PATH, CHAR_PRIMVAR, INSTANCERS, MESH_PATH, POINTS, ROOT_PATH,
+                    STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
 from .target import parse_temp, pid_alive
 
 _INCOMPLETE = "not a complete burnbake cache"
@@ -39,7 +39,14 @@ class CacheInfo:
     # per frame (aligned with `frames`); the instancer lists are empty when it is absent
     blocks_removed: list[int] = field(default_factory=list)  # len(invisibleIds)
     fire_live: list[int] = field(default_factory=list)  # pool length - len(invisibleIds)
-    smoke_live: list[int] = field(default_factory=list)
+    smoke_live: list[int] = field(default_factory=list)  # (or the Points' length, without one)
+    # how the pools are written: "instancer", "points", "both", or "" without particles
+    particle_schema: str = ""
+    file_bytes: int = 0  # the file's size
+    # prim name under /Burn → bytes of its time-sampled arrays at `sample_frame` (uncompressed:
+    # what a reader holds in memory for one frame; the crate compresses integer arrays)
+    frame_bytes: dict[str, int] = field(default_factory=dict)
+    sample_frame: int | None = None  # the frame frame_bytes is measured at (the middle one)
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -92,12 +99,17 @@ def _cache_info(stage: Usd.Stage, path) -> CacheInfo:
     state = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(STATE_PRIMVAR)
     if not frames or points is None or len(points) == 0:
         raise InputError(path, f"{_INCOMPLETE}: {MESH_PATH} has no points at any frame")
-    if not state or not state.GetAttr().HasAuthoredValue():
+    # the writer records the primvars it chose (cache.primvars); a cache without it wrote all
+    written = mesh.GetPrim().GetCustomDataByKey("burnbake:primvars")
+    written = written if isinstance(written, str) else None
+    authored = bool(state) and state.GetAttr().HasAuthoredValue()
+    if not authored and (written is None or STATE_PRIMVAR in written.split(",")):
         raise InputError(path, f"{_INCOMPLETE}: {MESH_PATH} has no {STATE_PRIMVAR} primvar")
-    state_attr = state.GetAttr()
+    state_attr = state.GetAttr() if authored else None
 
-    fractions: dict[str, list[float]] = {name: [] for name in STATE_NAMES}
-    for f in frames:
+    # without burn:state (cache.primvars left it out) there are no fractions to give
+    fractions: dict[str, list[float]] = {name: [] for name in STATE_NAMES} if state_attr else {}
+    for f in frames if state_attr else ():
         s = np.asarray(state_attr.Get(f))
         hist = np.bincount(s[(s >= 0) & (s < len(STATE_NAMES))], minlength=len(STATE_NAMES))
         for name, c in zip(STATE_NAMES, hist):
@@ -115,11 +127,17 @@ def _cache_info(stage: Usd.Stage, path) -> CacheInfo:
     if instancer:
         blocks = len(instancer.GetProtoIndicesAttr().Get(first) or ())
         removed = lengths(instancer.GetInvisibleIdsAttr())
+    kinds = set()
     for name in live:
         instancer = UsdGeom.PointInstancer(stage.GetPrimAtPath(INSTANCERS[name]))
+        cloud = UsdGeom.Points(stage.GetPrimAtPath(POINTS[f"{name}Points"]))
+        kinds |= {"instancer"} if instancer else set()
+        kinds |= {"points"} if cloud else set()
         if instancer:
             pool = lengths(instancer.GetProtoIndicesAttr())
             live[name] = [n - k for n, k in zip(pool, lengths(instancer.GetInvisibleIdsAttr()))]
+        elif cloud:
+            live[name] = lengths(cloud.GetPointsAttr())
     varying = mesh.GetFaceVertexIndicesAttr().GetNumTimeSamples() > 0
     return CacheInfo(
         path=str(path),
@@ -139,13 +157,32 @@ def _cache_info(stage: Usd.Stage, path) -> CacheInfo:
         blocks_removed=removed,
         fire_live=live["Fire"],
         smoke_live=live["Smoke"],
+        particle_schema="both" if len(kinds) == 2 else "".join(kinds),
+        file_bytes=pathlib.Path(path).stat().st_size,
+        frame_bytes=_frame_bytes(stage, frames[len(frames) // 2]) if frames else {},
+        sample_frame=frames[len(frames) // 2] if frames else None,
     )
 
 
+def _frame_bytes(stage: Usd.Stage, frame: int) -> dict[str, int]:
+    """Bytes of each prim's time-sampled values at ``frame``, by prim name, largest first."""
+    out = {}
+    for prim in stage.Traverse():
+        total = 0
+        for attr in prim.GetAttributes():
+            if attr.GetNumTimeSamples():
+                value = attr.Get(frame)
+                total += np.asarray(value).nbytes if value is not None else 0
+        if total:
+            out[str(prim.GetPath().MakeRelativePath(ROOT_PATH))] = total
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
 def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
-    """The mesh arrays at ``frame``: points, normals, colors (V, 3) float32; temperature, char
-    (V,) float32; state (V,) int32. Also faces (F, 3) int32 and, when present, face_uv
-    (F, 3, 2) float32, both that frame's (varying topology) or the fixed ones."""
+    """The mesh arrays at ``frame``: points, normals (V, 3) float32; the primvars written (all
+    by default): colors (V, 3) float32, temperature, char (V,) float32, state (V,) int32;
+    velocities (V, 3) float32 where authored. Also faces (F, 3) int32 and, when present,
+    face_uv (F, 3, 2) float32, both that frame's (varying topology) or the fixed ones."""
     stage = _as_stage(path_or_stage)
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath(MESH_PATH))
     if not mesh:
@@ -160,12 +197,18 @@ def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
     out = {
         "points": get(mesh.GetPointsAttr(), np.float32, (-1, 3)),
         "normals": get(mesh.GetNormalsAttr(), np.float32, (-1, 3)),
-        "colors": get(mesh.GetDisplayColorAttr(), np.float32, (-1, 3)),
-        "temperature": get(primvars.GetPrimvar(TEMPERATURE_PRIMVAR).GetAttr(), np.float32, (-1,)),
-        "char": get(primvars.GetPrimvar(CHAR_PRIMVAR).GetAttr(), np.float32, (-1,)),
-        "state": get(primvars.GetPrimvar(STATE_PRIMVAR).GetAttr(), np.int32, (-1,)),
         "faces": get(mesh.GetFaceVertexIndicesAttr(), np.int32, (-1, 3)),
     }
+    # the primvars cache.primvars wrote (all by default), and velocities where authored
+    for key, name, dtype, shape in (("colors", "displayColor", np.float32, (-1, 3)),
+                                    ("temperature", TEMPERATURE_PRIMVAR, np.float32, (-1,)),
+                                    ("char", CHAR_PRIMVAR, np.float32, (-1,)),
+                                    ("state", STATE_PRIMVAR, np.int32, (-1,))):
+        pv = primvars.GetPrimvar(name)
+        if pv and pv.GetAttr().HasAuthoredValue():
+            out[key] = get(pv.GetAttr(), dtype, shape)
+    if mesh.GetVelocitiesAttr().HasAuthoredValue():
+        out["velocities"] = get(mesh.GetVelocitiesAttr(), np.float32, (-1, 3))
     st = primvars.GetPrimvar("st")
     if st:
         out["face_uv"] = np.array(st.ComputeFlattened(t), np.float32).reshape(-1, 3, 2)
@@ -181,12 +224,8 @@ def read_instancer_frame(path_or_stage, name: str, frame: int) -> dict[str, np.n
     as (N,) or (N, 3) float32 (keys absent where nothing is authored; invisible_ids is then
     empty). InputError when the cache has no such instancer.
     """
-    if name not in INSTANCERS:
-        raise ValueError(f"name: expected one of {sorted(INSTANCERS)}, got {name!r}")
-    stage = _as_stage(path_or_stage)
-    instancer = UsdGeom.PointInstancer(stage.GetPrimAtPath(INSTANCERS[name]))
-    if not instancer:
-        raise InputError(stage.GetRootLayer().identifier, f"no instancer at {INSTANCERS[name]}")
+    stage, instancer = _named_prim(path_or_stage, INSTANCERS, name, UsdGeom.PointInstancer,
+                                   "instancer")  # the stage: held while its prims are read
     t = Usd.TimeCode(frame)
 
     def get(attr, dtype, shape):
@@ -205,9 +244,49 @@ def read_instancer_frame(path_or_stage, name: str, frame: int) -> dict[str, np.n
     if out["invisible_ids"] is None:  # none authored: none hidden
         out["invisible_ids"] = np.zeros(0, np.int64)
     out = {k: v for k, v in out.items() if v is not None}
-    for pv in UsdGeom.PrimvarsAPI(instancer).GetPrimvarsWithValues():
+    return {**out, **_primvar_arrays(instancer, t)}
+
+
+def _named_prim(path_or_stage, table: dict, name: str, schema, what: str):
+    """(stage, the ``schema`` prim ``table[name]``) of a cache; ValueError for a name not in
+    ``table``, InputError when the cache has none there."""
+    if name not in table:
+        raise ValueError(f"name: expected one of {sorted(table)}, got {name!r}")
+    stage = _as_stage(path_or_stage)
+    prim = schema(stage.GetPrimAtPath(table[name]))
+    if not prim:
+        raise InputError(stage.GetRootLayer().identifier, f"no {what} at {table[name]}")
+    return stage, prim
+
+
+def _primvar_arrays(prim, t: Usd.TimeCode) -> dict[str, np.ndarray]:
+    """Each primvar of ``prim`` with a value at ``t``, flattened, under its name."""
+    out = {}
+    for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvarsWithValues():
         value = pv.ComputeFlattened(t)
         if value is not None:
             out[str(pv.GetPrimvarName())] = np.array(value)
     return out
 
+
+def read_points_frame(path_or_stage, name: str, frame: int) -> dict[str, np.ndarray]:
+    """The arrays of Points prim ``name`` ("FirePoints" or "SmokePoints") at ``frame``: the
+    live particles, M of them. positions, velocities (M, 3) float32; widths (M,) float32; ids
+    (M,) int64; and each primvar under its name as (M,) or (M, 3) float32. InputError when the
+    cache has no such prim."""
+    stage, points = _named_prim(path_or_stage, POINTS, name, UsdGeom.Points, "points")
+    t = Usd.TimeCode(frame)
+
+    def get(attr, dtype, shape):
+        v = attr.Get(t)
+        if v is None:  # nothing authored: no points
+            return np.zeros((0, *shape[1:]), dtype)
+        return np.array(v, dtype=dtype).reshape(shape)
+
+    out = {
+        "positions": get(points.GetPointsAttr(), np.float32, (-1, 3)),
+        "velocities": get(points.GetVelocitiesAttr(), np.float32, (-1, 3)),
+        "widths": get(points.GetWidthsAttr(), np.float32, (-1,)),
+        "ids": get(points.GetIdsAttr(), np.int64, (-1,)),
+    }
+    return {**out, **{k: v.astype(np.float32) for k, v in _primvar_arrays(points, t).items()}}

@@ -9,7 +9,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from .looks import bind_material
-from .names import BLOCKS_PATH, OPACITY_PRIMVAR, TEMPERATURE_PRIMVAR
+from .names import BLOCKS_PATH, MESH_PRIMVARS, OPACITY_PRIMVAR, TEMPERATURE_PRIMVAR
 from .parts import InstancerPart, _unit_cube, _unit_sphere
 from .vt import _checked
 
@@ -46,21 +46,31 @@ class ParticleSpec:
 
 def cache_bytes(*, frames: int, vertices: int, faces: int, uv: bool = False,
                 topology: str = "constant", blocks: int = 0, fire: int = 0,
-                smoke: int = 0) -> tuple[int, int]:
+                smoke: int = 0, primvars=None, velocities: bool = True,
+                particle_schema: str = "both") -> tuple[int, int]:
     """(bytes one frame adds, bytes of the whole cache) for ``frames`` frames of a mesh of
     ``vertices`` output vertices and ``faces`` triangles, with ``blocks`` guide blocks and pools
     of ``fire`` and ``smoke`` particles: the arrays as written, before the crate compresses
-    its integer arrays, so a little over what lands on disk. The writer's save cap and the
-    bake's size check both use it."""
-    # per vertex: points, normals, colors (3 float32 each); temperature, char, state (4 bytes)
-    frame = vertices * (3 * 4 * 3 + 4 * 3)
+    its integer arrays, so a little over what lands on disk. ``primvars``: the mesh primvars
+    written (None: all); ``velocities``: mesh velocities; ``particle_schema``: instancer,
+    points or both. The writer's save cap and the bake's size check both use it."""
+    sizes = {"displayColor": 12, "burn:temperature": 4, "burn:char": 4, "burn:state": 1,
+             "burn:emission": 12}
+    chosen = MESH_PRIMVARS if primvars is None else primvars
+    # per vertex: points, normals (3 float32 each), velocities, and the chosen primvars
+    frame = vertices * (24 + 12 * bool(velocities) + sum(sizes.get(p, 12) for p in chosen))
     # per face: a count and 3 indices, and 3 st indices; once, or every frame when varying
     topo = faces * 4 * (4 + (3 if uv else 0))
     frame += topo if topology == "varying" else 0
     frame += blocks * (12 + 8 + 8)  # positions, quath orientations, an invisible id
-    # per particle: positions, velocities, scales, colours (12 each), id and invisible id
-    # (8 each), protoIndex (4), and one float per float primvar (fire 1, smoke 2)
-    frame += fire * (4 * 12 + 2 * 8 + 4 + 4) + smoke * (4 * 12 + 2 * 8 + 4 + 8)
+    if particle_schema != "points":
+        # per instance: positions, velocities, scales, orientations, colours (12 each, quath
+        # 8), id and invisible id (8 each), protoIndex (4), one float per float primvar
+        frame += fire * (4 * 12 + 3 * 8 + 4 + 4) + smoke * (4 * 12 + 3 * 8 + 4 + 8)
+    if particle_schema != "instancer":
+        # per live point at most: positions, velocities (12 each), a width (4), an id (8), a
+        # colour (12), the float primvars
+        frame += fire * (48 + 4) + smoke * (48 + 8)
     static = topo + (faces * 3 * 8 if uv else 0) + blocks * 40 + (64 << 10)  # + prims, looks
     return frame, static + frames * frame
 
