@@ -248,6 +248,9 @@ def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology):
         cpu.advance(count)
         gpu.advance(count)
         _assert_same_frames(cpu.outputs(), gpu.outputs(), cpu_model.diagonal)
+    for stage in ("vertex_stage", "blocks_stage", "particles_stage"):  # what bench times
+        for sim in (cpu, gpu):
+            getattr(sim.backend, stage)(sim.model, sim.state)
     gpu.backend.to_host(gpu.state)
     for name in STATE_ARRAYS:
         _assert_same(getattr(cpu.state, name), getattr(gpu.state, name), name, cpu_model.diagonal)
