@@ -30,14 +30,14 @@ from .names import (BLOCKS_PATH, CHAR_PRIMVAR, FIRE_PATH, INSTANCERS, LOOKS_PATH
                     OPACITY_PRIMVAR, ROOT_PATH, SMOKE_PATH, STATE_NAMES, STATE_PRIMVAR,
                     TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from .parts import InstancerPart, MeshPart
-from .reader import CacheInfo, read_cache_info, read_instancer_frame, read_mesh_frame
+from .reader import CacheInfo, CacheReader, read_cache_info, read_instancer_frame, read_mesh_frame
 from .scene import BlocksSpec, ParticleSpec
 from .writer import CacheWriter, check_target
 
 __all__ = [
     "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "INSTANCERS", "LOOKS_PATH", "MESH_PATH",
     "OPACITY_PRIMVAR", "ROOT_PATH", "SMOKE_PATH", "STATE_NAMES", "STATE_PRIMVAR",
-    "TEMPERATURE_PRIMVAR", "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheWriter",
+    "TEMPERATURE_PRIMVAR", "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheReader", "CacheWriter",
     "InstancerPart", "MeshPart", "ParticleSpec", "bind_material", "check_target",
     "define_flame_material", "define_looks", "define_smoke_material", "read_cache_info",
     "read_instancer_frame", "read_mesh_frame",

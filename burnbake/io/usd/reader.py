@@ -6,7 +6,7 @@ import pathlib
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from pxr import Tf, Usd, UsdGeom
+from pxr import Sdf, Tf, Usd, UsdGeom
 
 from burnbake.errors import InputError
 
@@ -189,3 +189,171 @@ def read_instancer_frame(path_or_stage, name: str, frame: int) -> dict[str, np.n
             out[str(pv.GetPrimvarName())] = np.array(value)
     return out
 
+
+
+def _primvar_value(pv, t) -> tuple[np.ndarray, str] | None:
+    """A primvar's values at ``t`` (indexed ones expanded) and its interpolation; None when
+    nothing is authored."""
+    value = pv.Get(t)
+    if value is None:
+        return None
+    a = np.array(value)
+    if pv.IsIndexed():
+        indices = pv.GetIndices(t)
+        if indices is not None:
+            a = a[np.asarray(indices, np.int64)]
+    return a, str(pv.GetInterpolation())
+
+
+def _world_matrix(prim, t) -> np.ndarray | None:
+    """(4, 4) float64 local-to-world matrix (USD's row-vector convention), None for identity."""
+    m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(t), np.float64)
+    return None if np.array_equal(m, np.eye(4)) else m
+
+
+class CacheReader:
+    """A cache held open for reading frame after frame (what the preview renders from).
+
+    Prims and attributes are looked up once and a constant topology is read once, so a frame
+    costs little more than copying its arrays out of the crate. Frames come back as dicts of
+    numpy arrays; primvars as (values, interpolation) pairs, indexed ones expanded.
+    InputError for a missing, unreadable or non-burnbake file, as read_cache_info.
+    """
+
+    def __init__(self, path):
+        self.path = str(path)
+        self.stage = _open_stage(path)
+        self._mesh = UsdGeom.Mesh(self.stage.GetPrimAtPath(MESH_PATH))
+        self.frames = [int(t) for t in self._mesh.GetPointsAttr().GetTimeSamples()]
+        if not self.frames:
+            raise InputError(self.path, f"not a burnbake cache: {MESH_PATH} has no frames")
+        self.up_axis = str(UsdGeom.GetStageUpAxis(self.stage))
+        self.fps = float(self.stage.GetTimeCodesPerSecond())
+        spec = self.stage.GetRootLayer().GetPrimAtPath(ROOT_PATH)
+        custom = dict(spec.customData) if spec else {}
+        self.metadata = dict(custom.get("burnbake", {}))
+        self._primvars = {str(pv.GetPrimvarName()): pv
+                          for pv in UsdGeom.PrimvarsAPI(self._mesh).GetPrimvars()}
+        counts, indices = (self._mesh.GetFaceVertexCountsAttr(),
+                           self._mesh.GetFaceVertexIndicesAttr())
+        self.varying = indices.GetNumTimeSamples() > 0 or counts.GetNumTimeSamples() > 0
+        self._topology = None if self.varying else (
+            np.array(counts.Get() or (), np.int32), np.array(indices.Get() or (), np.int32))
+        self._instancers = {}
+        for name in ("Fire", "Smoke"):
+            inst = UsdGeom.PointInstancer(self.stage.GetPrimAtPath(INSTANCERS[name]))
+            if inst:
+                self._instancers[name] = inst
+        self._instancer_attrs = {}  # name -> (attributes, primvars, prototype bounds)
+
+    def mesh_frame(self, frame: int) -> dict:
+        """/Burn/Mesh at ``frame``: points (V, 3) float32; counts (F,) and indices (sum counts,)
+        int32 (faceVertexCounts/Indices, that frame's for varying topology); normals (N, 3)
+        float32 with normals_interpolation; primvars {name: (values, interpolation)} for every
+        authored primvar (displayColor, burn:temperature, burn:char, burn:state, burn:emission
+        where the cache has it ...); xform (4, 4) float64 or None (identity)."""
+        t = Usd.TimeCode(frame)
+        m = self._mesh
+        out = {"points": np.array(m.GetPointsAttr().Get(t) or (), np.float32).reshape(-1, 3)}
+        if self._topology is None:
+            out["counts"] = np.array(m.GetFaceVertexCountsAttr().Get(t) or (), np.int32)
+            out["indices"] = np.array(m.GetFaceVertexIndicesAttr().Get(t) or (), np.int32)
+        else:
+            out["counts"], out["indices"] = self._topology
+        normals = m.GetNormalsAttr().Get(t)
+        if normals is not None:
+            out["normals"] = np.array(normals, np.float32).reshape(-1, 3)
+            out["normals_interpolation"] = str(m.GetNormalsInterpolation())
+        out["primvars"] = {}
+        for name, pv in self._primvars.items():
+            value = _primvar_value(pv, t)
+            if value is not None:
+                out["primvars"][name] = value
+        out["xform"] = _world_matrix(m.GetPrim(), t)
+        return out
+
+    def mesh_extent(self, frame: int) -> np.ndarray:
+        """(2, 3) float64 bounds of the mesh at ``frame`` in world space (the authored extent,
+        else the points')."""
+        t = Usd.TimeCode(frame)
+        extent = self._mesh.GetExtentAttr().Get(t)
+        if extent is not None:
+            box = np.array(extent, np.float64).reshape(2, 3)
+        else:
+            pts = np.array(self._mesh.GetPointsAttr().Get(t) or (), np.float64).reshape(-1, 3)
+            if not len(pts):
+                return np.array([[np.inf] * 3, [-np.inf] * 3])
+            box = np.stack([pts.min(0), pts.max(0)])
+        xf = _world_matrix(self._mesh.GetPrim(), t)
+        if xf is None:
+            return box
+        corners = np.array([[box[i, 0], box[j, 1], box[k, 2], 1.0]
+                            for i in (0, 1) for j in (0, 1) for k in (0, 1)]) @ xf
+        return np.stack([corners[:, :3].min(0), corners[:, :3].max(0)])
+
+    @property
+    def instancers(self) -> list[str]:
+        """The particle instancers the cache has, of "Fire" and "Smoke"."""
+        return list(self._instancers)
+
+    def instancer_frame(self, name: str, frame: int) -> dict:
+        """PointInstancer ``name`` at ``frame``: the arrays read_instancer_frame documents
+        (positions, ids, proto_indices, invisible_ids; orientations, scales, velocities where
+        authored), each primvar as (values, interpolation), ``xform`` (4, 4) float64 or None,
+        and ``bounds`` (P, 2, 3) float64: each prototype's box in the instancer's space before
+        the instance transforms (read once: prototypes are not animated)."""
+        inst = self._instancers[name]
+        if name not in self._instancer_attrs:
+            self._instancer_attrs[name] = (
+                {"positions": (inst.GetPositionsAttr(), np.float32, (-1, 3)),
+                 "orientations": (inst.GetOrientationsAttr(), np.float32, (-1, 4)),
+                 "scales": (inst.GetScalesAttr(), np.float32, (-1, 3)),
+                 "velocities": (inst.GetVelocitiesAttr(), np.float32, (-1, 3)),
+                 "ids": (inst.GetIdsAttr(), np.int64, (-1,)),
+                 "proto_indices": (inst.GetProtoIndicesAttr(), np.int32, (-1,)),
+                 "invisible_ids": (inst.GetInvisibleIdsAttr(), np.int64, (-1,))},
+                {str(pv.GetPrimvarName()): pv for pv in UsdGeom.PrimvarsAPI(inst).GetPrimvars()},
+                self._prototype_bounds(inst, Usd.TimeCode(frame)))
+        attrs, primvars, bounds = self._instancer_attrs[name]
+        t = Usd.TimeCode(frame)
+        out = {}
+        for key, (attr, dtype, shape) in attrs.items():
+            v = attr.Get(t)
+            if v is not None:
+                out[key] = np.array(v, dtype).reshape(shape)
+        out.setdefault("invisible_ids", np.zeros(0, np.int64))
+        for key, pv in primvars.items():
+            value = _primvar_value(pv, t)
+            if value is not None:
+                out[key] = value
+        out["xform"] = _world_matrix(inst.GetPrim(), t)
+        out["bounds"] = bounds
+        return out
+
+    def _prototype_bounds(self, inst, t) -> np.ndarray:
+        cache = UsdGeom.BBoxCache(t, [UsdGeom.Tokens.default_, UsdGeom.Tokens.render])
+        boxes = []
+        for path in inst.GetPrototypesRel().GetForwardedTargets():
+            box = cache.ComputeRelativeBound(self.stage.GetPrimAtPath(path),
+                                             inst.GetPrim()).ComputeAlignedRange()
+            boxes.append(np.zeros((2, 3)) if box.IsEmpty() else
+                         np.array([box.GetMin(), box.GetMax()], np.float64))
+        return np.array(boxes, np.float64).reshape(-1, 2, 3)
+
+    def camera(self, path: str, frame: int) -> dict:
+        """The UsdGeom.Camera at ``path``: transform (4, 4) float64 camera-to-world (the camera
+        looks down its -Z, +Y up), focal_length and horizontal/vertical_aperture (in the same
+        unit), projection ("perspective" or "orthographic"). InputError naming --camera when
+        ``path`` is not a camera in this cache."""
+        prim = self.stage.GetPrimAtPath(path) if Sdf.Path.IsValidPathString(path) else None
+        cam = UsdGeom.Camera(prim) if prim else None
+        if not cam:
+            raise InputError("--camera", f"no camera at {path!r} in {self.path}")
+        gf = cam.GetCamera(Usd.TimeCode(frame))
+        return {
+            "transform": np.array(gf.transform, np.float64),
+            "focal_length": float(gf.focalLength),
+            "horizontal_aperture": float(gf.horizontalAperture),
+            "vertical_aperture": float(gf.verticalAperture),
+            "projection": "orthographic" if gf.projection == gf.Orthographic else "perspective",
+        }
