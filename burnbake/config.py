@@ -34,3 +34,48 @@ MAX_BLOCK_CELLS = 64
 OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
+
+# --- preview (burnbake preview): the renderer's look and launch sizes ---
+# Square screen tiles the rasteriser and the sprite pass are binned into (one thread a tile).
+PREVIEW_TILE = 32
+# Shadow map texels a side (the key light's orthographic depth map over the animation's box).
+PREVIEW_SHADOW_SIZE = 1024
+# Vertical field of view of the auto camera (degrees) and the margin around the extent.
+PREVIEW_FOV = 30.0
+PREVIEW_MARGIN = 1.08
+# Key light: degrees left of the camera and above the horizon, and its linear RGB intensity;
+# the sky (from above) and the ground bounce (from below) fill.
+PREVIEW_KEY_AZIMUTH = 40.0
+PREVIEW_KEY_ELEVATION = 50.0
+PREVIEW_KEY = (1.25, 1.18, 1.05)
+PREVIEW_SKY = (0.26, 0.29, 0.35)
+PREVIEW_BOUNCE = (0.10, 0.09, 0.08)
+# Ground: a disc this many times the extent's horizontal radius, a faint checker of cells this
+# fraction of the diagonal, albedo and checker contrast.
+PREVIEW_GROUND_RADIUS = 3.0
+PREVIEW_GROUND_CELL = 0.125
+PREVIEW_GROUND_ALBEDO = 0.25
+PREVIEW_GROUND_CONTRAST = 0.12
+# Ember glow of the surface where no burn:emission primvar is authored: a blackbody of
+# temperature MIN + (MAX - MIN)·t (kelvin), radiance INTENSITY·t³.
+PREVIEW_EMBER_KELVIN = (900.0, 1500.0)
+PREVIEW_EMBER_INTENSITY = 3.0
+# Flames: blackbody kelvin over burn:temperature 0 → 1, peak radiance, the seconds of motion a
+# sprite is stretched over (along its velocity) and the soft-depth fade (in sprite radii).
+PREVIEW_FIRE_KELVIN = (1100.0, 2200.0)
+PREVIEW_FIRE_INTENSITY = 1.2
+PREVIEW_FIRE_STRETCH = 0.12
+PREVIEW_SOFT_DEPTH = 1.0
+# Smoke: how much of its opacity a puff's centre blocks, and the key light's share on it.
+PREVIEW_SMOKE_DENSITY = 0.5
+PREVIEW_SMOKE_KEY = 0.5
+# Tone mapping (PNG and the contact sheet): exposure in stops (-0.75: the ×0.6 the ACES fit
+# expects in front of it), and the background the
+# premultiplied image is laid over (linear RGB).
+PREVIEW_EXPOSURE = -0.75
+PREVIEW_BACKGROUND = (0.05, 0.055, 0.065)
+# Contact sheet thumbnails are at most this many pixels wide.
+PREVIEW_SHEET_THUMB = 256
+# Smoke fainter than this opacity does not count towards the auto camera's extent (a dying
+# puff drifting far would otherwise shrink everything else in the frame).
+PREVIEW_EXTENT_OPACITY = 0.05

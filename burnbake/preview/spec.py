@@ -1,0 +1,111 @@
+"""What a preview is asked for, checked before any work: frames, output names, size, layers.
+
+Frames are usdrecord FrameSpecs: ``START:END`` (inclusive), ``START:ENDxSTRIDE``, a single
+frame, or several of these separated by commas. Output names carry a ``#`` run that becomes the
+frame number, zero-padded to the run's length (``turntable.####.exr`` → ``turntable.0009.exr``).
+"""
+
+from __future__ import annotations
+
+import pathlib
+import re
+
+from ..errors import InputError
+from .frames import LAYERS
+
+FORMATS = {".exr": "exr", ".png": "png"}
+MAX_SIZE = 8192
+_RANGE = re.compile(r"^\s*(-?\d+)\s*(?::\s*(-?\d+)\s*(?:x\s*(\d+)\s*)?)?$")
+
+
+def parse_frame_spec(spec, available: list[int]) -> list[int]:
+    """The frames ``spec`` names (None: every frame of the cache), in order, without repeats.
+    InputError naming --frames for a malformed spec or a frame the cache does not have."""
+    if spec is None:
+        return list(available)
+    if isinstance(spec, (list, tuple)):
+        parts = [str(int(f)) for f in spec]
+    else:
+        parts = str(spec).split(",")
+    frames: list[int] = []
+    for part in parts:
+        m = _RANGE.match(part)
+        if not m:
+            raise InputError("--frames", f"expected START:END[xSTRIDE] (e.g. 1:240x4), got {spec!r}")
+        start = int(m.group(1))
+        end = int(m.group(2)) if m.group(2) is not None else start
+        stride = int(m.group(3)) if m.group(3) is not None else 1
+        if end < start:
+            raise InputError("--frames", f"expected START <= END, got {part.strip()!r}")
+        if stride < 1:
+            raise InputError("--frames", f"expected a stride >= 1, got {part.strip()!r}")
+        for f in range(start, end + 1, stride):
+            if f not in frames:
+                frames.append(f)
+    have = set(available)
+    missing = [f for f in frames if f not in have]
+    if missing:
+        span = f"{available[0]}:{available[-1]}" if available else "none"
+        raise InputError("--frames", f"frame {missing[0]} is not in the cache (its frames: {span})")
+    return frames
+
+
+class OutputPattern:
+    """An output name with one ``#`` run for the frame number; ``path(frame)`` fills it in.
+
+    The format is the suffix's (.exr or .png), checked against ``fmt`` when one is given. A name
+    without ``#`` is accepted for a single frame only. InputError naming --output otherwise.
+    """
+
+    def __init__(self, pattern, frames: list[int], fmt: str | None = None):
+        self.pattern = str(pattern)
+        name = pathlib.Path(self.pattern).name
+        runs = re.findall(r"#+", name)
+        if "#" in str(pathlib.Path(self.pattern).parent):
+            raise InputError("--output", f"the frame placeholder must be in the file name, got {self.pattern!r}")
+        if len(runs) > 1:
+            raise InputError("--output", f"expected one run of '#' for the frame number, got {name!r}")
+        if not runs and len(frames) > 1:
+            raise InputError("--output", f"{len(frames)} frames need a '#' placeholder for the frame "
+                             f"number (e.g. turntable.####.exr), got {name!r}")
+        suffix = pathlib.Path(self.pattern).suffix.lower()
+        if suffix not in FORMATS:
+            raise InputError("--output", f"expected a .exr or .png file name, got {name!r}")
+        self.format = FORMATS[suffix]
+        if fmt is not None and fmt != self.format:
+            raise InputError("--format", f"{fmt} does not match the output name {name!r} "
+                             f"(expected a .{fmt} name)")
+        self.width = len(runs[0]) if runs else 0
+
+    def path(self, frame: int) -> pathlib.Path:
+        if not self.width:
+            return pathlib.Path(self.pattern)
+        number = f"{frame:0{self.width}d}" if frame >= 0 else f"-{-frame:0{self.width}d}"
+        parent = pathlib.Path(self.pattern).parent
+        return parent / re.sub(r"#+", number, pathlib.Path(self.pattern).name)
+
+
+def parse_size(size) -> tuple[int, int]:
+    """'WxH' or (w, h) → (w, h), each in [16, MAX_SIZE]."""
+    if isinstance(size, (tuple, list)) and len(size) == 2:
+        w, h = size
+    else:
+        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(size))
+        if not m:
+            raise InputError("--size", f"expected WIDTHxHEIGHT (e.g. 512x512), got {size!r}")
+        w, h = m.groups()
+    w, h = int(w), int(h)
+    if not (16 <= w <= MAX_SIZE and 16 <= h <= MAX_SIZE):
+        raise InputError("--size", f"expected each side in [16, {MAX_SIZE}], got {w}x{h}")
+    return w, h
+
+
+def parse_layers(layers) -> tuple[str, ...]:
+    """'mesh,fire,smoke' (any of them, any order) or a sequence → a tuple of layer names."""
+    items = [s.strip() for s in (layers.split(",") if isinstance(layers, str) else layers)]
+    items = [s for s in items if s]
+    bad = [s for s in items if s not in LAYERS]
+    if bad or not items:
+        raise InputError("--layers", f"expected a comma-separated subset of {','.join(LAYERS)}, "
+                         f"got {layers!r}")
+    return tuple(dict.fromkeys(items))
