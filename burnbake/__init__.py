@@ -16,6 +16,8 @@ _PUBLIC = {
     "BakeReport": ("baking", "BakeReport"),
     "load_mesh": ("mesh", "load_mesh"),
     "load_preset": ("preset", "load_preset"),
+    "preview": ("preview", "preview"),
+    "PreviewReport": ("preview", "PreviewReport"),
     "InputError": ("errors", "InputError"),
     "BurnbakeError": ("errors", "BurnbakeError"),
 }

@@ -167,6 +167,81 @@ def info(cache, as_json, every):
         click.echo(f"  {ci.frames[i]:>5}  {cells}")
 
 
+class _FrameProgress:
+    """Preview progress: at most one line every `every` seconds, and the last frame."""
+
+    def __init__(self, every: float = 2.0):
+        self.every = every
+        self.last = -1e9
+        self.first = None  # seconds when the first frame was out (compiling is before it)
+
+    def __call__(self, done, total, seconds):
+        if self.first is None:
+            self.first = seconds
+        if done != total and seconds - self.last < self.every:
+            return
+        self.last = seconds
+        span = seconds - self.first
+        rate = f"{(done - 1) / span:.1f} fps" if done > 1 and span > 0 else "- fps"
+        eta = f"ETA {(total - done) * span / (done - 1):.1f}s" if done > 1 else "ETA -"
+        click.echo(f"burnbake: frame {done}/{total}  {rate}  elapsed {seconds:.1f}s  {eta}",
+                   err=True)
+
+
+@cli.command()
+@click.argument("cache", type=click.Path(dir_okay=False))
+@click.option("--output", "-o", required=True, metavar="PATTERN",
+              help="Image names with a '#' run for the frame number, e.g. "
+                   "'preview/turntable.####.exr' (.exr or .png); each written whole or not at all.")
+@click.option("--frames", default=None, metavar="FRAMESPEC",
+              help="START:END[xSTRIDE] (inclusive), or a comma-separated list of them "
+                   "[default: every frame of the cache].")
+@click.option("--size", default="512x512", show_default=True, metavar="WxH",
+              help="Image size in pixels.")
+@click.option("--turns", default=1.0, show_default=True, type=float,
+              help="Turns of the auto camera about the up axis over the frames.")
+@click.option("--elevation", default=20.0, show_default=True, type=float,
+              help="The auto camera's height above the horizon (degrees).")
+@click.option("--camera", default="auto", show_default=True, metavar="auto|PRIM",
+              help="'auto' (a turntable framing the whole animation) or the path of a "
+                   "UsdGeom.Camera in the cache.")
+@click.option("--layers", default="mesh,fire,smoke", show_default=True,
+              help="What to draw: any of mesh, fire, smoke, comma-separated.")
+@click.option("--ground/--no-ground", default=True, show_default=True,
+              help="A ground disc at the rest floor, receiving the key light's shadow.")
+@click.option("--format", "fmt", default=None, type=click.Choice(["exr", "png"]),
+              help="exr (half RGBA + float Z + heat, linear HDR) or png (tone-mapped sRGB) "
+                   "[default: the output's suffix].")
+@click.option("--contact-sheet", default=None, type=click.Path(dir_okay=False),
+              help="Also write one PNG grid of the frames, each labelled with its number.")
+@click.option("--device", default="auto", show_default=True, type=click.Choice(["auto", "cpu"]),
+              help="Where the renderer runs.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
+@click.option("--json", "as_json", is_flag=True, help="Print the preview report as JSON on stdout.")
+def preview(cache, output, frames, size, turns, elevation, camera, layers, ground, fmt,
+            contact_sheet, device, quiet, as_json):
+    """Render CACHE (a burnbake .usdc) to turntable EXR or PNG frames and a contact sheet."""
+    from burnbake.preview import preview as run_preview
+
+    try:
+        report = run_preview(cache, output=output, frames=frames, size=size, turns=turns,
+                             elevation=elevation, camera=camera, layers=layers, ground=ground,
+                             format=fmt, contact_sheet=contact_sheet, device=device,
+                             progress=None if quiet else _FrameProgress(), quiet=quiet)
+    except InputError:
+        raise
+    except BurnbakeError as e:
+        _err(f"preview failed: {e}")
+        return EXIT_FAILED
+    if as_json:
+        click.echo(json.dumps(report.to_json(), indent=2))
+    elif not quiet:
+        sheet = f", sheet {report.contact_sheet}" if report.contact_sheet else ""
+        _err(f"wrote {len(report.files)} {report.format} frames {report.output}{sheet}: "
+             f"{report.width}x{report.height}, {report.ms_per_frame:.1f} ms a frame "
+             f"({report.frames_per_second:.1f} fps), {report.seconds:.1f}s")
+
+
 @cli.group()
 def presets():
     """List the built-in presets or show one in full."""
