@@ -59,6 +59,30 @@ def _exercise_cpu_kernels():
     sim.outputs()
     uniform(1, 2, 3, 4)
     value_noise(1, 0.5, 0.5, 0.5)
+    _exercise_preview()
+
+
+def _exercise_preview():
+    """Render a tiny frame (mesh, ground, fire, smoke) and tone-map it: every preview kernel."""
+    import numpy as np
+    import trimesh
+
+    from burnbake.preview.camera import key_light, look_camera
+    from burnbake.preview.frames import MeshFrame, SpriteFrame
+    from burnbake.preview.render import Ground, Renderer
+
+    s = trimesh.creation.icosphere(1)
+    up = np.array([0.0, 1.0, 0.0])
+    mesh = MeshFrame.from_arrays(s.vertices, s.faces, normals=s.vertex_normals,
+                                 temperature=np.linspace(0, 1, len(s.vertices)))
+    sprites = SpriteFrame.from_arrays(
+        fire={"positions": np.zeros((2, 3)), "temperature": np.ones(2)},
+        smoke={"positions": np.ones((2, 3))})
+    cam = look_camera([0, 1, 4], [0, 0, 0], up, width=32, height=32, fov=40.0)
+    light = key_light(cam, np.array([[-1.0] * 3, [1.0] * 3]), "Y")
+    ground = Ground(-1.0, np.zeros(3), 5.0, 0.5, np.array([1.0, 0, 0]), np.array([0, 0, 1.0]))
+    r = Renderer(32, 32, shadow_size=64)
+    r.tonemap(r.render(mesh, sprites, cam, light, ground, up))
 
 
 # per-vertex function -> (its CPU launcher, launcher arguments before the function's own)
@@ -76,6 +100,16 @@ LAUNCHERS = {
     "burnbake.physics.particles.smolder_slot": ("cpu_particles:smolder_kernel", 0),
     "burnbake.physics.particles.fire_look": ("cpu_particles:fire_frame_kernel", 0),
     "burnbake.physics.particles.smoke_look": ("cpu_particles:smoke_frame_kernel", 0),
+    "burnbake.preview.raster.project_vertex": ("cpu_preview:project_kernel", 0),
+    "burnbake.preview.raster.triangle_rect": ("cpu_preview:rect_kernel", 0),
+    "burnbake.preview.raster.raster_tile": ("cpu_preview:raster_kernel", 0),
+    "burnbake.preview.shade.shade_pixel": ("cpu_preview:shade_kernel", 0),
+    "burnbake.preview.sprites.instance_axes": ("cpu_preview:axes_kernel", 0),
+    "burnbake.preview.sprites.project_sprite": ("cpu_preview:sprite_kernel", 0),
+    "burnbake.preview.sprites.flame_look": ("cpu_preview:flame_kernel", 0),
+    "burnbake.preview.sprites.puff_look": ("cpu_preview:puff_kernel", 0),
+    "burnbake.preview.sprites.splat_tile": ("cpu_preview:splat_kernel", 0),
+    "burnbake.preview.tonemap.tonemap_pixel": ("cpu_preview:tonemap_kernel", 0),
 }
 
 
@@ -116,6 +150,13 @@ def _compile_all_to_ptx():
             ptx, _ = cuda.compile_ptx(scope["kernel"], sig, cc=(8, 0))
             assert ".entry" in ptx and ".target sm_80" in ptx, name
             compiled[name] = compiled.get(name, 0) + len(ptx)
+    # inlined helpers (the renderer's per-pixel ones) have no launcher and no signature of
+    # their own: they were compiled to PTX inside the callers above
+    from burnbake.jit import _CUDA_CACHE
+
+    for name in compiled:
+        if not compiled[name] and name in _CUDA_CACHE:
+            compiled[name] = -1
     return compiled
 
 
@@ -139,6 +180,7 @@ def test_every_physics_function_compiles_to_ptx(cuda_mod, tmp_path):
     from burnbake.jit import PHYSICS
 
     import burnbake.backends.cpu  # noqa: F401  (registers every physics module)
+    import burnbake.backends.cpu_preview  # noqa: F401  (and the renderer's)
 
     assert set(compiled) == set(PHYSICS)
     never = [n for n, size in compiled.items() if not size]
