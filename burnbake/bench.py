@@ -10,6 +10,8 @@ Cases (full / --quick):
 - blocks on and off half way through a bake (steps/s, frame outputs);
 - the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and its
   split between vertices, blocks and particles;
+- `burnbake preview` of that scene at 512x512: per frame the read through pxr, the render and
+  the EXR encode, and whole previews to EXR and PNG (frames per second);
 - a warm 1-frame bake as a subprocess of the installed command (wall time).
 """
 
@@ -34,6 +36,7 @@ GOALS = {
     "bake_vs_write": 1.3,  # whole bake ≤ 1.3 × write-only
     "warm_1_frame_s": 2.0,  # warm 1-frame bake ≤ 2 s wall
     "scene_steps_per_s": 2000.0,  # the paper's bunny scene, whole step, ≥ 2000 steps/s
+    "preview_fps": 30.0,  # burnbake preview of the bunny scene at 512x512, ≥ 30 frames/s
 }
 
 
@@ -334,6 +337,69 @@ def bench_warm(workdir: pathlib.Path, log=print) -> dict:
     return {"case": "warm 1-frame bake", "first_s": times[0], "warm_s": min(times[1:])}
 
 
+def bench_preview(mesh_path: pathlib.Path, workdir: pathlib.Path, *, frames: int = 60,
+                  size: int = 512, log=print) -> dict:
+    """`burnbake preview` of a wood bake of ``mesh_path`` (the bunny: 3000 fire + 1800 smoke
+    particles), the last ``frames`` of 120 (the pools full), at size x size: per frame, reading
+    it through pxr into arrays, rendering it, encoding it as EXR; and whole previews (the
+    writer thread overlapping encoding with the next frame's read and render) to EXR and PNG,
+    frames per second after preparation."""
+    from .baking import bake
+    from .io.usd import CacheReader
+    from .preview import preview
+    from .preview.api import _union, make_ground, scene_boxes
+    from .preview.camera import UP_VECTORS, key_light, orbit_cameras, turn_angles
+    from .preview.exr import write_exr
+    from .preview.frames import FrameLoader
+    from .preview.render import Renderer
+
+    cache = workdir / "preview.usdc"
+    bake(mesh_path, output=cache, preset="wood", frames="1:120", device="cpu")
+    first = 121 - frames
+    spec = f"{first}:120"
+    preview(cache, output=workdir / "warm.####.exr", frames=f"{first}:{first + 1}",
+            size=(size, size))  # loads the compiled kernels
+    reader = CacheReader(cache)
+    loader = FrameLoader(reader)
+    boxes = scene_boxes(loader, reader.frames)
+    box = _union(boxes)
+    up_axis = reader.up_axis
+    ground = make_ground(loader, box, up_axis)
+    renderer = Renderer(size, size)
+    sample = list(range(first, 121, max(1, frames // 12)))
+    cams = orbit_cameras(boxes, turn_angles(sample, 1.0), width=size, height=size,
+                         elevation=20.0, up_axis=up_axis)
+    read, render, encode, live = [], [], [], []
+    for f, cam in zip(sample, cams):
+        t0 = time.perf_counter()
+        mesh, sprites = loader.mesh(f), loader.sprites(f)
+        t1 = time.perf_counter()
+        image = renderer.render(mesh, sprites, cam, key_light(cam, box, up_axis), ground,
+                                UP_VECTORS[up_axis])
+        t2 = time.perf_counter()
+        write_exr(workdir / "one.exr", image.rgba, image.z, image.heat)
+        t3 = time.perf_counter()
+        read.append(t1 - t0)
+        render.append(t2 - t1)
+        encode.append(t3 - t2)
+        live.append(sprites.count)
+    whole = {}
+    for fmt in ("exr", "png"):
+        best = None
+        for _ in range(2):
+            r = preview(cache, output=workdir / f"pv.####.{fmt}", frames=spec, size=(size, size))
+            best = r if best is None or r.frames_per_second > best.frames_per_second else best
+        whole[fmt] = best.frames_per_second
+    out = {"case": f"bunny {size}x{size}", "frames": frames, "triangles": len(mesh.corners),
+           "sprites": int(np.mean(live)), "read_ms": 1e3 * float(np.median(read)),
+           "render_ms": 1e3 * float(np.median(render)),
+           "encode_ms": 1e3 * float(np.median(encode)),
+           "exr_fps": whole["exr"], "png_fps": whole["png"]}
+    out["read_render_fps"] = 1e3 / (out["read_ms"] + out["render_ms"])
+    log(f"bench preview: {out['exr_fps']:.1f} fps to EXR")
+    return out
+
+
 def run_bench(quick: bool = False, models=None, log=print) -> dict:
     """Run every case; returns a JSON-able dict with the results, the goals and the machine."""
     import trimesh
@@ -369,12 +435,15 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         tmp = pathlib.Path(tmp)
         whole = bench_bake(100, 24 if quick else 240, tmp, log=log)
         warm = bench_warm(tmp, log=log)
+        view = bench_preview(bunny, tmp, frames=24 if quick else 60, log=log) \
+            if bunny.exists() else None
     return {
         "quick": quick,
         "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
         "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm, "goals": GOALS,
+        "preview": view,
     }
 
 
@@ -416,8 +485,16 @@ def format_table(r: dict) -> str:
               f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}{b['write_only_s']:>14.2f}"
               f"{b['vs_write']:>9.2f}{b['cache_mb']:>10.1f}"]
     w = r["warm"]
-    lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)",
-              "", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
+    lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)"]
+    pv = r.get("preview")
+    if pv:
+        lines += ["", f"preview {pv['case']} (a wood bake, 3000 + 1800 particles, "
+                  f"{pv['sprites']:,} alive; {pv['triangles']:,} triangles), per frame: read through pxr "
+                  f"{pv['read_ms']:.1f} ms + render {pv['render_ms']:.1f} ms "
+                  f"(= {pv['read_render_fps']:.0f} fps) + EXR encode {pv['encode_ms']:.1f} ms",
+                  f"whole preview of {pv['frames']} frames (encoding on the writer thread): "
+                  f"{pv['exr_fps']:.1f} fps to EXR, {pv['png_fps']:.1f} fps to PNG"]
+    lines += ["", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
               "bake <= 1.3x write-only; warm 1-frame bake <= 2 s; "
-              "paper's scene >= 2000 steps/s"]
+              "paper's scene >= 2000 steps/s; preview >= 30 fps at 512x512"]
     return "\n".join(lines)
