@@ -78,4 +78,4 @@ PREVIEW_BACKGROUND = (0.05, 0.055, 0.065)
 PREVIEW_SHEET_THUMB = 256
 # Smoke fainter than this opacity does not count towards the auto camera's extent (a dying
 # puff drifting far would otherwise shrink everything else in the frame).
-PREVIEW_EXTENT_OPACITY = 0.05
+PREVIEW_EXTENT_OPACITY = 0.1

@@ -445,6 +445,45 @@ def test_emission_primvar_is_used_when_present(cache, tmp_path):
     assert px[24, 24, 0] > 10.0
 
 
+def test_a_camera_prim_of_the_cache(cache, tmp_path):
+    import shutil
+
+    from pxr import Gf, Usd, UsdGeom
+
+    path = tmp_path / "cam.usdc"
+    shutil.copy(cache, path)
+    stage = Usd.Stage.Open(str(path))
+    cam = UsdGeom.Camera.Define(stage, "/Burn/Cam")
+    # off to the side, looking at the sphere (the origin) from +X
+    cam.AddTransformOp().Set(Gf.Matrix4d().SetLookAt(Gf.Vec3d(6, 0, 0), Gf.Vec3d(0, 0, 0),
+                                                     Gf.Vec3d(0, 1, 0)).GetInverse())
+    cam.CreateFocalLengthAttr(50.0)
+    cam.CreateHorizontalApertureAttr(20.955)
+    stage.Save()
+    report = preview(path, output=tmp_path / "c.exr", frames="12", size=(64, 64),
+                     camera="/Burn/Cam", ground=False, layers="mesh")
+    _, px = read_exr(report.files[0])
+    assert px[32, 32, 3] == 1.0 and px[0, 0, 3] == 0.0
+    # the sphere (radius 1) is 6 units away: its near side at depth 5
+    assert px[32, 32, 4] == pytest.approx(5.0, abs=0.1)
+    # its silhouette spans 2·tan(asin(1/6))·focal/aperture of the image width (~31 pixels)
+    across = (px[32, :, 3] > 0.5).sum()
+    expected = 64 * math.tan(math.asin(1 / 6)) / (20.955 / 100)
+    assert abs(across - expected) <= 2
+
+
+def test_a_z_up_cache_stands_on_its_ground(mesh_path, tmp_path):
+    out = tmp_path / "z.usdc"
+    bake(mesh_path, output=out, frames="1:2", overrides=FAST, up_axis="Z")
+    report = preview(out, output=tmp_path / "z.##.exr", frames="1:2", size=(64, 64),
+                     layers="mesh", elevation=30)
+    for f in report.files:
+        _, px = read_exr(f)
+        assert (px[0, :, 3] == 0).all()  # sky above
+        assert (px[-1, :, 3] > 0.9).all()  # ground below
+        assert px[32, 32, 3] == 1.0
+
+
 def test_bad_inputs_are_one_line_and_exit_2(cache, tmp_path):
     from click.testing import CliRunner
 
