@@ -158,6 +158,33 @@ def test_shadow_of_a_box_falls_where_the_light_says():
     assert math.hypot(ex - cx, ey - cy) > 20
 
 
+def test_a_lit_sphere_matches_lambert_and_the_sky_fill():
+    # every visible pixel of a smooth sphere, silhouette included, against the analytic
+    # shading of the sphere's true normal there (a convex body does not shadow its lit side)
+    w = h = 96
+    s = trimesh.creation.icosphere(4)
+    cam = look_camera([0.5, 1.0, 4.0], [0, 0, 0], UP, width=w, height=h, half_height=1.1)
+    light = key_light(cam, np.array([[-1.0] * 3, [1.0] * 3]), "Y")
+    mesh = MeshFrame.from_arrays(s.vertices, s.faces, normals=s.vertex_normals)
+    r = Renderer(w, h)
+    img = r.render(mesh, SpriteFrame.from_arrays(), cam, light, None, UP)
+    depth = r.rasterize(mesh, cam)[0]
+    covered = np.isfinite(depth)
+    px, py = pixel_centres(w, h)
+    fx, fy, cx, cy = cam.intr.astype(np.float64)
+    world = (cam.eye + ((px - cx) / fx)[..., None] * cam.view[0, :3]
+             - ((py - cy) / fy)[..., None] * cam.view[1, :3]
+             + depth[..., None] * cam.view[2, :3])[covered]
+    n = world / np.linalg.norm(world, axis=1, keepdims=True)
+    ndl = np.clip(n @ light.direction, 0, None)
+    sky = 0.5 + 0.5 * n[:, 1]
+    key, fill_up, fill_down = (np.asarray(c) for c in (config.PREVIEW_KEY, config.PREVIEW_SKY,
+                                                       config.PREVIEW_BOUNCE))
+    expected = 0.5 * (key * ndl[:, None] + fill_up * sky[:, None] + fill_down * (1 - sky[:, None]))
+    lit = ndl > 0.05  # where the key's shadow-map edge is not in play
+    np.testing.assert_allclose(img.rgba[covered][lit, :3], expected[lit], atol=0.03)
+
+
 def flame(positions, temperature=1.0, **extra):
     n = len(positions)
     return {"positions": np.asarray(positions, np.float32),

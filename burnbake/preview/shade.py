@@ -177,15 +177,16 @@ def shade_pixel(p, width, depth, tri, bary, corners, points, normals, n_idx, alb
             nx = gx
             ny = gy
             nz = gz
-        # two-sided: both normals face the viewer
-        if nx * rx + ny * ry + nz * rz > 0.0:
-            nx = -nx
-            ny = -ny
-            nz = -nz
+        # two-sided: the side of the triangle the viewer sees, and the shading normal turned to
+        # that side (not to the viewer: at a silhouette it may face a little away, as it does)
         if gx * rx + gy * ry + gz * rz > 0.0:
             gx = -gx
             gy = -gy
             gz = -gz
+        if nx * gx + ny * gy + nz * gz < 0.0:
+            nx = -nx
+            ny = -ny
+            nz = -nz
         ia = a_idx[t, 0]
         ib = a_idx[t, 1]
         ic = a_idx[t, 2]
