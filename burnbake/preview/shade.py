@@ -66,7 +66,9 @@ def shadow_visibility(x, y, z, smap, size, light_view, light_intr, bias):
 
 @device(inline=True)
 def pixel_ray(px, py, view, intr, ortho, scene):
-    """Origin and unit direction (6 floats) of the ray through pixel (px, py)'s centre."""
+    """Origin and direction (6 floats) of the ray through pixel (px, py)'s centre. The
+    direction is not normalised: its forward (camera z) part is 1, so the ray parameter of a
+    hit is its camera-space depth."""
     dx = (px + 0.5 - intr[2]) / intr[0]
     dy = -(py + 0.5 - intr[3]) / intr[1]
     if ortho:
@@ -77,8 +79,7 @@ def pixel_ray(px, py, view, intr, ortho, scene):
     rx = dx * view[0, 0] + dy * view[1, 0] + view[2, 0]
     ry = dx * view[0, 1] + dy * view[1, 1] + view[2, 1]
     rz = dx * view[0, 2] + dy * view[1, 2] + view[2, 2]
-    n = math.sqrt(rx * rx + ry * ry + rz * rz)
-    return scene[EYE], scene[EYE + 1], scene[EYE + 2], rx / n, ry / n, rz / n
+    return scene[EYE], scene[EYE + 1], scene[EYE + 2], rx, ry, rz
 
 
 @device(inline=True)
@@ -131,8 +132,7 @@ def shade_pixel(p, width, depth, tri, bary, corners, points, normals, n_idx, alb
                 gu = hx * scene[AXIS_U] + hy * scene[AXIS_U + 1] + hz * scene[AXIS_U + 2]
                 gv = hx * scene[AXIS_V] + hy * scene[AXIS_V + 1] + hz * scene[AXIS_V + 2]
                 if gu * gu + gv * gv < scene[GROUND_RADIUS] * scene[GROUND_RADIUS]:
-                    # camera-space depth: the distance along the ray times its forward part
-                    d_ground = s * (rx * view[2, 0] + ry * view[2, 1] + rz * view[2, 2])
+                    d_ground = s  # the ray's forward part is 1
     lkx = scene[KEY_DIR]
     lky = scene[KEY_DIR + 1]
     lkz = scene[KEY_DIR + 2]
