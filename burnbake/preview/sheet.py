@@ -49,7 +49,10 @@ class ContactSheet:
                           SHEET_BACKGROUND)
         draw = ImageDraw.Draw(sheet)
         size = max(9, round(LABEL_PX * tw / 256))
-        font = ImageFont.load_default(size=size)
+        try:
+            font = ImageFont.load_default(size=size)
+        except TypeError:  # Pillow before 10.1: one small bitmap font
+            font = ImageFont.load_default()
         for k, (frame, im) in enumerate(self.items):
             x = GAP + (k % cols) * (tw + GAP)
             y = GAP + (k // cols) * (th + GAP)
