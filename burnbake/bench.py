@@ -369,19 +369,21 @@ def bench_preview(mesh_path: pathlib.Path, workdir: pathlib.Path, *, frames: int
     sample = list(range(first, 121, max(1, frames // 12)))
     cams = orbit_cameras(boxes, turn_angles(sample, 1.0), width=size, height=size,
                          elevation=20.0, up_axis=up_axis)
-    read, render, encode, live = [], [], [], []
+    # wall and process CPU seconds (all threads) of each stage: on a shared machine the CPU
+    # time says what the work costs when the wall time is someone else's
+    stages = {"read": [], "render": [], "encode": []}
+    live = []
     for f, cam in zip(sample, cams):
-        t0 = time.perf_counter()
+        marks = [(time.perf_counter(), time.process_time())]
         mesh, sprites = loader.mesh(f), loader.sprites(f)
-        t1 = time.perf_counter()
+        marks.append((time.perf_counter(), time.process_time()))
         image = renderer.render(mesh, sprites, cam, key_light(cam, box, up_axis), ground,
                                 UP_VECTORS[up_axis])
-        t2 = time.perf_counter()
+        marks.append((time.perf_counter(), time.process_time()))
         write_exr(workdir / "one.exr", image.rgba, image.z, image.heat)
-        t3 = time.perf_counter()
-        read.append(t1 - t0)
-        render.append(t2 - t1)
-        encode.append(t3 - t2)
+        marks.append((time.perf_counter(), time.process_time()))
+        for k, name in enumerate(stages):
+            stages[name].append((marks[k + 1][0] - marks[k][0], marks[k + 1][1] - marks[k][1]))
         live.append(sprites.count)
     whole = {}
     for fmt in ("exr", "png"):
@@ -391,10 +393,11 @@ def bench_preview(mesh_path: pathlib.Path, workdir: pathlib.Path, *, frames: int
             best = r if best is None or r.frames_per_second > best.frames_per_second else best
         whole[fmt] = best.frames_per_second
     out = {"case": f"bunny {size}x{size}", "frames": frames, "triangles": len(mesh.corners),
-           "sprites": int(np.mean(live)), "read_ms": 1e3 * float(np.median(read)),
-           "render_ms": 1e3 * float(np.median(render)),
-           "encode_ms": 1e3 * float(np.median(encode)),
-           "exr_fps": whole["exr"], "png_fps": whole["png"]}
+           "sprites": int(np.mean(live)), "exr_fps": whole["exr"], "png_fps": whole["png"],
+           "load": os.getloadavg()[0]}
+    for name, times in stages.items():
+        out[f"{name}_ms"] = 1e3 * float(np.median([t[0] for t in times]))
+        out[f"{name}_cpu_ms"] = 1e3 * float(np.median([t[1] for t in times]))
     out["read_render_fps"] = 1e3 / (out["read_ms"] + out["render_ms"])
     log(f"bench preview: {out['exr_fps']:.1f} fps to EXR")
     return out
@@ -489,11 +492,15 @@ def format_table(r: dict) -> str:
     pv = r.get("preview")
     if pv:
         lines += ["", f"preview {pv['case']} (a wood bake, 3000 + 1800 particles, "
-                  f"{pv['sprites']:,} alive; {pv['triangles']:,} triangles), per frame: read through pxr "
-                  f"{pv['read_ms']:.1f} ms + render {pv['render_ms']:.1f} ms "
-                  f"(= {pv['read_render_fps']:.0f} fps) + EXR encode {pv['encode_ms']:.1f} ms",
-                  f"whole preview of {pv['frames']} frames (encoding on the writer thread): "
-                  f"{pv['exr_fps']:.1f} fps to EXR, {pv['png_fps']:.1f} fps to PNG"]
+                  f"{pv['sprites']:,} alive; {pv['triangles']:,} triangles; load average "
+                  f"{pv['load']:.1f})",
+                  f"{'stage':<32}{'wall ms':>9}{'cpu ms':>9}",
+                  f"{'read the frame through pxr':<32}{pv['read_ms']:>9.1f}{pv['read_cpu_ms']:>9.1f}",
+                  f"{'render (all kernels)':<32}{pv['render_ms']:>9.1f}{pv['render_cpu_ms']:>9.1f}",
+                  f"{'EXR encode + write (OIIO)':<32}{pv['encode_ms']:>9.1f}{pv['encode_cpu_ms']:>9.1f}",
+                  f"read + render alone: {pv['read_render_fps']:.1f} fps; whole previews of "
+                  f"{pv['frames']} frames (encoding on the writer thread): {pv['exr_fps']:.1f} fps "
+                  f"to EXR, {pv['png_fps']:.1f} fps to PNG"]
     lines += ["", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
               "bake <= 1.3x write-only; warm 1-frame bake <= 2 s; "
               "paper's scene >= 2000 steps/s; preview >= 30 fps at 512x512"]
