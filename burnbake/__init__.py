@@ -19,6 +19,8 @@ _PUBLIC = {
     "Preset": ("preset", "Preset"),
     "read_cache_info": ("io.usd", "read_cache_info"),
     "CacheInfo": ("io.usd", "CacheInfo"),
+    "preview": ("preview", "preview"),
+    "PreviewReport": ("preview", "PreviewReport"),
     "InputError": ("errors", "InputError"),
     "BurnbakeError": ("errors", "BurnbakeError"),
 }
