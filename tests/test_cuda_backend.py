@@ -23,17 +23,20 @@ needs_cuda = pytest.mark.skipif(not HAS_CUDA, reason="the cuda extra (numba-cuda
 # arguments a CUDA twin takes that its CPU launcher does not: its launch helper (a host driver)
 # and the prefix sums' scratch (device code allocates nothing)
 CUDA_ONLY_ARGS = {"launch", "fire_prefix", "smoke_prefix"}
+# backends/cpu*.py modules that are not a bake's step loop, and why they have no CUDA twin
+CPU_ONLY = {"cpu_preview": "the preview renderer (burnbake preview) runs on the CPU"}
 
 
 def _cpu_launchers():
-    """{(module, name): dispatcher} of every numba kernel defined in backends/cpu*.py."""
+    """{(module, name): dispatcher} of every numba kernel defined in backends/cpu*.py (but
+    the CPU_ONLY modules)."""
     import numba
 
     import burnbake.backends as backends
 
     found = {}
     for info in pkgutil.iter_modules(backends.__path__):
-        if not info.name.startswith("cpu"):
+        if not info.name.startswith("cpu") or info.name in CPU_ONLY:
             continue
         module = importlib.import_module(f"burnbake.backends.{info.name}")
         for name, obj in vars(module).items():

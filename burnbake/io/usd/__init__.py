@@ -37,8 +37,8 @@ from .names import (BLOCKS_PATH, CHAR_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH, INST
                     TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from .parts import InstancerPart, MeshPart
 from .points import PointsPart
-from .reader import (CacheInfo, read_cache_info, read_instancer_frame, read_mesh_frame,
-                     read_points_frame)
+from .reader import (CacheInfo, CacheReader, read_cache_info, read_instancer_frame,
+                     read_mesh_frame, read_points_frame)
 from .scene import BlocksSpec, ParticleSpec
 from .writer import CacheWriter, check_target
 
@@ -46,7 +46,7 @@ __all__ = [
     "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "FIRE_POINTS_PATH", "INSTANCERS", "LOOKS_PATH",
     "MESH_PATH", "MESH_PRIMVARS", "OPACITY_PRIMVAR", "PARTICLE_SCHEMAS", "POINTS", "ROOT_PATH",
     "SMOKE_PATH", "SMOKE_POINTS_PATH", "STATE_NAMES", "STATE_PRIMVAR", "TEMPERATURE_PRIMVAR",
-    "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheWriter", "InstancerPart", "MeshPart",
+    "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheReader", "CacheWriter", "InstancerPart", "MeshPart",
     "ParticleSpec", "PointsPart", "bind_material", "check_target", "define_flame_material",
     "define_looks", "define_smoke_material", "read_cache_info", "read_instancer_frame",
     "read_mesh_frame", "read_points_frame",
