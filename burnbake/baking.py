@@ -401,6 +401,9 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     report.simulate_seconds = t_sim
     report.frame_seconds = t_frames
     report.steps_per_second = sim.state.step / t_sim if t_sim > 0 else 0.0
+    if getattr(backend, "fused_problem", None):
+        report.warnings.append(f"the fused CUDA step kernel is unavailable here "
+                               f"({backend.fused_problem}); each step ran as one launch per pass")
     report.bytes_to_device = int(getattr(backend, "bytes_to_device", 0))
     report.bytes_to_host = int(getattr(backend, "bytes_to_host", 0))
     report.burnt_fraction = float(counts[BURNT])

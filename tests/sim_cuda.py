@@ -330,3 +330,23 @@ def test_the_cuda_bench_runs(tmp_path):
                                 "cuda": cuda})
     for words in ("GPU step by stage", "one launch per pass", "MB/frame back", "all burning"):
         assert words in table, table
+
+
+def test_without_a_cooperative_launch_the_steps_run_one_pass_at_a_time(tmp_path, monkeypatch):
+    from burnbake.backends.cuda_backend import CudaBackend
+    from burnbake.baking import bake
+    from burnbake.io.usd.compare import compare_caches
+
+    def refuse(self, args, elements):
+        raise RuntimeError("cooperative launch not supported")
+
+    reference = tmp_path / "ref.usdc"
+    bake(_sphere_file(tmp_path), output=reference, frames="1:4", device="cuda", overrides=FAST)
+    monkeypatch.setattr(CudaBackend, "_launch_cooperative", refuse)
+    out = tmp_path / "staged.usdc"
+    report = bake(_sphere_file(tmp_path), output=out, frames="1:4", device="cuda",
+                  overrides=FAST)
+    assert report.warnings[-1] == ("the fused CUDA step kernel is unavailable here (RuntimeError:"
+                                   " cooperative launch not supported); each step ran as one "
+                                   "launch per pass")
+    assert compare_caches(reference, out).same

@@ -53,6 +53,9 @@ class CudaBackend:
         self._model = self._dm = self._state = self._ds = self._fb = None
         self._keep = []  # temporaries a queued kernel still reads (freed after the next wait)
         self._cooperative = {}  # tpb → (specialised steps_kernel, most co-resident blocks)
+        # why the fused step kernel could not be built here (then every step is one launch
+        # per pass: the same results, slower), or None
+        self.fused_problem = None
 
     # -- memory --------------------------------------------------------------------------------
 
@@ -162,12 +165,17 @@ class CudaBackend:
         if count < 0:
             return
         dm, ds = self._bind(model, state)
-        if config.CUDA_FUSED_STEPS:
+        if config.CUDA_FUSED_STEPS and self.fused_problem is None:
             args = (count, state.step, ds.pos, ds.pos_next, *self._step_args(model, dm, ds),
                     ds.fire_prefix, ds.smoke_prefix)
             elements = max(model.vertex_count, model.block_count, model.particles.fire_count,
                            model.particles.smoke_count)
-            self._launch_cooperative(args, elements)(*args)
+            try:
+                launch = self._launch_cooperative(args, elements)
+            except Exception as e:  # no cooperative launch here (compile, link, driver)
+                self.fused_problem = f"{type(e).__name__}: {e}".replace("\n", " ")
+                return self.step(model, state, count)
+            launch(*args)
         else:
             for s in range(count):
                 self._step_staged(model, dm, ds, state.step + s + 1, s % 2 == 1)
