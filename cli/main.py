@@ -82,7 +82,8 @@ def cli():
 @click.option("--set", "overrides", multiple=True, metavar="KEY.PATH=VALUE",
               help="Override a preset value, e.g. --set heat.spread_speed=0.2; repeatable.")
 @click.option("--device", default="auto", show_default=True,
-              type=click.Choice(["auto", "cpu", "cuda"]), help="Where the kernels run.")
+              type=click.Choice(["auto", "cpu", "cuda"]),
+              help="Where the kernels run: auto takes a usable CUDA GPU, else the CPU.")
 @click.option("--up-axis", default="Y", show_default=True, type=click.Choice(["Y", "Z"]),
               help="The mesh's up axis (gravity points down it); written as the stage upAxis.")
 @click.option("--meters-per-unit", default=1.0, show_default=True, type=float,
