@@ -63,11 +63,18 @@ def retarget(dispatcher, compile_fn, cache: dict):
         obj = globs.get(name)
         if obj is not None and _is_physics(obj):
             globs[name] = retarget(obj, compile_fn, cache)
-    clone = types.FunctionType(py.__code__, globs, py.__name__, py.__defaults__, py.__closure__)
-    clone.__qualname__ = py.__qualname__
-    clone.__module__ = py.__module__
-    cache[key] = compile_fn(clone)
+    cache[key] = compile_fn(clone_function(py, globs))
     return cache[key]
+
+
+def clone_function(py, globs: dict, qualname: str | None = None):
+    """``py`` with the same code over ``globs``; a new ``qualname`` gives numba's on-disk cache
+    a file of its own (it names cache files by qualname and line, so two compilations of one
+    function with different callees or options would otherwise overwrite each other)."""
+    clone = types.FunctionType(py.__code__, globs, py.__name__, py.__defaults__, py.__closure__)
+    clone.__qualname__ = qualname or py.__qualname__
+    clone.__module__ = py.__module__
+    return clone
 
 
 def cuda_device(dispatcher):

@@ -163,6 +163,7 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int):
     Arrays are fresh copies (a writer thread may hold them). The looks depend on age and life
     only, so n is not read; it names the step the outputs belong to.
     """
+    from .backends import twins
     from .backends.cpu_particles import fire_frame_kernel, smoke_frame_kernel
 
     out = []
@@ -176,6 +177,7 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int):
         scales = np.empty(N, np.float32)
         values = np.empty(N, np.float32)
         colors = np.empty((N, 3), np.float32)
+        kernel = twins.pick(kernel, N)  # a few thousand slots: serial (backends.twins)
         kernel(pool.vel, pool.age, pool.life, pool.alive, p, velocities, scales, values, colors)
         out.append({
             "positions": pool.pos.copy(),

@@ -90,6 +90,7 @@ def _compile_all_to_ptx():
     # compile_ptx of a kernel that calls a device function asks for the current device
     numba.cuda.dispatcher.get_current_device = lambda: _FakeDevice()
     import burnbake.backends.cpu as cpu
+    from burnbake.backends import twins
     from numba import types
 
     compiled = {}
@@ -102,9 +103,11 @@ def _compile_all_to_ptx():
             module, _, kernel = kernel.rpartition(":")
             launchers = importlib.import_module(f"burnbake.backends.{module}") if module else cpu
             kernel = getattr(launchers, kernel)
-            # the launcher's arguments after `drop` start with the function's own, in order
+            # the launcher's arguments after `drop` start with the function's own, in order;
+            # small bakes ran its serial twins (burnbake.backends.twins), which count too
             arity = dispatcher.py_func.__code__.co_argcount
-            signatures = [((types.int64,) + tuple(sig)[drop:])[:arity] for sig in kernel.signatures]
+            signatures = [((types.int64,) + tuple(sig)[drop:])[:arity]
+                          for sig in twins.signatures(kernel)]
         if not signatures:
             compiled[name] = 0
             continue

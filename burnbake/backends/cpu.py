@@ -14,10 +14,11 @@ import numpy as np
 from numba import prange
 
 from ..jit import FASTMATH
+from . import twins
 from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
                               turn_block)
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
-from .cpu_particles import particles_step
+from .cpu_particles import fire_kernel, particles_step, smoke_kernel, smolder_kernel
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
@@ -129,6 +130,24 @@ def theta_kernel(out, rest, seed, frequency):
         theta_vertex(v, out, rest, seed, frequency)
 
 
+def steps_variant(vertices: bool, blocks: bool, fire: bool, smoke: bool):
+    """steps_kernel with the per-step regions not worth threads (backends.twins) run serially:
+    the vertex pass and the blocks' tally (V elements each), the blocks' turns and transforms
+    (B), the fire pool and the smoke pool. All four parallel: steps_kernel itself."""
+    if vertices and blocks and fire and smoke:
+        return steps_kernel
+    key = "".join(c for c, on in zip("vbfs", (vertices, blocks, fire, smoke)) if on) or "serial"
+    keep = lambda kernel, on: kernel if on else twins.serial(kernel)  # noqa: E731
+    pools = "".join(c for c, on in zip("fs", (fire, smoke)) if on) or "serial"
+    particles = particles_step if fire and smoke else twins.variant(
+        particles_step, pools, parallel=False, swaps={
+            "fire_kernel": keep(fire_kernel, fire), "smoke_kernel": keep(smoke_kernel, smoke),
+            "smolder_kernel": keep(smolder_kernel, smoke)})
+    return twins.variant(steps_kernel, key, parallel=vertices, swaps={
+        "tally_kernel": keep(tally_kernel, vertices), "turn_kernel": keep(turn_kernel, blocks),
+        "matrix_kernel": keep(matrix_kernel, blocks), "particles_step": particles})
+
+
 _NO_SURFACE = np.zeros(1, dtype=np.float64)
 
 
@@ -139,14 +158,16 @@ class CpuBackend:
 
     def theta(self, rest, seed: int, frequency: float) -> np.ndarray:
         out = np.empty(len(rest), dtype=np.float32)
-        theta_kernel(out, np.ascontiguousarray(rest, np.float32), np.int64(seed), float(frequency))
+        theta_launch = twins.pick(theta_kernel, len(rest))
+        theta_launch(out, np.ascontiguousarray(rest, np.float32), np.int64(seed), float(frequency))
         return out
 
     def arrival(self, model, state, vertex: int, start_step: int, surface_dist=None) -> None:
         """Fold a heat source at rest vertex ``vertex`` starting at ``start_step`` into heat_step."""
         use_surface = surface_dist is not None
         dist = np.ascontiguousarray(surface_dist, np.float64) if use_surface else _NO_SURFACE
-        arrival_kernel(state.heat_step, model.rest, model.theta, int(vertex), model.amplitude,
+        arrival_launch = twins.pick(arrival_kernel, model.vertex_count)
+        arrival_launch(state.heat_step, model.rest, model.theta, int(vertex), model.amplitude,
                        model.delta_r, model.psi, int(start_step), dist, use_surface)
 
     def step(self, model, state, count: int = 1) -> None:
@@ -154,7 +175,9 @@ class CpuBackend:
         if count <= 0:
             return
         g = model.blocks
-        steps_kernel(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
+        steps_launch = steps_variant(*map(twins.worth_parallel, (
+            model.vertex_count, g.count, model.particles.fire_count, model.particles.smoke_count)))
+        steps_launch(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
                      model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
@@ -173,20 +196,23 @@ class CpuBackend:
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's normals, colours, temperature, char and states
         per welded vertex (rest frame)."""
-        frame_kernel(state.step, state.pos, state.L, state.heat_step, model.L0, model.delay,
+        frame_launch = twins.pick(frame_kernel, model.vertex_count)
+        frame_launch(state.step, state.pos, state.L, state.heat_step, model.L0, model.delay,
                      float(model.cooldown), model.ember, model.fan_ptr, model.fan_a, model.fan_c,
                      model.base_color, model.char_color, model.ember_color, model.up,
                      out.normals, out.colors, out.temperature, out.char, out.state)
 
     def block_matrices(self, model, state) -> None:
         """state.mats (B, 3, 4) from the blocks' orientations."""
-        matrix_kernel(state.orient, model.blocks.midpoint, state.mats)
+        matrix_launch = twins.pick(matrix_kernel, model.blocks.count)
+        matrix_launch(state.orient, model.blocks.midpoint, state.mats)
 
     def skin(self, model, state, welded, out) -> None:
         """Output vertices in world space (MODEL §5.5): ``welded`` per welded vertex (from
         frame()) in, ``out`` per output vertex; needs block_matrices() first."""
         g, topo = model.blocks, model.topology
-        skin_kernel(state.step, topo.src, topo.block, topo.mode == "constant", model.rigid,
+        skin_launch = twins.pick(skin_kernel, topo.vertex_count)
+        skin_launch(state.step, topo.src, topo.block, topo.mode == "constant", model.rigid,
                     model.rest, state.pos, welded.normals, welded.colors, welded.temperature,
                     welded.char, welded.state, state.removed_step, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,

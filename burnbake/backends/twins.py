@@ -1,0 +1,69 @@
+"""Serial twins of the CPU launchers, and the choice between a launcher and its twin.
+
+A ``prange`` region wakes every thread of numba's pool and waits for the last one. For a few
+hundred blocks or a few thousand particles the work is smaller than that hand-off, and on a
+machine with other CPU-bound work the region waits for a thread the scheduler gave to someone
+else (a stall of a time slice, every step). So work under ``config.PARALLEL_MIN_ITEMS``
+elements runs on the calling thread: the same Python source compiled with ``parallel=False``
+(its ``prange`` is then a plain loop), which gives the same arrays, since every element is
+written by its own iteration alone.
+
+- :func:`serial` — the twin of one launcher;
+- :func:`pick` — the launcher or its twin, for a region of n elements (from Python);
+- :func:`variant` — a launcher compiled again with some of its callee launchers swapped for
+  their twins, for loops that run inside numba (the fused per-step loop);
+- :func:`signatures` — the signatures a launcher and all its twins were compiled for.
+"""
+
+from __future__ import annotations
+
+import numba
+
+from .. import config
+from ..jit import clone_function
+
+# (original qualname, variant key) -> dispatcher; every twin made of a launcher, by launcher
+_MADE: dict[tuple[str, str], object] = {}
+_FAMILY: dict[str, list] = {}
+
+
+def _options(kernel) -> dict:
+    opts = {k: v for k, v in kernel.targetoptions.items() if k not in ("nopython", "boundscheck")}
+    return dict(opts, cache=True)
+
+
+def variant(kernel, key: str, *, parallel: bool, swaps: dict | None = None):
+    """``kernel`` compiled again (once per key) with ``parallel`` and the callee launchers
+    named in ``swaps`` (global name -> dispatcher) replaced; compiled lazily, on first call."""
+    py = kernel.py_func
+    name = py.__qualname__
+    made = _MADE.get((name, key))
+    if made is None:
+        globs = dict(py.__globals__)
+        globs.update(swaps or {})
+        made = numba.njit(**dict(_options(kernel), parallel=parallel))(
+            clone_function(py, globs, f"{name}__{key}"))
+        _MADE[(name, key)] = made
+        _FAMILY.setdefault(name, [kernel]).append(made)
+    return made
+
+
+def serial(kernel):
+    """The launcher compiled without ``parallel``: its ``prange`` runs on the calling thread."""
+    return variant(kernel, "serial", parallel=False)
+
+
+def worth_parallel(n: int) -> bool:
+    """Whether a region of ``n`` elements pays for waking the pool's threads."""
+    return n >= config.PARALLEL_MIN_ITEMS and numba.get_num_threads() > 1
+
+
+def pick(kernel, n: int):
+    """``kernel`` for a region of ``n`` elements worth a parallel region, else its twin."""
+    return kernel if worth_parallel(n) else serial(kernel)
+
+
+def signatures(kernel) -> list:
+    """Every signature ``kernel`` and the twins made of it were compiled for."""
+    family = _FAMILY.get(kernel.py_func.__qualname__, [kernel])
+    return [sig for k in family for sig in k.signatures]

@@ -1,0 +1,124 @@
+"""Thread counts (burnbake.threads) and the serial twins of small kernel regions (backends.twins).
+
+The default follows what this process may use (affinity, cgroup quota), not the host; small
+regions run serially and give the same arrays as the parallel launchers.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from burnbake.errors import InputError
+from burnbake.threads import available_cpus, cgroup_cpus, resolve_threads
+
+
+def test_the_flag_wins_then_burnbake_threads_then_numba_num_threads():
+    env = {"BURNBAKE_THREADS": "3", "NUMBA_NUM_THREADS": "5"}
+    assert resolve_threads(2, env) == 2
+    assert resolve_threads(None, env) == 3
+    assert resolve_threads(None, {"NUMBA_NUM_THREADS": "5"}) == 5
+    assert resolve_threads(None, {}) == available_cpus()
+
+
+@pytest.mark.parametrize("value, where", [(0, "--threads"), ("two", "--threads"),
+                                          ("1.5", "--threads")])
+def test_a_bad_count_names_the_flag(value, where):
+    with pytest.raises(InputError, match=f"^{where}: expected a whole number of threads >= 1"):
+        resolve_threads(value, {})
+
+
+def test_a_bad_environment_value_names_the_variable():
+    with pytest.raises(InputError, match="^BURNBAKE_THREADS: .* got '-2'"):
+        resolve_threads(None, {"BURNBAKE_THREADS": "-2"})
+
+
+def _fake(files: dict):
+    return lambda path: files.get(str(path))
+
+
+def test_cgroup_v2_quota_takes_the_tightest_of_the_group_and_its_parents():
+    files = {
+        "/proc/self/cgroup": "0::/ci/job7\n",
+        "/proc/self/mountinfo": "30 23 0:26 / /sys/fs/cgroup rw - cgroup2 cgroup2 rw\n",
+        "/sys/fs/cgroup/ci/job7/cpu.max": "max 100000\n",
+        "/sys/fs/cgroup/ci/cpu.max": "150000 100000\n",  # 1.5 CPUs for the whole CI slice
+        "/sys/fs/cgroup/cpu.max": "400000 100000\n",
+    }
+    assert cgroup_cpus(read=_fake(files)) == pytest.approx(1.5)
+
+
+def test_cgroup_v1_cfs_quota_and_an_unlimited_one():
+    mountinfo = ("33 32 0:30 /docker/abc /sys/fs/cgroup/cpu,cpuacct rw - cgroup cgroup "
+                 "rw,cpu,cpuacct\n34 32 0:31 / /sys/fs/cgroup/memory rw - cgroup cgroup rw,memory\n")
+    files = {
+        "/proc/self/cgroup": "4:memory:/docker/abc\n3:cpu,cpuacct:/docker/abc\n",
+        "/proc/self/mountinfo": mountinfo,
+        "/sys/fs/cgroup/cpu,cpuacct/cpu.cfs_quota_us": "200000\n",
+        "/sys/fs/cgroup/cpu,cpuacct/cpu.cfs_period_us": "100000\n",
+    }
+    assert cgroup_cpus(read=_fake(files)) == pytest.approx(2.0)
+    files["/sys/fs/cgroup/cpu,cpuacct/cpu.cfs_quota_us"] = "-1\n"
+    assert cgroup_cpus(read=_fake(files)) is None
+    assert cgroup_cpus(read=_fake({})) is None
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs Linux affinity")
+def test_the_default_follows_a_restricted_affinity(tmp_path):
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(1).export(mesh)
+    env = {k: v for k, v in os.environ.items() if k not in ("BURNBAKE_THREADS", "NUMBA_NUM_THREADS")}
+    one_cpu = lambda: os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # noqa: E731
+    code = ("import json, os, sys; from burnbake.threads import resolve_threads; "
+            "from burnbake.cli.main import main; print(resolve_threads()); sys.argv[1:] = "
+            "['bake', sys.argv[1], '-o', sys.argv[2], '--frames', '1:2', '--json', '-q']; main()")
+    run = subprocess.run([sys.executable, "-c", code, str(mesh), str(tmp_path / "b.usdc")],
+                         preexec_fn=one_cpu, env=env, capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    first, rest = run.stdout.split("\n", 1)
+    assert first == "1"
+    report = json.loads(rest)
+    assert report["threads"] == 1
+
+
+def _bake_arrays(mesh_path, tmp_path, tag, monkeypatch, parallel):
+    from burnbake.backends import twins
+    from burnbake.baking import bake
+    from burnbake.io.usd import read_instancer_frame, read_mesh_frame
+
+    monkeypatch.setattr(twins, "worth_parallel", lambda n: parallel)
+    out = tmp_path / f"{tag}.usdc"
+    bake(mesh_path, output=out, frames="1:12", overrides=["heat.spread_speed=1.0",
+                                                           "burn.burn_time=0.2"])
+    return [read_mesh_frame(out, 12), read_instancer_frame(out, "Fire", 12),
+            read_instancer_frame(out, "Blocks", 12)]
+
+
+def test_parallel_launchers_and_their_serial_twins_give_the_same_cache(tmp_path, monkeypatch):
+    mesh = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(3).export(mesh)
+    serial = _bake_arrays(mesh, tmp_path, "serial", monkeypatch, False)
+    parallel = _bake_arrays(mesh, tmp_path, "parallel", monkeypatch, True)
+    for a, b in zip(serial, parallel):
+        assert a.keys() == b.keys()
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert (serial[0]["state"] == 2).any()  # something was burning at the compared frame
+
+
+def test_small_regions_pick_the_twin():
+    import numba
+
+    from burnbake import config
+    from burnbake.backends import twins
+    from burnbake.backends.cpu import frame_kernel
+
+    twin = twins.pick(frame_kernel, 10)
+    assert twin is not frame_kernel and twin.targetoptions["parallel"] is False
+    big = twins.pick(frame_kernel, config.PARALLEL_MIN_ITEMS)
+    assert big is (frame_kernel if numba.get_num_threads() > 1 else twin)
