@@ -9,7 +9,6 @@ shared memory cost more than they saved.)
 
 from __future__ import annotations
 
-import hashlib
 import pathlib
 import queue
 import sys
@@ -22,6 +21,7 @@ import numpy as np
 from . import config
 from .version import __version__
 from .errors import InputError
+from .frames import parse_frames
 from .model import FrameOutputs, build_model
 from .physics import BURNT, STATE_NAMES
 from .physics.particles import SIZE as P_SIZE
@@ -62,40 +62,10 @@ class BakeReport:
     burnt_fraction: float = 0.0
     state_fractions: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    threads: int = 0
 
     def to_json(self) -> dict:
         return asdict(self)
-
-
-def parse_frames(spec) -> tuple[int, int]:
-    """'A:B' (inclusive) or 'N' (frames 1..N is not implied: a single frame N) → (start, end)."""
-    if isinstance(spec, (tuple, list)):
-        start, end = (int(spec[0]), int(spec[1]))
-    else:
-        text = str(spec).strip()
-        try:
-            if ":" in text:
-                a, b = text.split(":", 1)
-                start, end = int(a), int(b)
-            else:
-                start = end = int(text)
-        except ValueError:
-            raise InputError("--frames", f"expected START:END (e.g. 1:240), got {spec!r}") from None
-    if end < start:
-        raise InputError("--frames", f"expected START <= END, got {start}:{end}")
-    return start, end
-
-
-def _inputs_hash(mesh_path: pathlib.Path, preset_hash: str, **settings) -> str:
-    """sha256 over the mesh bytes, the resolved preset, the bake settings and the version."""
-    h = hashlib.sha256()
-    with open(mesh_path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    h.update(preset_hash.encode())
-    h.update(repr(sorted(settings.items())).encode())
-    h.update(__version__.encode())
-    return h.hexdigest()
 
 
 class _WriterThread:
@@ -178,7 +148,7 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
 def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
          substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
          device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
-         progress=None, quiet: bool = True) -> BakeReport:
+         progress=None, quiet: bool = True, threads: int | None = None) -> BakeReport:
     """Burn ``mesh`` (a path trimesh reads) with ``preset`` (a built-in name or a YAML path) and
     write a USD cache to ``output`` (.usdc).
 
@@ -186,15 +156,20 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     later frame is ``substeps`` steps of 1 / (fps · substeps) s. ignite: absolute points (x, y, z)
     snapped to the nearest vertex (default: the preset's sources, else the lowest vertex along
     up). overrides: 'key.path=value' strings applied to the preset. progress: called as
-    progress(done_frames, total_frames, steps, seconds) after each frame.
+    progress(done_frames, total_frames, steps, seconds) after each frame. threads: numba threads
+    for the kernels (default: BURNBAKE_THREADS, else the CPUs this process may use; see
+    burnbake.threads).
     Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
     """
     from .backends import select_backend
     from .io.usd import BlocksSpec, CacheWriter, ParticleSpec, check_target
     from .mesh import load_mesh
+    from .cachekey import inputs_key
     from .preset import load_preset, preset_warnings
+    from .threads import apply_threads
 
     t_start = time.perf_counter()
+    threads = apply_threads(threads)
     start, end = parse_frames(frames)
     if not fps > 0:
         raise InputError("--fps", f"expected a number > 0, got {fps}")
@@ -215,9 +190,9 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
                          ignite=ignite, up_axis=up_axis)
     sources = [v for v, _ in sim.state.sources]
-    settings = dict(seed=int(seed), frames=(start, end), fps=float(fps), substeps=substeps,
-                    sources=tuple(sources), up_axis=up_axis, meters_per_unit=float(meters_per_unit))
-    inputs_hash = _inputs_hash(mesh_path, the_preset.hash(), **settings)
+    inputs_hash = inputs_key(mesh_path, the_preset.hash(), frames=(start, end), fps=fps,
+                             substeps=substeps, seed=seed, ignite=ignite, up_axis=up_axis,
+                             meters_per_unit=meters_per_unit)
     metadata = {
         "burnbake": {
             "version": __version__,
@@ -242,6 +217,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         output_vertices=model.topology.vertex_count,
         topology="varying" if model.topology.mode == "varying" else "constant",
         fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
+        threads=threads,
     )
     report.prepare_seconds = time.perf_counter() - t_start
 

@@ -12,6 +12,8 @@ MAX_REFINED_FACES = 6_000_000
 DEGENERATE_AREA = 1e-14
 # Preset files larger than this are refused before parsing.
 MAX_PRESET_BYTES = 1 << 20
+# Batch manifests larger than this are refused before parsing (thousands of jobs fit).
+MAX_MANIFEST_BYTES = 4 << 20
 # A real preset has a few hundred YAML nodes; these bound what a hostile file can make the loader
 # build (after alias expansion) and how deep the validator recurses.
 MAX_PRESET_NODES = 100_000
@@ -34,3 +36,10 @@ MAX_BLOCK_CELLS = 64
 OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
+# A CPU kernel region of fewer elements (vertices, blocks, particle slots) than this runs on the
+# calling thread (backends/twins.py). Measured on 2 cores with sleeping (passive) OpenMP
+# threads: a region costs ~14 µs more than the same loop run serially, which 4096 elements of
+# 5-140 ns each repay; the blocks' few hundred and the default pools' few thousand stay serial.
+PARALLEL_MIN_ITEMS = 4096
+# How long `burnbake batch --scheduler` waits to reach the Dask scheduler.
+DASK_CONNECT_TIMEOUT_S = 30.0

@@ -59,6 +59,22 @@ class _Progress:
                    f"elapsed {seconds:.1f}s  {eta}", err=True)
 
 
+_THREADS_OPTION = click.option(
+    "--threads", type=int, default=None, metavar="N",
+    help="Threads for the kernels [default: BURNBAKE_THREADS, else the CPUs this process may "
+         "use (affinity and cgroup quota)].")
+
+
+def _threads(threads):
+    """Resolve --threads / BURNBAKE_THREADS and size numba's pool before numba is imported
+    (burnbake.threads); the count for the API call."""
+    from burnbake.threads import prepare_environment, resolve_threads
+
+    n = resolve_threads(threads)
+    prepare_environment(n)
+    return n
+
+
 class BurnbakeGroup(click.Group):
     """The click group whose main() maps every failure to one stderr line and an exit code."""
 
@@ -100,9 +116,11 @@ def cli():
               help="The stage's metersPerUnit.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
+@_THREADS_OPTION
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, quiet, as_json):
+         meters_per_unit, quiet, as_json, threads):
     """Burn MESH with a preset and write a USD cache."""
+    threads = _threads(threads)
     from burnbake.baking import bake as run_bake
 
     points = [_point(p) for p in ignite]
@@ -110,6 +128,7 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
         mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
         seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
         meters_per_unit=meters_per_unit, progress=None if quiet else _Progress(), quiet=quiet,
+        threads=threads,
     )
     for w in report.warnings:
         _err(f"warning: {w}")
@@ -205,6 +224,46 @@ def bench(quick, as_json, models):
         click.echo(json.dumps(results, indent=2))
     else:
         click.echo(format_table(results))
+
+
+@cli.command()
+@click.argument("manifest", type=click.Path(dir_okay=False))
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Jobs baked at once, each in its own worker process [default: the CPUs "
+                   "divided by --threads, at most one a job].")
+@click.option("--threads", type=int, default=None, metavar="N",
+              help="Threads per job [default: BURNBAKE_THREADS, else the CPUs this process may "
+                   "use divided by --jobs].")
+@click.option("--output-root", type=click.Path(file_okay=False), default=None,
+              help="Refuse outputs outside this folder [default: the manifest's folder].")
+@click.option("--force", is_flag=True, help="Bake every job, up to date or not.")
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Write the JSON report (per job: status, seconds, frames, output, key, "
+                   "error) here.")
+@click.option("--junit", type=click.Path(dir_okay=False), default=None,
+              help="Write a JUnit XML file here: one testcase per job.")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Send the jobs to this Dask scheduler instead of local worker processes "
+                   "(pip install 'burnbake[farm]').")
+@click.option("--quiet", "-q", is_flag=True, help="Only the summary line on stderr.")
+def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler, quiet):
+    """Bake every job of MANIFEST (YAML) whose cache is not up to date.
+
+    Exit 0: every job baked or up to date; 1: a job failed (the others still ran); 2: the
+    manifest is bad (nothing baked).
+    """
+    from burnbake.batch import run_batch
+
+    try:
+        result = run_batch(manifest, jobs=jobs, threads=threads, output_root=output_root,
+                           force=force, scheduler=scheduler, report=report, junit=junit,
+                           log=None if quiet else lambda line: _err(line))
+    except (KeyboardInterrupt, Terminated):
+        _err(f"batch {manifest} interrupted: finished caches are in place, unfinished jobs left "
+             "no files" + (" (see the report)" if report or junit else ""))
+        return EXIT_FAILED
+    _err(result.summary())
+    return result.exit_code
 
 
 class Terminated(Exception):

@@ -333,8 +333,8 @@ _EXPECTED = {
 }
 
 
-def _model_at(loc: Sequence[Any]) -> type[BaseModel] | None:
-    tp: Any = Preset
+def _model_at(loc: Sequence[Any], root: type[BaseModel] | None = None) -> type[BaseModel] | None:
+    tp: Any = root or Preset
     for part in loc:
         if isinstance(part, int):
             continue  # already descended into the element type
@@ -345,10 +345,11 @@ def _model_at(loc: Sequence[Any]) -> type[BaseModel] | None:
     return tp if _is_model(tp) else None
 
 
-def _error_message(err: dict) -> tuple[tuple, str]:
+def _error_message(err: dict, root: type[BaseModel] | None = None) -> tuple[tuple, str]:
+    """(loc, message) of one pydantic error in a document validated as ``root`` (a Preset)."""
     loc, kind, ctx = tuple(err["loc"]), err["type"], err.get("ctx") or {}
     if kind == "extra_forbidden":
-        model = _model_at(loc[:-1])
+        model = _model_at(loc[:-1], root)
         allowed = list(model.model_fields) if model else []
         close = difflib.get_close_matches(str(loc[-1]), allowed, n=1, cutoff=0.6)
         if close:
@@ -372,13 +373,18 @@ def _error_message(err: dict) -> tuple[tuple, str]:
     return loc, f"{msg[:1].lower()}{msg[1:]}, got {got}"
 
 
-def _to_input_error(exc: ValidationError, label: str, overrides: Sequence[tuple]) -> InputError:
+def _first_error(exc: ValidationError) -> dict:
+    """The error to report: the first, unless a misspelt key explains a missing one better."""
     errors = exc.errors(include_url=False)
     err = errors[0]
-    if err["type"] == "missing":  # a misspelt key explains the missing one better: "mn" for "min"
+    if err["type"] == "missing":  # "mn" for "min"
         parent = tuple(err["loc"][:-1])
         err = next((e for e in errors if e["type"] == "extra_forbidden" and tuple(e["loc"][:-1]) == parent), err)
-    loc, message = _error_message(err)
+    return err
+
+
+def _to_input_error(exc: ValidationError, label: str, overrides: Sequence[tuple]) -> InputError:
+    loc, message = _error_message(_first_error(exc))
     for path in reversed(overrides):
         if loc[: len(path)] == path:
             rest = _dotted(loc) if len(loc) > len(path) else ""

@@ -189,3 +189,22 @@ def read_instancer_frame(path_or_stage, name: str, frame: int) -> dict[str, np.n
             out[str(pv.GetPrimvarName())] = np.array(value)
     return out
 
+
+
+def read_inputs_key(path) -> str | None:
+    """The inputs key a cache was baked from (/Burn customData["burnbake"]["inputs_hash"]), or
+    None for a missing or unreadable file or one without a key. Opens the layer only (no
+    stage, no time samples read), so checking many caches is quick."""
+    from pxr import Sdf
+
+    p = pathlib.Path(path)
+    if not p.is_file():
+        return None
+    try:
+        layer = Sdf.Layer.FindOrOpen(str(p))
+    except Tf.ErrorException:
+        return None
+    spec = layer.GetPrimAtPath(ROOT_PATH) if layer is not None else None
+    meta = dict(spec.customData).get("burnbake") if spec is not None else None
+    key = meta.get("inputs_hash") if isinstance(meta, dict) else None
+    return key if isinstance(key, str) else None

@@ -1,0 +1,234 @@
+"""burnbake batch: manifests validated like presets, isolated jobs, make-like skips, reports.
+
+Jobs bake tiny meshes for a few frames; each batch starts real worker processes.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+import trimesh
+from click.testing import CliRunner
+
+from burnbake.batch import load_manifest, plan, run_batch, share_cpus
+from burnbake.cli.main import cli
+from burnbake.errors import InputError
+from burnbake.io.usd import read_cache_info
+from burnbake.io.usd.reader import read_inputs_key
+
+FAST = "{heat.spread_speed: 1.0}"
+
+
+def _manifest(folder: Path, body: str) -> Path:
+    path = folder / "assets.yaml"
+    path.write_text(body)
+    return path
+
+
+@pytest.fixture
+def assets(tmp_path):
+    """A folder with two small good meshes and a broken one."""
+    trimesh.creation.icosphere(2).export(tmp_path / "ball.obj")
+    trimesh.creation.box().export(tmp_path / "box.ply")
+    (tmp_path / "broken.obj").write_text("this is not a mesh\n")
+    return tmp_path
+
+
+THREE = f"""
+defaults: {{frames: "1:3", overrides: {FAST}}}
+jobs:
+  - {{name: ball, mesh: ball.obj, output: out/ball.usdc}}
+  - {{name: broken, mesh: broken.obj, output: out/broken.usdc}}
+  - {{name: box, mesh: box.ply, preset: paper, output: out/box.usdc, seed: 2}}
+"""
+
+
+def _cli(*args, cwd):
+    exe = [sys.executable, "-c", "import sys; from burnbake.cli.main import main; main()"]
+    return subprocess.run(exe + [str(a) for a in args], capture_output=True, text=True,
+                          cwd=cwd, timeout=900)
+
+
+def test_a_broken_job_fails_alone_and_a_rerun_bakes_nothing(assets):
+    m = _manifest(assets, THREE)
+    run = _cli("batch", m, "--junit", "junit.xml", "--report", "report.json", cwd=assets)
+    assert run.returncode == 1, run.stderr
+    summary = run.stderr.strip().splitlines()[-1]
+    assert "3 jobs, 2 baked, 0 up to date, 1 failed" in summary
+    for name, frames in (("ball", [1, 2, 3]), ("box", [1, 2, 3])):
+        assert read_cache_info(assets / "out" / f"{name}.usdc").frames == frames
+    assert not (assets / "out" / "broken.usdc").exists()
+    assert not list((assets / "out").glob(".*"))  # no temporaries left
+
+    suite = ET.parse(assets / "junit.xml").getroot().find("testsuite")
+    assert (suite.get("tests"), suite.get("failures")) == ("3", "1")
+    cases = {c.get("name"): c for c in suite.iter("testcase")}
+    assert set(cases) == {"ball", "broken", "box"}
+    failure = cases["broken"].find("failure")
+    assert failure is not None and "broken.obj" in failure.get("message")
+    assert cases["ball"].find("failure") is None and cases["box"].find("failure") is None
+
+    report = json.loads((assets / "report.json").read_text())
+    jobs = {j["name"]: j for j in report["jobs"]}
+    assert [j["status"] for j in report["jobs"]] == ["ok", "failed", "ok"]
+    assert jobs["ball"]["frames"] == 3 and jobs["ball"]["error"] is None
+    assert jobs["ball"]["key"] == read_inputs_key(assets / "out" / "ball.usdc")
+    assert report["exit_code"] == 1 and report["counts"] == {"ok": 2, "skipped": 0, "failed": 1}
+
+    # unchanged manifest: both good jobs skipped, their files untouched
+    stamps = {n: (assets / "out" / f"{n}.usdc").stat().st_mtime_ns for n in ("ball", "box")}
+    again = run_batch(m)
+    assert [j.status for j in again.jobs] == ["skipped", "failed", "skipped"]
+    assert stamps == {n: (assets / "out" / f"{n}.usdc").stat().st_mtime_ns for n in stamps}
+
+    # --force bakes them again, to the same key
+    forced = run_batch(m, force=True)
+    assert [j.status for j in forced.jobs] == ["ok", "failed", "ok"]
+    assert forced.jobs[0].key == jobs["ball"]["key"]
+    assert all((assets / "out" / f"{n}.usdc").stat().st_mtime_ns != stamps[n] for n in stamps)
+
+
+def test_the_key_follows_every_input_but_the_device(assets):
+    def key(**settings):
+        text = ", ".join(f"{k}: {v}" for k, v in settings.items())
+        m = _manifest(assets, f"jobs: [{{mesh: ball.obj, output: b.usdc, {text}}}]" if text
+                      else "jobs: [{mesh: ball.obj, output: b.usdc}]")
+        return plan(load_manifest(m), m)[0].key
+
+    base = key()
+    changed = [key(seed=1), key(frames='"1:10"'), key(fps=30), key(substeps=3),
+               key(overrides="{heat.spread_speed: 0.3}"), key(preset="paper"),
+               key(ignite="[[0, 1, 0]]"), key(up_axis="Z"), key(meters_per_unit=0.01)]
+    assert len(set(changed + [base])) == len(changed) + 1
+    assert key(device="cpu") == base
+    trimesh.creation.icosphere(1).export(assets / "ball.obj")
+    assert key() != base  # the mesh's bytes
+
+
+@pytest.mark.parametrize("body, where, what", [
+    ("jobs: [{mesh: ball.obj, outptu: b.usdc}]", "jobs[0]: outptu",
+     "unknown key (did you mean 'output'?)"),
+    ("jobs: [{mesh: ball.obj, output: a.usdc}, {name: two, mesh: ball.obj, output: b.usdc, "
+     "fps: fast}]", "jobs[1] (two): fps", "expected a number, got 'fast'"),
+    ("defaults: {frames: '9:1'}\njobs: [{mesh: ball.obj, output: b.usdc}]", "defaults.frames",
+     "expected START <= END, got 9:1"),
+    ("jobs: [{name: x, mesh: ball.obj, output: b.usdc, overrides: {heat.spred_speed: 1}}]",
+     "jobs[0] (x): overrides: heat.spred_speed", "unknown key (did you mean 'spread_speed'?)"),
+    ("jobs: [{mesh: ball.obj, output: b.usdc, preset: nosuch.yaml}]", "jobs[0]: preset: ",
+     "expected an existing preset file"),
+    ("jobs: []", "jobs", "expected at least one job"),
+    ("jobs: [{mesh: ball.obj, output: b.usdc}, {mesh: box.ply, output: b.usdc}]",
+     "jobs[1]: output", "also the output of jobs[0]"),
+    ("jobs: [{mesh: ball.obj, output: b.obj}]", "jobs[0]: output", "expected a .usdc or .usd"),
+])
+def test_a_bad_manifest_is_one_line_naming_the_job_and_key(assets, body, where, what):
+    m = _manifest(assets, body)
+    with pytest.raises(InputError) as e:
+        plan(load_manifest(m), m)
+    assert str(e.value).startswith(f"{m}: {where}") and what in str(e.value)
+
+
+def test_a_bad_manifest_exits_2_and_bakes_nothing(assets):
+    m = _manifest(assets, "jobs: [{mesh: ball.obj, output: out/a.usdc}, "
+                          "{name: bad, mesh: box.ply, output: out/b.usdc, seed: -1}]")
+    r = CliRunner().invoke(cli, ["batch", str(m), "--report", str(assets / "r.json")])
+    assert r.exit_code == 2
+    assert r.stderr.strip() == (f"burnbake: {m}: jobs[1] (bad): seed: expected an integer "
+                                ">= 0, got -1")
+    assert not (assets / "out").exists() and not (assets / "r.json").exists()
+
+
+def test_outputs_outside_the_root_are_refused(assets, tmp_path_factory):
+    elsewhere = tmp_path_factory.mktemp("elsewhere")
+    (assets / "link").symlink_to(elsewhere, target_is_directory=True)
+    for output in ("../../x.usdc", str(elsewhere / "x.usdc"), "link/x.usdc"):
+        m = _manifest(assets, f"jobs: [{{name: esc, mesh: ball.obj, output: '{output}'}}]")
+        with pytest.raises(InputError, match=r"jobs\[0\] \(esc\): output: expected a path "
+                                             "inside the output root"):
+            plan(load_manifest(m), m)
+    # a root that holds it lets it through
+    m = _manifest(assets, f"jobs: [{{mesh: ball.obj, output: '{elsewhere / 'x.usdc'}'}}]")
+    assert plan(load_manifest(m), m, output_root=elsewhere)[0].output == str(elsewhere / "x.usdc")
+
+
+def test_jobs_and_threads_share_the_cpus():
+    assert share_cpus(5, cpus=8) == (5, 1)
+    assert share_cpus(1, cpus=8) == (1, 8)
+    assert share_cpus(10, jobs=2, cpus=8) == (2, 4)
+    assert share_cpus(10, threads=4, cpus=8) == (2, 4)
+    assert share_cpus(3, threads=16, cpus=8) == (1, 16)
+    jobs, threads = share_cpus(7, cpus=6)
+    assert jobs * threads <= 6
+
+
+def _temporaries(folder: Path):
+    return [p for p in folder.glob(".*") if "tmp" in p.name]
+
+
+def test_a_worker_killed_mid_bake_leaves_the_previous_cache(assets):
+    trimesh.creation.icosphere(4).export(assets / "big.ply")
+    body = "jobs:\n  - {{name: long, mesh: big.ply, output: out/long.usdc, frames: '{f}'}}\n" \
+           "  - {{name: ball, mesh: ball.obj, output: out/ball.usdc, frames: '1:2'}}\n"
+    m = _manifest(assets, body.format(f="1:2"))
+    first = run_batch(m)
+    assert [j.status for j in first.jobs] == ["ok", "ok"]
+    target = assets / "out" / "long.usdc"
+    before = target.read_bytes()
+
+    _manifest(assets, body.format(f="1:4000"))  # new inputs: the long job bakes again
+    (assets / "out" / "ball.usdc").unlink()
+    batch = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from burnbake.cli.main import main; main()",
+         "batch", str(m), "--jobs", "1", "--report", str(assets / "r.json")],
+        cwd=assets, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 600
+        while not _temporaries(assets / "out"):
+            assert batch.poll() is None and time.monotonic() < deadline, "no temporary seen"
+            time.sleep(0.01)
+        temp = _temporaries(assets / "out")[0]
+        pid = int(temp.name.split(".")[-3])  # .long.usdc.PID.tmp.usdc
+        os.kill(pid, signal.SIGKILL)
+        _, stderr = batch.communicate(timeout=600)
+    finally:
+        if batch.poll() is None:
+            batch.kill()
+    assert batch.returncode == 1, stderr
+    report = json.loads((assets / "r.json").read_text())
+    long_job, ball = report["jobs"]
+    assert long_job["status"] == "failed" and "SIGKILL" in long_job["error"]
+    assert ball["status"] == "ok"  # the rest finish, on a new worker
+    assert target.read_bytes() == before  # the previous complete cache, untouched
+    assert not _temporaries(assets / "out")
+
+
+def test_dask_gives_the_same_report_as_local_processes(assets):
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    m = _manifest(assets, THREE)
+    local = run_batch(m)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as cluster:
+        farm = run_batch(m, force=True, scheduler=cluster.scheduler_address)
+    same = lambda r: [(j.name, j.status, j.key, j.output, j.frames, j.error)  # noqa: E731
+                      for j in r.jobs]
+    assert same(farm) == same(local)
+    assert [j.status for j in farm.jobs] == ["ok", "failed", "ok"] and farm.exit_code == 1
+    assert read_inputs_key(assets / "out" / "box.usdc") == farm.jobs[2].key
+
+
+def test_an_unreachable_scheduler_is_bad_usage(assets, monkeypatch):
+    pytest.importorskip("distributed")
+    from burnbake import config
+
+    monkeypatch.setattr(config, "DASK_CONNECT_TIMEOUT_S", 2.0)
+    m = _manifest(assets, "jobs: [{mesh: ball.obj, output: b.usdc}]")
+    with pytest.raises(InputError, match="^--scheduler: "):
+        run_batch(m, scheduler="tcp://127.0.0.1:9", report=None)
