@@ -10,7 +10,9 @@ Cases (full / --quick):
 - blocks on and off half way through a bake (steps/s, frame outputs);
 - the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and its
   split between vertices, blocks and particles;
-- a warm 1-frame bake as a subprocess of the installed command (wall time).
+- a warm 1-frame bake as a subprocess of the installed command (wall time);
+- threads: the paper's scene and a mid-size bake on 1..N threads, alone and beside a busy
+  process (a CPU-bound subprocess, bounded in time and killed after each column).
 """
 
 from __future__ import annotations
@@ -334,11 +336,100 @@ def bench_warm(workdir: pathlib.Path, log=print) -> dict:
     return {"case": "warm 1-frame bake", "first_s": times[0], "warm_s": min(times[1:])}
 
 
+# A busy neighbour for the threads table: one CPU-bound process that ends by itself
+_BUSY = "import time\nend = time.time() + {seconds}\nwhile time.time() < end:\n    pass\n"
+
+
+class _Busy:
+    """A CPU-burning subprocess for the duration of a ``with`` block (at most ``seconds``)."""
+
+    def __init__(self, on: bool, seconds: float = 300.0):
+        self.on, self.seconds, self.process = on, seconds, None
+
+    def __enter__(self):
+        if self.on:
+            self.process = subprocess.Popen([sys.executable, "-c",
+                                             _BUSY.format(seconds=self.seconds)])
+            time.sleep(0.2)  # running before the timing starts
+        return self
+
+    def __exit__(self, *exc):
+        if self.process is not None:
+            self.process.kill()
+            self.process.wait()
+
+
+def bench_threads(rest_mesh, workdir: pathlib.Path, *, quick=False, log=print) -> dict:
+    """Steps/s of the paper's scene (``rest_mesh``, particles on, 120 steps in) and the seconds
+    of a whole mid-size bake (a ~40 K-vertex sphere, 48 frames; 10 K and 12 with --quick) on
+    1..N threads (N: numba's pool), alone and beside one CPU-bound process."""
+    import trimesh
+
+    from .backends.cpu import CpuBackend
+    from .baking import bake, prepare
+    from .preset import load_preset
+
+    backend = CpuBackend()
+    model, sim = prepare(rest_mesh, load_preset("wood", ["refine.max_edge=null"]), backend,
+                         fps=24.0, substeps=2, seed=0)
+    sim.advance(120)
+    state = sim.state
+    saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
+    pools = state.pools.copy()
+    n = state.step
+
+    def scene(steps=48):
+        for k, a in saved.items():
+            np.copyto(getattr(state, k), a)
+        for a, b in zip(state.pools.arrays(), pools.arrays()):
+            np.copyto(a, b)
+        state.step = n
+        t0 = time.perf_counter()
+        for _ in range(steps // 2):
+            backend.step(model, state, 2)  # a frame's call, as in a bake
+        return steps / (time.perf_counter() - t0)
+
+    v, f = geodesic_sphere(32 if quick else 63)
+    mesh = workdir / "mid.ply"
+    trimesh.Trimesh(v, f, process=False).export(mesh)
+    frames = "1:12" if quick else "1:48"
+
+    def whole(threads):
+        t0 = time.perf_counter()
+        bake(mesh, output=workdir / "mid.usdc", preset="wood", frames=frames, device="cpu",
+             overrides=["refine.max_edge=null"], threads=threads)
+        return time.perf_counter() - t0
+
+    top = numba.config.NUMBA_NUM_THREADS
+    previous = numba.get_num_threads()
+    rows = []
+    try:
+        for busy in (False, True):
+            with _Busy(busy):
+                for k in range(1, top + 1):
+                    numba.set_num_threads(k)
+                    scene(8)
+                    rate = float(np.median([scene() for _ in range(3 if quick else 5)]))
+                    whole(k)  # warm: the variants for k threads compiled and loaded
+                    seconds = min(whole(k) for _ in range(1 if quick else 2))
+                    rows.append({"threads": k, "busy": busy, "scene_steps_per_s": rate,
+                                 "bake_s": seconds})
+                    log(f"bench threads {k}{' beside a busy process' if busy else ''}: "
+                        f"{rate:,.0f} steps/s, bake {seconds:.2f} s")
+    finally:
+        numba.set_num_threads(previous)
+    return {"scene": f"{rest_mesh.source} ({model.vertex_count:,} vertices, "
+                     f"{model.particles.fire_count} + {model.particles.smoke_count} particles)",
+            "bake": f"{len(v) // 1000}K-vertex sphere, frames {frames}", "rows": rows,
+            "layer": numba.threading_layer(), "wait_policy": os.environ.get("OMP_WAIT_POLICY")}
+
+
 def run_bench(quick: bool = False, models=None, log=print) -> dict:
     """Run every case; returns a JSON-able dict with the results, the goals and the machine."""
     import trimesh
 
     from .mesh import from_arrays, load_mesh
+    from .threads import available_cpus
 
     models = pathlib.Path(models) if models else (
         pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "models")
@@ -369,13 +460,31 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         tmp = pathlib.Path(tmp)
         whole = bench_bake(100, 24 if quick else 240, tmp, log=log)
         warm = bench_warm(tmp, log=log)
+        threads = bench_threads(mesh if bunny.exists() else sphere, tmp, quick=quick, log=log)
     return {
         "quick": quick,
-        "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
+        "machine": {"cpus": os.cpu_count(), "cpus_available": available_cpus(),
+                    "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
-        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm, "goals": GOALS,
+        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm,
+        "threads": threads, "goals": GOALS,
     }
+
+
+def _threads_table(t: dict | None) -> list[str]:
+    if not t:
+        return []
+    by = {(row["threads"], row["busy"]): row for row in t["rows"]}
+    lines = ["", f"threads ({t['layer']} layer, OMP_WAIT_POLICY {t['wait_policy']}): the "
+             f"paper's scene, {t['scene']}, steps/s; a bake of a {t['bake']}, seconds",
+             f"{'threads':>7}{'scene alone':>13}{'scene busy':>12}{'bake s alone':>14}"
+             f"{'bake s busy':>13}"]
+    for k in sorted({k for k, _ in by}):
+        a, b = by.get((k, False)), by.get((k, True))
+        lines.append(f"{k:>7}{a['scene_steps_per_s']:>13,.0f}{b['scene_steps_per_s']:>12,.0f}"
+                     f"{a['bake_s']:>14.2f}{b['bake_s']:>13.2f}")
+    return lines
 
 
 def format_table(r: dict) -> str:
@@ -417,6 +526,7 @@ def format_table(r: dict) -> str:
               f"{b['vs_write']:>9.2f}{b['cache_mb']:>10.1f}"]
     w = r["warm"]
     lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)",
+              *_threads_table(r.get("threads")),
               "", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
               "bake <= 1.3x write-only; warm 1-frame bake <= 2 s; "
               "paper's scene >= 2000 steps/s"]

@@ -216,6 +216,7 @@ def presets_show(name):
               help="Folder with bunny.ply [default: ../shared/models if present].")
 def bench(quick, as_json, models):
     """Measure the kernels and a whole bake (steps/s, vertex-updates/s, ratios)."""
+    _threads(None)  # numba's pool: the threads table runs 1..N
     from burnbake.bench import format_table, run_bench
 
     results = run_bench(quick=quick, models=models,

@@ -171,6 +171,22 @@ def _temporaries(folder: Path):
     return [p for p in folder.glob(".*") if "tmp" in p.name]
 
 
+def _batch_until_temporary(manifest: Path, *flags):
+    """`burnbake batch` as a subprocess, returned once a bake's temporary is in out/."""
+    out = manifest.parent / "out"
+    batch = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from burnbake.cli.main import main; main()",
+         "batch", str(manifest), "--jobs", "1", *map(str, flags)],
+        cwd=manifest.parent, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 600
+    while not (out.is_dir() and _temporaries(out)):
+        if batch.poll() is not None or time.monotonic() > deadline:
+            batch.kill()
+            pytest.fail(f"no temporary seen: {batch.communicate()[1]}")
+        time.sleep(0.01)
+    return batch
+
+
 def test_a_worker_killed_mid_bake_leaves_the_previous_cache(assets):
     trimesh.creation.icosphere(4).export(assets / "big.ply")
     body = "jobs:\n  - {{name: long, mesh: big.ply, output: out/long.usdc, frames: '{f}'}}\n" \
@@ -183,15 +199,8 @@ def test_a_worker_killed_mid_bake_leaves_the_previous_cache(assets):
 
     _manifest(assets, body.format(f="1:4000"))  # new inputs: the long job bakes again
     (assets / "out" / "ball.usdc").unlink()
-    batch = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from burnbake.cli.main import main; main()",
-         "batch", str(m), "--jobs", "1", "--report", str(assets / "r.json")],
-        cwd=assets, stderr=subprocess.PIPE, text=True)
+    batch = _batch_until_temporary(m, "--report", assets / "r.json")
     try:
-        deadline = time.monotonic() + 600
-        while not _temporaries(assets / "out"):
-            assert batch.poll() is None and time.monotonic() < deadline, "no temporary seen"
-            time.sleep(0.01)
         temp = _temporaries(assets / "out")[0]
         pid = int(temp.name.split(".")[-3])  # .long.usdc.PID.tmp.usdc
         os.kill(pid, signal.SIGKILL)
@@ -232,3 +241,29 @@ def test_an_unreachable_scheduler_is_bad_usage(assets, monkeypatch):
     m = _manifest(assets, "jobs: [{mesh: ball.obj, output: b.usdc}]")
     with pytest.raises(InputError, match="^--scheduler: "):
         run_batch(m, scheduler="tcp://127.0.0.1:9", report=None)
+
+
+def test_sigterm_stops_the_batch_and_leaves_no_partial_file(assets):
+    trimesh.creation.icosphere(4).export(assets / "big.ply")
+    m = _manifest(assets, "jobs:\n  - {name: long, mesh: big.ply, output: out/long.usdc, "
+                          "frames: '1:4000'}\n  - {name: next, mesh: ball.obj, output: out/n.usdc}\n")
+    batch = _batch_until_temporary(m, "--junit", assets / "j.xml")
+    try:
+        batch.send_signal(signal.SIGTERM)
+        _, stderr = batch.communicate(timeout=120)
+    finally:
+        if batch.poll() is None:
+            batch.kill()
+    assert batch.returncode == 1, stderr
+    assert "interrupted" in stderr.strip().splitlines()[-1]
+    assert list((assets / "out").iterdir()) == []  # no cache, no temporary
+    cases = ET.parse(assets / "j.xml").getroot().find("testsuite").findall("testcase")
+    assert [c.find("failure") is not None for c in cases] == [True, True]
+
+
+def test_a_missing_mesh_fails_its_job_without_a_worker(assets):
+    m = _manifest(assets, "jobs: [{name: gone, mesh: nothere.obj, output: out/g.usdc}]")
+    report = run_batch(m)
+    assert [j.status for j in report.jobs] == ["failed"] and report.exit_code == 1
+    assert "nothere.obj: expected an existing mesh file" in report.jobs[0].error
+    assert report.workers == 0

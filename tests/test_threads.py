@@ -111,14 +111,21 @@ def test_parallel_launchers_and_their_serial_twins_give_the_same_cache(tmp_path,
     assert (serial[0]["state"] == 2).any()  # something was burning at the compared frame
 
 
-def test_small_regions_pick_the_twin():
+def test_small_regions_run_on_one_thread_or_a_serial_twin():
     import numba
 
     from burnbake import config
     from burnbake.backends import twins
-    from burnbake.backends.cpu import frame_kernel
+    from burnbake.backends.cpu import (frame_kernel, steps_kernel, steps_variant, tally_kernel,
+                                       turn_kernel)
 
-    twin = twins.pick(frame_kernel, 10)
-    assert twin is not frame_kernel and twin.targetoptions["parallel"] is False
-    big = twins.pick(frame_kernel, config.PARALLEL_MIN_ITEMS)
-    assert big is (frame_kernel if numba.get_num_threads() > 1 else twin)
+    small = twins.pick(frame_kernel, 10)
+    assert small is not frame_kernel and small.kernel is frame_kernel
+    many = numba.get_num_threads() > 1
+    assert (twins.pick(frame_kernel, config.PARALLEL_MIN_ITEMS) is frame_kernel) == many
+    twin = twins.serial(tally_kernel)
+    assert twin.targetoptions["parallel"] is False and twin is twins.serial(tally_kernel)
+    assert steps_variant(True, True, True, True) is steps_kernel
+    lean = steps_variant(True, False, False, False)
+    assert lean is not steps_kernel and lean.py_func.__globals__["tally_kernel"] is tally_kernel
+    assert lean.py_func.__globals__["turn_kernel"] is twins.serial(turn_kernel)

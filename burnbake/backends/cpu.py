@@ -131,19 +131,19 @@ def theta_kernel(out, rest, seed, frequency):
 
 
 def steps_variant(vertices: bool, blocks: bool, fire: bool, smoke: bool):
-    """steps_kernel with the per-step regions not worth threads (backends.twins) run serially:
-    the vertex pass and the blocks' tally (V elements each), the blocks' turns and transforms
-    (B), the fire pool and the smoke pool. All four parallel: steps_kernel itself."""
+    """steps_kernel with the per-step regions not worth threads (backends.twins) on serial
+    twins: the blocks' tally (V elements), their turns and transforms (B), the fire pool and
+    the smoke pool. The vertex pass itself stays a prange, whose threads the caller sets (its
+    serial compilation runs a third slower). All four parallel: steps_kernel itself."""
     if vertices and blocks and fire and smoke:
         return steps_kernel
-    key = "".join(c for c, on in zip("vbfs", (vertices, blocks, fire, smoke)) if on) or "serial"
+    serial = "".join(c for c, on in zip("tbfs", (vertices, blocks, fire, smoke)) if not on)
     keep = lambda kernel, on: kernel if on else twins.serial(kernel)  # noqa: E731
-    pools = "".join(c for c, on in zip("fs", (fire, smoke)) if on) or "serial"
     particles = particles_step if fire and smoke else twins.variant(
-        particles_step, pools, parallel=False, swaps={
+        particles_step, "s_" + serial.replace("t", "").replace("b", ""), parallel=False, swaps={
             "fire_kernel": keep(fire_kernel, fire), "smoke_kernel": keep(smoke_kernel, smoke),
             "smolder_kernel": keep(smolder_kernel, smoke)})
-    return twins.variant(steps_kernel, key, parallel=vertices, swaps={
+    return twins.variant(steps_kernel, "s_" + serial, parallel=True, swaps={
         "tally_kernel": keep(tally_kernel, vertices), "turn_kernel": keep(turn_kernel, blocks),
         "matrix_kernel": keep(matrix_kernel, blocks), "particles_step": particles})
 
@@ -175,8 +175,11 @@ class CpuBackend:
         if count <= 0:
             return
         g = model.blocks
-        steps_launch = steps_variant(*map(twins.worth_parallel, (
-            model.vertex_count, g.count, model.particles.fire_count, model.particles.smoke_count)))
+        sizes = (model.vertex_count, g.count, model.particles.fire_count,
+                 model.particles.smoke_count)
+        worth = [twins.worth_parallel(n) for n in sizes]
+        # one thread for the whole call unless the vertices or a pool are worth more
+        steps_launch = twins.threads_for(steps_variant(*worth), worth[0] or worth[2] or worth[3])
         steps_launch(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
                      model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,

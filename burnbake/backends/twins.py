@@ -4,15 +4,19 @@ A ``prange`` region wakes every thread of numba's pool and waits for the last on
 hundred blocks or a few thousand particles the work is smaller than that hand-off, and on a
 machine with other CPU-bound work the region waits for a thread the scheduler gave to someone
 else (a stall of a time slice, every step). So work under ``config.PARALLEL_MIN_ITEMS``
-elements runs on the calling thread: the same Python source compiled with ``parallel=False``
-(its ``prange`` is then a plain loop), which gives the same arrays, since every element is
-written by its own iteration alone.
+elements runs on the calling thread, in one of two ways that give the same arrays (every
+element is written by its own iteration alone):
 
-- :func:`serial` — the twin of one launcher;
-- :func:`pick` — the launcher or its twin, for a region of n elements (from Python);
-- :func:`variant` — a launcher compiled again with some of its callee launchers swapped for
-  their twins, for loops that run inside numba (the fused per-step loop);
-- :func:`signatures` — the signatures a launcher and all its twins were compiled for.
+- inside numba (the fused per-step loop), on a serial twin: the same Python source compiled
+  with ``parallel=False``, its ``prange`` a plain loop (:func:`serial`, swapped in for a
+  callee launcher by :func:`variant`);
+- from Python, on the launcher itself with numba's thread count set to one for the call
+  (:func:`threads_for`, :func:`pick`): OpenMP and TBB then run the region on the calling
+  thread and wake nobody, and the code is the parallel compilation, which for the big
+  per-vertex loops is the faster one (a serial compilation of the fused step ran a third
+  slower on the bench's scene).
+
+:func:`signatures` lists what a launcher and all its variants were compiled for.
 """
 
 from __future__ import annotations
@@ -58,9 +62,31 @@ def worth_parallel(n: int) -> bool:
     return n >= config.PARALLEL_MIN_ITEMS and numba.get_num_threads() > 1
 
 
+class _OneThread:
+    """Calls a launcher with numba's thread count (thread-local) set to one, then restores it."""
+
+    def __init__(self, kernel):
+        self.kernel = kernel
+
+    def __call__(self, *args):
+        threads = numba.get_num_threads()
+        if threads == 1:
+            return self.kernel(*args)
+        numba.set_num_threads(1)
+        try:
+            return self.kernel(*args)
+        finally:
+            numba.set_num_threads(threads)
+
+
+def threads_for(kernel, parallel: bool):
+    """``kernel`` as it is when ``parallel``, else run on one thread."""
+    return kernel if parallel else _OneThread(kernel)
+
+
 def pick(kernel, n: int):
-    """``kernel`` for a region of ``n`` elements worth a parallel region, else its twin."""
-    return kernel if worth_parallel(n) else serial(kernel)
+    """``kernel`` for a region of ``n`` elements: on numba's threads when worth it."""
+    return threads_for(kernel, worth_parallel(n))
 
 
 def signatures(kernel) -> list:

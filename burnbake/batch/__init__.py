@@ -64,8 +64,8 @@ def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
     todo = [j for j in planned if j.error is None and (force or not up_to_date(j))]
     baking = {j.index for j in todo}
     workers, per_job = share_cpus(max(1, len(todo)), jobs, threads)
-    result = BatchReport(manifest=str(manifest), workers=workers, threads=per_job,
-                         scheduler=scheduler)
+    result = BatchReport(manifest=str(manifest), workers=workers if todo else 0,
+                         threads=per_job, scheduler=scheduler)
     records: dict[int, JobRecord] = {}
     waiting = set(baking)
 
@@ -73,9 +73,10 @@ def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
         records[job.index] = rec
         waiting.discard(job.index)
         if log is not None:
-            done = f"{len(records)}/{len(planned)}"
-            tail = f": {rec.error}" if rec.error else f" -> {rec.output}"
-            log(f"[{done}] {rec.name}: {rec.status} {rec.seconds:.1f}s{tail}")
+            what = {"ok": f"baked in {rec.seconds:.1f}s -> {rec.output}",
+                    "skipped": f"up to date ({rec.output})",
+                    "failed": f"FAILED after {rec.seconds:.1f}s: {rec.error}"}[rec.status]
+            log(f"[{len(records)}/{len(planned)}] {rec.name}: {what}")
 
     for job in planned:
         if job.error is not None:

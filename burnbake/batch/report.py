@@ -59,7 +59,8 @@ class BatchReport:
         return out
 
     def summary(self) -> str:
-        where = f"on {self.scheduler}" if self.scheduler else (
+        where = "nothing to bake" if not self.workers and not self.scheduler else (
+            f"on {self.scheduler}") if self.scheduler else (
             f"{self.workers} worker{'s' if self.workers != 1 else ''} x {self.threads} "
             f"thread{'s' if self.threads != 1 else ''}")
         return (f"batch {self.manifest}: {len(self.jobs)} jobs, {self.count('ok')} baked, "
