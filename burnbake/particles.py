@@ -177,7 +177,7 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int):
         scales = np.empty(N, np.float32)
         values = np.empty(N, np.float32)
         colors = np.empty((N, 3), np.float32)
-        kernel = twins.pick(kernel, N)  # a few thousand slots: serial (backends.twins)
+        kernel = twins.pick(kernel, N)  # a few thousand slots: one thread (backends.twins)
         kernel(pool.vel, pool.age, pool.life, pool.alive, p, velocities, scales, values, colors)
         out.append({
             "positions": pool.pos.copy(),
