@@ -9,7 +9,6 @@ shared memory cost more than they saved.)
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import pathlib
@@ -24,6 +23,7 @@ import numpy as np
 from . import config, interrupt
 from .version import __version__
 from .errors import InputError
+from .frames import parse_frames
 from .model import FrameOutputs, build_model
 from .physics import BURNT, STATE_NAMES
 from .physics.particles import SIZE as P_SIZE
@@ -70,28 +70,10 @@ class BakeReport:
     burnt_fraction: float = 0.0
     state_fractions: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    threads: int = 0
 
     def to_json(self) -> dict:
         return asdict(self)
-
-
-def parse_frames(spec) -> tuple[int, int]:
-    """'A:B' (inclusive) or 'N' (frames 1..N is not implied: a single frame N) → (start, end)."""
-    if isinstance(spec, (tuple, list)):
-        start, end = (int(spec[0]), int(spec[1]))
-    else:
-        text = str(spec).strip()
-        try:
-            if ":" in text:
-                a, b = text.split(":", 1)
-                start, end = int(a), int(b)
-            else:
-                start = end = int(text)
-        except ValueError:
-            raise InputError("--frames", f"expected START:END (e.g. 1:240), got {spec!r}") from None
-    if end < start:
-        raise InputError("--frames", f"expected START <= END, got {start}:{end}")
-    return start, end
 
 
 def _phase(progress, name: str, **info) -> None:
@@ -101,18 +83,6 @@ def _phase(progress, name: str, **info) -> None:
     listen = getattr(progress, "phase", None)
     if listen is not None:
         listen(name, **info)
-
-
-def _inputs_hash(mesh_path: pathlib.Path, preset_hash: str, **settings) -> str:
-    """sha256 over the mesh bytes, the resolved preset, the bake settings and the version."""
-    h = hashlib.sha256()
-    with open(mesh_path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    h.update(preset_hash.encode())
-    h.update(repr(sorted(settings.items())).encode())
-    h.update(__version__.encode())
-    return h.hexdigest()
 
 
 class _WriterThread:
@@ -205,7 +175,8 @@ def _free_bytes(folder: pathlib.Path) -> int:
 def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
          substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
          device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
-         progress=None, quiet: bool = True, wait: bool = False) -> BakeReport:
+         progress=None, quiet: bool = True, wait: bool = False,
+         threads: int | None = None) -> BakeReport:
     """Burn ``mesh`` (a path trimesh reads) with ``preset`` (a built-in name or a YAML path) and
     write a USD cache to ``output`` (.usdc).
 
@@ -216,7 +187,8 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     progress(done_frames, total_frames, steps, seconds) after each frame; if it also has a
     phase(name, **info) method, that is called as each phase starts (see _phase). seed: any
     integer (rng.reduce_seed). wait: when another bake holds the target's lock, wait for it
-    (else TargetBusy, a BurnbakeError naming it).
+    (else TargetBusy, a BurnbakeError naming it). threads: numba threads for the kernels
+    (default: BURNBAKE_THREADS, else the CPUs this process may use; see burnbake.threads).
     Raises InputError for bad input (nothing is written), including a cache estimated larger
     than the free space of its file system, and BurnbakeError if the bake fails.
     """
@@ -225,9 +197,12 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     from .io.usd.scene import cache_bytes
     from .io.usd.target import TargetLock, size_text
     from .mesh import load_mesh
+    from .cachekey import inputs_key
     from .preset import load_preset, preset_warnings
+    from .threads import apply_threads
 
     t_start = time.perf_counter()
+    threads = apply_threads(threads)
     start, end = parse_frames(frames)
     if not (math.isfinite(fps) and fps > 0):
         raise InputError("--fps", f"expected a finite number > 0, got {fps}")
@@ -270,9 +245,9 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     first = sim.outputs()
     interrupt.checkpoint()
     sources = [v for v, _ in sim.state.sources]
-    settings = dict(seed=int(seed), frames=(start, end), fps=float(fps), substeps=substeps,
-                    sources=tuple(sources), up_axis=up_axis, meters_per_unit=float(meters_per_unit))
-    inputs_hash = _inputs_hash(mesh_path, the_preset.hash(), **settings)
+    inputs_hash = inputs_key(mesh_path, the_preset.hash(), frames=(start, end), fps=fps,
+                             substeps=substeps, seed=seed, ignite=ignite, up_axis=up_axis,
+                             meters_per_unit=meters_per_unit)
     metadata = {
         "burnbake": {
             "version": __version__,
@@ -297,6 +272,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         output_vertices=model.topology.vertex_count,
         topology="varying" if model.topology.mode == "varying" else "constant",
         fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
+        threads=threads,
     )
     report.load_seconds = t_load - t_start
     report.compile_seconds = time.perf_counter() - t_load
