@@ -17,6 +17,8 @@ MAX_REFINED_FACES = 6_000_000
 DEGENERATE_AREA = 1e-14
 # Preset files larger than this are refused before parsing.
 MAX_PRESET_BYTES = 1 << 20
+# Batch manifests larger than this are refused before parsing (thousands of jobs fit).
+MAX_MANIFEST_BYTES = 4 << 20
 # A real preset has a few hundred YAML nodes; these bound what a hostile file can make the loader
 # build (after alias expansion) and how deep the validator recurses.
 MAX_PRESET_NODES = 100_000
@@ -94,3 +96,10 @@ PREVIEW_SHEET_THUMB = 256
 # Smoke fainter than this opacity does not count towards the auto camera's extent (a dying
 # puff drifting far would otherwise shrink everything else in the frame).
 PREVIEW_EXTENT_OPACITY = 0.1
+# A CPU kernel region of fewer elements (vertices, blocks, particle slots) than this runs on the
+# calling thread (backends/twins.py). Measured on 2 cores with sleeping (passive) OpenMP
+# threads: a region costs ~14 µs more than the same loop run serially, which 4096 elements of
+# 5-140 ns each repay; the blocks' few hundred and the default pools' few thousand stay serial.
+PARALLEL_MIN_ITEMS = 4096
+# How long `burnbake batch --scheduler` waits to reach the Dask scheduler.
+DASK_CONNECT_TIMEOUT_S = 30.0
