@@ -89,34 +89,35 @@ def cases():
     from burnbake.physics.blocks import remove_blocks
     from burnbake.physics.particles import block_prefix
 
-    out = {}
+    import burnbake.backends.twins as twins
 
-    def recorder(kernel):
+    out = {}
+    threads_for = twins.threads_for
+
+    def recording(kernel, parallel):
+        # every launch from Python goes through twins.threads_for (a launcher, or the serial
+        # twin of one for a small region: the same arguments, the same arrays)
+        launch = threads_for(kernel, parallel)
+        name = kernel.py_func.__qualname__.split("__")[0]
+        names = _argnames(kernel)
+
         def call(*args):
-            names = _argnames(kernel)
             for a, v in zip(names, args):  # an element a launcher skips keeps the poison
-                if a in POISONED.get(kernel.py_func.__name__, ()):
+                if a in POISONED.get(name, ()):
                     v[...] = np.nan if v.dtype.kind == "f" else -7
             before = copy.deepcopy(args)
-            kernel(*args)
-            out[kernel.py_func.__name__] = (dict(zip(names, before)),
-                                            dict(zip(names, copy.deepcopy(args))))
+            launch(*args)
+            out[name] = (dict(zip(names, before)), dict(zip(names, copy.deepcopy(args))))
         return call
 
-    saved = [(m, name, getattr(m, name)) for m, names in (
-        (cpu, ("steps_kernel", "frame_kernel", "skin_kernel", "matrix_kernel", "arrival_kernel",
-               "theta_kernel")),
-        (cpu_particles, ("fire_frame_kernel", "smoke_frame_kernel"))) for name in names]
-    for m, name, kernel in saved:
-        setattr(m, name, recorder(kernel))
+    twins.threads_for = recording
     try:
         model, sim = _sphere(["heat.metric=surface"])
         for _ in range(10):
             sim.advance(2)
             sim.outputs()
     finally:
-        for m, name, kernel in saved:
-            setattr(m, name, kernel)
+        twins.threads_for = threads_for
     assert sim.state.removed().any() and sim.state.pools.fire.alive.any()
 
     # the recorded step's inputs, then its passes one by one at step n
