@@ -153,7 +153,8 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
 
     t_step = _best(one_step, repeats)
     state.step = n
-    t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n),
+    t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n,
+                                         state.drop),
                   1 if V > 200_000 else repeats, min_seconds=0.0)
     read, write = _step_bytes(model)
     ratio = max(1, int(round(read / write)))
@@ -220,7 +221,7 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
 
 
 _STATE_ARRAYS = ("pos", "pos_next", "L", "orient", "own", "own_next", "weight", "burning",
-                 "smolder", "lost", "alive", "removed_step", "mats", "flags")
+                 "smolder", "lost", "alive", "removed_step", "mats", "flags", "drop", "drop_next")
 
 
 def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -> dict:

@@ -28,6 +28,12 @@ class BlockGrid:
     to_grid: (3, 4) float64, rest frame → grid coordinates in cells (cell (i, j, k) spans
     [i, i+1) × [j, j+1) × [k, k+1)). lookup: (nx·ny·nz,) int32 dense cell → block, −1 if empty.
     axes: (4,) float64 unit quaternion (i, j, k, real) turning the OBB axes into the rest frame.
+    flat_cell: (B,) int32 each block's index into lookup.
+    support_ptr: (B+1,) int32, support: (S,) int32: CSR of each block's support points, the
+    members farthest along each of the 26 directions of the grid (what a block rests and is
+    stood on with, however it turns: MODEL §5.6).
+    box: (B, 6) float64 the members' extent in grid cells (lo, hi along each axis).
+    radius: (B,) float64 half a cell's diagonal: a sphere about the midpoint holding the block.
     """
 
     dims: np.ndarray
@@ -43,6 +49,11 @@ class BlockGrid:
     to_grid: np.ndarray
     lookup: np.ndarray
     axes: np.ndarray
+    flat_cell: np.ndarray
+    support_ptr: np.ndarray
+    support: np.ndarray
+    box: np.ndarray
+    radius: np.ndarray
 
     @property
     def count(self) -> int:
@@ -85,6 +96,29 @@ def _quaternion(rotation: np.ndarray) -> np.ndarray:
         q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
     q = np.asarray(q, np.float64)
     return q / np.linalg.norm(q)
+
+
+# the 26 directions of a cube's faces, edges and corners, in grid axes
+_DIRECTIONS = np.array([d for d in np.ndindex(3, 3, 3) if d != (1, 1, 1)], np.float64) - 1.0
+
+
+def support_points(grid: np.ndarray, member_ptr: np.ndarray, members: np.ndarray):
+    """(support_ptr (B+1,) int32, support (S,) int32, box (B, 6) float64) from the members'
+    grid coordinates grid (V, 3): per block the members extreme along the 26 directions (each
+    once, ascending), and their extent."""
+    ptr = [0]
+    chosen = []
+    box = np.zeros((len(member_ptr) - 1, 6))
+    for b in range(len(member_ptr) - 1):
+        mine = members[member_ptr[b]:member_ptr[b + 1]]
+        g = grid[mine]
+        box[b, :3] = g.min(axis=0)
+        box[b, 3:] = g.max(axis=0)
+        picks = np.unique(mine[np.argmax(g @ _DIRECTIONS.T, axis=0)])
+        chosen.append(picks)
+        ptr.append(ptr[-1] + len(picks))
+    support = np.concatenate(chosen) if chosen else np.zeros(0, np.int64)
+    return np.asarray(ptr, np.int32), support.astype(np.int32), box
 
 
 def grid_dims(extents, dims=None, size=None) -> np.ndarray:
@@ -153,6 +187,8 @@ def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
     rotation = to_world[:3, :3].copy()
     if np.linalg.det(rotation) < 0:  # a mirrored fit: flip one axis (the cells are symmetric)
         rotation[:, 2] *= -1.0
+    order32 = order.astype(np.int32)
+    support_ptr, support, box = support_points(local / cell, member_ptr, order32)
     return BlockGrid(
         dims=dims.astype(np.int32),
         to_world=to_world,
@@ -161,10 +197,15 @@ def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
         midpoint=np.ascontiguousarray(midpoint, np.float64),
         vertex_block=vertex_block.astype(np.int32),
         member_ptr=member_ptr,
-        members=order.astype(np.int32),
+        members=order32,
         neighbor_ptr=np.concatenate([[0], np.cumsum(nb_counts)]).astype(np.int32),
         neighbors=cols.astype(np.int32),
         to_grid=np.ascontiguousarray(to_grid),
         lookup=lookup,
         axes=_quaternion(rotation),
+        flat_cell=used.astype(np.int32),
+        support_ptr=support_ptr,
+        support=support,
+        box=box,
+        radius=np.full(len(used), 0.5 * float(np.linalg.norm(cell))),
     )

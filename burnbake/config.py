@@ -34,3 +34,16 @@ MAX_BLOCK_CELLS = 64
 OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
+# Support (MODEL §5.6): a support point this close (fraction of D) to what is below it touches
+# it; a piece sunk into what holds it is pushed out at most this fast (D/s); a point deeper than
+# this (D) inside another piece's block did not land on it (blocks side by side that tilted into
+# each other): it is not pushed up out of it.
+CONTACT_SLOP = 0.002
+CONTACT_LIFT = 0.5
+CONTACT_DEPTH = 0.006
+# Contact solver passes per step (sequential impulses).
+CONTACT_ITERATIONS = 8
+# How fast a charred block with nothing joined above compacts (share of its height per second).
+CRUSH_RATE = 1.0
+# The share of its fresh weight a burnt-out block keeps (charcoal and ash).
+ASH_WEIGHT = 0.3

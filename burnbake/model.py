@@ -17,6 +17,7 @@ from .mesh import mesh_edges
 from .particles import ParticleParams, ParticlePools
 from .physics import NEVER
 from .physics.blocks import ROTATION_RANDOM, ROTATION_WEIGHTED
+from .physics.support import label_pieces
 from .topology import OutputTopology, build_output_topology, face_blocks
 
 UP_INDEX = {"X": 0, "Y": 1, "Z": 2}
@@ -34,7 +35,9 @@ class Model:
     vertex's edges. theta (V,) float32: Θ_v. base_color (V, 3) float32.
     blocks: the block grid; beta, rho, phi, gamma (B,) float32: β, ρ, φ, γ per block.
     structure: blocks on (tilt, removal, skinning; MODEL §5–6); rotation_mode
-    (physics.blocks.ROTATION_*); propagation; rigid (skinning); removal.
+    (physics.blocks.ROTATION_*); propagation; rigid (skinning); removal; max_tilt (radians: the
+    most two neighbouring blocks' turns differ by). support: pieces rest, break, fall and tip
+    (MODEL §5.6); support_params: the tuple physics.support takes (P_* there; scene units).
     topology: the output mesh (topology.OutputTopology). guide_color (3,) float32.
     particles: the fire and smoke pools' sizes and parameters (particles.ParticleParams).
     char_color, ember_color (3,) float32.
@@ -42,6 +45,10 @@ class Model:
     (steps); ember (temperature); psi (ψ, 1/units²); delta_r (Δr per step); amplitude (A);
     relative (β's reading, see physics.vertex.step_vertex); k_scale; t_max; min_edge (units);
     gravity (units/s²); up (axis index); floor (units along up); use_floor; seed.
+    The melt (physics.deform.melt_drop): outward (V, 4) float32, the horizontal part of each
+    vertex's rest unit normal (x, y, z: where what the floor stops flows) and its shortest rest
+    edge (w); viscosity (the share of its ring's extra sag a fully hot vertex takes per step),
+    stretch, spread.
     """
 
     rest: np.ndarray
@@ -65,6 +72,9 @@ class Model:
     propagation: float
     rigid: bool
     removal: bool
+    max_tilt: float
+    support: bool
+    support_params: tuple
     topology: OutputTopology
     guide_color: np.ndarray
     particles: ParticleParams
@@ -90,10 +100,20 @@ class Model:
     floor: float
     use_floor: bool
     seed: int
+    outward: np.ndarray
+    viscosity: float
+    stretch: float
+    spread: float
 
     @property
     def vertex_count(self) -> int:
         return len(self.rest)
+
+    @property
+    def melt(self) -> tuple:
+        """(cooldown, ember, viscosity, stretch, spread) as floats, as step_vertex takes them."""
+        return (float(self.cooldown), float(self.ember), float(self.viscosity),
+                float(self.stretch), float(self.spread))
 
     @property
     def face_count(self) -> int:
@@ -114,6 +134,8 @@ class State:
 
     pos (V, 3) float32: current positions (rest frame). pos_next (V, 3) float32: the step's
     output buffer (the kernels ping-pong between the two; pos holds the result).
+    drop, drop_next (V,) float32: how far each vertex has sunk along gravity by the melt
+    (ping-pong like pos: the melt gathers its ring's previous drops).
     L (V,) int32: flammability left.
     heat_step (V,) int32: the step at which the vertex is first inside a heat boundary (NEVER if
     no source reaches it yet). step: steps taken. sources: (vertex, start step) per heat source.
@@ -125,8 +147,17 @@ class State:
     BURNT. burning, smolder (B,) int32: members BURNING next step; BURNT members still hot.
     lost (B,) int32: members consumed in the last step. alive (B,) int32: M_b, neighbours not
     removed. removed_step (B,) int32: the step a block was removed at the end of (NEVER: not
-    removed). mats (B, 3, 4) float64: block transforms [R | t] (filled by block_matrices).
-    stamp, target (B,) int64, queue (B,) int32, flags (2,) int64: the removal test's scratch.
+    removed). mats (B, 3, 4) float64: block transforms [A | t] (support.world_block: tilt, the
+    piece's motion, compaction; filled each step and by block_matrices); nmats (B, 3, 3)
+    float64: what they do to normals; frames (B, 3, 4) float64: their rigid part; squash (B, 2)
+    float64. stamp, target (B,) int64, queue (B,) int32, flags (2,) int64: the removal test's
+    scratch. Support (MODEL §5.6), K = the neighbour CSR's length, S = support points:
+    body (B, 13) float64: each block's piece motion (physics.support). link (K,) uint8: 1 while
+    a link holds. piece (B,) int32: each block's piece (−1: removed); order (B,), start (B+1,)
+    int32: the blocks piece by piece. anchored (B,) uint8: 1 while nothing in or under its piece
+    has changed (it stays as modelled). crush (B,) float32: the share of its height a block has
+    lost. contacts (S, 8) float64, dist (B,) int32, load (B,) float64: scratch. live (nx·ny·nz,)
+    int32: the cell → block lookup without the removed blocks (what particles are skinned by).
     pools: the fire and smoke particle pools (particles.ParticlePools: struct of arrays).
     """
 
@@ -149,6 +180,22 @@ class State:
     queue: np.ndarray
     flags: np.ndarray
     pools: ParticlePools
+    drop: np.ndarray
+    drop_next: np.ndarray
+    nmats: np.ndarray
+    frames: np.ndarray
+    squash: np.ndarray
+    body: np.ndarray
+    link: np.ndarray
+    piece: np.ndarray
+    order: np.ndarray
+    start: np.ndarray
+    anchored: np.ndarray
+    crush: np.ndarray
+    contacts: np.ndarray
+    dist: np.ndarray
+    load: np.ndarray
+    live: np.ndarray
     step: int = 0
     sources: list = field(default_factory=list)
 
@@ -160,6 +207,13 @@ class State:
         g = model.blocks
         mats = np.zeros((nb, 3, 4), np.float64)
         mats[:, 0, 0] = mats[:, 1, 1] = mats[:, 2, 2] = 1.0  # identity until blocks turn
+        body = np.zeros((nb, 13), np.float64)
+        body[:, 3] = 1.0  # every piece where it was modelled, at rest
+        piece = np.zeros(nb, np.int32)
+        order = np.zeros(nb, np.int32)
+        start = np.zeros(nb + 1, np.int32)
+        label_pieces(-1, np.full(nb, NEVER, np.int32), g.neighbor_ptr, g.neighbors,
+                     np.ones(len(g.neighbors), np.uint8), piece, order, start)
         return cls(
             pos=model.rest.copy(),
             pos_next=model.rest.copy(),
@@ -180,11 +234,28 @@ class State:
             queue=np.zeros(nb, np.int32),
             flags=np.zeros(2, np.int64),
             pools=ParticlePools.empty(model.particles.fire_count, model.particles.smoke_count),
+            drop=np.zeros(model.vertex_count, np.float32),
+            drop_next=np.zeros(model.vertex_count, np.float32),
+            nmats=np.ascontiguousarray(mats[:, :, :3]),
+            frames=mats.copy(),
+            squash=np.tile(np.array([0.0, 1.0]), (nb, 1)),
+            body=body,
+            link=np.ones(len(g.neighbors), np.uint8),
+            piece=piece,
+            order=order,
+            start=start,
+            anchored=np.ones(nb, np.uint8),
+            crush=np.zeros(nb, np.float32),
+            contacts=np.zeros((len(g.support), 8), np.float64),
+            dist=np.zeros(nb, np.int32),
+            load=np.zeros(nb, np.float64),
+            live=g.lookup.copy(),
         )
 
     def swap(self) -> None:
         self.pos, self.pos_next = self.pos_next, self.pos
         self.own, self.own_next = self.own_next, self.own
+        self.drop, self.drop_next = self.drop_next, self.drop
 
     def removed(self) -> np.ndarray:
         """(B,) bool: blocks removed by the current step."""
@@ -329,6 +400,13 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         propagation=float(st.propagation),
         rigid=st.skinning == "rigid",
         removal=bool(st.removal),
+        max_tilt=math.radians(st.max_tilt),
+        support=bool(st.support),
+        support_params=(
+            float(st.gravity) * length, float(st.friction), float(st.damping),
+            float(st.strength), float(st.compaction), config.CRUSH_RATE, config.CONTACT_SLOP * D,
+            config.CONTACT_LIFT * D * dt, config.CONTACT_DEPTH * D,
+            config.ASH_WEIGHT, float(config.CONTACT_ITERATIONS)),
         topology=topology,
         guide_color=np.asarray(st.guide_color, np.float32),
         particles=ParticleParams.from_preset(preset, D, dt),
@@ -355,4 +433,32 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         floor=float(rest64[:, up].min()),
         use_floor=deform.floor != "none",
         seed=int(seed),
+        outward=np.ascontiguousarray(np.concatenate(
+            [horizontal_normals(rest64, faces, up), vertex_reach(edges, edge_len, V)[:, None]],
+            axis=1), dtype=np.float32),
+        # viscosity is a rate (1/s): the share a step takes is 1 − e^(−ν dt) at full heat
+        viscosity=float(1.0 - math.exp(-deform.viscosity * dt)),
+        stretch=float(deform.stretch),
+        spread=float(deform.spread),
     )
+
+
+def horizontal_normals(rest: np.ndarray, faces: np.ndarray, up: int) -> np.ndarray:
+    """(V, 3) float32: each vertex's area-weighted rest unit normal with its up part removed."""
+    p = np.asarray(rest, np.float64)
+    fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
+    normal = np.zeros_like(p)
+    for j in range(3):
+        np.add.at(normal, faces[:, j], fn)
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    normal[:, up] = 0.0
+    return normal.astype(np.float32)
+
+
+def vertex_reach(edges: np.ndarray, edge_len: np.ndarray, vertex_count: int) -> np.ndarray:
+    """(V,) float32: each vertex's shortest incident rest edge (0 for a vertex on no edge)."""
+    reach = np.full(vertex_count, np.inf)
+    np.minimum.at(reach, edges[:, 0], edge_len)
+    np.minimum.at(reach, edges[:, 1], edge_len)
+    return np.where(np.isfinite(reach), reach, 0.0).astype(np.float32)

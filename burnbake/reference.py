@@ -39,8 +39,107 @@ def reference_arrival(model, heat_step, src, start_step, surface_dist=None):
     return np.minimum(heat_step, steps).astype(np.int32)
 
 
-def reference_step(model, pos, L, heat_step, n):
-    """One step n from positions ``pos`` (V, 3): returns (new positions float32, new L int32)."""
+def reference_temperature(model, L, heat_step, n, state):
+    """(V,) float64 temperatures at step n for the given states (MODEL §3)."""
+    L0 = model.L0
+    hs = heat_step.astype(np.float64)
+    delay, cool, ember = model.delay, float(model.cooldown), model.ember
+    temp = np.zeros(len(L))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = state == READY
+        temp[r] = (n - hs[r] + 1.0) / (delay + 1.0)
+        bu = state == BURNING
+        temp[bu] = ember + (1 - ember) * L[bu] / L0[bu]
+        bt = state == BURNT
+        temp[bt] = np.maximum(0.0, ember * (1 - (n - (hs[bt] + delay + L0[bt])) / cool))
+        it = state == INERT
+        since = n - hs[it]
+        temp[it] = np.where(since < delay, (since + 1.0) / (delay + 1.0),
+                            np.maximum(0.0, 1 - (since - delay) / cool))
+    return temp
+
+
+def _vertex_normals(points, faces):
+    """(V, 3) float64 sums of the incident faces' normals times twice their areas."""
+    p = points.astype(np.float64)
+    fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
+    normals = np.zeros_like(p)
+    for j in range(3):
+        np.add.at(normals, faces[:, j], fn)
+    return normals
+
+
+def reference_melt(model, p, before, drop, state, temp):
+    """The melt of MODEL §4 on positions p (V, 3) float64 after the contraction (``before``: the
+    step's input positions): returns (new positions, new drops). Each heated vertex sinks at ε·g·T, is drawn `viscosity`·T of the way
+    down to its ring's mean drop, at most `stretch`·reach below its least-sunk neighbour, never
+    rises nor goes below the floor; what the floor stops flows out along the rest normal."""
+    faces = model.faces
+    V = len(p)
+    B = faces.reshape(-1)
+    A = np.roll(faces, 1, axis=1).reshape(-1)
+    C = np.roll(faces, -1, axis=1).reshape(-1)
+    d = drop.astype(np.float64)
+    # the ring over the fan's corners: each neighbour once as A and once as C (closed meshes)
+    total = np.bincount(B, d[A] + d[C], V)
+    corners = 2 * np.bincount(B, minlength=V)
+    low = np.full(V, np.inf)
+    np.minimum.at(low, B, np.minimum(d[A], d[C]))
+    lonely = corners == 0
+    mean = np.where(lonely, d, total / np.maximum(corners, 1))
+    low = np.where(lonely, d, low)
+    sunk = d + model.meltability * model.gravity * temp * model.dt
+    sunk += model.viscosity * temp * np.maximum(mean - d, 0.0)
+    reach = np.full(V, np.inf)
+    for a in (A, C):
+        np.minimum.at(reach, B, np.linalg.norm(model.rest[B].astype(np.float64)
+                                               - model.rest[a], axis=1))
+    sunk = np.maximum(d, np.minimum(sunk, low + model.stretch * reach))
+    heated = state != COLD
+    up = model.up
+    h = p[:, up]
+    want = h - (sunk - d)
+    lowered = want.copy()
+    if model.use_floor:
+        under = want < model.floor
+        lowered[under] = np.minimum(h[under], model.floor)
+    blocked = lowered - want
+    new = p.copy()
+    new[heated, up] = lowered[heated]
+    new_drop = np.where(heated, d + h - lowered, d)
+    normal = _vertex_normals(model.rest, faces)
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    outward = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    outward[:, up] = 0.0
+    flow = heated & (blocked > 0) & (model.spread > 0)
+    move = (model.spread * blocked)[:, None] * outward
+    # the largest share of the move keeping every edge to the ring (last step's positions)
+    # within (1 + stretch)·rest length, or not lengthening one already past it
+    share = np.ones(V)
+    old = before.astype(np.float64)
+    for a in (A, C):
+        rows = flow[B]
+        b_, a_ = B[rows], a[rows]
+        e = new[b_] - old[a_]
+        dvec = move[b_]
+        dd = np.einsum("ij,ij->i", dvec, dvec)
+        ed = np.einsum("ij,ij->i", e, dvec)
+        ee = np.einsum("ij,ij->i", e, e)
+        limit = (1 + model.stretch) * np.linalg.norm(model.rest[b_].astype(np.float64)
+                                                      - model.rest[a_], axis=1)
+        room = limit ** 2 - ee
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(room < 0, np.clip(-2 * ed / dd, 0, 1),
+                         np.minimum(1, (-ed + np.sqrt(np.maximum(ed * ed + dd * room, 0))) / dd))
+        t = np.where(dd > 0, t, 1.0)
+        np.minimum.at(share, b_, t)
+    new[flow] += share[flow, None] * move[flow]
+    return new, new_drop
+
+
+def reference_step(model, pos, L, heat_step, n, drop):
+    """One step n from positions ``pos`` (V, 3) and melt drops ``drop`` (V,): returns (new
+    positions float32, new L int32, new drops float32)."""
     V = len(pos)
     p = pos.astype(np.float64)
     state = reference_states(n, heat_step, L, model.L0, model.delay)
@@ -84,42 +183,22 @@ def reference_step(model, pos, L, heat_step, n):
     L_new = L.copy()
     L_new[state == BURNING] -= 1
 
-    # --- gravity melt of every heated vertex, never below the floor ------------------------
-    heated = state != COLD
-    up = model.up
-    new[heated, up] -= model.meltability[heated] * model.gravity * model.dt
-    if model.use_floor:
-        new[heated, up] = np.maximum(new[heated, up], model.floor)
-    return new.astype(np.float32), L_new.astype(np.int32)
+    # --- the gravity melt of every heated vertex, never below the floor ---------------------
+    temp = reference_temperature(model, L, heat_step, n, state)
+    new, new_drop = reference_melt(model, new, pos, drop, state, temp)
+    return new.astype(np.float32), L_new.astype(np.int32), new_drop.astype(np.float32)
 
 
 def reference_frame(model, pos, L, heat_step, n):
     """(normals, colors, temperature, char, state) at step n, as the frame kernel computes them."""
     L0 = model.L0
     state = reference_states(n, heat_step, L, L0, model.delay)
-    hs = heat_step.astype(np.float64)
-    delay, cool, ember = model.delay, float(model.cooldown), model.ember
-    temp = np.zeros(len(L))
+    temp = reference_temperature(model, L, heat_step, n, state)
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = state == READY
-        temp[r] = (n - hs[r] + 1.0) / (delay + 1.0)
-        bu = state == BURNING
-        temp[bu] = ember + (1 - ember) * L[bu] / L0[bu]
-        bt = state == BURNT
-        temp[bt] = np.maximum(0.0, ember * (1 - (n - (hs[bt] + delay + L0[bt])) / cool))
-        it = state == INERT
-        since = n - hs[it]
-        temp[it] = np.where(since < delay, (since + 1.0) / (delay + 1.0),
-                            np.maximum(0.0, 1 - (since - delay) / cool))
         char = np.where(L0 > 0, 1.0 - L / np.maximum(L0, 1), 0.0)
     charred = model.base_color + char[:, None] * (model.char_color[None, :] - model.base_color)
     colors = charred + (temp ** 2)[:, None] * (model.ember_color[None, :] - charred)
-    p = pos.astype(np.float64)
-    f = model.faces
-    fn = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
-    normals = np.zeros_like(p)
-    for j in range(3):
-        np.add.at(normals, f[:, j], fn)
+    normals = _vertex_normals(pos, model.faces)
     length = np.linalg.norm(normals, axis=1)
     flat = length == 0
     normals[~flat] /= length[~flat, None]
@@ -183,8 +262,9 @@ def reference_removal(n, weight, removed_step, neighbor_ptr, neighbors):
     return removed_step
 
 
-def reference_blocks(model, L, heat_step, n, orient, own_prev, weight, removed_step):
-    """The blocks' pass after step n (L, heat_step after the vertex pass), by whole arrays.
+def reference_blocks(model, L, heat_step, n, orient, own_prev, weight, removed_step, piece):
+    """The blocks' pass after step n (L, heat_step after the vertex pass), by whole arrays;
+    piece (B,): the pieces before it (what removal with support keeps one block of).
 
     Returns dict(weight, burning, smolder, lost, alive, own, orient, removed_step), new arrays.
     """
@@ -231,31 +311,39 @@ def reference_blocks(model, L, heat_step, n, orient, own_prev, weight, removed_s
     gathered = np.stack([np.bincount(rows, share[:, j], nb) for j in range(3)], axis=1)
     omega = own.astype(np.float32).astype(np.float64) + model.propagation * gathered
     turned = _quat_exp_mul(omega, orient.astype(np.float64))
+    # capped at max_tilt / 2 from rest (a quaternion's half angle: max_tilt / 4), same axis
+    turned = np.where(turned[:, 3:4] < 0, -turned, turned)
+    half = 0.25 * model.max_tilt
+    over = turned[:, 3] < np.cos(half)
+    axis = turned[over, :3] / np.linalg.norm(turned[over, :3], axis=1, keepdims=True)
+    turned[over] = np.concatenate([axis * np.sin(half), np.full((over.sum(), 1), np.cos(half))], 1)
     still = removed_step > n
     new_orient = np.where(still[:, None], turned, orient)
     new_removed = removed_step
-    if model.removal:
+    if model.removal and model.support:
+        from .reference_support import reference_removal_burnt
+
+        new_removed = reference_removal_burnt(n, new_weight, removed_step, piece)
+    elif model.removal:
         new_removed = reference_removal(n, new_weight, removed_step, g.neighbor_ptr, g.neighbors)
     return dict(weight=new_weight, burning=burning, smolder=smolder, lost=lost, alive=alive,
                 own=own, orient=new_orient, removed_step=new_removed)
 
 
-def reference_skin(model, pos, normals, orient, removed_step, n):
-    """(points, normals) per output vertex (MODEL §5.5), from welded pos and unit normals."""
+def reference_skin(model, pos, normals, mats, nmats, piece):
+    """(points, normals) per output vertex (MODEL §5.5), from welded pos and unit normals, the
+    blocks' world transforms mats (B, 3, 4) and normal transforms nmats (B, 3, 3), and their
+    pieces (B,) (−1: removed): a vertex blends only the blocks of its own block's piece."""
     g, topo = model.blocks, model.topology
-    q = orient.astype(np.float64)
-    x, y, z, w = q.T
-    R = np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)  # (B, 3, 3)
-    m = g.midpoint
+    A = mats[:, :, :3].astype(np.float64)
+    t = mats[:, :, 3].astype(np.float64)
+    N = nmats.astype(np.float64)
     src = topo.src
     p = pos[src].astype(np.float64)
     nrm = normals[src].astype(np.float64)
+    own = topo.block
     if model.rigid:
-        blocks = topo.block[:, None]
+        blocks = own[:, None]
         weights = np.ones((len(src), 1))
     else:
         gc = model.rest[src].astype(np.float64) @ g.to_grid[:, :3].T + g.to_grid[:, 3] - 0.5
@@ -268,22 +356,23 @@ def reference_skin(model, pos, normals, orient, removed_step, n):
             cell = np.clip(base.astype(np.int64) + bits, 0, dims - 1)
             wgt = np.prod(np.where(bits == 1, frac, 1 - frac), axis=1)
             blk = g.lookup[(cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]]
-            weights.append(np.where(blk >= 0, wgt, 0.0))
+            same = (piece[own] < 0) | (piece[np.maximum(blk, 0)] == piece[own])
+            weights.append(np.where((blk >= 0) & same, wgt, 0.0))
             blocks.append(np.maximum(blk, 0))
         blocks, weights = np.stack(blocks, 1), np.stack(weights, 1)
         none = weights.sum(axis=1) <= 0
-        blocks[none, 0] = topo.block[none]
+        blocks[none, 0] = own[none]
         weights[none, 0] = 1.0
     weights = weights / weights.sum(axis=1, keepdims=True)
-    Rv = R[blocks]  # (Vo, k, 3, 3)
-    moved = np.einsum("okij,okj->oki", Rv, p[:, None, :] - m[blocks]) + m[blocks]
-    points = np.einsum("ok,oki->oi", weights, moved)
-    turned = np.einsum("ok,okij,oj->oi", weights, Rv, nrm)
+    moved = np.einsum("okij,okj->oki", A[blocks], np.broadcast_to(p[:, None, :], blocks.shape + (3,)))
+    points = np.einsum("ok,oki->oi", weights, moved + t[blocks])
+    turned = np.einsum("ok,okij,oj->oi", weights, N[blocks], nrm)
     if model.use_floor:
         points[:, model.up] = np.maximum(points[:, model.up], model.floor)
     if topo.mode == "constant":
-        gone = removed_step[topo.block] <= n
-        points[gone] = m[topo.block[gone]]
+        gone = piece[own] < 0
+        m = g.midpoint[own[gone]]
+        points[gone] = np.einsum("vij,vj->vi", A[own[gone]], m) + t[own[gone]]
         turned[gone] = nrm[gone]
     length = np.linalg.norm(turned, axis=1, keepdims=True)
     turned = np.divide(turned, length, out=turned.copy(), where=length > 0)

@@ -220,7 +220,9 @@ def test_chair_blocks_tilt_and_fall_away_in_one_piece(models_dir, tmp_path):
 
     path = models_dir / "chair_model.obj"
     out = tmp_path / "chair.usdc"
-    report = bake(path, output=out, preset="wood", frames="1:120")
+    # the paper's blocks (support off): removal never splits the object
+    report = bake(path, output=out, preset="wood", frames="1:120",
+                  overrides=["structure.support=false"])
     assert report.blocks_removed > 0
     model = _model_for(path)
     assert model.block_count == report.blocks

@@ -9,6 +9,7 @@ from burnbake.physics import NEVER
 from burnbake.physics.blocks import ROTATION_WEIGHTED, remove_blocks
 from burnbake.reference import (reference_blocks, reference_components, reference_removal,
                                 reference_skin)
+from burnbake.reference_support import reference_world
 from conftest import make_sim, rest_mesh
 
 FAST = ["refine.max_edge=null", "burn.burn_time=0.25", "heat.spread_speed=0.6",
@@ -78,7 +79,8 @@ def test_two_blocks_rotation_angle_and_axis():
     # turning by it moves a point right of the midpoint down
     orient = np.tile(np.array([0, 0, 0, 1], np.float32), (2, 1))
     turn_kernel(10, out["own"], np.zeros((2, 3), np.float32), np.array([0, 1, 2], np.int32),
-                np.array([1, 0], np.int32), out["alive"], 0.0, np.full(2, NEVER, np.int32), orient)
+                np.array([1, 0], np.int32), out["alive"], 0.0, np.full(2, NEVER, np.int32), orient,
+                2 * np.pi)
     from burnbake.physics.blocks import quat_rotate
     x, y, z = quat_rotate(*orient[0], 1.0, 0.0, 0.0)
     assert y < 0 and x < 1
@@ -124,10 +126,10 @@ def _grid_graph(rng, shape=(5, 5, 5), fill=0.7):
     return ptr, flat
 
 
-def _turn(own, own_prev, ptr, nbrs, alive, orient, propagation=0.4):
+def _turn(own, own_prev, ptr, nbrs, alive, orient, propagation=0.4, max_tilt=2 * np.pi):
     orient = orient.copy()
     turn_kernel(3, own, own_prev, ptr, nbrs, alive, propagation, np.full(len(own), NEVER, np.int32),
-                orient)
+                orient, max_tilt)
     return orient
 
 
@@ -202,7 +204,7 @@ def test_block_pass_matches_the_reference(extra):
     checked = 0
     for _ in range(120):
         before = dict(orient=s.orient.copy(), own_prev=s.own.copy(), weight=s.weight.copy(),
-                      removed_step=s.removed_step.copy())
+                      removed_step=s.removed_step.copy(), piece=s.piece.copy())
         sim.step()
         ref = reference_blocks(model, s.L, s.heat_step, s.step, **before)
         for key in ("weight", "burning", "smolder", "lost", "alive", "removed_step"):
@@ -219,8 +221,11 @@ def test_skinning_matches_the_reference(extra):
     for _ in range(6):
         sim.advance(12)
         data = sim.outputs()
-        pts, nrm = reference_skin(model, sim.state.pos, sim._welded.normals, sim.state.orient,
-                                  sim.state.removed_step, sim.state.step)
+        s = sim.state
+        mats, nmats = reference_world(model, s.pos, s.orient, s.body, s.crush)
+        np.testing.assert_allclose(s.mats, mats, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(s.nmats, nmats, rtol=0, atol=1e-7)
+        pts, nrm = reference_skin(model, s.pos, sim._welded.normals, s.mats, s.nmats, s.piece)
         np.testing.assert_allclose(data.mesh.points, pts, rtol=0, atol=2e-6)
         np.testing.assert_allclose(data.mesh.normals, nrm, rtol=0, atol=2e-5)
     assert np.abs(sim.state.orient[:, :3]).max() > 0.05  # the blocks did turn
@@ -242,6 +247,7 @@ def test_trilinear_keeps_split_vertices_together_and_rigid_cracks():
         # removal off: collapsed copies are apart on purpose
         model, sim = make_sim(sphere_mesh(), FAST + ["structure.rotation_scale=3",
                                                      "structure.removal=false",
+                                                     "structure.support=false",
                                                      f"structure.skinning={mode}"])
         topo = model.topology
         assert topo.vertex_count > model.vertex_count  # the grid does split vertices
@@ -285,8 +291,9 @@ def test_removed_faces_are_absent_with_varying_topology():
 
 
 def test_everything_burnt_leaves_a_block_per_component():
+    # the paper's rule (support off): removal never splits the remaining blocks
     mesh = two_spheres()
-    model, sim = make_sim(mesh, FAST + ["heat.spread_speed=2.0"])
+    model, sim = make_sim(mesh, FAST + ["heat.spread_speed=2.0", "structure.support=false"])
     g = model.blocks
     before = reference_components(np.ones(g.count, bool), g.neighbor_ptr, g.neighbors)
     assert before == 2

@@ -61,9 +61,13 @@ def _exercise_cpu_kernels():
     value_noise(1, 0.5, 0.5, 0.5)
 
 
-# per-vertex function -> (its CPU launcher, launcher arguments before the function's own)
+# per-vertex function -> (its CPU launcher, launcher arguments before the function's own), or
+# (launcher, None, renames): each argument takes the launcher's argument of the same name (after
+# renames), the first (the element index) int64
 LAUNCHERS = {
-    "burnbake.physics.vertex.step_vertex": ("steps_kernel", 1),  # steps_kernel(count, n0, ...)
+    "burnbake.physics.vertex.step_vertex": ("steps_kernel", None, {
+        "n": "n0", "pos_in": "pos_a", "pos_out": "pos_b", "drop_in": "drop_a",
+        "drop_out": "drop_b"}),
     "burnbake.physics.vertex.frame_vertex": ("frame_kernel", 0),
     "burnbake.physics.vertex.arrival_vertex": ("arrival_kernel", 0),
     "burnbake.physics.vertex.theta_vertex": ("theta_kernel", 0),
@@ -98,13 +102,21 @@ def _compile_all_to_ptx():
         if not signatures and name in LAUNCHERS:
             # per-vertex compositions are inlined into their launcher, so they have no signature
             # of their own: take the launcher's, with the vertex index in front
-            kernel, drop = LAUNCHERS[name]
+            kernel, drop, *renames = LAUNCHERS[name]
             module, _, kernel = kernel.rpartition(":")
             launchers = importlib.import_module(f"burnbake.backends.{module}") if module else cpu
             kernel = getattr(launchers, kernel)
-            # the launcher's arguments after `drop` start with the function's own, in order
-            arity = dispatcher.py_func.__code__.co_argcount
-            signatures = [((types.int64,) + tuple(sig)[drop:])[:arity] for sig in kernel.signatures]
+            code = dispatcher.py_func.__code__
+            arity = code.co_argcount
+            if drop is None:
+                names = kernel.py_func.__code__.co_varnames[:kernel.py_func.__code__.co_argcount]
+                where = [names.index(renames[0].get(a, a)) for a in code.co_varnames[1:arity]]
+                signatures = [(types.int64,) + tuple(tuple(sig)[i] for i in where)
+                              for sig in kernel.signatures]
+            else:
+                # the launcher's arguments after `drop` start with the function's own, in order
+                signatures = [((types.int64,) + tuple(sig)[drop:])[:arity]
+                              for sig in kernel.signatures]
         if not signatures:
             compiled[name] = 0
             continue

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from burnbake.physics.deform import cevian_point, sag
+from burnbake.physics.deform import cevian_point, melt_drop
 
 
 def _cevian(B, A, C, k_a, k_c, t_max=0.5, min_edge=1e-12):
@@ -87,7 +87,26 @@ def test_the_printed_formula_does_not_move_b(seed):
     assert np.linalg.norm(p - B) > 1e-3
 
 
-def test_sag_and_floor():
-    assert sag(1.0, 0.5, 2.0, 0.1, 0.0, True) == pytest.approx(0.9)
-    assert sag(0.05, 0.5, 2.0, 0.1, 0.0, True) == 0.0  # never below the floor
-    assert sag(0.05, 0.5, 2.0, 0.1, 0.0, False) == pytest.approx(-0.05)
+def _melt(drop=0.0, mean=0.0, low=0.0, heat=1.0, eps=0.5, g=2.0, dt=0.1, viscosity=0.0,
+          reach=1.0, stretch=10.0):
+    return melt_drop(drop, mean, low, heat, eps, g, dt, viscosity, reach, stretch)
+
+
+def test_melt_sinks_at_eps_g_times_temperature():
+    assert _melt() == pytest.approx(0.1)  # ε g dt, the paper's sag, at full heat
+    assert _melt(heat=0.25) == pytest.approx(0.025)
+    assert _melt(heat=0.0, drop=0.3, mean=0.3, low=0.3) == pytest.approx(0.3)  # set: no flow
+
+
+def test_melt_is_drawn_down_by_its_ring_never_up():
+    # a viscosity share of the way to the ring's mean drop, scaled by heat
+    assert _melt(eps=0.0, mean=1.0, viscosity=0.4, heat=0.5, low=1.0) == pytest.approx(0.2)
+    # a ring that sank less does not lift it (nor does anything: it never rises)
+    assert _melt(drop=0.5, eps=0.0, mean=0.0, low=0.5, viscosity=0.9) == pytest.approx(0.5)
+
+
+def test_melt_never_sinks_more_than_stretch_below_its_least_sunk_neighbour():
+    # alone among cold neighbours (low = 0) a hot vertex sinks at most stretch·reach
+    assert _melt(eps=100.0, low=0.0, reach=0.02, stretch=0.5) == pytest.approx(0.01)
+    # and when already past that bound it stays where it is
+    assert _melt(drop=0.3, eps=100.0, low=0.0, reach=0.02, stretch=0.5) == pytest.approx(0.3)

@@ -43,14 +43,15 @@ def test_kernel_matches_the_numpy_oracle(seed):
     for v, start in sim.state.sources:
         heat = reference_arrival(model, heat, v, start)
     assert np.array_equal(heat, sim.state.heat_step)
-    pos, L = model.rest.copy(), model.L0.copy()
+    pos, L, drop = model.rest.copy(), model.L0.copy(), np.zeros(V, np.float32)
     out = FrameOutputs.empty(V)
     for _ in range(60):
         sim.step()
-        pos, L = reference_step(model, pos, L, heat, sim.state.step)
+        pos, L, drop = reference_step(model, pos, L, heat, sim.state.step, drop)
     assert np.array_equal(L, sim.state.L)
     tol = 1e-5 * model.diagonal
     np.testing.assert_allclose(sim.state.pos, pos, atol=tol, rtol=0)
+    np.testing.assert_allclose(sim.state.drop, drop, atol=tol, rtol=0)
     sim.frame(out)
     normals, colors, temp, char, state = reference_frame(model, sim.state.pos, sim.state.L,
                                                          sim.state.heat_step, sim.state.step)

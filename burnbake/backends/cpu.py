@@ -14,8 +14,9 @@ import numpy as np
 from numba import prange
 
 from ..jit import FASTMATH
-from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
-                              turn_block)
+from ..physics.blocks import (forget_removed, remove_blocks, remove_burnt, skin_vertex,
+                              tally_block, turn_block)
+from ..physics.support import label_pieces, support_step, world_block
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
 from .cpu_particles import particles_step
 
@@ -34,43 +35,52 @@ def tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown
 
 @numba.njit(**_JIT)
 def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, removed_step,
-                orient):
+                orient, max_tilt):
     for b in prange(orient.shape[0]):
         turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                   removed_step, orient)
+                   removed_step, orient, max_tilt)
 
 
 @numba.njit(**_JIT)
-def matrix_kernel(orient, midpoint, mats):
+def world_kernel(orient, midpoint, body, crush, support_ptr, support, pos, up, frames, mats,
+                 nmats, squash):
     for b in prange(orient.shape[0]):
-        block_matrix(b, orient, midpoint, mats)
+        world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up, frames,
+                    mats, nmats, squash)
 
 
 @numba.njit(**_JIT)
 def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_block, beta, rho,
                  phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity,
-                 dt, up, floor, use_floor, blocks_on, member_ptr, members, rest, cooldown,
+                 dt, up, floor, use_floor, drop_a, drop_b, outward, melt, blocks_on,
+                 member_ptr, members, rest, cooldown,
                  midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, mode, seed,
                  weight, burning, smolder, lost, alive, own_a, own_b, propagation, removal,
+                 max_tilt,
                  stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
                  smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
-                 smoke_death, fire_params, smoke_params):
-    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions and the
-    # blocks' own rotations ping-pong between their a and b buffers, so after an odd count the
-    # results are in the b buffers
+                 smoke_death, fire_params, smoke_params, support_on, link, piece, order, start,
+                 anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
+                 contacts, dist, load, live, flat_cell, support_params):
+    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
+    # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
+    # odd count the results are in the b buffers
     for s in range(count):
         n = n0 + s + 1
         if s % 2 == 0:
             src, dst = pos_a, pos_b
             own_prev, own = own_a, own_b
+            drop_in, drop_out = drop_a, drop_b
         else:
             src, dst = pos_b, pos_a
             own_prev, own = own_b, own_a
+            drop_in, drop_out = drop_b, drop_a
         for v in prange(pos_a.shape[0]):
             step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
                         beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                        min_edge, gravity, dt, up, floor, use_floor)
+                        min_edge, gravity, dt, up, floor, use_floor, drop_in, drop_out, rest,
+                        outward, melt)
         if blocks_on or particles_on:
             # after the vertex pass: the blocks' counts (flames are drawn by them too)
             tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
@@ -79,30 +89,45 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         if blocks_on:
             # own rotations, then turns (MODEL §5), removal (§6)
             turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                        removed_step, orient)
+                        removed_step, orient, max_tilt)
             if removal:
-                remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
-                              target, queue, flags)
+                if support_on:
+                    remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors,
+                                 anchored, dist)
+                else:
+                    remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
+                                  target, queue, flags)
+                forget_removed(n, removed_step, flat_cell, live)
+            # pieces rest, break, fall and tip (MODEL §5.6); then every block's transform
+            if support_on:
+                support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link,
+                             piece, order, start, anchored, midpoint, radius, support_ptr,
+                             support, dst, frames, mats, squash, to_grid, box, body, crush,
+                             contacts, dist, queue, load, up, floor, use_floor, dt,
+                             support_params)
+            else:
+                label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
+            world_kernel(orient, midpoint, body, crush, support_ptr, support, dst, up, frames,
+                         mats, nmats, squash)
         if particles_on:
             # flames start on the surface where this step leaves it (MODEL §8)
-            if blocks_on:
-                matrix_kernel(orient, midpoint, mats)
             particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
                            fire_death, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
                            smoke_alive, smoke_death, fire_params, smoke_params, burning,
                            smolder, member_ptr, members, rest, dst, L, heat_step, L0, fan_ptr,
-                           fan_a, fan_c, lookup, dims, to_grid, mats, delay, cooldown, rigid,
+                           fan_a, fan_c, live, dims, to_grid, mats, delay, cooldown, rigid,
                            seed, up)
 
 
 @numba.njit(**_JIT)
 def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in, temp_in,
-                char_in, state_in, removed_step, midpoint, lookup, dims, to_grid, mats, up, floor,
-                use_floor, points, normals, colors, temp, char, state):
+                char_in, state_in, piece, midpoint, lookup, dims, to_grid, mats, up, floor,
+                use_floor, points, normals, colors, temp, char, state, nmats):
     for o in prange(src.shape[0]):
         skin_vertex(o, n, src, block, collapse, rigid, rest, pos, normals_in, colors_in,
-                    temp_in, char_in, state_in, removed_step, midpoint, lookup, dims, to_grid,
-                    mats, up, floor, use_floor, points, normals, colors, temp, char, state)
+                    temp_in, char_in, state_in, piece, midpoint, lookup, dims, to_grid,
+                    mats, up, floor, use_floor, points, normals, colors, temp, char, state,
+                    nmats)
 
 
 @numba.njit(**_JIT)
@@ -158,14 +183,20 @@ class CpuBackend:
                      model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
-                     model.dt, model.up, model.floor, model.use_floor, model.structure,
+                     model.dt, model.up, model.floor, model.use_floor, state.drop,
+                     state.drop_next, model.outward, model.melt, model.structure,
                      g.member_ptr, g.members, model.rest, model.cooldown, g.midpoint,
                      state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
                      model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own, state.own_next, model.propagation,
-                     model.removal, state.stamp, state.target, state.queue, state.flags,
+                     model.removal, model.max_tilt, state.stamp, state.target, state.queue,
+                     state.flags,
                      model.particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
-                     *state.pools.arrays(), model.particles.fire, model.particles.smoke)
+                     *state.pools.arrays(), model.particles.fire, model.particles.smoke,
+                     model.support, state.link, state.piece, state.order, state.start,
+                     state.anchored, g.radius, g.support_ptr, g.support, state.frames,
+                     state.nmats, state.squash, g.box, state.body, state.crush, state.contacts,
+                     state.dist, state.load, state.live, g.flat_cell, model.support_params)
         if count % 2:
             state.swap()
         state.step += count
@@ -179,8 +210,12 @@ class CpuBackend:
                      out.normals, out.colors, out.temperature, out.char, out.state)
 
     def block_matrices(self, model, state) -> None:
-        """state.mats (B, 3, 4) from the blocks' orientations."""
-        matrix_kernel(state.orient, model.blocks.midpoint, state.mats)
+        """state.mats (B, 3, 4) and nmats, frames, squash from the blocks' tilts, their pieces'
+        motion and compaction (physics.support.world_block)."""
+        g = model.blocks
+        world_kernel(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
+                     g.support, state.pos, model.up, state.frames, state.mats, state.nmats,
+                     state.squash)
 
     def skin(self, model, state, welded, out) -> None:
         """Output vertices in world space (MODEL §5.5): ``welded`` per welded vertex (from
@@ -188,6 +223,6 @@ class CpuBackend:
         g, topo = model.blocks, model.topology
         skin_kernel(state.step, topo.src, topo.block, topo.mode == "constant", model.rigid,
                     model.rest, state.pos, welded.normals, welded.colors, welded.temperature,
-                    welded.char, welded.state, state.removed_step, g.midpoint, g.lookup, g.dims,
+                    welded.char, welded.state, state.piece, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
-                    out.normals, out.colors, out.temperature, out.char, out.state)
+                    out.normals, out.colors, out.temperature, out.char, out.state, state.nmats)

@@ -155,13 +155,27 @@ def tally_block(b, n, member_ptr, members, rest, L, heat_step, L0, delay, cooldo
     own[b, 2] = angle * az
 
 
+@device
+def limit_turn(qx, qy, qz, qw, half):
+    """q with its angle capped at 2·half (radians), about the same axis, real part ≥ 0."""
+    if qw < 0.0:
+        qx, qy, qz, qw = -qx, -qy, -qz, -qw
+    if qw >= math.cos(half):
+        return qx, qy, qz, qw
+    s = math.sqrt(qx * qx + qy * qy + qz * qz)
+    k = math.sin(half) / s
+    return qx * k, qy * k, qz * k, math.cos(half)
+
+
 @device(inline=True)
 def turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, removed_step,
-               orient):
+               orient, max_tilt):
     """q_b ← exp(ω_b) ⊗ q_b with ω_b = own_b + propagation · Σ_n own_n / M_n (MODEL §5.4).
 
     The neighbours' share comes from the previous step's own (B, 3) float32 values, so the
     result does not depend on the order blocks are visited in. A removed block stays as it was.
+    The turn is capped at max_tilt / 2 (radians) from rest, so no two blocks differ by more
+    than max_tilt: blocks tilt, they never turn over.
     """
     if removed_step[b] <= n:
         return
@@ -179,6 +193,7 @@ def turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
     wz = own[b, 2] + propagation * wz
     qx, qy, qz, qw = quat_exp_mul(wx, wy, wz, orient[b, 0], orient[b, 1], orient[b, 2],
                                   orient[b, 3])
+    qx, qy, qz, qw = limit_turn(qx, qy, qz, qw, 0.25 * max_tilt)  # half of half the limit
     orient[b, 0] = qx
     orient[b, 1] = qy
     orient[b, 2] = qz
@@ -246,6 +261,44 @@ def remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
 
 
 @device
+def remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors, anchored, left):
+    """Surface removal after step n with support on (MODEL §6 as revised in §5.6): every
+    block with N_b = 0 goes, in ascending index, except the last block of its piece (piece
+    (B,) int32 from the last labelling): a piece that splits off falls and settles instead of
+    hanging, and burnt-out remains stay as ash. The removed block's neighbours lose their
+    anchor (anchored (B,) uint8: what held them changed). left (B,) int32 is scratch.
+    Returns the number removed."""
+    nb = weight.shape[0]
+    for b in range(nb):
+        left[b] = 0
+    for b in range(nb):
+        if removed_step[b] > n and piece[b] >= 0:
+            left[piece[b]] += 1
+    removed = 0
+    for b in range(nb):
+        if weight[b] != 0 or removed_step[b] <= n or piece[b] < 0:
+            continue
+        if left[piece[b]] <= 1:
+            continue  # the last of its piece
+        left[piece[b]] -= 1
+        removed_step[b] = n
+        removed += 1
+        anchored[b] = 0
+        for i in range(neighbor_ptr[b], neighbor_ptr[b + 1]):
+            anchored[neighbors[i]] = 0
+    return removed
+
+
+@device
+def forget_removed(n, removed_step, flat_cell, live):
+    """live (nx·ny·nz,) int32, the dense cell → block lookup with the blocks removed by step n
+    marked empty (−1), for the skinning of what is emitted from the surface."""
+    for b in range(removed_step.shape[0]):
+        if removed_step[b] <= n:
+            live[flat_cell[b]] = -1
+
+
+@device
 def block_matrix(b, orient, midpoint, mats):
     """mats[b] (3, 4) float64 = [R_b | m_b − R_b m_b]: T_b(x) = R_b x + t_b."""
     x = orient[b, 0]
@@ -289,8 +342,20 @@ def skin_point(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims, t
     land on one world position, so split vertices never crack apart).
     lookup (nx·ny·nz,) int32: dense cell → block, −1 for an empty cell. dims (3,) int32.
     to_grid (3, 4) float64: rest → grid coordinates in cells (cell (i, j, k) spans [i, i+1)).
-    mats (B, 3, 4) float64 from block_matrix. Returns (x, y, z, nx, ny, nz), n unnormalised.
+    mats (B, 3, 4) float64 world transforms (their 3×3 parts also turn the normal).
+    Returns (x, y, z, nx, ny, nz), n unnormalised.
     """
+    return blend_blocks(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims,
+                        to_grid, mats, mats, lookup, -1)
+
+
+@device
+def blend_blocks(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims, to_grid, mats,
+                 nmats, piece, own_piece):
+    """skin_point's blend, with the normal turned by nmats (B, 3, 3) float64 and, when
+    own_piece ≥ 0, only over the blocks of that piece (piece (B,) int32; unread otherwise): a
+    piece that broke away takes its surface with it, and split vertices of one piece still land
+    together."""
     ox = 0.0
     oy = 0.0
     oz = 0.0
@@ -340,6 +405,8 @@ def skin_point(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims, t
             blk = lookup[(ci * nyc + cj) * nzc + ck]
             if blk < 0 or w <= 0.0:
                 continue
+            if own_piece >= 0 and piece[blk] != own_piece:
+                continue
             wsum += w
             ox += w * (mats[blk, 0, 0] * px + mats[blk, 0, 1] * py + mats[blk, 0, 2] * pz
                        + mats[blk, 0, 3])
@@ -347,9 +414,9 @@ def skin_point(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims, t
                        + mats[blk, 1, 3])
             oz += w * (mats[blk, 2, 0] * px + mats[blk, 2, 1] * py + mats[blk, 2, 2] * pz
                        + mats[blk, 2, 3])
-            qx += w * (mats[blk, 0, 0] * nx + mats[blk, 0, 1] * ny + mats[blk, 0, 2] * nz)
-            qy += w * (mats[blk, 1, 0] * nx + mats[blk, 1, 1] * ny + mats[blk, 1, 2] * nz)
-            qz += w * (mats[blk, 2, 0] * nx + mats[blk, 2, 1] * ny + mats[blk, 2, 2] * nz)
+            qx += w * (nmats[blk, 0, 0] * nx + nmats[blk, 0, 1] * ny + nmats[blk, 0, 2] * nz)
+            qy += w * (nmats[blk, 1, 0] * nx + nmats[blk, 1, 1] * ny + nmats[blk, 1, 2] * nz)
+            qz += w * (nmats[blk, 2, 0] * nx + nmats[blk, 2, 1] * ny + nmats[blk, 2, 2] * nz)
     if wsum > 0.0:
         inv = 1.0 / wsum
         return ox * inv, oy * inv, oz * inv, qx * inv, qy * inv, qz * inv
@@ -358,38 +425,45 @@ def skin_point(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims, t
     return (mats[b, 0, 0] * px + mats[b, 0, 1] * py + mats[b, 0, 2] * pz + mats[b, 0, 3],
             mats[b, 1, 0] * px + mats[b, 1, 1] * py + mats[b, 1, 2] * pz + mats[b, 1, 3],
             mats[b, 2, 0] * px + mats[b, 2, 1] * py + mats[b, 2, 2] * pz + mats[b, 2, 3],
-            mats[b, 0, 0] * nx + mats[b, 0, 1] * ny + mats[b, 0, 2] * nz,
-            mats[b, 1, 0] * nx + mats[b, 1, 1] * ny + mats[b, 1, 2] * nz,
-            mats[b, 2, 0] * nx + mats[b, 2, 1] * ny + mats[b, 2, 2] * nz)
+            nmats[b, 0, 0] * nx + nmats[b, 0, 1] * ny + nmats[b, 0, 2] * nz,
+            nmats[b, 1, 0] * nx + nmats[b, 1, 1] * ny + nmats[b, 1, 2] * nz,
+            nmats[b, 2, 0] * nx + nmats[b, 2, 1] * ny + nmats[b, 2, 2] * nz)
 
 
 @device(inline=True)
 def skin_vertex(o, n, src, block, collapse, rigid, rest, pos, normals_in, colors_in, temp_in,
-                char_in, state_in, removed_step, midpoint, lookup, dims, to_grid, mats, up, floor,
-                use_floor, points, normals, colors, temp, char, state):
+                char_in, state_in, piece, midpoint, lookup, dims, to_grid, mats, up, floor,
+                use_floor, points, normals, colors, temp, char, state, nmats):
     """Output vertex o at step n: the welded vertex src[o] (Vo,) int32 skinned to world space.
 
     block (Vo,) int32: the block o follows (rigid) or collapses onto once removed (collapse:
     constant topology). rest, pos, normals_in (V, 3) float32: rest, internal positions and
     rest-frame unit normals; colors_in (V, 3), temp_in, char_in (V,) float32, state_in (V,)
-    int32 are copied across. Writes points, normals, colors (Vo, 3) float32, temp, char (Vo,)
-    float32, state (Vo,) int32. The world position never goes below the floor (a tilting
-    block would otherwise push its low side through it).
+    int32 are copied across. piece (B,) int32: each block's piece, −1 once removed; a vertex
+    blends only the blocks of its own block's piece. mats (B, 3, 4), nmats (B, 3, 3) float64:
+    the world transforms and what they do to normals (support.world_block). Writes points,
+    normals, colors (Vo, 3) float32, temp, char (Vo,) float32, state (Vo,) int32. The world
+    position never goes below the floor (a tilting block would otherwise push its low side
+    through it).
     """
     v = src[o]
     b = block[o]
-    if collapse and removed_step[b] <= n:
-        # a removed block's faces shrink to its midpoint: zero area, fixed topology
-        x = midpoint[b, 0]
-        y = midpoint[b, 1]
-        z = midpoint[b, 2]
+    if collapse and piece[b] < 0:
+        # a removed block's faces shrink to its midpoint, where it was: zero area, fixed topology
+        mx = midpoint[b, 0]
+        my = midpoint[b, 1]
+        mz = midpoint[b, 2]
+        x = mats[b, 0, 0] * mx + mats[b, 0, 1] * my + mats[b, 0, 2] * mz + mats[b, 0, 3]
+        y = mats[b, 1, 0] * mx + mats[b, 1, 1] * my + mats[b, 1, 2] * mz + mats[b, 1, 3]
+        z = mats[b, 2, 0] * mx + mats[b, 2, 1] * my + mats[b, 2, 2] * mz + mats[b, 2, 3]
         nx = normals_in[v, 0]
         ny = normals_in[v, 1]
         nz = normals_in[v, 2]
     else:
-        x, y, z, nx, ny, nz = skin_point(
+        x, y, z, nx, ny, nz = blend_blocks(
             b, rigid, rest[v, 0], rest[v, 1], rest[v, 2], pos[v, 0], pos[v, 1], pos[v, 2],
-            normals_in[v, 0], normals_in[v, 1], normals_in[v, 2], lookup, dims, to_grid, mats)
+            normals_in[v, 0], normals_in[v, 1], normals_in[v, 2], lookup, dims, to_grid, mats,
+            nmats, piece, piece[b])
         if use_floor:
             if up == 0:
                 x = max(x, floor)

@@ -1,5 +1,7 @@
 """Internal deformation (paper §3.2, MODEL §4): the cevian contraction and the gravity melt."""
 
+import math
+
 from ..jit import device
 
 
@@ -35,10 +37,40 @@ def cevian_point(bx, by, bz, ax, ay, az, cx, cy, cz, k_a, k_c, t_max, min_edge):
 
 
 @device
-def sag(height, meltability, gravity, dt, floor, use_floor):
-    """Gravity melt (paper: Y = Y − εg): a heated vertex drops ε g dt along up, never below the
-    floor unless there is none."""
-    h = height - meltability * gravity * dt
-    if use_floor and h < floor:
-        return floor
-    return h
+def melt_drop(drop, ring_mean, ring_low, heat, meltability, gravity, dt, viscosity, reach,
+              stretch):
+    """How far a heated vertex has sunk along gravity after this step (MODEL §4, the melt).
+
+    The paper's sag Y = Y − εg, made a viscous flow: the vertex sinks at ε·g·T (T its
+    temperature, so molten material flows and cooled material sets), and its neighbours share
+    their sag with it: it is drawn a `viscosity`·T share of the way down to the mean drop of its
+    ring (ring_mean, from the previous step: a gather, order-free). It never sinks more than
+    `stretch`·reach below its least-sunk neighbour (ring_low; reach = its shortest rest edge),
+    so no edge grows by more than that fraction from the melt: no stalactites. It never rises.
+    """
+    sunk = drop + meltability * gravity * heat * dt
+    pull = ring_mean - drop
+    if pull > 0.0:
+        sunk += viscosity * heat * pull
+    return max(drop, min(sunk, ring_low + stretch * reach))
+
+
+@device
+def flow_share(px, py, pz, dx, dy, dz, ax, ay, az, limit):
+    """The share t ∈ [0, 1] of the move d a vertex at p may take before its edge to a grows
+    past `limit` (an edge already longer may only shorten): the floor's outward flow keeps to
+    the melt's stretch bound."""
+    ex = px - ax
+    ey = py - ay
+    ez = pz - az
+    dd = dx * dx + dy * dy + dz * dz
+    if dd <= 0.0:
+        return 1.0
+    ed = ex * dx + ey * dy + ez * dz
+    ee = ex * ex + ey * ey + ez * ez
+    room = limit * limit - ee
+    if room < 0.0:  # already past it: only as far as the edge does not lengthen
+        return min(1.0, max(0.0, -2.0 * ed / dd))
+    # |e + t d|² = limit² at the positive root
+    t = (-ed + math.sqrt(ed * ed + dd * room)) / dd
+    return min(1.0, t)

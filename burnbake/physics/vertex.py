@@ -10,14 +10,15 @@ import math
 from ..jit import device
 from . import BURNING, COLD
 from .burn import char_level, temperature, vertex_state
-from .deform import cevian_point, sag
+from .deform import cevian_point, flow_share, melt_drop
 from .heat import arrival_step, boundary_value, theta
 
 
 @device(inline=True)
 def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_block,
                 beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                min_edge, gravity, dt, up, floor, use_floor):
+                min_edge, gravity, dt, up, floor, use_floor, drop_in, drop_out, rest, outward,
+                melt):
     """Advance vertex v through step n (MODEL §3–4).
 
     pos_in, pos_out (V, 3) float32: positions before / after the step (rest frame).
@@ -27,7 +28,15 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
     corners before (A) and after (C) v in winding order.
     relative: L enters as (L / L0) · k_scale (k_scale = h̄² dt: β is then the fraction of a mean
     edge contracted per second at full fuel); otherwise as L · k_scale (the paper: k_scale = 1).
+    The melt (deform.melt_drop): drop_in, drop_out (V,) float32 how far each vertex has sunk
+    along gravity before / after the step; rest (V, 3) float32; outward (V, 4) float32 the
+    horizontal part of each vertex's rest unit normal (x, y, z) and its shortest rest edge (w);
+    melt = (cooldown (steps), ember: the temperature's; viscosity, stretch: as melt_drop takes
+    them; spread: the share of a sag the floor stops that flows out along `outward`, so molten
+    material pools, each edge at most (1 + stretch) times its rest length), floats in a tuple
+    (an inlined call takes at most 30 arguments).
     """
+    cooldown, ember, viscosity, stretch, spread = melt
     hs = heat_step[v]
     x = pos_in[v, 0]
     y = pos_in[v, 1]
@@ -38,7 +47,9 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
         pos_out[v, 0] = x
         pos_out[v, 1] = y
         pos_out[v, 2] = z
+        drop_out[v] = drop_in[v]
         return
+    heat = temperature(state, n, hs, delay, lv, L0[v], cooldown, ember)
     if state == BURNING:
         b = vertex_block[v]
         if relative:
@@ -72,14 +83,60 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
             y = sy / count
             z = sz / count
         L[v] = lv - 1
-    # every heated vertex sags along gravity (READY, BURNING, BURNT, INERT)
-    m = meltability[v]
-    if up == 1:
-        y = sag(y, m, gravity, dt, floor, use_floor)
-    elif up == 2:
-        z = sag(z, m, gravity, dt, floor, use_floor)
+    # every heated vertex sinks along gravity (READY, BURNING, BURNT, INERT), sharing the sag
+    # of its ring: the mean and the lowest bound over the fan's corners (each ring vertex twice)
+    drop = drop_in[v]
+    total = 0.0
+    low = 3.0e38
+    corners = 0
+    for i in range(fan_ptr[v], fan_ptr[v + 1]):
+        da = drop_in[fan_a[i]]
+        dc = drop_in[fan_c[i]]
+        total += da + dc
+        low = min(low, min(da, dc))
+        corners += 2
+    if corners == 0:
+        low = drop
+        total = drop
+        corners = 1
+    sunk = melt_drop(drop, total / corners, low, heat, meltability[v], gravity, dt, viscosity,
+                     outward[v, 3], stretch)
+    if up == 0:
+        h = x
+    elif up == 1:
+        h = y
     else:
-        x = sag(x, m, gravity, dt, floor, use_floor)
+        h = z
+    want = h - (sunk - drop)
+    lowered = want
+    if use_floor and want < floor:
+        lowered = min(h, floor)  # never below the floor (nor lifted onto it)
+    blocked = lowered - want
+    drop_out[v] = drop + (h - lowered)
+    if up == 0:
+        x = lowered
+    elif up == 1:
+        y = lowered
+    else:
+        z = lowered
+    if blocked > 0.0 and spread > 0.0:
+        # what reaches the floor flows outward (none under a flat bottom, all of it off a wall),
+        # as far as its edges to the ring (where they were last step) stay within the bound
+        fx = spread * blocked * outward[v, 0]
+        fy = spread * blocked * outward[v, 1]
+        fz = spread * blocked * outward[v, 2]
+        share = 1.0
+        for i in range(fan_ptr[v], fan_ptr[v + 1]):
+            for a in (fan_a[i], fan_c[i]):
+                rx = rest[v, 0] - rest[a, 0]
+                ry = rest[v, 1] - rest[a, 1]
+                rz = rest[v, 2] - rest[a, 2]
+                limit = (1.0 + stretch) * math.sqrt(rx * rx + ry * ry + rz * rz)
+                share = min(share, flow_share(x, y, z, fx, fy, fz, pos_in[a, 0], pos_in[a, 1],
+                                              pos_in[a, 2], limit))
+        x += share * fx
+        y += share * fy
+        z += share * fz
     pos_out[v, 0] = x
     pos_out[v, 1] = y
     pos_out[v, 2] = z

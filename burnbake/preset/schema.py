@@ -255,6 +255,12 @@ class Deform(_Base):
     t_max: Open01 = 0.5
     gravity: Positive = 1.0  # relative: D/s²; absolute: units/s²
     floor: Literal["auto", "none"] = "auto"
+    # the melt flows (MODEL §4): how fast (1/s) a hot vertex is drawn down to its ring's sag,
+    # the most it lengthens an edge (a fraction of the rest length), and the share of a sag the
+    # floor stops that flows outward (pooling)
+    viscosity: NonNeg = 30.0
+    stretch: Positive = 1.0
+    spread: NonNeg = 1.0
 
 
 class Structure(_Base):
@@ -272,6 +278,16 @@ class Structure(_Base):
     skinning: Literal["trilinear", "rigid"] = "trilinear"  # blended, no cracks | per block (paper)
     topology: Literal["constant", "varying"] = "constant"  # split per block | welded, faces per frame
     removal: StrictBool = True  # remove burnt-out blocks (MODEL §6)
+    # degrees a block may turn relative to a neighbour (each within half of it from rest)
+    max_tilt: _bounded(float, 0.0, 180.0) = 30.0
+    # support (MODEL §5.6): pieces rest on the floor or on what is below them, charred links
+    # give way, pieces fall, tip and settle; false: the paper's blocks (removal never splits)
+    support: StrictBool = True
+    gravity: Positive = 20.0  # D/s² (relative) pieces fall at: ~40 is real gravity at 25 cm
+    strength: Positive = 20.0  # how many times its own fresh weight a block holds up
+    friction: NonNeg = 0.6  # Coulomb µ where pieces touch
+    damping: NonNeg = 2.0  # 1/s on a piece's motion
+    compaction: _bounded(float, 0.0, 0.95) = 0.85  # share of its height a burnt-out block loses
     guide_color: Color = (0.2, 0.6, 1.0)  # the /Burn/Blocks guide cubes
 
 

@@ -1,0 +1,650 @@
+"""Support (MODEL §5.6): pieces of the remaining blocks that rest, break off, fall and tip.
+
+Each step, after removal: the remaining blocks are labelled into pieces (connected over links
+that have not broken); every piece finds where its support points meet the floor or another
+piece; the weight its blocks pass down to those contacts breaks a charred link that cannot hold
+its share; each piece then moves as one rigid body under gravity against its contacts, and a
+charred block with nothing joined above it compacts. The pieces' rigid motions sit on top of
+the blocks' own tilts in the block transforms the skinning uses.
+
+All of it is sequential (one thread on a GPU): a few hundred blocks, a few thousand support
+points, every loop in ascending index, so the result is the same on every run and backend.
+
+Per block b, `body` (B, 13) float64 holds its piece's rigid motion (every block of a piece holds
+the same): q = body[b, 0:4] (i, j, k, real) and t = body[b, 4:7] map the block's tilted rest
+position x to the world, G(x) = q x + t; body[b, 7:10] is the velocity of the world origin
+carried with the piece and body[b, 10:13] its angular velocity (a point x moves at v + w × x),
+a form that a piece splitting in two passes to both halves unchanged.
+"""
+
+import math
+
+from ..jit import device
+from .blocks import block_matrix, quat_exp_mul, quat_rotate
+
+# body columns
+Q = 0
+T = 4
+V = 7
+W = 10
+
+# params: the tuple Model.support_params packs (lengths in scene units)
+P_GRAVITY = 0  # pieces fall at this (units/s²)
+P_FRICTION = 1  # Coulomb µ at contacts
+P_DAMPING = 2  # 1/s, on a piece's linear and angular velocity
+P_STRENGTH = 3  # how many times its own fresh weight a block holds up
+P_COMPACTION = 4  # the share of its height a burnt-out block loses
+P_CRUSH_RATE = 5  # how fast (share of its height per s) a block compacts
+P_SLOP = 6  # a support point this close to what is below it touches it
+P_LIFT = 7  # the most a piece is pushed out of what it sank into, per step
+P_DEPTH = 8  # a point deeper than this inside another piece's block is not resting on it
+P_ASH = 9  # the share of its fresh weight a burnt-out block keeps
+P_ITERATIONS = 10  # contact solver passes per step
+
+
+@device
+def quat_matrix(x, y, z, w):
+    """The rotation matrix of the unit quaternion (x, y, z, w), row by row (9 values)."""
+    return (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w),
+            2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w),
+            2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y))
+
+
+@device
+def quat_mul(ax, ay, az, aw, bx, by, bz, bw):
+    """a ⊗ b for quaternions stored (i, j, k, real)."""
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+@device
+def world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up, frames, mats,
+                nmats, squash):
+    """Block b's transforms for the step: its compaction, then its tilt about its midpoint
+    (orient (B, 4) float32, blocks.block_matrix), then its piece's rigid motion (body).
+
+    The compaction S squashes the block along up in its rest frame by k = 1 − crush[b] about
+    `base`, the lowest of its support points (support_ptr (B+1,) int32 CSR into support (S,)
+    int32, positions pos (V, 3) float32 rest frame), so a piece that turns over takes its
+    compacted blocks with it unchanged. Writes frames (B, 3, 4) float64, the rigid part
+    [R | t] (F(x) = R S(x) + t); squash (B, 2) float64, (base, k); mats (B, 3, 4) float64, the
+    whole of F, what the skinning uses; nmats (B, 3, 3) float64, what F does to a normal
+    (R times the squash's inverse transpose).
+    """
+    block_matrix(b, orient, midpoint, frames)
+    q00, q01, q02, q10, q11, q12, q20, q21, q22 = quat_matrix(
+        body[b, Q], body[b, Q + 1], body[b, Q + 2], body[b, Q + 3])
+    for j in range(4):
+        a0 = frames[b, 0, j]
+        a1 = frames[b, 1, j]
+        a2 = frames[b, 2, j]
+        frames[b, 0, j] = q00 * a0 + q01 * a1 + q02 * a2
+        frames[b, 1, j] = q10 * a0 + q11 * a1 + q12 * a2
+        frames[b, 2, j] = q20 * a0 + q21 * a1 + q22 * a2
+    for i in range(3):
+        frames[b, i, 3] += body[b, T + i]
+    base = 3.0e38
+    for i in range(support_ptr[b], support_ptr[b + 1]):
+        base = min(base, pos[support[i], up])
+    if support_ptr[b + 1] == support_ptr[b]:
+        base = midpoint[b, up]
+    k = 1.0 - crush[b]
+    # S(x) = x − (1 − k)(x_up − base) e_up: F = R S + t has column up scaled by k and
+    # t + (1 − k) base R e_up
+    for i in range(3):
+        for j in range(4):
+            mats[b, i, j] = frames[b, i, j]
+        for j in range(3):
+            nmats[b, i, j] = frames[b, i, j]
+        mats[b, i, up] = k * frames[b, i, up]
+        nmats[b, i, up] = frames[b, i, up] / k
+        mats[b, i, 3] = frames[b, i, 3] + (1.0 - k) * base * frames[b, i, up]
+    squash[b, 0] = base
+    squash[b, 1] = k
+
+
+@device
+def label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start):
+    """Connected pieces of the blocks not removed by step n, over intact links (link (K,) uint8
+    along the neighbour CSR). piece (B,) int32: the piece of each block, numbered by their
+    lowest block, −1 for a removed block; order (B,) int32 the blocks piece after piece (each
+    in breadth-first order from its lowest block); start (B+1,) int32 where each piece begins.
+    Returns the number of pieces."""
+    nb = piece.shape[0]
+    for b in range(nb):
+        piece[b] = -1
+    count = 0
+    tail = 0
+    for b in range(nb):
+        if removed_step[b] <= n or piece[b] >= 0:
+            continue
+        start[count] = tail
+        piece[b] = count
+        order[tail] = b
+        tail += 1
+        head = start[count]
+        while head < tail:
+            x = order[head]
+            head += 1
+            for i in range(neighbor_ptr[x], neighbor_ptr[x + 1]):
+                y = neighbors[i]
+                if link[i] != 0 and removed_step[y] > n and piece[y] < 0:
+                    piece[y] = count
+                    order[tail] = y
+                    tail += 1
+        count += 1
+    start[count] = tail
+    return count
+
+
+@device
+def transform(mats, b, x, y, z):
+    """mats[b] (an affine [A | t], (B, 3, 4)) applied to the point (x, y, z)."""
+    return (mats[b, 0, 0] * x + mats[b, 0, 1] * y + mats[b, 0, 2] * z + mats[b, 0, 3],
+            mats[b, 1, 0] * x + mats[b, 1, 1] * y + mats[b, 1, 2] * z + mats[b, 1, 3],
+            mats[b, 2, 0] * x + mats[b, 2, 1] * y + mats[b, 2, 2] * z + mats[b, 2, 3])
+
+
+@device
+def block_centre(b, midpoint, mats):
+    """Block b's midpoint in the world (x, y, z)."""
+    return transform(mats, b, midpoint[b, 0], midpoint[b, 1], midpoint[b, 2])
+
+
+@device
+def world_axis(axis, up):
+    """Axis 0 is up; 1 and 2 the two horizontal world axes after it, in cyclic order."""
+    a = (up + axis) % 3
+    return (1.0 if a == 0 else 0.0), (1.0 if a == 1 else 0.0), (1.0 if a == 2 else 0.0)
+
+
+@device
+def depth_in_block(px, py, pz, q, frames, squash, to_grid, box, up):
+    """How far the world point p is below the top of block q, measured along up (the depth
+    it would have to rise to leave the block), or −1e30 if p is not inside q.
+
+    q's volume is its members' box (box (B, 6) float64: lo, hi in grid cells, rest frame),
+    compacted and moved: F(x) = R S(x) + t (frames, squash: world_block)."""
+    base = squash[q, 0]
+    k = squash[q, 1]
+    # y = Rᵀ (p − t) (R is orthonormal), then x = S⁻¹(y): the rest position
+    dx = px - frames[q, 0, 3]
+    dy = py - frames[q, 1, 3]
+    dz = pz - frames[q, 2, 3]
+    x0 = frames[q, 0, 0] * dx + frames[q, 1, 0] * dy + frames[q, 2, 0] * dz
+    x1 = frames[q, 0, 1] * dx + frames[q, 1, 1] * dy + frames[q, 2, 1] * dz
+    x2 = frames[q, 0, 2] * dx + frames[q, 1, 2] * dy + frames[q, 2, 2] * dz
+    # world up seen in the rest frame the same way: Rᵀ e_up, then S⁻¹
+    u0 = frames[q, up, 0]
+    u1 = frames[q, up, 1]
+    u2 = frames[q, up, 2]
+    if up == 0:
+        x0 = base + (x0 - base) / k
+        u0 /= k
+    elif up == 1:
+        x1 = base + (x1 - base) / k
+        u1 /= k
+    else:
+        x2 = base + (x2 - base) / k
+        u2 /= k
+    rise = 3.0e38
+    for a in range(3):
+        g = to_grid[a, 0] * x0 + to_grid[a, 1] * x1 + to_grid[a, 2] * x2 + to_grid[a, 3]
+        if g < box[q, a] or g > box[q, 3 + a]:
+            return -1.0e30
+        # grid cells per unit of rise along world up
+        d = to_grid[a, 0] * u0 + to_grid[a, 1] * u1 + to_grid[a, 2] * u2
+        if d > 1e-12:
+            rise = min(rise, (box[q, 3 + a] - g) / d)
+        elif d < -1e-12:
+            rise = min(rise, (box[q, a] - g) / d)
+    return rise
+
+
+@device
+def gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, support, pos,
+                    frames, mats, squash, to_grid, box, body, anchored, up, floor, use_floor,
+                    dt, params, contacts):
+    """Where each support point meets what is below it, for every piece.
+
+    contacts (S, 8) float64, row i for support point i: its world position (0:3) and its depth
+    (3): how far it is below the floor or the top of another piece's block it is in or about to
+    fall into this step (negative: the gap still open), −1e30 when nothing is near. A piece
+    touching one that is not anchored is no longer anchored itself (anchored (B,) uint8).
+    radius (B,) float64: a sphere about each block's midpoint that holds it.
+    """
+    slop = params[P_SLOP]
+    deepest = params[P_DEPTH]
+    for p in range(count):
+        wake = False
+        for j in range(start[p], start[p + 1]):
+            b = order[j]
+            cx, cy, cz = block_centre(b, midpoint, mats)
+            # how far the block may fall this step: its speed down (v + w × c) times dt
+            vx = body[b, V] + body[b, W + 1] * cz - body[b, W + 2] * cy
+            vy = body[b, V + 1] + body[b, W + 2] * cx - body[b, W] * cz
+            vz = body[b, V + 2] + body[b, W] * cy - body[b, W + 1] * cx
+            if up == 0:
+                fall = -vx
+            elif up == 1:
+                fall = -vy
+            else:
+                fall = -vz
+            ahead = slop + max(0.0, fall) * dt * 1.5
+            for i in range(support_ptr[b], support_ptr[b + 1]):
+                s = support[i]
+                px, py, pz = transform(mats, b, pos[s, 0], pos[s, 1], pos[s, 2])
+                contacts[i, 0] = px
+                contacts[i, 1] = py
+                contacts[i, 2] = pz
+                if up == 0:
+                    h = px
+                elif up == 1:
+                    h = py
+                else:
+                    h = pz
+                contacts[i, 3] = (floor - h) if use_floor else -1.0e30
+            # other pieces' blocks near this one (sphere against sphere), point by point
+            for q in range(piece.shape[0]):
+                if piece[q] < 0 or piece[q] == p:
+                    continue
+                qx, qy, qz = block_centre(q, midpoint, mats)
+                reach = radius[b] + radius[q] + ahead
+                ex = qx - cx
+                ey = qy - cy
+                ez = qz - cz
+                if ex * ex + ey * ey + ez * ez > reach * reach:
+                    continue
+                for i in range(support_ptr[b], support_ptr[b + 1]):
+                    px = contacts[i, 0]
+                    py = contacts[i, 1]
+                    pz = contacts[i, 2]
+                    # test the point where it would be after falling `ahead`
+                    if up == 0:
+                        px -= ahead
+                    elif up == 1:
+                        py -= ahead
+                    else:
+                        pz -= ahead
+                    depth = depth_in_block(px, py, pz, q, frames, squash, to_grid, box, up)
+                    if depth <= -1.0e29:
+                        continue
+                    depth -= ahead  # measured from where the point is now
+                    if depth > deepest:
+                        continue  # deep inside: overlapping pieces, not one resting on another
+                    if depth > contacts[i, 3]:
+                        contacts[i, 3] = depth
+                    if depth > -slop and anchored[q] == 0:
+                        wake = True
+        if wake:
+            for j in range(start[p], start[p + 1]):
+                anchored[order[j]] = 0
+
+
+@device
+def block_mass(b, weight, member_ptr, ash):
+    """A block's weight in vertices: its members not burnt, and `ash` of each burnt one."""
+    members = member_ptr[b + 1] - member_ptr[b]
+    return weight[b] + ash * (members - weight[b])
+
+
+@device
+def intact(b, weight, member_ptr):
+    """The share of block b's members not burnt (1 for an empty block)."""
+    members = member_ptr[b + 1] - member_ptr[b]
+    if members <= 0:
+        return 1.0
+    return weight[b] / members
+
+
+@device
+def break_link(x, i, neighbor_ptr, neighbors, link):
+    """Break the link at neighbour entry i of block x, and its twin from the other side."""
+    link[i] = 0
+    y = neighbors[i]
+    for j in range(neighbor_ptr[y], neighbor_ptr[y + 1]):
+        if neighbors[j] == x:
+            link[j] = 0
+
+
+@device
+def break_overloaded(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
+                     support_ptr, contacts, anchored, dist, queue, load, params):
+    """Each piece's weight flows down its links to the blocks that touch what holds it up, by
+    the shortest way (each block hands its load, its own weight plus what it was handed, in
+    equal shares to its linked neighbours one link nearer the contacts). A link whose share is
+    more than its weaker end can hold (strength × that block's members not burnt) breaks, unless
+    neither end has started to burn. Both sides of a broken link are no longer anchored.
+    dist, queue (B,) int32 and load (B,) float64 are scratch. Returns the links broken."""
+    slop = params[P_SLOP]
+    strength = params[P_STRENGTH]
+    ash = params[P_ASH]
+    broken = 0
+    for p in range(count):
+        tail = 0
+        for j in range(start[p], start[p + 1]):
+            b = order[j]
+            dist[b] = -1
+            load[b] = block_mass(b, weight, member_ptr, ash)
+            for i in range(support_ptr[b], support_ptr[b + 1]):
+                if contacts[i, 3] > -slop:
+                    dist[b] = 0
+            if dist[b] == 0:
+                queue[tail] = b
+                tail += 1
+        if tail == 0:
+            continue  # nothing holds it up: it falls whole
+        head = 0
+        while head < tail:
+            x = queue[head]
+            head += 1
+            for i in range(neighbor_ptr[x], neighbor_ptr[x + 1]):
+                y = neighbors[i]
+                if link[i] != 0 and dist[y] < 0:
+                    dist[y] = dist[x] + 1
+                    queue[tail] = y
+                    tail += 1
+        for h in range(tail - 1, -1, -1):
+            x = queue[h]
+            if dist[x] == 0:
+                continue
+            nearer = 0
+            for i in range(neighbor_ptr[x], neighbor_ptr[x + 1]):
+                if link[i] != 0 and dist[neighbors[i]] == dist[x] - 1:
+                    nearer += 1
+            if nearer == 0:
+                continue
+            share = load[x] / nearer
+            fresh_x = intact(x, weight, member_ptr)
+            for i in range(neighbor_ptr[x], neighbor_ptr[x + 1]):
+                y = neighbors[i]
+                if link[i] == 0 or dist[y] != dist[x] - 1:
+                    continue
+                load[y] += share
+                fresh_y = intact(y, weight, member_ptr)
+                hold = strength * min(weight[x], weight[y])
+                if min(fresh_x, fresh_y) < 1.0 and share > hold:
+                    break_link(x, i, neighbor_ptr, neighbors, link)
+                    anchored[x] = 0
+                    anchored[y] = 0
+                    broken += 1
+    return broken
+
+
+@device
+def inverse3(a00, a01, a02, a11, a12, a22):
+    """The inverse of a symmetric 3×3 matrix (its six upper entries), as six upper entries."""
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if abs(det) < 1e-300:
+        return 1.0 / a00, 0.0, 0.0, 1.0 / a11, 0.0, 1.0 / a22
+    inv = 1.0 / det
+    return (c00 * inv, c01 * inv, c02 * inv, (a00 * a22 - a02 * a02) * inv,
+            (a01 * a02 - a00 * a12) * inv, (a00 * a11 - a01 * a01) * inv)
+
+
+@device
+def apply_inverse(i00, i01, i02, i11, i12, i22, x, y, z):
+    """I⁻¹ (x, y, z) for the symmetric inverse given by its six upper entries."""
+    return (i00 * x + i01 * y + i02 * z, i01 * x + i11 * y + i12 * z, i02 * x + i12 * y + i22 * z)
+
+
+@device
+def move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_ptr, contacts,
+               mats, body, up, dt, params, impulse):
+    """One rigid step of piece p under gravity against its contacts (MODEL §5.6).
+
+    Its mass, centre of mass and inertia come from its blocks (each a ball of its radius). The
+    contacts are its support points whose depth (gather_contacts) is positive or whose gap
+    closes this step at their current speed (speculative contacts: a falling piece stops where
+    it lands, it does not sink in and bounce); sequential impulses over them keep them from
+    moving down (and from moving down faster than closes their gap), with Coulomb friction;
+    then the piece moves, is pushed back out of what it sank into (at most the lift a step) and
+    is damped. The result is written to every block's body. impulse (S, 3) float64 is scratch.
+    """
+    g = params[P_GRAVITY]
+    mu = params[P_FRICTION]
+    slop = params[P_SLOP]
+    ash = params[P_ASH]
+    # mass, centre, inertia
+    mass = 0.0
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        m = block_mass(b, weight, member_ptr, ash)
+        bx, by, bz = block_centre(b, midpoint, mats)
+        mass += m
+        cx += m * bx
+        cy += m * by
+        cz += m * bz
+    if mass <= 0.0:
+        return
+    cx /= mass
+    cy /= mass
+    cz /= mass
+    i00 = 0.0
+    i01 = 0.0
+    i02 = 0.0
+    i11 = 0.0
+    i12 = 0.0
+    i22 = 0.0
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        m = block_mass(b, weight, member_ptr, ash)
+        bx, by, bz = block_centre(b, midpoint, mats)
+        dx = bx - cx
+        dy = by - cy
+        dz = bz - cz
+        ball = 0.4 * radius[b] * radius[b]
+        i00 += m * (dy * dy + dz * dz + ball)
+        i11 += m * (dx * dx + dz * dz + ball)
+        i22 += m * (dx * dx + dy * dy + ball)
+        i01 -= m * dx * dy
+        i02 -= m * dx * dz
+        i12 -= m * dy * dz
+    j00, j01, j02, j11, j12, j22 = inverse3(i00, i01, i02, i11, i12, i22)
+    first = order[start[p]]
+    wx = body[first, W]
+    wy = body[first, W + 1]
+    wz = body[first, W + 2]
+    # the centre's velocity, v + w × c, with this step's gravity
+    vx = body[first, V] + wy * cz - wz * cy
+    vy = body[first, V + 1] + wz * cx - wx * cz
+    vz = body[first, V + 2] + wx * cy - wy * cx
+    if up == 0:
+        vx -= g * dt
+    elif up == 1:
+        vy -= g * dt
+    else:
+        vz -= g * dt
+    inv_mass = 1.0 / mass
+    for it in range(int(params[P_ITERATIONS])):
+        for j in range(start[p], start[p + 1]):
+            b = order[j]
+            for i in range(support_ptr[b], support_ptr[b + 1]):
+                depth = contacts[i, 3]
+                if depth < -1.0e29:
+                    continue
+                rx = contacts[i, 0] - cx
+                ry = contacts[i, 1] - cy
+                rz = contacts[i, 2] - cz
+                if it == 0:
+                    impulse[i, 0] = 0.0
+                    impulse[i, 1] = 0.0
+                    impulse[i, 2] = 0.0
+                for axis in range(3):
+                    # the point's velocity along this axis
+                    ux = vx + wy * rz - wz * ry
+                    uy = vy + wz * rx - wx * rz
+                    uz = vz + wx * ry - wy * rx
+                    ax, ay, az = world_axis(axis, up)
+                    u = ux * ax + uy * ay + uz * az
+                    # effective mass along the axis at r: 1/m + a · ((I⁻¹ (r × a)) × r)
+                    tx = ry * az - rz * ay
+                    ty = rz * ax - rx * az
+                    tz = rx * ay - ry * ax
+                    kx, ky, kz = apply_inverse(j00, j01, j02, j11, j12, j22, tx, ty, tz)
+                    k = (inv_mass + ax * (ky * rz - kz * ry) + ay * (kz * rx - kx * rz)
+                         + az * (kx * ry - ky * rx))
+                    if axis == 0:
+                        # down no faster than the gap closes; none at all once touching
+                        if depth < 0.0:
+                            target = depth / dt
+                        else:
+                            target = 0.0
+                        new = max(0.0, impulse[i, 0] + (target - u) / k)
+                        d = new - impulse[i, 0]
+                        impulse[i, 0] = new
+                    else:
+                        # friction, each axis held within µ times the normal impulse
+                        cap = mu * impulse[i, 0]
+                        new = min(cap, max(-cap, impulse[i, axis] - u / k))
+                        d = new - impulse[i, axis]
+                        impulse[i, axis] = new
+                    if d == 0.0:
+                        continue
+                    vx += d * ax * inv_mass
+                    vy += d * ay * inv_mass
+                    vz += d * az * inv_mass
+                    ex, ey, ez = apply_inverse(j00, j01, j02, j11, j12, j22, d * tx, d * ty,
+                                               d * tz)
+                    wx += ex
+                    wy += ey
+                    wz += ez
+    # move: the centre by v dt, the rest turned by exp(w dt) about it
+    nx = cx + vx * dt
+    ny = cy + vy * dt
+    nz = cz + vz * dt
+    dqx, dqy, dqz, dqw = quat_exp_mul(wx * dt, wy * dt, wz * dt, 0.0, 0.0, 0.0, 1.0)
+    # pushed back out of what it sank into (never more than the lift a step)
+    lift = 0.0
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        for i in range(support_ptr[b], support_ptr[b + 1]):
+            depth = contacts[i, 3]
+            if depth < -slop:
+                continue
+            ox, oy, oz = quat_rotate(dqx, dqy, dqz, dqw, contacts[i, 0] - cx,
+                                     contacts[i, 1] - cy, contacts[i, 2] - cz)
+            if up == 0:
+                sank = contacts[i, 0] - (nx + ox)
+            elif up == 1:
+                sank = contacts[i, 1] - (ny + oy)
+            else:
+                sank = contacts[i, 2] - (nz + oz)
+            lift = max(lift, depth + sank)
+    lift = min(lift, params[P_LIFT])
+    if up == 0:
+        nx += lift
+    elif up == 1:
+        ny += lift
+    else:
+        nz += lift
+    damp = 1.0 / (1.0 + params[P_DAMPING] * dt)
+    vx *= damp
+    vy *= damp
+    vz *= damp
+    wx *= damp
+    wy *= damp
+    wz *= damp
+    # v of the world origin: v_c − w × c
+    ox = vx - (wy * nz - wz * ny)
+    oy = vy - (wz * nx - wx * nz)
+    oz = vz - (wx * ny - wy * nx)
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        qx, qy, qz, qw = quat_mul(dqx, dqy, dqz, dqw, body[b, Q], body[b, Q + 1],
+                                  body[b, Q + 2], body[b, Q + 3])
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        body[b, Q] = qx / norm
+        body[b, Q + 1] = qy / norm
+        body[b, Q + 2] = qz / norm
+        body[b, Q + 3] = qw / norm
+        tx, ty, tz = quat_rotate(dqx, dqy, dqz, dqw, body[b, T] - cx, body[b, T + 1] - cy,
+                                 body[b, T + 2] - cz)
+        body[b, T] = tx + nx
+        body[b, T + 1] = ty + ny
+        body[b, T + 2] = tz + nz
+        body[b, V] = ox
+        body[b, V + 1] = oy
+        body[b, V + 2] = oz
+        body[b, W] = wx
+        body[b, W + 1] = wy
+        body[b, W + 2] = wz
+
+
+@device
+def compact_blocks(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
+                   midpoint, mats, crush, up, dt, params):
+    """A block with nothing joined above it compacts as it burns: crush (B,) float32 moves
+    toward compaction × its burnt share at the crush rate, and never back."""
+    rate = params[P_CRUSH_RATE] * dt
+    for p in range(count):
+        for j in range(start[p], start[p + 1]):
+            b = order[j]
+            target = params[P_COMPACTION] * (1.0 - intact(b, weight, member_ptr))
+            if crush[b] >= target:
+                continue
+            bx, by, bz = block_centre(b, midpoint, mats)
+            held = False
+            for i in range(neighbor_ptr[b], neighbor_ptr[b + 1]):
+                if link[i] == 0:
+                    continue
+                ox, oy, oz = block_centre(neighbors[i], midpoint, mats)
+                ex = ox - bx
+                ey = oy - by
+                ez = oz - bz
+                rise = ex if up == 0 else (ey if up == 1 else ez)
+                if rise > 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez):
+                    held = True  # something joined above it rests on it: it holds its shape
+                    break
+            if not held:
+                crush[b] = min(target, crush[b] + rate)
+
+
+@device
+def settle_anchors(count, start, order, anchored):
+    """A piece is anchored (stays as modelled) only while every block in it is."""
+    for p in range(count):
+        still = True
+        for j in range(start[p], start[p + 1]):
+            if anchored[order[j]] == 0:
+                still = False
+        if not still:
+            for j in range(start[p], start[p + 1]):
+                anchored[order[j]] = 0
+
+
+@device
+def support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link, piece,
+                 order, start, anchored, midpoint, radius, support_ptr, support, pos, frames,
+                 mats, squash, to_grid, box, body, crush, contacts, dist, queue, load, up,
+                 floor, use_floor, dt, params):
+    """The support pass after step n's removal (see the module docstring). Labels the pieces,
+    gathers contacts, breaks overloaded links (and labels again), moves every piece that is not
+    anchored (the pieces as modelled stay put until something in them or under them changes)
+    and compacts the blocks. contacts (S, 8) float64 holds the contacts and the solver's
+    impulses (columns 5:8). Returns the number of pieces."""
+    count = label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
+    settle_anchors(count, start, order, anchored)
+    gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, support, pos,
+                    frames, mats, squash, to_grid, box, body, anchored, up, floor, use_floor, dt,
+                    params, contacts)
+    if break_overloaded(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
+                        support_ptr, contacts, anchored, dist, queue, load, params) > 0:
+        count = label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order,
+                             start)
+        settle_anchors(count, start, order, anchored)
+    for p in range(count):
+        if anchored[order[start[p]]] == 0:
+            move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_ptr,
+                       contacts, mats, body, up, dt, params, contacts[:, 5:8])
+    compact_blocks(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
+                   midpoint, mats, crush, up, dt, params)
+    return count
