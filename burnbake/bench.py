@@ -10,6 +10,7 @@ Cases (full / --quick):
 - blocks on and off half way through a bake (steps/s, frame outputs);
 - the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and its
   split between vertices, blocks and particles;
+- support (pieces resting, breaking, falling) late in a wood bake of the bunny, on and off;
 - a warm 1-frame bake as a subprocess of the installed command (wall time).
 """
 
@@ -277,6 +278,50 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
     return out
 
 
+def bench_support(name, rest_mesh, *, frames_in: int = 110, repeats=5, log=print) -> dict:
+    """What support (MODEL §5.6) costs late in a default wood bake, when the object has broken
+    into pieces and some are falling: one whole step (particles off) with support on and, on
+    the same state, off (the paper's blocks), the restore of the state timed and subtracted."""
+    import dataclasses
+
+    from .backends.cpu import CpuBackend
+    from .baking import prepare
+    from .preset import load_preset
+
+    backend = CpuBackend()
+    preset = load_preset("wood", ["particles.fire.count=0", "particles.smoke.count=0"])
+    model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=preset.substeps, seed=0)
+    sim.advance(frames_in * model.substeps)
+    state = sim.state
+    saved = {k: v.copy() for k, v in vars(state).items() if isinstance(v, np.ndarray)}
+    n = state.step
+
+    def restore():
+        for k, a in saved.items():
+            np.copyto(getattr(state, k), a)
+        state.step = n
+
+    out = {"case": name, "frames_in": frames_in, "vertices": model.vertex_count,
+           "blocks": model.block_count, "pieces": int(state.piece.max()) + 1,
+           "removed": int(state.removed().sum()), "broken": int((state.link == 0).sum() // 2)}
+    centre = np.einsum("bij,bj->bi", state.mats[:, :, :3], model.blocks.midpoint)
+    centre += state.mats[:, :, 3]
+    speed = np.linalg.norm(state.body[:, 7:10] + np.cross(state.body[:, 10:13], centre), axis=1)
+    out["moving"] = len(np.unique(state.piece[(speed > 1e-3 * model.diagonal)
+                                              & (state.piece >= 0)]))
+    t_restore = _best(restore, repeats)
+    for label, m in (("on", model), ("off", dataclasses.replace(model, support=False))):
+        def one_step(m=m):
+            restore()
+            backend.step(m, state)
+
+        out[f"step_ms_{label}"] = (_best(one_step, repeats) - t_restore) * 1e3
+    restore()
+    out["overhead"] = out["step_ms_on"] / out["step_ms_off"] - 1.0
+    log(f"bench support {name}: {out['step_ms_on']:.3f} ms on, {out['step_ms_off']:.3f} off")
+    return out
+
+
 def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print) -> dict:
     """A whole bake against writing the same arrays through the same writer, no simulation."""
     import trimesh
@@ -362,9 +407,11 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
                                 mid_bake=True))
     blocks = []
     scene = None
+    support = None
     if bunny.exists():
         blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
         scene = bench_scene("bunny", mesh, log=log)
+        support = bench_support("bunny", mesh, log=log)
     blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log))
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
         tmp = pathlib.Path(tmp)
@@ -375,7 +422,8 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
-        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm, "goals": GOALS,
+        "kernels": kernels, "blocks": blocks, "scene": scene, "support": support, "bake": whole,
+        "warm": warm, "goals": GOALS,
     }
 
 
@@ -411,6 +459,13 @@ def format_table(r: dict) -> str:
                   f"{'particles (§8)':<26}{p - bl:>9.3f}{(p - bl) / p:>8.0%}",
                   f"{'whole step':<26}{p:>9.3f}{'':>8}  = {sc['steps_per_s']:,.0f} steps/s",
                   f"{'frame outputs (per frame)':<26}{sc['frame_ms']:>9.3f}"]
+    su = r.get("support")
+    if su:
+        lines += ["", f"support (MODEL 5.6): {su['case']} {su['frames_in']} frames into a wood "
+                  f"bake, {su['pieces']} pieces ({su['moving']} moving), {su['broken']} links "
+                  f"broken, {su['removed']} of {su['blocks']} blocks removed: a whole step "
+                  f"{su['step_ms_on']:.3f} ms with support, {su['step_ms_off']:.3f} ms without "
+                  f"({su['overhead']:+.0%})"]
     b = r["bake"]
     lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
               f"{'cache MB':>10}",

@@ -34,6 +34,8 @@ class BlockGrid:
     stood on with, however it turns: MODEL §5.6).
     box: (B, 6) float64 the members' extent in grid cells (lo, hi along each axis).
     radius: (B,) float64 half a cell's diagonal: a sphere about the midpoint holding the block.
+    centroid: (B, 3) float64 the members' mean rest position; spread: (B,) float64 their RMS
+    distance from it (where a block's weight sits, and how it is spread: MODEL §5.6).
     """
 
     dims: np.ndarray
@@ -54,6 +56,8 @@ class BlockGrid:
     support: np.ndarray
     box: np.ndarray
     radius: np.ndarray
+    centroid: np.ndarray
+    spread: np.ndarray
 
     @property
     def count(self) -> int:
@@ -189,6 +193,11 @@ def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
         rotation[:, 2] *= -1.0
     order32 = order.astype(np.int32)
     support_ptr, support, box = support_points(local / cell, member_ptr, order32)
+    sizes = np.maximum(counts, 1)[:, None]
+    centroid = np.stack([np.bincount(vertex_block, rest[:, j], len(used)) for j in range(3)],
+                        axis=1) / sizes
+    spread2 = np.bincount(vertex_block, ((rest - centroid[vertex_block]) ** 2).sum(axis=1),
+                          len(used)) / sizes[:, 0]
     return BlockGrid(
         dims=dims.astype(np.int32),
         to_world=to_world,
@@ -208,4 +217,6 @@ def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
         support=support,
         box=box,
         radius=np.full(len(used), 0.5 * float(np.linalg.norm(cell))),
+        centroid=centroid,
+        spread=np.sqrt(np.maximum(spread2, 0.0)),
     )

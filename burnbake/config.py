@@ -35,14 +35,16 @@ OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
 # Support (MODEL §5.6): a support point this close (fraction of D) to what is below it touches
-# it; a piece sunk into what holds it is pushed out at most this fast (D/s); a point deeper than
+# it; a piece sunk into what holds it rises out at most this fast (D/s); a point deeper than
 # this (D) inside another piece's block did not land on it (blocks side by side that tilted into
 # each other): it is not pushed up out of it.
 CONTACT_SLOP = 0.002
-CONTACT_LIFT = 0.5
+CONTACT_LIFT = 0.2
 CONTACT_DEPTH = 0.006
 # Contact solver passes per step (sequential impulses).
 CONTACT_ITERATIONS = 8
+# More damping (1/s) of a piece's turning while it touches something: rolling resistance.
+ROLLING_DAMPING = 6.0
 # How fast a charred block with nothing joined above compacts (share of its height per second).
 CRUSH_RATE = 1.0
 # The share of its fresh weight a burnt-out block keeps (charcoal and ash).

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import config
 from .blockgrid import BlockGrid, build_block_grid
+from .melt import melt_geometry
 from .mesh import mesh_edges
 from .particles import ParticleParams, ParticlePools
 from .physics import NEVER
@@ -45,10 +46,11 @@ class Model:
     (steps); ember (temperature); psi (ψ, 1/units²); delta_r (Δr per step); amplitude (A);
     relative (β's reading, see physics.vertex.step_vertex); k_scale; t_max; min_edge (units);
     gravity (units/s²); up (axis index); floor (units along up); use_floor; seed.
-    The melt (physics.deform.melt_drop): outward (V, 4) float32, the horizontal part of each
-    vertex's rest unit normal (x, y, z: where what the floor stops flows) and its shortest rest
-    edge (w); viscosity (the share of its ring's extra sag a fully hot vertex takes per step),
-    stretch, spread.
+    The melt (physics.deform.melt_drop, burnbake.melt): outward (V, 4) float32, per vertex the
+    horizontal part of its rest unit normal (0:3, where what the floor stops flows) and its
+    shortest rest edge (3); below (V,) int32, the vertex holding up each top (−1: none);
+    viscosity (the share of its ring's extra sag a fully hot vertex takes per step), stretch,
+    spread.
     """
 
     rest: np.ndarray
@@ -101,6 +103,7 @@ class Model:
     use_floor: bool
     seed: int
     outward: np.ndarray
+    below: np.ndarray
     viscosity: float
     stretch: float
     spread: float
@@ -111,9 +114,10 @@ class Model:
 
     @property
     def melt(self) -> tuple:
-        """(cooldown, ember, viscosity, stretch, spread) as floats, as step_vertex takes them."""
+        """(cooldown, ember, viscosity, stretch, spread, gravity, dt) as floats, as step_vertex
+        takes them."""
         return (float(self.cooldown), float(self.ember), float(self.viscosity),
-                float(self.stretch), float(self.spread))
+                float(self.stretch), float(self.spread), float(self.gravity), float(self.dt))
 
     @property
     def face_count(self) -> int:
@@ -376,6 +380,7 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         base = np.tile(np.asarray(look.base_color, np.float32), (V, 1))
 
     up = UP_INDEX[up_axis]
+    outward, below = melt_geometry(rest64, faces, edges, edge_len, up, mean_edge)
     burn = preset.burn
     deform = preset.deform
     return Model(
@@ -405,8 +410,8 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         support_params=(
             float(st.gravity) * length, float(st.friction), float(st.damping),
             float(st.strength), float(st.compaction), config.CRUSH_RATE, config.CONTACT_SLOP * D,
-            config.CONTACT_LIFT * D * dt, config.CONTACT_DEPTH * D,
-            config.ASH_WEIGHT, float(config.CONTACT_ITERATIONS)),
+            config.CONTACT_LIFT * D, config.CONTACT_DEPTH * D,
+            config.ASH_WEIGHT, float(config.CONTACT_ITERATIONS), config.ROLLING_DAMPING),
         topology=topology,
         guide_color=np.asarray(st.guide_color, np.float32),
         particles=ParticleParams.from_preset(preset, D, dt),
@@ -433,9 +438,8 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         floor=float(rest64[:, up].min()),
         use_floor=deform.floor != "none",
         seed=int(seed),
-        outward=np.ascontiguousarray(np.concatenate(
-            [horizontal_normals(rest64, faces, up), vertex_reach(edges, edge_len, V)[:, None]],
-            axis=1), dtype=np.float32),
+        outward=outward,
+        below=below,
         # viscosity is a rate (1/s): the share a step takes is 1 − e^(−ν dt) at full heat
         viscosity=float(1.0 - math.exp(-deform.viscosity * dt)),
         stretch=float(deform.stretch),
@@ -443,22 +447,3 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
     )
 
 
-def horizontal_normals(rest: np.ndarray, faces: np.ndarray, up: int) -> np.ndarray:
-    """(V, 3) float32: each vertex's area-weighted rest unit normal with its up part removed."""
-    p = np.asarray(rest, np.float64)
-    fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
-    normal = np.zeros_like(p)
-    for j in range(3):
-        np.add.at(normal, faces[:, j], fn)
-    length = np.linalg.norm(normal, axis=1, keepdims=True)
-    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
-    normal[:, up] = 0.0
-    return normal.astype(np.float32)
-
-
-def vertex_reach(edges: np.ndarray, edge_len: np.ndarray, vertex_count: int) -> np.ndarray:
-    """(V,) float32: each vertex's shortest incident rest edge (0 for a vertex on no edge)."""
-    reach = np.full(vertex_count, np.inf)
-    np.minimum.at(reach, edges[:, 0], edge_len)
-    np.minimum.at(reach, edges[:, 1], edge_len)
-    return np.where(np.isfinite(reach), reach, 0.0).astype(np.float32)

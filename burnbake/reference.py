@@ -73,7 +73,9 @@ def reference_melt(model, p, before, drop, state, temp):
     """The melt of MODEL §4 on positions p (V, 3) float64 after the contraction (``before``: the
     step's input positions): returns (new positions, new drops). Each heated vertex sinks at ε·g·T, is drawn `viscosity`·T of the way
     down to its ring's mean drop, at most `stretch`·reach below its least-sunk neighbour, never
-    rises nor goes below the floor; what the floor stops flows out along the rest normal."""
+    rises nor goes below the floor; what the floor stops flows out along the rest normal, as
+    far as its ring has come down. A top sinks with, and no further than, the vertex below it
+    across the material (model.below)."""
     faces = model.faces
     V = len(p)
     B = faces.reshape(-1)
@@ -88,8 +90,16 @@ def reference_melt(model, p, before, drop, state, temp):
     lonely = corners == 0
     mean = np.where(lonely, d, total / np.maximum(corners, 1))
     low = np.where(lonely, d, low)
+    share = model.viscosity * temp
     sunk = d + model.meltability * model.gravity * temp * model.dt
-    sunk += model.viscosity * temp * np.maximum(mean - d, 0.0)
+    sunk += share * np.maximum(mean - d, 0.0)
+    # a top: drawn down with what holds it up (model.below), never further than it
+    top = model.below >= 0
+    hold = d[np.maximum(model.below, 0)]
+    sunk = np.where(top, np.minimum(np.maximum(sunk, d + share * (hold - d)), hold), sunk)
+    normal = _vertex_normals(model.rest, faces)
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    unit = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
     reach = np.full(V, np.inf)
     for a in (A, C):
         np.minimum.at(reach, B, np.linalg.norm(model.rest[B].astype(np.float64)
@@ -107,12 +117,16 @@ def reference_melt(model, p, before, drop, state, temp):
     new = p.copy()
     new[heated, up] = lowered[heated]
     new_drop = np.where(heated, d + h - lowered, d)
-    normal = _vertex_normals(model.rest, faces)
-    length = np.linalg.norm(normal, axis=1, keepdims=True)
-    outward = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    outward = unit.copy()
     outward[:, up] = 0.0
-    flow = heated & (blocked > 0) & (model.spread > 0)
-    move = (model.spread * blocked)[:, None] * outward
+    side = np.linalg.norm(outward, axis=1)
+    flow = heated & (blocked > 0) & (model.spread > 0) & (side > 1e-6)
+    direction = np.divide(outward, side[:, None], out=np.zeros_like(outward),
+                          where=side[:, None] > 1e-6)
+    # as far as the ring above has come down, no faster than the sink the floor stops
+    gone = np.einsum("ij,ij->i", before.astype(np.float64) - model.rest, direction)
+    amount = np.minimum(blocked, np.maximum(0.0, model.spread * side * (mean - d) - gone))
+    move = amount[:, None] * direction
     # the largest share of the move keeping every edge to the ring (last step's positions)
     # within (1 + stretch)·rest length, or not lengthening one already past it
     share = np.ones(V)
@@ -262,9 +276,11 @@ def reference_removal(n, weight, removed_step, neighbor_ptr, neighbors):
     return removed_step
 
 
-def reference_blocks(model, L, heat_step, n, orient, own_prev, weight, removed_step, piece):
+def reference_blocks(model, L, heat_step, n, orient, own_prev, weight, removed_step, piece,
+                     link):
     """The blocks' pass after step n (L, heat_step after the vertex pass), by whole arrays;
-    piece (B,): the pieces before it (what removal with support keeps one block of).
+    piece (B,): the pieces before it (what removal with support keeps one block of); link (K,):
+    the links that held (the turns pass only over them).
 
     Returns dict(weight, burning, smolder, lost, alive, own, orient, removed_step), new arrays.
     """
@@ -308,6 +324,7 @@ def reference_blocks(model, L, heat_step, n, orient, own_prev, weight, removed_s
     own = np.where(active[:, None], angle[:, None] * axis, 0.0)
 
     share = own_prev.astype(np.float64)[g.neighbors] / np.maximum(alive[g.neighbors], 1)[:, None]
+    share[link == 0] = 0.0  # only over links that hold
     gathered = np.stack([np.bincount(rows, share[:, j], nb) for j in range(3)], axis=1)
     omega = own.astype(np.float32).astype(np.float64) + model.propagation * gathered
     turned = _quat_exp_mul(omega, orient.astype(np.float64))

@@ -98,7 +98,7 @@ def reference_breaks(model, weight, piece, link, grounded, strength, ash):
     the blocks' distance in links from the nearest grounded one; from the farthest level in,
     each block hands its load (its weight, n_b·ash + (1 − ash)·N_b, plus what it was handed)
     in equal shares to its linked neighbours one level nearer, and a link whose share is more
-    than strength × the smaller N_b of its ends breaks, unless neither end has burnt at all.
+    than strength × the smaller N_b²/n_b of its ends breaks, unless neither end has burnt at all.
     Returns the new link (K,)."""
     g = model.blocks
     link = link.copy()
@@ -107,7 +107,7 @@ def reference_breaks(model, weight, piece, link, grounded, strength, ash):
     fresh = np.where(members > 0, weight / np.maximum(members, 1), 1.0)
     nb = g.count
     rows = np.repeat(np.arange(nb), np.diff(g.neighbor_ptr))
-    keep = link != 0
+    keep = (link != 0) & (piece[rows] >= 0) & (piece[rows] == piece[g.neighbors])
     graph, _ = _graph(g.neighbor_ptr, g.neighbors, keep)
     for p in np.unique(piece[piece >= 0]):
         mine = piece == p
@@ -117,7 +117,7 @@ def reference_breaks(model, weight, piece, link, grounded, strength, ash):
         dist = scipy.sparse.csgraph.shortest_path(graph, unweighted=True, indices=sources).min(0)
         for level in range(int(dist[mine].max()), 0, -1):
             for x in np.nonzero(mine & (dist == level))[0]:
-                entries = np.nonzero((rows == x) & (link != 0))[0]
+                entries = np.nonzero((rows == x) & (link != 0) & (piece[g.neighbors] == p))[0]
                 nearer = entries[dist[g.neighbors[entries]] == level - 1]
                 if len(nearer) == 0:
                     continue
@@ -125,7 +125,8 @@ def reference_breaks(model, weight, piece, link, grounded, strength, ash):
                 for i in nearer:
                     y = g.neighbors[i]
                     load[y] += share
-                    if min(fresh[x], fresh[y]) < 1 and share > strength * min(weight[x], weight[y]):
+                    hold = strength * min(weight[x] * fresh[x], weight[y] * fresh[y])
+                    if min(fresh[x], fresh[y]) < 1 and share > hold:
                         link[i] = 0
                         link[(rows == y) & (g.neighbors == x)] = 0
     return link

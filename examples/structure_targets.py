@@ -10,9 +10,12 @@ point along up, "the surface" the faces that still have area):
 - gap: how far the lowest point of the surface is above the floor (D);
 - stretch: the 99.5th percentile of edge length / first-frame length over the surface's edges;
 - volume: the enclosed (signed) volume over the first frame's, min and max;
-- tilt: the largest turn of a block relative to a 26-neighbour still joined to it (degrees;
-  neighbours count as joined until the first frame their centres leave their first-frame
-  distance, which a broken link does as its pieces part).
+- tilt: the largest turn of a block relative to a 26-neighbour still joined to it (degrees).
+  Neighbours count as joined until the first frame where, seen from either block's own frame,
+  the other is no longer where it was at rest (its distance changed by more than 1%, or its
+  direction by more than 20°: the most a block's own tilt can turn it is 15°), or their
+  relative turn changes by 5° or more from one frame to the next: what two pieces that parted
+  soon show.
 
 Reads through burnbake.io.usd.reader; bakes with the installed `burnbake` command.
 """
@@ -72,12 +75,19 @@ def _quat_conj_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bw - ax * bx - ay * by - az * bz], axis=1)
 
 
+def rotations(q: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of (N, 4) quaternions (i, j, k, real)."""
+    x, y, z, w = np.asarray(q, np.float64).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=1)
+
+
 def block_pairs(positions: np.ndarray, orientation: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """(K, 2) 26-neighbour pairs of blocks from their first-frame centres, grid axes and size."""
-    x, y, z, w = orientation.astype(np.float64)
-    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    rot = rotations(orientation[None])[0]
     cells = np.rint(positions.astype(np.float64) @ rot / scale.astype(np.float64)).astype(np.int64)
     diff = np.abs(cells[:, None, :] - cells[None, :, :]).max(axis=2)
     i, j = np.nonzero(np.triu(diff == 1))
@@ -100,9 +110,12 @@ def measure(path) -> dict:
     if blocks:
         b0 = read_instancer_frame(path, "Blocks", frames[0])
         pairs = block_pairs(b0["positions"], b0["orientations"][0], b0["scales"][0])
-        rest_gap = np.linalg.norm(b0["positions"][pairs[:, 0]] - b0["positions"][pairs[:, 1]],
-                                  axis=1)
+        p0 = b0["positions"].astype(np.float64)
+        r0 = rotations(b0["orientations"])
+        # each block's neighbour as its own frame sees it at rest
+        seen0 = np.einsum("kji,kj->ki", r0[pairs[:, 0]], p0[pairs[:, 1]] - p0[pairs[:, 0]])
         joined = np.ones(len(pairs), bool)
+        last_angle = np.zeros(len(pairs))
     rise, gap, stretch, tilt = [], [], [], []
     volume = []
     for f in frames:
@@ -128,14 +141,25 @@ def measure(path) -> dict:
             gone = np.zeros(len(b["positions"]), bool)
             gone[np.searchsorted(b["ids"], b["invisible_ids"])] = True
             pos = b["positions"].astype(np.float64)
-            joined &= (~gone[pairs[:, 0]] & ~gone[pairs[:, 1]]
-                       & (np.abs(np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
-                                 - rest_gap) < 0.01 * rest_gap))
+            rot = rotations(b["orientations"])
+            joined &= ~gone[pairs[:, 0]] & ~gone[pairs[:, 1]]
+            for one, other in ((0, 1), (1, 0)):
+                seen = np.einsum("kji,kj->ki", rot[pairs[:, one]],
+                                 pos[pairs[:, other]] - pos[pairs[:, one]])
+                at_rest = seen0 if one == 0 else -np.einsum(
+                    "kji,kj->ki", r0[pairs[:, 1]], p0[pairs[:, 1]] - p0[pairs[:, 0]])
+                length, length0 = np.linalg.norm(seen, axis=1), np.linalg.norm(at_rest, axis=1)
+                cos = np.einsum("ki,ki->k", seen, at_rest) / np.maximum(length * length0, 1e-30)
+                joined &= (np.abs(length - length0) < 0.01 * length0) & (cos > np.cos(
+                    np.radians(20.0)))
+            q = b["orientations"].astype(np.float64)
+            rel = _quat_conj_mul(q[pairs[:, 0]], q[pairs[:, 1]])
+            angle = 2.0 * np.degrees(np.arccos(np.clip(np.abs(rel[:, 3]), 0.0, 1.0)))
+            # a tilt grows a few degrees a frame at most; pieces that part turn faster
+            joined &= np.abs(angle - last_angle) < 5.0
+            last_angle = angle
             if joined.any():
-                q = b["orientations"].astype(np.float64)
-                rel = _quat_conj_mul(q[pairs[joined, 0]], q[pairs[joined, 1]])
-                angle = 2.0 * np.degrees(np.arccos(np.clip(np.abs(rel[:, 3]), 0.0, 1.0)))
-                tilt.append(float(angle.max()))
+                tilt.append(float(angle[joined].max()))
     rise, gap, stretch = np.array(rise), np.array(gap), np.array(stretch)
     return dict(
         cache=str(path), frames=len(frames), D=D,

@@ -33,6 +33,9 @@ deform:
   t_max: 0.5
   gravity: 1.0             # D/s²
   floor: auto              # auto: pools on the floor | none
+  viscosity: 30.0          # 1/s: a hot vertex is drawn down with its neighbours' sag
+  stretch: 1.0             # the melt lengthens an edge by at most this share of it
+  spread: 3.0              # what reaches the floor flows out and pools
 
 structure:                 # blocks: structural deformation and removal (MODEL §5, §6)
   enabled: true            # false = no blocks: no tilting, no removal, the welded mesh as is
@@ -43,6 +46,14 @@ structure:                 # blocks: structural deformation and removal (MODEL �
   skinning: trilinear      # trilinear: a smooth melt, no cracks | rigid: cracks
   topology: constant       # constant: split per block | varying: welded, faces per frame
   removal: true            # burnt-out blocks drop away
+  max_tilt: 30.0           # degrees two joined blocks may differ by: they tilt, never flip
+  support: true            # pieces rest, break, fall and tip (MODEL §5.6):
+                           # melted-through parts sink, break off and settle
+  gravity: 20.0            # D/s² pieces fall at (~40 is real gravity at 25 cm)
+  strength: 20.0           # a block holds this many times its fresh weight
+  friction: 0.6            # Coulomb µ where pieces touch
+  damping: 2.0             # 1/s on a piece's motion
+  compaction: 0.9          # share of its height a burnt-out block loses (ash)
   guide_color: [0.2, 0.6, 1.0]       # the /Burn/Blocks guide cubes
 
 particles:                 # procedural fire and smoke (MODEL §8): lengths in D, speeds in D/s

@@ -34,6 +34,9 @@ deform:                    # internal deformation (MODEL §4)
   t_max: 0.5               # cap on the cevian fraction (keeps B' inside its triangle)
   gravity: 1.0             # D/s²
   floor: auto              # auto: never sag below the rest mesh's lowest point | none
+  viscosity: 30.0          # 1/s: a hot vertex is drawn down with its neighbours' sag
+  stretch: 1.0             # the melt lengthens an edge by at most this share of it
+  spread: 3.0              # what reaches the floor flows out and pools
 
 structure:                 # blocks: structural deformation and removal (MODEL §5, §6)
   enabled: true            # false = no blocks: no tilting, no removal, the welded mesh as is
@@ -44,6 +47,14 @@ structure:                 # blocks: structural deformation and removal (MODEL �
   skinning: trilinear      # trilinear: blended, no cracks | rigid: cracks along block faces (paper)
   topology: constant       # constant: split per block, engine-friendly | varying: welded, faces per frame
   removal: true            # burnt-out blocks fall away (MODEL §6)
+  max_tilt: 30.0           # degrees two joined blocks may differ by: they tilt, never flip
+  support: true            # pieces rest, break, fall and tip (MODEL §5.6):
+                           # charred posts give way: what they held falls and settles
+  gravity: 20.0            # D/s² pieces fall at (~40 is real gravity at 25 cm)
+  strength: 20.0           # a block holds this many times its fresh weight
+  friction: 0.6            # Coulomb µ where pieces touch
+  damping: 2.0             # 1/s on a piece's motion
+  compaction: 0.9          # share of its height a burnt-out block loses (ash)
   guide_color: [0.2, 0.6, 1.0]       # the /Burn/Blocks guide cubes
 
 particles:                 # procedural fire and smoke (MODEL §8): lengths in D, speeds in D/s

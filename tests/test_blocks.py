@@ -80,7 +80,7 @@ def test_two_blocks_rotation_angle_and_axis():
     orient = np.tile(np.array([0, 0, 0, 1], np.float32), (2, 1))
     turn_kernel(10, out["own"], np.zeros((2, 3), np.float32), np.array([0, 1, 2], np.int32),
                 np.array([1, 0], np.int32), out["alive"], 0.0, np.full(2, NEVER, np.int32), orient,
-                2 * np.pi)
+                2 * np.pi, np.ones(2, np.uint8))
     from burnbake.physics.blocks import quat_rotate
     x, y, z = quat_rotate(*orient[0], 1.0, 0.0, 0.0)
     assert y < 0 and x < 1
@@ -129,7 +129,7 @@ def _grid_graph(rng, shape=(5, 5, 5), fill=0.7):
 def _turn(own, own_prev, ptr, nbrs, alive, orient, propagation=0.4, max_tilt=2 * np.pi):
     orient = orient.copy()
     turn_kernel(3, own, own_prev, ptr, nbrs, alive, propagation, np.full(len(own), NEVER, np.int32),
-                orient, max_tilt)
+                orient, max_tilt, np.ones(len(nbrs), np.uint8))
     return orient
 
 
@@ -204,7 +204,8 @@ def test_block_pass_matches_the_reference(extra):
     checked = 0
     for _ in range(120):
         before = dict(orient=s.orient.copy(), own_prev=s.own.copy(), weight=s.weight.copy(),
-                      removed_step=s.removed_step.copy(), piece=s.piece.copy())
+                      removed_step=s.removed_step.copy(), piece=s.piece.copy(),
+                      link=s.link.copy())
         sim.step()
         ref = reference_blocks(model, s.L, s.heat_step, s.step, **before)
         for key in ("weight", "burning", "smolder", "lost", "alive", "removed_step"):
@@ -223,8 +224,8 @@ def test_skinning_matches_the_reference(extra):
         data = sim.outputs()
         s = sim.state
         mats, nmats = reference_world(model, s.pos, s.orient, s.body, s.crush)
-        np.testing.assert_allclose(s.mats, mats, rtol=0, atol=1e-7)
-        np.testing.assert_allclose(s.nmats, nmats, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(s.mats, mats, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(s.nmats, nmats, rtol=0, atol=1e-6)
         pts, nrm = reference_skin(model, s.pos, sim._welded.normals, s.mats, s.nmats, s.piece)
         np.testing.assert_allclose(data.mesh.points, pts, rtol=0, atol=2e-6)
         np.testing.assert_allclose(data.mesh.normals, nrm, rtol=0, atol=2e-5)

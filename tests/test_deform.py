@@ -87,15 +87,19 @@ def test_the_printed_formula_does_not_move_b(seed):
     assert np.linalg.norm(p - B) > 1e-3
 
 
-def _melt(drop=0.0, mean=0.0, low=0.0, heat=1.0, eps=0.5, g=2.0, dt=0.1, viscosity=0.0,
-          reach=1.0, stretch=10.0):
-    return melt_drop(drop, mean, low, heat, eps, g, dt, viscosity, reach, stretch)
+def _melt(drop=0.0, mean=0.0, low=0.0, below=3e38, heat=1.0, eps=0.5, g=2.0, dt=0.1,
+          viscosity=0.0, reach=1.0, stretch=10.0):
+    return melt_drop(drop, mean, low, below, heat, eps, g, dt, viscosity, reach, stretch)
 
 
 def test_melt_sinks_at_eps_g_times_temperature():
     assert _melt() == pytest.approx(0.1)  # ε g dt, the paper's sag, at full heat
     assert _melt(heat=0.25) == pytest.approx(0.025)
     assert _melt(heat=0.0, drop=0.3, mean=0.3, low=0.3) == pytest.approx(0.3)  # set: no flow
+    # a top sinks no further than what holds it up (below), and is drawn down with it
+    assert _melt(below=0.0, mean=1.0, low=1.0, viscosity=0.5) == pytest.approx(0.0)
+    assert _melt(below=0.04) == pytest.approx(0.04)
+    assert _melt(eps=0.0, below=1.0, low=1.0, viscosity=0.5) == pytest.approx(0.5)
 
 
 def test_melt_is_drawn_down_by_its_ring_never_up():
@@ -110,3 +114,27 @@ def test_melt_never_sinks_more_than_stretch_below_its_least_sunk_neighbour():
     assert _melt(eps=100.0, low=0.0, reach=0.02, stretch=0.5) == pytest.approx(0.01)
     # and when already past that bound it stays where it is
     assert _melt(drop=0.3, eps=100.0, low=0.0, reach=0.02, stretch=0.5) == pytest.approx(0.3)
+
+
+def test_the_vertex_below_each_top_is_straight_under_it():
+    import trimesh
+
+    from burnbake.melt import vertex_below, vertex_normals
+
+    # a box's top is held by its bottom, straight under it across the material
+    box = trimesh.creation.box(extents=(1.0, 0.5, 1.0))
+    box = box.subdivide().subdivide()
+    rest, faces = box.vertices, box.faces.astype(np.int32)
+    normal = vertex_normals(rest, faces)
+    tops = np.nonzero(normal[:, 1] > 0.2)[0]
+    below = vertex_below(rest, faces, 1, tops, 0.2)
+    hit = below[tops]
+    assert np.all(hit >= 0)
+    # brute force: the corner of the bottom face under each top is the nearest bottom vertex
+    bottom = np.nonzero(rest[:, 1] < -0.249)[0]
+    for v, b in zip(tops, hit):
+        assert rest[b, 1] < rest[v, 1] - 0.1
+        d = np.linalg.norm(rest[bottom][:, [0, 2]] - rest[v, [0, 2]], axis=1)
+        assert np.linalg.norm(rest[b, [0, 2]] - rest[v, [0, 2]]) <= d.min() + 0.26
+    others = np.setdiff1d(np.arange(len(rest)), tops)
+    assert np.all(below[others] == -1)

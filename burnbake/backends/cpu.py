@@ -35,10 +35,10 @@ def tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown
 
 @numba.njit(**_JIT)
 def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, removed_step,
-                orient, max_tilt):
+                orient, max_tilt, link):
     for b in prange(orient.shape[0]):
         turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                   removed_step, orient, max_tilt)
+                   removed_step, orient, max_tilt, link)
 
 
 @numba.njit(**_JIT)
@@ -52,7 +52,7 @@ def world_kernel(orient, midpoint, body, crush, support_ptr, support, pos, up, f
 @numba.njit(**_JIT)
 def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_block, beta, rho,
                  phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity,
-                 dt, up, floor, use_floor, drop_a, drop_b, outward, melt, blocks_on,
+                 dt, up, floor, use_floor, drop_a, drop_b, outward, below, melt, blocks_on,
                  member_ptr, members, rest, cooldown,
                  midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, mode, seed,
                  weight, burning, smolder, lost, alive, own_a, own_b, propagation, removal,
@@ -62,7 +62,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
                  smoke_death, fire_params, smoke_params, support_on, link, piece, order, start,
                  anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
-                 contacts, dist, load, live, flat_cell, support_params):
+                 contacts, dist, load, live, flat_cell, support_params, centroid, spread):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
     # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
     # odd count the results are in the b buffers
@@ -79,8 +79,8 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         for v in prange(pos_a.shape[0]):
             step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
                         beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                        min_edge, gravity, dt, up, floor, use_floor, drop_in, drop_out, rest,
-                        outward, melt)
+                        min_edge, up, floor, use_floor, drop_in, drop_out, rest, outward,
+                        below, melt)
         if blocks_on or particles_on:
             # after the vertex pass: the blocks' counts (flames are drawn by them too)
             tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
@@ -89,7 +89,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         if blocks_on:
             # own rotations, then turns (MODEL §5), removal (§6)
             turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                        removed_step, orient, max_tilt)
+                        removed_step, orient, max_tilt, link)
             if removal:
                 if support_on:
                     remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors,
@@ -104,7 +104,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                              piece, order, start, anchored, midpoint, radius, support_ptr,
                              support, dst, frames, mats, squash, to_grid, box, body, crush,
                              contacts, dist, queue, load, up, floor, use_floor, dt,
-                             support_params)
+                             support_params, centroid, spread)
             else:
                 label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
             world_kernel(orient, midpoint, body, crush, support_ptr, support, dst, up, frames,
@@ -184,7 +184,7 @@ class CpuBackend:
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
                      model.dt, model.up, model.floor, model.use_floor, state.drop,
-                     state.drop_next, model.outward, model.melt, model.structure,
+                     state.drop_next, model.outward, model.below, model.melt, model.structure,
                      g.member_ptr, g.members, model.rest, model.cooldown, g.midpoint,
                      state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
                      model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
@@ -196,7 +196,8 @@ class CpuBackend:
                      model.support, state.link, state.piece, state.order, state.start,
                      state.anchored, g.radius, g.support_ptr, g.support, state.frames,
                      state.nmats, state.squash, g.box, state.body, state.crush, state.contacts,
-                     state.dist, state.load, state.live, g.flat_cell, model.support_params)
+                     state.dist, state.load, state.live, g.flat_cell, model.support_params,
+                     g.centroid, g.spread)
         if count % 2:
             state.swap()
         state.step += count

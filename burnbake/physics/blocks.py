@@ -169,13 +169,14 @@ def limit_turn(qx, qy, qz, qw, half):
 
 @device(inline=True)
 def turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, removed_step,
-               orient, max_tilt):
+               orient, max_tilt, link):
     """q_b ← exp(ω_b) ⊗ q_b with ω_b = own_b + propagation · Σ_n own_n / M_n (MODEL §5.4).
 
     The neighbours' share comes from the previous step's own (B, 3) float32 values, so the
-    result does not depend on the order blocks are visited in. A removed block stays as it was.
-    The turn is capped at max_tilt / 2 (radians) from rest, so no two blocks differ by more
-    than max_tilt: blocks tilt, they never turn over.
+    result does not depend on the order blocks are visited in, and only over links that hold
+    (link (K,) uint8 along the neighbour CSR): a piece that broke away turns on its own. A
+    removed block stays as it was. The turn is capped at max_tilt / 2 (radians) from rest, so no
+    two blocks differ by more than max_tilt: blocks tilt, they never turn over.
     """
     if removed_step[b] <= n:
         return
@@ -183,6 +184,8 @@ def turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
     wy = 0.0
     wz = 0.0
     for i in range(neighbor_ptr[b], neighbor_ptr[b + 1]):
+        if link[i] == 0:
+            continue
         nb = neighbors[i]
         share = 1.0 / max(alive[nb], 1)
         wx += own_prev[nb, 0] * share

@@ -37,21 +37,27 @@ def cevian_point(bx, by, bz, ax, ay, az, cx, cy, cz, k_a, k_c, t_max, min_edge):
 
 
 @device
-def melt_drop(drop, ring_mean, ring_low, heat, meltability, gravity, dt, viscosity, reach,
-              stretch):
+def melt_drop(drop, ring_mean, ring_low, below, heat, meltability, gravity, dt, viscosity,
+              reach, stretch):
     """How far a heated vertex has sunk along gravity after this step (MODEL §4, the melt).
 
     The paper's sag Y = Y − εg, made a viscous flow: the vertex sinks at ε·g·T (T its
     temperature, so molten material flows and cooled material sets), and its neighbours share
     their sag with it: it is drawn a `viscosity`·T share of the way down to the mean drop of its
-    ring (ring_mean, from the previous step: a gather, order-free). It never sinks more than
-    `stretch`·reach below its least-sunk neighbour (ring_low; reach = its shortest rest edge),
-    so no edge grows by more than that fraction from the melt: no stalactites. It never rises.
+    ring (ring_mean, from the previous step: a gather, order-free). A top sinks no further than
+    what holds it up (below: the drop of the vertex straight under it across the material, or
+    3e38 for none) and is drawn down with it, so a column on the floor keeps its height and an
+    overhang droops whole. It never sinks more than `stretch`·reach below its least-sunk
+    neighbour (ring_low; reach = its shortest rest edge), so no edge grows by more than that
+    fraction from the melt: no stalactites. It never rises.
     """
+    share = viscosity * heat
     sunk = drop + meltability * gravity * heat * dt
     pull = ring_mean - drop
     if pull > 0.0:
-        sunk += viscosity * heat * pull
+        sunk += share * pull
+    if below < 1e38:
+        sunk = min(max(sunk, drop + share * (below - drop)), below)
     return max(drop, min(sunk, ring_low + stretch * reach))
 
 

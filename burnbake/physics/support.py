@@ -36,10 +36,11 @@ P_STRENGTH = 3  # how many times its own fresh weight a block holds up
 P_COMPACTION = 4  # the share of its height a burnt-out block loses
 P_CRUSH_RATE = 5  # how fast (share of its height per s) a block compacts
 P_SLOP = 6  # a support point this close to what is below it touches it
-P_LIFT = 7  # the most a piece is pushed out of what it sank into, per step
+P_LIFT = 7  # the fastest a piece is pushed out of what it sank into (units/s)
 P_DEPTH = 8  # a point deeper than this inside another piece's block is not resting on it
 P_ASH = 9  # the share of its fresh weight a burnt-out block keeps
 P_ITERATIONS = 10  # contact solver passes per step
+P_ROLLING = 11  # 1/s more damping of a touching piece's turning (charred lumps do not roll)
 
 
 @device
@@ -257,6 +258,10 @@ def gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, s
                 ez = qz - cz
                 if ex * ex + ey * ey + ez * ez > reach * reach:
                     continue
+                # only what lies below this block holds it up: side by side, two blocks that
+                # tilted into each other are not pushed up onto one another
+                if (ex if up == 0 else (ey if up == 1 else ez)) > -0.2 * radius[q]:
+                    continue
                 for i in range(support_ptr[b], support_ptr[b + 1]):
                     px = contacts[i, 0]
                     py = contacts[i, 1]
@@ -310,13 +315,13 @@ def break_link(x, i, neighbor_ptr, neighbors, link):
 
 
 @device
-def break_overloaded(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
-                     support_ptr, contacts, anchored, dist, queue, load, params):
+def break_overloaded(count, start, order, piece, weight, member_ptr, neighbor_ptr, neighbors,
+                     link, support_ptr, contacts, anchored, dist, queue, load, params):
     """Each piece's weight flows down its links to the blocks that touch what holds it up, by
     the shortest way (each block hands its load, its own weight plus what it was handed, in
     equal shares to its linked neighbours one link nearer the contacts). A link whose share is
-    more than its weaker end can hold (strength × that block's members not burnt) breaks, unless
-    neither end has started to burn. Both sides of a broken link are no longer anchored.
+    more than its weaker end can hold (strength × that block's members not burnt × the share of
+    them not burnt) breaks, unless neither end has started to burn. Both sides of a broken link are no longer anchored.
     dist, queue (B,) int32 and load (B,) float64 are scratch. Returns the links broken."""
     slop = params[P_SLOP]
     strength = params[P_STRENGTH]
@@ -342,7 +347,7 @@ def break_overloaded(count, start, order, weight, member_ptr, neighbor_ptr, neig
             head += 1
             for i in range(neighbor_ptr[x], neighbor_ptr[x + 1]):
                 y = neighbors[i]
-                if link[i] != 0 and dist[y] < 0:
+                if link[i] != 0 and piece[y] == p and dist[y] < 0:
                     dist[y] = dist[x] + 1
                     queue[tail] = y
                     tail += 1
@@ -352,7 +357,8 @@ def break_overloaded(count, start, order, weight, member_ptr, neighbor_ptr, neig
                 continue
             nearer = 0
             for i in range(neighbor_ptr[x], neighbor_ptr[x + 1]):
-                if link[i] != 0 and dist[neighbors[i]] == dist[x] - 1:
+                y = neighbors[i]
+                if link[i] != 0 and piece[y] == p and dist[y] == dist[x] - 1:
                     nearer += 1
             if nearer == 0:
                 continue
@@ -360,11 +366,12 @@ def break_overloaded(count, start, order, weight, member_ptr, neighbor_ptr, neig
             fresh_x = intact(x, weight, member_ptr)
             for i in range(neighbor_ptr[x], neighbor_ptr[x + 1]):
                 y = neighbors[i]
-                if link[i] == 0 or dist[y] != dist[x] - 1:
+                if link[i] == 0 or piece[y] != p or dist[y] != dist[x] - 1:
                     continue
                 load[y] += share
                 fresh_y = intact(y, weight, member_ptr)
-                hold = strength * min(weight[x], weight[y])
+                # charred is weak: what is left of it, and that weakened by how much is gone
+                hold = strength * min(weight[x] * fresh_x, weight[y] * fresh_y)
                 if min(fresh_x, fresh_y) < 1.0 and share > hold:
                     break_link(x, i, neighbor_ptr, neighbors, link)
                     anchored[x] = 0
@@ -394,17 +401,20 @@ def apply_inverse(i00, i01, i02, i11, i12, i22, x, y, z):
 
 
 @device
-def move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_ptr, contacts,
+def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_ptr, contacts,
                mats, body, up, dt, params, impulse):
     """One rigid step of piece p under gravity against its contacts (MODEL §5.6).
 
-    Its mass, centre of mass and inertia come from its blocks (each a ball of its radius). The
+    Its mass, centre of mass and inertia come from its blocks: each block's weight sits at its
+    members' rest centroid (centroid (B, 3) float64, rest frame) spread evenly over a ball of
+    their RMS distance from it (spread (B,) float64), not at its cell's midpoint (a block the
+    surface only clips would otherwise hang like a pendulum below its own support points). The
     contacts are its support points whose depth (gather_contacts) is positive or whose gap
     closes this step at their current speed (speculative contacts: a falling piece stops where
     it lands, it does not sink in and bounce); sequential impulses over them keep them from
-    moving down (and from moving down faster than closes their gap), with Coulomb friction;
-    then the piece moves, is pushed back out of what it sank into (at most the lift a step) and
-    is damped. The result is written to every block's body. impulse (S, 3) float64 is scratch.
+    moving down (and from moving down faster than closes their gap; one sunk in past the slop
+    rises out at up to the lift speed), with Coulomb friction; then the piece moves and is
+    damped. The result is written to every block's body. impulse (S, 3) float64 is scratch.
     """
     g = params[P_GRAVITY]
     mu = params[P_FRICTION]
@@ -418,7 +428,7 @@ def move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_pt
     for j in range(start[p], start[p + 1]):
         b = order[j]
         m = block_mass(b, weight, member_ptr, ash)
-        bx, by, bz = block_centre(b, midpoint, mats)
+        bx, by, bz = block_centre(b, centroid, mats)
         mass += m
         cx += m * bx
         cy += m * by
@@ -437,11 +447,11 @@ def move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_pt
     for j in range(start[p], start[p + 1]):
         b = order[j]
         m = block_mass(b, weight, member_ptr, ash)
-        bx, by, bz = block_centre(b, midpoint, mats)
+        bx, by, bz = block_centre(b, centroid, mats)
         dx = bx - cx
         dy = by - cy
         dz = bz - cz
-        ball = 0.4 * radius[b] * radius[b]
+        ball = (2.0 / 3.0) * spread[b] * spread[b]  # about any axis, for an even spread
         i00 += m * (dy * dy + dz * dz + ball)
         i11 += m * (dx * dx + dz * dz + ball)
         i22 += m * (dx * dx + dy * dy + ball)
@@ -493,9 +503,13 @@ def move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_pt
                     k = (inv_mass + ax * (ky * rz - kz * ry) + ay * (kz * rx - kx * rz)
                          + az * (kx * ry - ky * rx))
                     if axis == 0:
-                        # down no faster than the gap closes; none at all once touching
+                        # down no faster than the gap closes; none at all once touching; out
+                        # of what it sank into past the slop, gently (no position jumps: they
+                        # would feed a rocking piece energy)
                         if depth < 0.0:
                             target = depth / dt
+                        elif depth > slop:
+                            target = min(params[P_LIFT], 0.5 * (depth - slop) / dt)
                         else:
                             target = 0.0
                         new = max(0.0, impulse[i, 0] + (target - u) / k)
@@ -522,34 +536,19 @@ def move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_pt
     ny = cy + vy * dt
     nz = cz + vz * dt
     dqx, dqy, dqz, dqw = quat_exp_mul(wx * dt, wy * dt, wz * dt, 0.0, 0.0, 0.0, 1.0)
-    # pushed back out of what it sank into (never more than the lift a step)
-    lift = 0.0
-    for j in range(start[p], start[p + 1]):
-        b = order[j]
-        for i in range(support_ptr[b], support_ptr[b + 1]):
-            depth = contacts[i, 3]
-            if depth < -slop:
-                continue
-            ox, oy, oz = quat_rotate(dqx, dqy, dqz, dqw, contacts[i, 0] - cx,
-                                     contacts[i, 1] - cy, contacts[i, 2] - cz)
-            if up == 0:
-                sank = contacts[i, 0] - (nx + ox)
-            elif up == 1:
-                sank = contacts[i, 1] - (ny + oy)
-            else:
-                sank = contacts[i, 2] - (nz + oz)
-            lift = max(lift, depth + sank)
-    lift = min(lift, params[P_LIFT])
-    if up == 0:
-        nx += lift
-    elif up == 1:
-        ny += lift
-    else:
-        nz += lift
     damp = 1.0 / (1.0 + params[P_DAMPING] * dt)
     vx *= damp
     vy *= damp
     vz *= damp
+    # a charred lump on the ground does not roll far: its turning is damped harder
+    touching = False
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        for i in range(support_ptr[b], support_ptr[b + 1]):
+            if contacts[i, 3] > -slop:
+                touching = True
+    if touching:
+        damp = 1.0 / (1.0 + (params[P_DAMPING] + params[P_ROLLING]) * dt)
     wx *= damp
     wy *= damp
     wz *= damp
@@ -625,7 +624,7 @@ def settle_anchors(count, start, order, anchored):
 def support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link, piece,
                  order, start, anchored, midpoint, radius, support_ptr, support, pos, frames,
                  mats, squash, to_grid, box, body, crush, contacts, dist, queue, load, up,
-                 floor, use_floor, dt, params):
+                 floor, use_floor, dt, params, centroid, spread):
     """The support pass after step n's removal (see the module docstring). Labels the pieces,
     gathers contacts, breaks overloaded links (and labels again), moves every piece that is not
     anchored (the pieces as modelled stay put until something in them or under them changes)
@@ -636,14 +635,14 @@ def support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, l
     gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, support, pos,
                     frames, mats, squash, to_grid, box, body, anchored, up, floor, use_floor, dt,
                     params, contacts)
-    if break_overloaded(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
-                        support_ptr, contacts, anchored, dist, queue, load, params) > 0:
+    if break_overloaded(count, start, order, piece, weight, member_ptr, neighbor_ptr, neighbors,
+                        link, support_ptr, contacts, anchored, dist, queue, load, params) > 0:
         count = label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order,
                              start)
         settle_anchors(count, start, order, anchored)
     for p in range(count):
         if anchored[order[start[p]]] == 0:
-            move_piece(p, start, order, weight, member_ptr, midpoint, radius, support_ptr,
+            move_piece(p, start, order, weight, member_ptr, centroid, spread, support_ptr,
                        contacts, mats, body, up, dt, params, contacts[:, 5:8])
     compact_blocks(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
                    midpoint, mats, crush, up, dt, params)

@@ -17,8 +17,7 @@ from .heat import arrival_step, boundary_value, theta
 @device(inline=True)
 def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_block,
                 beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                min_edge, gravity, dt, up, floor, use_floor, drop_in, drop_out, rest, outward,
-                melt):
+                min_edge, up, floor, use_floor, drop_in, drop_out, rest, outward, below, melt):
     """Advance vertex v through step n (MODEL §3–4).
 
     pos_in, pos_out (V, 3) float32: positions before / after the step (rest frame).
@@ -29,14 +28,15 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
     relative: L enters as (L / L0) · k_scale (k_scale = h̄² dt: β is then the fraction of a mean
     edge contracted per second at full fuel); otherwise as L · k_scale (the paper: k_scale = 1).
     The melt (deform.melt_drop): drop_in, drop_out (V,) float32 how far each vertex has sunk
-    along gravity before / after the step; rest (V, 3) float32; outward (V, 4) float32 the
-    horizontal part of each vertex's rest unit normal (x, y, z) and its shortest rest edge (w);
-    melt = (cooldown (steps), ember: the temperature's; viscosity, stretch: as melt_drop takes
-    them; spread: the share of a sag the floor stops that flows out along `outward`, so molten
-    material pools, each edge at most (1 + stretch) times its rest length), floats in a tuple
-    (an inlined call takes at most 30 arguments).
+    along gravity before / after the step; rest (V, 3) float32; outward (V, 4) float32 (see
+    model.Model: the rest normal's horizontal part, the shortest rest edge); below (V,) int32
+    the vertex holding up each top (−1: none); melt = (cooldown (steps), ember: the
+    temperature's; viscosity, stretch: as melt_drop takes them; spread: how far, for each unit
+    its ring has sunk more than it, a vertex the floor stops flows out along `outward`, so
+    molten material pools, each edge at most (1 + stretch) times its rest length; gravity
+    (units/s²), dt (s)), floats in a tuple (an inlined call takes at most 30 arguments).
     """
-    cooldown, ember, viscosity, stretch, spread = melt
+    cooldown, ember, viscosity, stretch, spread, gravity, dt = melt
     hs = heat_step[v]
     x = pos_in[v, 0]
     y = pos_in[v, 1]
@@ -99,8 +99,9 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
         low = drop
         total = drop
         corners = 1
-    sunk = melt_drop(drop, total / corners, low, heat, meltability[v], gravity, dt, viscosity,
-                     outward[v, 3], stretch)
+    hold = 3.0e38 if below[v] < 0 else drop_in[below[v]]
+    sunk = melt_drop(drop, total / corners, low, hold, heat, meltability[v], gravity, dt,
+                     viscosity, outward[v, 3], stretch)
     if up == 0:
         h = x
     elif up == 1:
@@ -119,12 +120,24 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
         y = lowered
     else:
         z = lowered
-    if blocked > 0.0 and spread > 0.0:
-        # what reaches the floor flows outward (none under a flat bottom, all of it off a wall),
-        # as far as its edges to the ring (where they were last step) stay within the bound
-        fx = spread * blocked * outward[v, 0]
-        fy = spread * blocked * outward[v, 1]
-        fz = spread * blocked * outward[v, 2]
+    ox = outward[v, 0]
+    oy = outward[v, 1]
+    oz = outward[v, 2]
+    side = math.sqrt(ox * ox + oy * oy + oz * oz)
+    if blocked > 0.0 and spread > 0.0 and side > 1e-6:
+        # what the floor stops flows outward (none under a flat bottom, all of it off a wall):
+        # as far as the ring above it has come down (spread × side × its extra drop, side the
+        # horizontal part of its rest normal), no faster than the sink the floor stops, and as
+        # far as its edges to the ring (where they were last step) stay within the bound
+        ox /= side
+        oy /= side
+        oz /= side
+        gone = ((pos_in[v, 0] - rest[v, 0]) * ox + (pos_in[v, 1] - rest[v, 1]) * oy
+                + (pos_in[v, 2] - rest[v, 2]) * oz)
+        flow = min(blocked, max(0.0, spread * side * (total / corners - drop) - gone))
+        fx = flow * ox
+        fy = flow * oy
+        fz = flow * oz
         share = 1.0
         for i in range(fan_ptr[v], fan_ptr[v + 1]):
             for a in (fan_a[i], fan_c[i]):

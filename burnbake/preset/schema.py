@@ -260,7 +260,7 @@ class Deform(_Base):
     # floor stops that flows outward (pooling)
     viscosity: NonNeg = 30.0
     stretch: Positive = 1.0
-    spread: NonNeg = 1.0
+    spread: NonNeg = 3.0
 
 
 class Structure(_Base):
@@ -287,7 +287,7 @@ class Structure(_Base):
     strength: Positive = 20.0  # how many times its own fresh weight a block holds up
     friction: NonNeg = 0.6  # Coulomb µ where pieces touch
     damping: NonNeg = 2.0  # 1/s on a piece's motion
-    compaction: _bounded(float, 0.0, 0.95) = 0.85  # share of its height a burnt-out block loses
+    compaction: _bounded(float, 0.0, 0.95) = 0.9  # share of its height a burnt-out block loses
     guide_color: Color = (0.2, 0.6, 1.0)  # the /Burn/Blocks guide cubes
 
 
