@@ -8,8 +8,10 @@ Cases (full / --quick):
 - a whole bake of a ~100 K-vertex sphere, 240 frames (24 with --quick), against writing the
   same arrays through the same USD writer with no simulation;
 - blocks on and off half way through a bake (steps/s, frame outputs);
-- the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and its
-  split between vertices, blocks and particles;
+- the paper's scene: the bunny with 3000 fire and 1800 smoke particles, the whole step and
+  each of its stages (vertices, blocks, particles) timed on its own;
+- `burnbake preview` of that scene at 512x512: per frame the read through pxr, the render and
+  the EXR encode, and whole previews to EXR and PNG (frames per second);
 - support (pieces resting, breaking, falling) late in a wood bake of the bunny, on and off;
 - a warm 1-frame bake as a subprocess of the installed command (wall time).
 """
@@ -35,6 +37,7 @@ GOALS = {
     "bake_vs_write": 1.3,  # whole bake ≤ 1.3 × write-only
     "warm_1_frame_s": 2.0,  # warm 1-frame bake ≤ 2 s wall
     "scene_steps_per_s": 2000.0,  # the paper's bunny scene, whole step, ≥ 2000 steps/s
+    "preview_fps": 30.0,  # burnbake preview of the bunny scene at 512x512, ≥ 30 frames/s
 }
 
 
@@ -110,6 +113,24 @@ def _best(fn, repeats: int, min_seconds: float = 0.2) -> float:
     return best
 
 
+def _kernel_time(fn, before, repeats: int, min_seconds: float = 0.2) -> float:
+    """Best-of-`repeats` seconds per call of ``fn`` alone: ``before()`` (the state it starts
+    from) runs before every call and is not timed, so nothing is measured by subtraction."""
+    before()
+    fn()  # warm (compile, caches)
+    best = float("inf")
+    for _ in range(repeats):
+        calls, spent = 0, 0.0
+        while spent < min_seconds:
+            before()
+            t0 = time.perf_counter()
+            fn()
+            spent += time.perf_counter() - t0
+            calls += 1
+        best = min(best, spent / calls)
+    return best
+
+
 def _mid_bake(model, state) -> None:
     """Put the state where a default bake is half way: half the vertices heated, each with the
     fuel it would have left (L falls by one per step from ignition)."""
@@ -146,13 +167,13 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
     n = state.step
     L_saved = state.L.copy()
 
-    def one_step():
+    def reset():
         # the same step every time, so a repeated measurement does not drift into a burnt mesh
         state.step = n
         np.copyto(state.L, L_saved)
-        backend.step(model, state)  # one step a call
 
-    t_step = _best(one_step, repeats)
+    # one step a call, the reset before it untimed
+    t_step = _kernel_time(lambda: backend.step(model, state), reset, repeats)
     state.step = n
     t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n,
                                          state.drop),
@@ -194,19 +215,14 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
         state = sim.state
         _mid_bake(model, state)
         n = state.step
-        saved = {k: getattr(state, k).copy() for k in
-                 ("L", "orient", "own", "own_next", "weight", "removed_step", "flags")}
+        saved = _state_arrays(state)
 
         def reset():
             state.step = n
             for k, a in saved.items():
                 np.copyto(getattr(state, k), a)
 
-        def one_step():
-            reset()
-            backend.step(model, state)
-
-        t_step = _best(one_step, repeats)
+        t_step = _kernel_time(lambda: backend.step(model, state), reset, repeats)
         reset()
         backend.step(model, state, 8)  # a few steps in, so some blocks have turned
         t_frame = _best(sim.outputs, repeats)
@@ -221,67 +237,68 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
     return out
 
 
-_STATE_ARRAYS = ("pos", "pos_next", "L", "orient", "own", "own_next", "weight", "burning",
-                 "smolder", "lost", "alive", "removed_step", "mats", "flags", "drop", "drop_next")
+def _state_arrays(state) -> dict:
+    """Copies of every array a State holds (what a timed step changes and a restore puts back)."""
+    return {k: v.copy() for k, v in vars(state).items() if isinstance(v, np.ndarray)}
 
 
 def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -> dict:
     """The paper's scene: a wood bake of ``rest_mesh`` ignited at its base, ``steps_in`` steps
-    in (the bunny: ~60% of it burning, the pools full), one whole step timed with the stages
-    switched on one by one — vertices (heat, burn, internal deformation), + blocks (tally,
-    turns, removal), + particles (3000 fire, 1800 smoke) — so the split is the differences.
-    Each timed step starts from the same saved state (the restore is timed and subtracted).
+    in (the bunny: ~60% of it burning, the pools full). Each stage's kernels are timed on their
+    own from the same saved state (the stages before it run untimed first): vertices (heat,
+    burn, internal deformation), blocks (tally, turns, removal), particles (block transforms,
+    3000 fire and 1800 smoke); then the whole fused step, also timed directly.
     """
     from .backends.cpu import CpuBackend
     from .baking import prepare
     from .preset import load_preset
 
     backend = CpuBackend()
-    stages = (("vertices", ["structure.enabled=false", "particles.fire.count=0",
-                            "particles.smoke.count=0"]),
-              ("blocks", ["particles.fire.count=0", "particles.smoke.count=0"]),
-              ("particles", []))
+    model, sim = prepare(rest_mesh, load_preset("wood", ["refine.max_edge=null"]), backend,
+                         fps=24.0, substeps=2, seed=0)
+    sim.advance(steps_in)
+    state = sim.state
+    saved = _state_arrays(state)
+    pools = state.pools.copy()
+    n = state.step
+
+    def restore():
+        for k, a in saved.items():
+            np.copyto(getattr(state, k), a)
+        for a, b in zip(state.pools.arrays(), pools.arrays()):
+            np.copyto(a, b)
+        state.step = n
+
+    stages = [("vertices", backend.vertex_stage), ("blocks", backend.blocks_stage),
+              ("particles", backend.particles_stage)]
     out = {"case": name, "steps_in": steps_in}
-    for label, overrides in stages:
-        preset = load_preset("wood", ["refine.max_edge=null"] + overrides)
-        model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=2, seed=0)
-        sim.advance(steps_in)
-        state = sim.state
-        saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
-        pools = state.pools.copy()
-        n = state.step
-
-        def restore():
-            for k, a in saved.items():
-                np.copyto(getattr(state, k), a)
-            for a, b in zip(state.pools.arrays(), pools.arrays()):
-                np.copyto(a, b)
-            state.step = n
-
-        def one_step():
+    for i, (label, stage) in enumerate(stages):
+        def before(earlier=stages[:i]):
             restore()
-            backend.step(model, state)
+            for _, run in earlier:
+                run(model, state)
 
-        t = _best(one_step, repeats) - _best(restore, repeats)
-        out[f"{label}_ms"] = t * 1e3
-        if label == "particles":
-            out["fire_live"] = int(pools.fire.alive.sum())
-            out["smoke_live"] = int(pools.smoke.alive.sum())
-            out["fire_count"] = model.particles.fire_count
-            out["smoke_count"] = model.particles.smoke_count
-            out["frame_ms"] = _best(sim.outputs, repeats) * 1e3
-        out["vertices"] = model.vertex_count
-        out["triangles"] = model.face_count
-        out["burning"] = float(np.mean(sim.burning_mask()))
-    out["steps_per_s"] = 1e3 / out["particles_ms"]
-    log(f"bench scene {name}: {out['particles_ms']:.3f} ms a whole step")
+        out[f"{label}_ms"] = _kernel_time(lambda: stage(model, state), before, repeats) * 1e3
+    out["stages_ms"] = sum(out[f"{label}_ms"] for label, _ in stages)
+    out["step_ms"] = _kernel_time(lambda: backend.step(model, state), restore, repeats) * 1e3
+    restore()
+    out["fire_live"] = int(pools.fire.alive.sum())
+    out["smoke_live"] = int(pools.smoke.alive.sum())
+    out["fire_count"] = model.particles.fire_count
+    out["smoke_count"] = model.particles.smoke_count
+    out["vertices"] = model.vertex_count
+    out["triangles"] = model.face_count
+    out["burning"] = float(np.mean(sim.burning_mask()))
+    out["frame_ms"] = _best(sim.outputs, repeats) * 1e3
+    out["steps_per_s"] = 1e3 / out["step_ms"]
+    log(f"bench scene {name}: {out['step_ms']:.3f} ms a whole step")
     return out
 
 
 def bench_support(name, rest_mesh, *, frames_in: int = 110, repeats=5, log=print) -> dict:
     """What support (MODEL §5.6) costs late in a default wood bake, when the object has broken
     into pieces and some are falling: one whole step (particles off) with support on and, on
-    the same state, off (the paper's blocks), the restore of the state timed and subtracted."""
+    the same state, off (the paper's blocks), each from the same saved state."""
     import dataclasses
 
     from .backends.cpu import CpuBackend
@@ -293,7 +310,7 @@ def bench_support(name, rest_mesh, *, frames_in: int = 110, repeats=5, log=print
     model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=preset.substeps, seed=0)
     sim.advance(frames_in * model.substeps)
     state = sim.state
-    saved = {k: v.copy() for k, v in vars(state).items() if isinstance(v, np.ndarray)}
+    saved = _state_arrays(state)
     n = state.step
 
     def restore():
@@ -309,13 +326,9 @@ def bench_support(name, rest_mesh, *, frames_in: int = 110, repeats=5, log=print
     speed = np.linalg.norm(state.body[:, 7:10] + np.cross(state.body[:, 10:13], centre), axis=1)
     out["moving"] = len(np.unique(state.piece[(speed > 1e-3 * model.diagonal)
                                               & (state.piece >= 0)]))
-    t_restore = _best(restore, repeats)
     for label, m in (("on", model), ("off", dataclasses.replace(model, support=False))):
-        def one_step(m=m):
-            restore()
-            backend.step(m, state)
-
-        out[f"step_ms_{label}"] = (_best(one_step, repeats) - t_restore) * 1e3
+        out[f"step_ms_{label}"] = _kernel_time(lambda m=m: backend.step(m, state), restore,
+                                               repeats) * 1e3
     restore()
     out["overhead"] = out["step_ms_on"] / out["step_ms_off"] - 1.0
     log(f"bench support {name}: {out['step_ms_on']:.3f} ms on, {out['step_ms_off']:.3f} off")
@@ -380,6 +393,72 @@ def bench_warm(workdir: pathlib.Path, log=print) -> dict:
     return {"case": "warm 1-frame bake", "first_s": times[0], "warm_s": min(times[1:])}
 
 
+def bench_preview(mesh_path: pathlib.Path, workdir: pathlib.Path, *, frames: int = 60,
+                  size: int = 512, log=print) -> dict:
+    """`burnbake preview` of a wood bake of ``mesh_path`` (the bunny: 3000 fire + 1800 smoke
+    particles), the last ``frames`` of 120 (the pools full), at size x size: per frame, reading
+    it through pxr into arrays, rendering it, encoding it as EXR; and whole previews (the
+    writer thread overlapping encoding with the next frame's read and render) to EXR and PNG,
+    frames per second after preparation."""
+    from .baking import bake
+    from .io.usd import CacheReader
+    from .preview import preview
+    from .preview.api import _union, make_ground, scene_boxes
+    from .preview.camera import UP_VECTORS, key_light, orbit_cameras, turn_angles
+    from .preview.exr import write_exr
+    from .preview.frames import FrameLoader
+    from .preview.render import Renderer
+
+    cache = workdir / "preview.usdc"
+    bake(mesh_path, output=cache, preset="wood", frames="1:120", device="cpu")
+    first = 121 - frames
+    spec = f"{first}:120"
+    preview(cache, output=workdir / "warm.####.exr", frames=f"{first}:{first + 1}",
+            size=(size, size))  # loads the compiled kernels
+    reader = CacheReader(cache)
+    loader = FrameLoader(reader)
+    boxes = scene_boxes(loader, reader.frames)
+    box = _union(boxes)
+    up_axis = reader.up_axis
+    ground = make_ground(loader, box, up_axis)
+    renderer = Renderer(size, size)
+    sample = list(range(first, 121, max(1, frames // 12)))
+    cams = orbit_cameras(boxes, turn_angles(sample, 1.0), width=size, height=size,
+                         elevation=20.0, up_axis=up_axis)
+    # wall and process CPU seconds (all threads) of each stage: on a shared machine the CPU
+    # time says what the work costs when the wall time is someone else's
+    stages = {"read": [], "render": [], "encode": []}
+    live = []
+    for f, cam in zip(sample, cams):
+        marks = [(time.perf_counter(), time.process_time())]
+        mesh, sprites = loader.mesh(f), loader.sprites(f)
+        marks.append((time.perf_counter(), time.process_time()))
+        image = renderer.render(mesh, sprites, cam, key_light(cam, box, up_axis), ground,
+                                UP_VECTORS[up_axis])
+        marks.append((time.perf_counter(), time.process_time()))
+        write_exr(workdir / "one.exr", image.rgba, image.z, image.heat)
+        marks.append((time.perf_counter(), time.process_time()))
+        for k, name in enumerate(stages):
+            stages[name].append((marks[k + 1][0] - marks[k][0], marks[k + 1][1] - marks[k][1]))
+        live.append(sprites.count)
+    whole = {}
+    for fmt in ("exr", "png"):
+        best = None
+        for _ in range(2):
+            r = preview(cache, output=workdir / f"pv.####.{fmt}", frames=spec, size=(size, size))
+            best = r if best is None or r.frames_per_second > best.frames_per_second else best
+        whole[fmt] = best.frames_per_second
+    out = {"case": f"bunny {size}x{size}", "frames": frames, "triangles": len(mesh.corners),
+           "sprites": int(np.mean(live)), "exr_fps": whole["exr"], "png_fps": whole["png"],
+           "load": os.getloadavg()[0]}
+    for name, times in stages.items():
+        out[f"{name}_ms"] = 1e3 * float(np.median([t[0] for t in times]))
+        out[f"{name}_cpu_ms"] = 1e3 * float(np.median([t[1] for t in times]))
+    out["read_render_fps"] = 1e3 / (out["read_ms"] + out["render_ms"])
+    log(f"bench preview: {out['exr_fps']:.1f} fps to EXR")
+    return out
+
+
 def run_bench(quick: bool = False, models=None, log=print) -> dict:
     """Run every case; returns a JSON-able dict with the results, the goals and the machine."""
     import trimesh
@@ -417,13 +496,15 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         tmp = pathlib.Path(tmp)
         whole = bench_bake(100, 24 if quick else 240, tmp, log=log)
         warm = bench_warm(tmp, log=log)
+        view = bench_preview(bunny, tmp, frames=24 if quick else 60, log=log) \
+            if bunny.exists() else None
     return {
         "quick": quick,
         "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
         "kernels": kernels, "blocks": blocks, "scene": scene, "support": support, "bake": whole,
-        "warm": warm, "goals": GOALS,
+        "warm": warm, "goals": GOALS, "preview": view,
     }
 
 
@@ -448,17 +529,20 @@ def format_table(r: dict) -> str:
                 f"{k['frame_ms_off']:>14.2f}{k['frame_ms_on']:>8.2f}")
     sc = r.get("scene")
     if sc:
-        v, bl, p = sc["vertices_ms"], sc["blocks_ms"], sc["particles_ms"]
+        total = sc["stages_ms"]
         lines += ["", f"the paper's scene: {sc['case']}, {sc['triangles']:,} triangles, "
                   f"{sc['fire_count']} fire + {sc['smoke_count']} smoke particles "
                   f"({sc['fire_live']} + {sc['smoke_live']} alive), {sc['burning']:.0%} burning, "
-                  f"{sc['steps_in']} steps in",
-                  f"{'stage':<26}{'ms/step':>9}{'share':>8}",
-                  f"{'vertices (heat, burn, §4)':<26}{v:>9.3f}{v / p:>8.0%}",
-                  f"{'blocks (§5-6)':<26}{bl - v:>9.3f}{(bl - v) / p:>8.0%}",
-                  f"{'particles (§8)':<26}{p - bl:>9.3f}{(p - bl) / p:>8.0%}",
-                  f"{'whole step':<26}{p:>9.3f}{'':>8}  = {sc['steps_per_s']:,.0f} steps/s",
-                  f"{'frame outputs (per frame)':<26}{sc['frame_ms']:>9.3f}"]
+                  f"{sc['steps_in']} steps in; each stage timed on its own",
+                  f"{'stage':<28}{'ms/step':>9}{'share':>8}"]
+        for key, label in (("vertices", "vertices (heat, burn, §4)"), ("blocks", "blocks (§5-6)"),
+                           ("particles", "particles (§8)")):
+            ms = sc[f"{key}_ms"]
+            lines.append(f"{label:<28}{ms:>9.3f}{ms / total:>8.0%}")
+        lines += [f"{'the stages, one by one':<28}{total:>9.3f}",
+                  f"{'whole step (fused, timed)':<28}{sc['step_ms']:>9.3f}{'':>8}  = "
+                  f"{sc['steps_per_s']:,.0f} steps/s",
+                  f"{'frame outputs (per frame)':<28}{sc['frame_ms']:>9.3f}"]
     su = r.get("support")
     if su:
         lines += ["", f"support (MODEL 5.6): {su['case']} {su['frames_in']} frames into a wood "
@@ -472,8 +556,20 @@ def format_table(r: dict) -> str:
               f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}{b['write_only_s']:>14.2f}"
               f"{b['vs_write']:>9.2f}{b['cache_mb']:>10.1f}"]
     w = r["warm"]
-    lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)",
-              "", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
+    lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)"]
+    pv = r.get("preview")
+    if pv:
+        lines += ["", f"preview {pv['case']} (a wood bake, 3000 + 1800 particles, "
+                  f"{pv['sprites']:,} alive; {pv['triangles']:,} triangles; load average "
+                  f"{pv['load']:.1f})",
+                  f"{'stage':<32}{'wall ms':>9}{'cpu ms':>9}",
+                  f"{'read the frame through pxr':<32}{pv['read_ms']:>9.1f}{pv['read_cpu_ms']:>9.1f}",
+                  f"{'render (all kernels)':<32}{pv['render_ms']:>9.1f}{pv['render_cpu_ms']:>9.1f}",
+                  f"{'EXR encode + write (OIIO)':<32}{pv['encode_ms']:>9.1f}{pv['encode_cpu_ms']:>9.1f}",
+                  f"read + render alone: {pv['read_render_fps']:.1f} fps; whole previews of "
+                  f"{pv['frames']} frames (encoding on the writer thread): {pv['exr_fps']:.1f} fps "
+                  f"to EXR, {pv['png_fps']:.1f} fps to PNG"]
+    lines += ["", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
               "bake <= 1.3x write-only; warm 1-frame bake <= 2 s; "
-              "paper's scene >= 2000 steps/s"]
+              "paper's scene >= 2000 steps/s; preview >= 30 fps at 512x512"]
     return "\n".join(lines)

@@ -10,21 +10,20 @@ stays near its rest value.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 # a top is a vertex whose rest normal points at least this much up
 TOP = 0.2
-# queries per chunk of the vertical ray cast (bounds its memory on big meshes)
-CHUNK = 50_000
 
 
 def vertex_normals(rest: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(V, 3) float64 area-weighted unit normals (0 where a vertex is on no face)."""
     p = np.asarray(rest, np.float64)
     fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
-    normal = np.zeros_like(p)
-    for j in range(3):
-        np.add.at(normal, faces[:, j], fn)
+    corner = faces.reshape(-1)
+    normal = np.stack([np.bincount(corner, np.repeat(fn[:, k], 3), len(p)) for k in range(3)],
+                      axis=1)
     length = np.linalg.norm(normal, axis=1, keepdims=True)
     return np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
 
@@ -35,66 +34,78 @@ def vertex_below(rest: np.ndarray, faces: np.ndarray, up: int, queries: np.ndarr
     down from it first meets the surface (−1: nothing below it, and for every other vertex).
 
     A uniform grid over the horizontal plane (cells of ``cell``) bins the triangles by their
-    horizontal bounds; each query tests the triangles of its cell.
+    horizontal bounds (a CSR of triangles per cell); each query tests the triangles of its cell.
     """
-    p = np.asarray(rest, np.float64)
+    p = np.ascontiguousarray(rest, np.float64)
     V = len(p)
     out = np.full(V, -1, np.int32)
     if len(queries) == 0 or len(faces) == 0:
         return out
     a, b = [k for k in range(3) if k != up]
-    flat = p[:, [a, b]]
+    flat = np.ascontiguousarray(p[:, [a, b]])
     origin = flat.min(axis=0)
     dims = np.maximum(1, np.ceil((flat.max(axis=0) - origin) / cell).astype(np.int64) + 1)
-    tri = flat[faces]  # (F, 3, 2)
-    lo = np.floor((tri.min(axis=1) - origin) / cell).astype(np.int64)
-    hi = np.floor((tri.max(axis=1) - origin) / cell).astype(np.int64)
-    # every (cell, triangle) a triangle's bounds cover
+    t0, t1, t2 = flat[faces[:, 0]], flat[faces[:, 1]], flat[faces[:, 2]]
+    lo = np.floor((np.minimum(np.minimum(t0, t1), t2) - origin) / cell).astype(np.int64)
+    hi = np.floor((np.maximum(np.maximum(t0, t1), t2) - origin) / cell).astype(np.int64)
+    # every (cell, triangle) a triangle's bounds cover, as a CSR of triangles by cell
     span = hi - lo + 1
     count = span[:, 0] * span[:, 1]
     owner = np.repeat(np.arange(len(faces)), count)
     step = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
-    ci = lo[owner, 0] + step // span[owner, 1]
-    cj = lo[owner, 1] + step % span[owner, 1]
-    key = ci * dims[1] + cj
+    key = (lo[owner, 0] + step // span[owner, 1]) * dims[1] + lo[owner, 1] + step % span[owner, 1]
     order = np.argsort(key, kind="stable")
-    key, owner = key[order], owner[order]
-    qcell = np.floor((flat[queries] - origin) / cell).astype(np.int64)
-    qkey = qcell[:, 0] * dims[1] + qcell[:, 1]
-    first = np.searchsorted(key, qkey, side="left")
-    last = np.searchsorted(key, qkey, side="right")
+    cell_ptr = np.concatenate([[0], np.cumsum(np.bincount(key, minlength=int(dims[0] * dims[1])))])
     eps = 1e-7 * float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
-    for s in range(0, len(queries), CHUNK):
-        q = queries[s:s + CHUNK]
-        f0, f1 = first[s:s + CHUNK], last[s:s + CHUNK]
-        n = f1 - f0
-        which = np.repeat(np.arange(len(q)), n)
-        idx = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + np.repeat(f0, n)
-        t = owner[idx]
-        v = q[which]
-        # barycentric coordinates of the query in the triangle's horizontal shadow
-        t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
-        e1, e2, d = t1 - t0, t2 - t0, flat[v] - t0
-        den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-        # a triangle seen edge-on (den 0) casts no shadow: its weights are NaN and it is no hit
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w1 = (d[:, 0] * e2[:, 1] - d[:, 1] * e2[:, 0]) / den
-            w2 = (e1[:, 0] * d[:, 1] - e1[:, 1] * d[:, 0]) / den
-            w0 = 1.0 - w1 - w2
-            height = w0 * p[faces[t, 0], up] + w1 * p[faces[t, 1], up] + w2 * p[faces[t, 2], up]
-            inside = (np.abs(den) > 0) & (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
-            hit = inside & (height < p[v, up] - eps)
-        if not hit.any():
-            continue
-        which, t, height = which[hit], t[hit], height[hit]
-        weights = np.stack([w0[hit], w1[hit], w2[hit]], axis=1)
-        # the highest hit below each query, ties to the lowest triangle index
-        pick = np.lexsort((t, -height, which))
-        keep = np.r_[True, which[pick][1:] != which[pick][:-1]]
-        chosen = pick[keep]
-        corner = faces[t[chosen], np.argmax(weights[chosen], axis=1)]
-        out[q[which[chosen]]] = corner
+    _cast_down(np.ascontiguousarray(queries, np.int64), p, flat, np.ascontiguousarray(faces, np.int64),
+               owner[order].astype(np.int64), cell_ptr.astype(np.int64), origin, float(cell),
+               int(dims[1]), int(up), eps, out)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _cast_down(queries, p, flat, faces, tris, cell_ptr, origin, cell, ny, up, eps, out):
+    # for each query: the highest triangle whose shadow holds it, below it (ties: lowest index)
+    for qi in range(queries.shape[0]):
+        v = queries[qi]
+        x = flat[v, 0]
+        y = flat[v, 1]
+        c = int(np.floor((x - origin[0]) / cell)) * ny + int(np.floor((y - origin[1]) / cell))
+        best = -1.0e300
+        best_t = -1
+        best_corner = -1
+        for k in range(cell_ptr[c], cell_ptr[c + 1]):
+            t = tris[k]
+            i0 = faces[t, 0]
+            i1 = faces[t, 1]
+            i2 = faces[t, 2]
+            e1x = flat[i1, 0] - flat[i0, 0]
+            e1y = flat[i1, 1] - flat[i0, 1]
+            e2x = flat[i2, 0] - flat[i0, 0]
+            e2y = flat[i2, 1] - flat[i0, 1]
+            den = e1x * e2y - e1y * e2x
+            if den == 0.0:
+                continue  # seen edge-on: no shadow
+            dx = x - flat[i0, 0]
+            dy = y - flat[i0, 1]
+            w1 = (dx * e2y - dy * e2x) / den
+            w2 = (e1x * dy - e1y * dx) / den
+            w0 = 1.0 - w1 - w2
+            if w0 < -1e-9 or w1 < -1e-9 or w2 < -1e-9:
+                continue
+            h = w0 * p[i0, up] + w1 * p[i1, up] + w2 * p[i2, up]
+            if h >= p[v, up] - eps:
+                continue
+            if h > best or (h == best and t < best_t):
+                best = h
+                best_t = t
+                if w0 >= w1 and w0 >= w2:
+                    best_corner = i0
+                elif w1 >= w2:
+                    best_corner = i1
+                else:
+                    best_corner = i2
+        out[v] = best_corner
 
 
 def melt_geometry(rest: np.ndarray, faces: np.ndarray, edges: np.ndarray, edge_len: np.ndarray,
@@ -108,10 +119,15 @@ def melt_geometry(rest: np.ndarray, faces: np.ndarray, edges: np.ndarray, edge_l
     tops = np.nonzero(normal[:, up] > TOP)[0]
     below = vertex_below(p, faces, up, tops, 2.0 * mean_edge if mean_edge > 0 else 1.0)
     normal[:, up] = 0.0
-    reach = np.full(V, np.inf)
-    np.minimum.at(reach, edges[:, 0], edge_len)
-    np.minimum.at(reach, edges[:, 1], edge_len)
-    reach = np.where(np.isfinite(reach), reach, 0.0)
+    # each vertex's shortest edge: edges sorted by vertex, then a min over each run
+    ends = np.concatenate([edges[:, 0], edges[:, 1]])
+    lengths = np.concatenate([edge_len, edge_len])
+    order = np.argsort(ends, kind="stable")
+    ends, lengths = ends[order], lengths[order]
+    reach = np.zeros(V)
+    if len(ends):
+        starts = np.r_[0, np.nonzero(np.diff(ends))[0] + 1]
+        reach[ends[starts]] = np.minimum.reduceat(lengths, starts)
     outward = np.ascontiguousarray(np.concatenate([normal, reach[:, None]], axis=1),
                                    dtype=np.float32)
     return outward, below

@@ -6,12 +6,14 @@ progress go to stderr, data (--json, tables) to stdout. Every failure is one lin
 
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 import sys
 
 import click
 
-from burnbake import __version__
+from burnbake import __version__, interrupt
 from burnbake.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, BurnbakeError, InputError
 
 
@@ -30,33 +32,19 @@ def _point(text: str):
     return values
 
 
-class _Progress:
-    """Progress lines a CI log can read: at most one every `every` seconds, and the last frame.
+def _primvar_list(text: str) -> list[str]:
+    """--primvars NAME,...|none → the names, each one the cache can hold."""
+    from burnbake.preset.schema import MESH_PRIMVARS
 
-    Rates and the ETA are measured from the first frame on, so loading and compiling do not
-    distort them.
-    """
-
-    def __init__(self, every: float = 2.0):
-        self.every = every
-        self.last = -1e9
-        self.first = None  # (seconds, steps) when the first frame was out
-
-    def __call__(self, done, total, steps, seconds):
-        if self.first is None:
-            self.first = (seconds, steps)
-        if done != total and seconds - self.last < self.every:
-            return
-        self.last = seconds
-        t0, s0 = self.first
-        span = seconds - t0
-        if done > 1 and span > 0:
-            rate = f"{(steps - s0) / span:,.0f} steps/s"
-            eta = f"ETA {(total - done) * span / (done - 1):.1f}s"
-        else:
-            rate, eta = "- steps/s", "ETA -"
-        click.echo(f"burnbake: frame {done}/{total}  steps {steps}  {rate}  "
-                   f"elapsed {seconds:.1f}s  {eta}", err=True)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if names == ["none"]:
+        return []
+    bad = [n for n in names if n not in MESH_PRIMVARS]
+    if bad or not names:
+        got = f"'{bad[0]}'" if bad else "nothing"
+        raise InputError("--primvars", f"expected some of {', '.join(MESH_PRIMVARS)} (comma-"
+                                       f"separated) or none, got {got}")
+    return names
 
 
 class BurnbakeGroup(click.Group):
@@ -79,7 +67,8 @@ def cli():
 @click.option("--preset", "preset", default="wood", show_default=True,
               help="A built-in preset name (burnbake presets list) or a YAML file.")
 @click.option("--output", "-o", required=True, type=click.Path(dir_okay=False),
-              help="The cache to write (.usdc); written whole or not at all.")
+              help="The cache to write: .usdc or .usd (a crate), .usda (text); written "
+                   "whole or not at all.")
 @click.option("--frames", default="1:240", show_default=True,
               help="START:END, inclusive; START is the state at t = 0.")
 @click.option("--fps", default=24.0, show_default=True, type=float, help="Frames per second.")
@@ -98,30 +87,63 @@ def cli():
               help="The mesh's up axis (gravity points down it); written as the stage upAxis.")
 @click.option("--meters-per-unit", default=1.0, show_default=True, type=float,
               help="The stage's metersPerUnit.")
+@click.option("--primvars", default=None, metavar="NAME,...",
+              help="The mesh's per-vertex primvars to write: some of displayColor, "
+                   "burn:temperature, burn:char, burn:state, or none "
+                   "[default: the preset's cache.primvars, all].")
+@click.option("--particles", "particle_schema", default=None,
+              type=click.Choice(["instancer", "points", "both"]),
+              help="Write fire and smoke as PointInstancers, as Points of the live particles, "
+                   "or both [default: the preset's particles.schema, both].")
+@click.option("--wait/--no-wait", default=False, show_default=True,
+              help="When another bake is writing the same output: wait for it to finish, or "
+                   "fail at once (exit 1) naming it.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, quiet, as_json):
+         meters_per_unit, primvars, particle_schema, wait, quiet, as_json):
     """Burn MESH with a preset and write a USD cache."""
     from burnbake.baking import bake as run_bake
+    from burnbake.cli.progress import BakeProgress
 
     points = [_point(p) for p in ignite]
-    report = run_bake(
-        mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
-        seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
-        meters_per_unit=meters_per_unit, progress=None if quiet else _Progress(), quiet=quiet,
-    )
+    if primvars is not None:  # the flags are --set overrides, checked here to name the flag
+        overrides = (*overrides, f"cache.primvars={json.dumps(_primvar_list(primvars))}")
+    if particle_schema is not None:
+        overrides = (*overrides, f"particles.schema={particle_schema}")
+    display = None if quiet else BakeProgress()  # phases, frames, rates on stderr
+    with display or contextlib.nullcontext():
+        report = run_bake(
+            mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
+            seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
+            meters_per_unit=meters_per_unit, progress=display, quiet=quiet, wait=wait,
+        )
     for w in report.warnings:
         _err(f"warning: {w}")
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))
     elif not quiet:
+        blocks = f", {report.blocks_removed}/{report.blocks} blocks removed" if report.blocks else ""
+        kernels = "compiled" if report.compiled else "loaded"
         _err(
             f"wrote {report.output}: {report.end_frame - report.start_frame + 1} frames, "
-            f"{report.vertices:,} vertices, {report.steps} steps at "
-            f"{report.steps_per_second:,.0f} steps/s, {report.burnt_fraction:.0%} burnt, "
-            f"{report.blocks_removed}/{report.blocks} blocks removed, {report.seconds:.1f}s"
+            f"{_vertex_counts(report.vertices, report.output_vertices)}, {report.steps} steps "
+            f"at {report.steps_per_second:,.0f} steps/s (the simulation alone; kernels "
+            f"{kernels} in {report.compile_seconds:.1f}s), {report.burnt_fraction:.0%} burnt"
+            f"{blocks}, {report.seconds:.1f}s"
         )
+
+
+def _vertex_counts(welded: int | None, written: int) -> str:
+    """What bake and info both say of the mesh: welded vertices and the points written (more
+    where constant topology splits vertices between blocks)."""
+    if welded is None or welded == written:
+        return f"{written:,} vertices"
+    return f"{welded:,} welded vertices written as {written:,} points (split where blocks meet)"
+
+
+def _megabytes(n: int) -> str:
+    return f"{n / 1e6:.2f} MB"
 
 
 @cli.command()
@@ -130,7 +152,8 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
 @click.option("--every", default=0, type=int,
               help="Table row every N frames [default: about 12 rows].")
 def info(cache, as_json, every):
-    """Summarise a cache: frames, counts, burn progress over time, metadata."""
+    """Summarise a cache: frames, vertex counts, size a frame, burn progress over time,
+    metadata."""
     from burnbake.io.usd import read_cache_info
 
     ci = read_cache_info(cache)
@@ -141,8 +164,19 @@ def info(cache, as_json, every):
     click.echo(f"{ci.path}")
     click.echo(f"  frames      {ci.start_frame}:{ci.end_frame} at {ci.fps:g} fps "
                f"({len(ci.frames)} sampled)")
-    click.echo(f"  mesh        {ci.vertices:,} vertices, {ci.faces:,} triangles, "
+    welded = meta.get("vertices") if isinstance(meta, dict) else None
+    click.echo(f"  mesh        {_vertex_counts(welded, ci.vertices)}, {ci.faces:,} triangles, "
                f"uv {'yes' if ci.has_uv else 'no'}")
+    if ci.frames:
+        per_frame = ", ".join(f"{name} {_megabytes(n)}" for name, n in ci.frame_bytes.items())
+        click.echo(f"  size        {_megabytes(ci.file_bytes)} on disk, "
+                   f"{_megabytes(ci.file_bytes // len(ci.frames))} a frame; arrays at frame "
+                   f"{ci.sample_frame}: {per_frame}")
+    if ci.particle_schema:
+        click.echo(f"  particles   {ci.particle_schema} ("
+                   + {"instancer": "/Burn/Fire, /Burn/Smoke",
+                      "points": "/Burn/FirePoints, /Burn/SmokePoints",
+                      "both": "Points render, instancers proxy"}[ci.particle_schema] + ")")
     click.echo(f"  stage       upAxis {ci.up_axis}, metersPerUnit {ci.meters_per_unit:g}")
     for key in ("source", "preset", "preset_hash", "seed", "version", "inputs_hash"):
         if key in meta:
@@ -167,18 +201,133 @@ def info(cache, as_json, every):
         click.echo(f"  {ci.frames[i]:>5}  {cells}")
 
 
+@cli.command()
+@click.argument("path", type=click.Path())
+@click.option("--dry-run", "-n", is_flag=True, help="List what would be removed; remove nothing.")
+def clean(path, dry_run):
+    """Remove the temporaries and locks that killed bakes left under PATH (a folder tree).
+
+    A file whose bake still runs (its lock is held, or its process is alive) is kept.
+    """
+    import pathlib
+
+    from burnbake.io.usd.target import clean_tree, size_text
+
+    if not pathlib.Path(path).exists():
+        raise InputError(path, "no such file or folder")
+    found = clean_tree(path, dry_run=dry_run)
+    verb = "would remove" if dry_run else "removed"
+    for r in found:
+        click.echo(f"{verb if r.removed else 'kept'} {r.path}  ({size_text(r.size)}, {r.reason})")
+    gone = [r for r in found if r.removed]
+    kept = len(found) - len(gone)
+    click.echo(f"{verb} {len(gone)} file{'s' * (len(gone) != 1)} "
+               f"({size_text(sum(r.size for r in gone))})"
+               + (f"; kept {kept} in use" if kept else "") + f" under {path}")
+
+
+class _FrameProgress:
+    """Preview progress: at most one line every `every` seconds, and the last frame."""
+
+    def __init__(self, every: float = 2.0):
+        self.every = every
+        self.last = -1e9
+        self.first = None  # seconds when the first frame was out (compiling is before it)
+
+    def __call__(self, done, total, seconds):
+        if self.first is None:
+            self.first = seconds
+        if done != total and seconds - self.last < self.every:
+            return
+        self.last = seconds
+        span = seconds - self.first
+        rate = f"{(done - 1) / span:.1f} fps" if done > 1 and span > 0 else "- fps"
+        eta = f"ETA {(total - done) * span / (done - 1):.1f}s" if done > 1 else "ETA -"
+        click.echo(f"burnbake: frame {done}/{total}  {rate}  elapsed {seconds:.1f}s  {eta}",
+                   err=True)
+
+
+@cli.command()
+@click.argument("cache", type=click.Path(dir_okay=False))
+@click.option("--output", "-o", required=True, metavar="PATTERN",
+              help="Image names with a '#' run for the frame number, e.g. "
+                   "'preview/turntable.####.exr' (.exr or .png); each written whole or not at all.")
+@click.option("--frames", default=None, metavar="FRAMESPEC",
+              help="START:END[xSTRIDE] (inclusive), or a comma-separated list of them "
+                   "[default: every frame of the cache].")
+@click.option("--size", default="512x512", show_default=True, metavar="WxH",
+              help="Image size in pixels.")
+@click.option("--turns", default=1.0, show_default=True, type=float,
+              help="Turns of the auto camera about the up axis over the frames.")
+@click.option("--elevation", default=20.0, show_default=True, type=float,
+              help="The auto camera's height above the horizon (degrees).")
+@click.option("--camera", default="auto", show_default=True, metavar="auto|PRIM",
+              help="'auto' (a turntable framing the whole animation) or the path of a "
+                   "UsdGeom.Camera in the cache.")
+@click.option("--layers", default="mesh,fire,smoke", show_default=True,
+              help="What to draw: any of mesh, fire, smoke, comma-separated.")
+@click.option("--ground/--no-ground", default=True, show_default=True,
+              help="A ground disc at the rest floor, receiving the key light's shadow.")
+@click.option("--format", "fmt", default=None, type=click.Choice(["exr", "png"]),
+              help="exr (half RGBA + float Z + heat, linear HDR) or png (tone-mapped sRGB) "
+                   "[default: the output's suffix].")
+@click.option("--contact-sheet", default=None, type=click.Path(dir_okay=False),
+              help="Also write one PNG grid of the frames, each labelled with its number.")
+@click.option("--device", default="auto", show_default=True, type=click.Choice(["auto", "cpu"]),
+              help="Where the renderer runs.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
+@click.option("--json", "as_json", is_flag=True, help="Print the preview report as JSON on stdout.")
+def preview(cache, output, frames, size, turns, elevation, camera, layers, ground, fmt,
+            contact_sheet, device, quiet, as_json):
+    """Render CACHE (a burnbake .usdc) to turntable EXR or PNG frames and a contact sheet."""
+    from burnbake.preview import preview as run_preview
+
+    try:
+        report = run_preview(cache, output=output, frames=frames, size=size, turns=turns,
+                             elevation=elevation, camera=camera, layers=layers, ground=ground,
+                             format=fmt, contact_sheet=contact_sheet, device=device,
+                             progress=None if quiet else _FrameProgress(), quiet=quiet)
+    except InputError:
+        raise
+    except BurnbakeError as e:
+        _err(f"preview failed: {e}")
+        return EXIT_FAILED
+    if as_json:
+        click.echo(json.dumps(report.to_json(), indent=2))
+    elif not quiet:
+        sheet = f", sheet {report.contact_sheet}" if report.contact_sheet else ""
+        _err(f"wrote {len(report.files)} {report.format} frames {report.output}{sheet}: "
+             f"{report.width}x{report.height}, {report.ms_per_frame:.1f} ms a frame "
+             f"({report.frames_per_second:.1f} fps), {report.seconds:.1f}s")
+
+
 @cli.group()
 def presets():
     """List the built-in presets or show one in full."""
 
 
 @presets.command("list")
-def presets_list():
-    """The built-in presets, one a line."""
-    from burnbake.preset import list_presets
+@click.option("--json", "as_json", is_flag=True, help="Print the list as JSON on stdout.")
+def presets_list(as_json):
+    """Every preset a name reaches, one a line: name, where it comes from, description.
 
-    for name, description in list_presets():
-        click.echo(f"{name:<10} {description}")
+    The folders of BURNBAKE_PRESET_PATH are searched first, in order, then the built-ins; a
+    preset hidden by an earlier one of the same name says so."""
+    from burnbake.preset.loading import preset_catalog, preset_folders
+
+    for folder in preset_folders():
+        if not folder.is_dir():
+            _err(f"warning: BURNBAKE_PRESET_PATH: {folder}: no such folder")
+    catalog = preset_catalog()
+    if as_json:
+        click.echo(json.dumps(catalog, indent=2))
+        return
+    rows = [(e["name"], e["source"] + (f" (hidden by {e['hidden_by']})" if e["hidden_by"] else ""),
+             e["description"]) for e in catalog]
+    width = max(len(n) for n, _, _ in rows)
+    where = max(len(w) for _, w, _ in rows)
+    for name, source, description in rows:
+        click.echo(f"{name:<{width}}  {source:<{where}}  {description}")
 
 
 @presets.command("show")
@@ -207,37 +356,39 @@ def bench(quick, as_json, models):
         click.echo(format_table(results))
 
 
-class Terminated(Exception):
-    """SIGTERM arrived (a farm cancelling the job): unwind so the partial cache is removed."""
-
-
-def _on_sigterm(signum, frame):
-    raise Terminated()
-
-
 def run(invoke) -> int:
-    """Call ``invoke()``; one line on stderr for every failure; the exit code 0, 1 or 2."""
-    import signal
-    import threading
+    """Call ``invoke()``; one line on stderr for every failure; the exit code 0, 1 or 2.
 
-    previous = None
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    A SIGINT or SIGTERM (a farm cancelling the job) unwinds the bake, whose temporary is
+    removed, and ends with exit 1 and one line saying whether the cache was written.
+    """
+    restore = interrupt.install()
     try:
         return _exit_code(invoke)
-    finally:  # a host process calling main() (or CliRunner) gets its own handler back
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+    finally:  # a host process calling main() (or CliRunner) gets its own handlers back
+        restore()
 
 
 def _exit_code(invoke) -> int:
     try:
         result = invoke()
+        interrupt.checkpoint()  # a signal whose raise a library swallowed
+    except BaseException as e:
+        signum = interrupt.pending()
+        # whatever a library made of the signal (an IndexError, "cannot be read as a mesh"),
+        # the signal is the cause
+        if signum is None and not isinstance(e, (KeyboardInterrupt, click.exceptions.Abort)):
+            return _failure(e)
+        _err(interrupt.describe(signum if signum is not None else signal.SIGINT))
+        return EXIT_FAILED
+    return result if isinstance(result, int) else EXIT_OK
+
+
+def _failure(error: BaseException) -> int:
+    try:
+        raise error
     except click.exceptions.Exit as e:
         return e.exit_code
-    except click.exceptions.Abort:  # click's form of KeyboardInterrupt (Ctrl-C, SIGINT)
-        _err("interrupted; nothing was written")
-        return EXIT_FAILED
     except click.ClickException as e:  # bad flags or arguments: one line, not click's usage block
         _err(e.format_message().replace("\n", " "))
         return EXIT_BAD_INPUT
@@ -247,12 +398,6 @@ def _exit_code(invoke) -> int:
     except BurnbakeError as e:
         _err(f"bake failed: {e}")
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        _err("interrupted; nothing was written")
-        return EXIT_FAILED
-    except Terminated:
-        _err("terminated; nothing was written")
-        return EXIT_FAILED
     except Exception as e:  # an unexpected failure is still one line; BURNBAKE_DEBUG shows it all
         import os
 
@@ -260,7 +405,6 @@ def _exit_code(invoke) -> int:
             raise
         _err(f"bake failed: {type(e).__name__}: {e}".replace("\n", " "))
         return EXIT_FAILED
-    return result if isinstance(result, int) else EXIT_OK
 
 
 def main(argv=None):

@@ -18,7 +18,7 @@ from ..physics.blocks import (forget_removed, remove_blocks, remove_burnt, skin_
                               tally_block, turn_block)
 from ..physics.support import label_pieces, support_step, world_block
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
-from .cpu_particles import particles_step
+from .cpu_particles import fire_frame_kernel, particles_step, smoke_frame_kernel
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
@@ -175,32 +175,108 @@ class CpuBackend:
                        model.delta_r, model.psi, int(start_step), dist, use_surface)
 
     def step(self, model, state, count: int = 1) -> None:
-        """Advance the state by ``count`` steps (positions and own rotations double-buffered)."""
-        if count <= 0:
+        """Advance the state by ``count`` steps (positions and own rotations double-buffered).
+        ``count`` 0 takes no step but compiles the kernel for these arrays (warm())."""
+        if count < 0:
             return
+        self._launch(model, state, count, model.structure, model.particles_on)
+        if count % 2:
+            state.swap()
+        state.step += count
+
+    def _launch(self, model, state, count: int, blocks_on: bool, particles_on: bool) -> None:
         g = model.blocks
         steps_kernel(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
                      model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
                      model.dt, model.up, model.floor, model.use_floor, state.drop,
-                     state.drop_next, model.outward, model.below, model.melt, model.structure,
+                     state.drop_next, model.outward, model.below, model.melt, blocks_on,
                      g.member_ptr, g.members, model.rest, model.cooldown, g.midpoint,
                      state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
                      model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own, state.own_next, model.propagation,
                      model.removal, model.max_tilt, state.stamp, state.target, state.queue,
-                     state.flags,
-                     model.particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
-                     *state.pools.arrays(), model.particles.fire, model.particles.smoke,
-                     model.support, state.link, state.piece, state.order, state.start,
-                     state.anchored, g.radius, g.support_ptr, g.support, state.frames,
-                     state.nmats, state.squash, g.box, state.body, state.crush, state.contacts,
-                     state.dist, state.load, state.live, g.flat_cell, model.support_params,
-                     g.centroid, g.spread)
-        if count % 2:
-            state.swap()
-        state.step += count
+                     state.flags, particles_on, state.mats, g.lookup, g.dims, g.to_grid,
+                     model.rigid, *state.pools.arrays(), model.particles.fire,
+                     model.particles.smoke, model.support, state.link, state.piece, state.order,
+                     state.start, state.anchored, g.radius, g.support_ptr, g.support,
+                     state.frames, state.nmats, state.squash, g.box, state.body, state.crush,
+                     state.contacts, state.dist, state.load, state.live, g.flat_cell,
+                     model.support_params, g.centroid, g.spread)
+
+    # -- one step's stages on their own, as the fused loop runs them for its first step
+    # (burnbake bench times each directly). Step n = state.step + 1 is left half taken: the new
+    # positions in state.pos_next, no swap, state.step unchanged; call them in this order.
+
+    def vertex_stage(self, model, state) -> None:
+        """Step n's vertex pass (heat, burn, internal deformation): L and state.pos_next."""
+        self._launch(model, state, 1, False, False)
+
+    def blocks_stage(self, model, state) -> None:
+        """Step n's blocks after its vertex pass: the tally, the turns, the removal, support
+        (MODEL §5.6) and the block transforms."""
+        g, n = model.blocks, state.step + 1
+        tally_kernel(n, g.member_ptr, g.members, model.rest, state.L, state.heat_step, model.L0,
+                     model.delay, model.cooldown, g.midpoint, state.orient, state.removed_step,
+                     g.neighbor_ptr, g.neighbors, model.gamma, model.rho, model.rotation_mode,
+                     model.seed, model.up, state.weight, state.burning, state.smolder,
+                     state.lost, state.alive, state.own_next)
+        turn_kernel(n, state.own_next, state.own, g.neighbor_ptr, g.neighbors, state.alive,
+                    model.propagation, state.removed_step, state.orient, model.max_tilt,
+                    state.link)
+        if model.removal:
+            if model.support:
+                remove_burnt(n, state.weight, state.removed_step, state.piece, g.neighbor_ptr,
+                             g.neighbors, state.anchored, state.dist)
+            else:
+                remove_blocks(n, state.weight, state.lost, state.removed_step, g.neighbor_ptr,
+                              g.neighbors, state.stamp, state.target, state.queue, state.flags)
+            forget_removed(n, state.removed_step, g.flat_cell, state.live)
+        if model.support:
+            support_step(n, state.removed_step, state.weight, g.member_ptr, g.neighbor_ptr,
+                         g.neighbors, state.link, state.piece, state.order, state.start,
+                         state.anchored, g.midpoint, g.radius, g.support_ptr, g.support,
+                         state.pos_next, state.frames, state.mats, state.squash, g.to_grid,
+                         g.box, state.body, state.crush, state.contacts, state.dist, state.queue,
+                         state.load, model.up, model.floor, model.use_floor, model.dt,
+                         model.support_params, g.centroid, g.spread)
+        else:
+            label_pieces(n, state.removed_step, g.neighbor_ptr, g.neighbors, state.link,
+                         state.piece, state.order, state.start)
+        world_kernel(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
+                     g.support, state.pos_next, model.up, state.frames, state.mats, state.nmats,
+                     state.squash)
+
+    def particles_stage(self, model, state) -> None:
+        """Step n's fire and smoke after its blocks (whose transforms blocks_stage left in
+        state.mats): both pools."""
+        g, n = model.blocks, state.step + 1
+        particles_step(n, *state.pools.arrays(), model.particles.fire, model.particles.smoke,
+                       state.burning, state.smolder, g.member_ptr, g.members, model.rest,
+                       state.pos_next, state.L, state.heat_step, model.L0, model.fan_ptr,
+                       model.fan_a, model.fan_c, state.live, g.dims, g.to_grid, state.mats,
+                       model.delay, model.cooldown, model.rigid, model.seed, model.up)
+
+    def warm(self, model, state) -> None:
+        """Compile (or load from numba's disk cache) the step kernel for this model's arrays
+        without taking a step, so a bake's first frames time the simulation alone."""
+        self.step(model, state, 0)
+
+    @staticmethod
+    def kernels_cached() -> bool | None:
+        """Whether numba's disk cache already holds every kernel a bake launches (a warm
+        start: loading them takes a second or two); False when they will be compiled (the
+        first run, or after an upgrade); None when numba's cache cannot be inspected."""
+        try:  # numba's own index of cached overloads; empty when the source changed
+            return all(k._cache._cache_file._load_index() for k in _BAKE_KERNELS)
+        except Exception:
+            return None
+
+    @staticmethod
+    def kernels_compiled() -> int:
+        """How many kernel compilations this process has done (not loaded from the cache)."""
+        return sum(sum(k.stats.cache_misses.values()) for k in _BAKE_KERNELS)
 
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's normals, colours, temperature, char and states
@@ -227,3 +303,8 @@ class CpuBackend:
                     welded.char, welded.state, state.piece, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
                     out.normals, out.colors, out.temperature, out.char, out.state, state.nmats)
+
+
+# what a bake launches from the host (the step kernel's callees compile into it)
+_BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, world_kernel, arrival_kernel,
+                 theta_kernel, fire_frame_kernel, smoke_frame_kernel)
