@@ -154,7 +154,7 @@ class State:
     removed). mats (B, 3, 4) float64: block transforms [A | t] (support.world_block: tilt, the
     piece's motion, compaction; filled each step and by block_matrices); nmats (B, 3, 3)
     float64: what they do to normals; frames (B, 3, 4) float64: their rigid part; squash (B, 2)
-    float64. stamp, target (B,) int64, queue (B,) int32, flags (2,) int64: the removal test's
+    float64; centre (B, 3) float64: where they take the blocks' midpoints. stamp, target (B,) int64, queue (B,) int32, flags (2,) int64: the removal test's
     scratch. Support (MODEL §5.6), K = the neighbour CSR's length, S = support points:
     body (B, 13) float64: each block's piece motion (physics.support). link (K,) uint8: 1 while
     a link holds. piece (B,) int32: each block's piece (−1: removed); order (B,), start (B+1,)
@@ -189,6 +189,7 @@ class State:
     nmats: np.ndarray
     frames: np.ndarray
     squash: np.ndarray
+    centre: np.ndarray
     body: np.ndarray
     link: np.ndarray
     piece: np.ndarray
@@ -243,6 +244,7 @@ class State:
             nmats=np.ascontiguousarray(mats[:, :, :3]),
             frames=mats.copy(),
             squash=np.tile(np.array([0.0, 1.0]), (nb, 1)),
+            centre=np.ascontiguousarray(g.midpoint, np.float64).copy(),
             body=body,
             link=np.ones(len(g.neighbors), np.uint8),
             piece=piece,

@@ -156,11 +156,9 @@ class Simulation:
         self.backend.skin(m, s, welded, out)
         removed = s.removed()
         # a block sits where its transform takes its midpoint, turned by its piece and its tilt
-        mid = m.blocks.midpoint
-        centres = np.einsum("bij,bj->bi", s.mats[:, :, :3], mid) + s.mats[:, :, 3]
         turn = quat_multiply(s.body[:, 0:4], s.orient)
         data = FrameData(mesh=out, fire=fire, smoke=smoke, blocks=dict(
-            positions=centres.astype(np.float32),
+            positions=s.centre.astype(np.float32),
             orientations=quat_multiply(turn, m.blocks.axes).astype(np.float32),
             invisible_ids=np.nonzero(removed)[0].astype(np.int64),
         ))

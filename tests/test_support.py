@@ -97,10 +97,12 @@ def test_world_transforms_match_the_reference():
     crush = rng.uniform(0.0, 0.8, nb).astype(np.float32)
     pos = (model.rest + rng.normal(scale=0.01, size=model.rest.shape)).astype(np.float32)
     world_kernel(orient, g.midpoint, body, crush, g.support_ptr, g.support, pos, model.up,
-                 s.frames, s.mats, s.nmats, s.squash)
+                 s.frames, s.mats, s.nmats, s.squash, s.centre)
     mats, nmats = reference_world(model, pos, orient, body, crush)
     np.testing.assert_allclose(s.mats, mats, atol=1e-6)
     np.testing.assert_allclose(s.nmats, nmats, atol=1e-5)
+    np.testing.assert_allclose(s.centre, np.einsum("bij,bj->bi", mats[:, :, :3], g.midpoint)
+                               + mats[:, :, 3], atol=1e-6)
 
 
 def test_depth_in_block_is_the_rise_to_its_top():
@@ -141,7 +143,7 @@ def test_floor_contacts_and_the_load_path_match_the_reference():
     count = int(s.piece.max()) + 1
     contacts = np.zeros_like(s.contacts)
     anchored = s.anchored.copy()
-    gather_contacts(count, s.start, s.order, s.piece, g.midpoint, g.radius, g.support_ptr,
+    gather_contacts(count, s.start, s.order, s.piece, s.centre, g.radius, g.support_ptr,
                     g.support, s.pos, s.frames, s.mats, s.squash, g.to_grid, g.box, s.body,
                     anchored, model.up, model.floor, model.use_floor, model.dt, params, contacts)
     floor = reference_floor_depth(model, s.mats, s.pos)
@@ -184,9 +186,7 @@ def _release(sim):
 
 
 def _centre(model, sim):
-    s, g = sim.state, model.blocks
-    c = np.einsum("bij,bj->bi", s.mats[:, :, :3], g.midpoint) + s.mats[:, :, 3]
-    return c.mean(axis=0)
+    return sim.state.centre.mean(axis=0)
 
 
 def test_a_piece_with_nothing_under_it_falls_freely():

@@ -43,10 +43,10 @@ def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, r
 
 @numba.njit(**_JIT)
 def world_kernel(orient, midpoint, body, crush, support_ptr, support, pos, up, frames, mats,
-                 nmats, squash):
+                 nmats, squash, centre):
     for b in prange(orient.shape[0]):
         world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up, frames,
-                    mats, nmats, squash)
+                    mats, nmats, squash, centre)
 
 
 @numba.njit(**_JIT)
@@ -62,7 +62,8 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
                  smoke_death, fire_params, smoke_params, support_on, link, piece, order, start,
                  anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
-                 contacts, dist, load, live, flat_cell, support_params, centroid, spread):
+                 contacts, dist, load, live, flat_cell, support_params, centroid, spread,
+                 centre):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
     # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
     # odd count the results are in the b buffers
@@ -104,11 +105,11 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                              piece, order, start, anchored, midpoint, radius, support_ptr,
                              support, dst, frames, mats, squash, to_grid, box, body, crush,
                              contacts, dist, queue, load, up, floor, use_floor, dt,
-                             support_params, centroid, spread)
+                             support_params, centroid, spread, centre)
             else:
                 label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
             world_kernel(orient, midpoint, body, crush, support_ptr, support, dst, up, frames,
-                         mats, nmats, squash)
+                         mats, nmats, squash, centre)
         if particles_on:
             # flames start on the surface where this step leaves it (MODEL §8)
             particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
@@ -203,7 +204,7 @@ class CpuBackend:
                      state.start, state.anchored, g.radius, g.support_ptr, g.support,
                      state.frames, state.nmats, state.squash, g.box, state.body, state.crush,
                      state.contacts, state.dist, state.load, state.live, g.flat_cell,
-                     model.support_params, g.centroid, g.spread)
+                     model.support_params, g.centroid, g.spread, state.centre)
 
     # -- one step's stages on their own, as the fused loop runs them for its first step
     # (burnbake bench times each directly). Step n = state.step + 1 is left half taken: the new
@@ -240,13 +241,13 @@ class CpuBackend:
                          state.pos_next, state.frames, state.mats, state.squash, g.to_grid,
                          g.box, state.body, state.crush, state.contacts, state.dist, state.queue,
                          state.load, model.up, model.floor, model.use_floor, model.dt,
-                         model.support_params, g.centroid, g.spread)
+                         model.support_params, g.centroid, g.spread, state.centre)
         else:
             label_pieces(n, state.removed_step, g.neighbor_ptr, g.neighbors, state.link,
                          state.piece, state.order, state.start)
         world_kernel(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
                      g.support, state.pos_next, model.up, state.frames, state.mats, state.nmats,
-                     state.squash)
+                     state.squash, state.centre)
 
     def particles_stage(self, model, state) -> None:
         """Step n's fire and smoke after its blocks (whose transforms blocks_stage left in
@@ -292,7 +293,7 @@ class CpuBackend:
         g = model.blocks
         world_kernel(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
                      g.support, state.pos, model.up, state.frames, state.mats, state.nmats,
-                     state.squash)
+                     state.squash, state.centre)
 
     def skin(self, model, state, welded, out) -> None:
         """Output vertices in world space (MODEL §5.5): ``welded`` per welded vertex (from

@@ -62,7 +62,7 @@ def quat_mul(ax, ay, az, aw, bx, by, bz, bw):
 
 @device
 def world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up, frames, mats,
-                nmats, squash):
+                nmats, squash, centre):
     """Block b's transforms for the step: its compaction, then its tilt about its midpoint
     (orient (B, 4) float32, blocks.block_matrix), then its piece's rigid motion (body).
 
@@ -72,7 +72,8 @@ def world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up,
     compacted blocks with it unchanged. Writes frames (B, 3, 4) float64, the rigid part
     [R | t] (F(x) = R S(x) + t); squash (B, 2) float64, (base, k); mats (B, 3, 4) float64, the
     whole of F, what the skinning uses; nmats (B, 3, 3) float64, what F does to a normal
-    (R times the squash's inverse transpose).
+    (R times the squash's inverse transpose); centre (B, 3) float64, where mats takes the
+    midpoint.
     """
     block_matrix(b, orient, midpoint, frames)
     q00, q01, q02, q10, q11, q12, q20, q21, q22 = quat_matrix(
@@ -104,6 +105,10 @@ def world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up,
         mats[b, i, 3] = frames[b, i, 3] + (1.0 - k) * base * frames[b, i, up]
     squash[b, 0] = base
     squash[b, 1] = k
+    cx, cy, cz = transform(mats, b, midpoint[b, 0], midpoint[b, 1], midpoint[b, 2])
+    centre[b, 0] = cx
+    centre[b, 1] = cy
+    centre[b, 2] = cz
 
 
 @device
@@ -205,7 +210,7 @@ def depth_in_block(px, py, pz, q, frames, squash, to_grid, box, up):
 
 
 @device
-def gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, support, pos,
+def gather_contacts(count, start, order, piece, centre, radius, support_ptr, support, pos,
                     frames, mats, squash, to_grid, box, body, anchored, up, floor, use_floor,
                     dt, params, contacts):
     """Where each support point meets what is below it, for every piece.
@@ -214,7 +219,8 @@ def gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, s
     (3): how far it is below the floor or the top of another piece's block it is in or about to
     fall into this step (negative: the gap still open), −1e30 when nothing is near. A piece
     touching one that is not anchored is no longer anchored itself (anchored (B,) uint8).
-    radius (B,) float64: a sphere about each block's midpoint that holds it.
+    radius (B,) float64: a sphere about each block's midpoint that holds it; centre (B, 3)
+    float64: where the midpoints are (world_block).
     """
     slop = params[P_SLOP]
     deepest = params[P_DEPTH]
@@ -222,7 +228,9 @@ def gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, s
         wake = False
         for j in range(start[p], start[p + 1]):
             b = order[j]
-            cx, cy, cz = block_centre(b, midpoint, mats)
+            cx = centre[b, 0]
+            cy = centre[b, 1]
+            cz = centre[b, 2]
             # how far the block may fall this step: its speed down (v + w × c) times dt
             vx = body[b, V] + body[b, W + 1] * cz - body[b, W + 2] * cy
             vy = body[b, V + 1] + body[b, W + 2] * cx - body[b, W] * cz
@@ -248,19 +256,20 @@ def gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, s
                     h = pz
                 contacts[i, 3] = (floor - h) if use_floor else -1.0e30
             # other pieces' blocks near this one (sphere against sphere), point by point
+            if count == 1:
+                continue  # no other piece to rest on
             for q in range(piece.shape[0]):
                 if piece[q] < 0 or piece[q] == p:
                     continue
-                qx, qy, qz = block_centre(q, midpoint, mats)
-                reach = radius[b] + radius[q] + ahead
-                ex = qx - cx
-                ey = qy - cy
-                ez = qz - cz
-                if ex * ex + ey * ey + ez * ez > reach * reach:
-                    continue
+                ex = centre[q, 0] - cx
+                ey = centre[q, 1] - cy
+                ez = centre[q, 2] - cz
                 # only what lies below this block holds it up: side by side, two blocks that
                 # tilted into each other are not pushed up onto one another
                 if (ex if up == 0 else (ey if up == 1 else ez)) > -0.2 * radius[q]:
+                    continue
+                reach = radius[b] + radius[q] + ahead
+                if ex * ex + ey * ey + ez * ez > reach * reach:
                     continue
                 for i in range(support_ptr[b], support_ptr[b + 1]):
                     px = contacts[i, 0]
@@ -474,13 +483,30 @@ def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_pt
     else:
         vz -= g * dt
     inv_mass = 1.0 / mass
+    # only points that can touch this step take part: no point moves faster than the centre's
+    # speed plus the turn's at the farthest point (contacts[:, 4] marks them)
+    far = 0.0
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        for i in range(support_ptr[b], support_ptr[b + 1]):
+            ex = contacts[i, 0] - cx
+            ey = contacts[i, 1] - cy
+            ez = contacts[i, 2] - cz
+            far = max(far, ex * ex + ey * ey + ez * ez)
+    speed = (math.sqrt(vx * vx + vy * vy + vz * vz)
+             + math.sqrt((wx * wx + wy * wy + wz * wz) * far))
+    reach = -(2.0 * speed * dt + slop)
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        for i in range(support_ptr[b], support_ptr[b + 1]):
+            contacts[i, 4] = 1.0 if contacts[i, 3] > reach else 0.0
     for it in range(int(params[P_ITERATIONS])):
         for j in range(start[p], start[p + 1]):
             b = order[j]
             for i in range(support_ptr[b], support_ptr[b + 1]):
-                depth = contacts[i, 3]
-                if depth < -1.0e29:
+                if contacts[i, 4] == 0.0:
                     continue
+                depth = contacts[i, 3]
                 rx = contacts[i, 0] - cx
                 ry = contacts[i, 1] - cy
                 rz = contacts[i, 2] - cz
@@ -580,7 +606,7 @@ def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_pt
 
 @device
 def compact_blocks(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
-                   midpoint, mats, crush, up, dt, params):
+                   centre, crush, up, dt, params):
     """A block with nothing joined above it compacts as it burns: crush (B,) float32 moves
     toward compaction × its burnt share at the crush rate, and never back."""
     rate = params[P_CRUSH_RATE] * dt
@@ -590,15 +616,14 @@ def compact_blocks(count, start, order, weight, member_ptr, neighbor_ptr, neighb
             target = params[P_COMPACTION] * (1.0 - intact(b, weight, member_ptr))
             if crush[b] >= target:
                 continue
-            bx, by, bz = block_centre(b, midpoint, mats)
             held = False
             for i in range(neighbor_ptr[b], neighbor_ptr[b + 1]):
                 if link[i] == 0:
                     continue
-                ox, oy, oz = block_centre(neighbors[i], midpoint, mats)
-                ex = ox - bx
-                ey = oy - by
-                ez = oz - bz
+                y = neighbors[i]
+                ex = centre[y, 0] - centre[b, 0]
+                ey = centre[y, 1] - centre[b, 1]
+                ez = centre[y, 2] - centre[b, 2]
                 rise = ex if up == 0 else (ey if up == 1 else ez)
                 if rise > 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez):
                     held = True  # something joined above it rests on it: it holds its shape
@@ -624,15 +649,16 @@ def settle_anchors(count, start, order, anchored):
 def support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link, piece,
                  order, start, anchored, midpoint, radius, support_ptr, support, pos, frames,
                  mats, squash, to_grid, box, body, crush, contacts, dist, queue, load, up,
-                 floor, use_floor, dt, params, centroid, spread):
+                 floor, use_floor, dt, params, centroid, spread, centre):
     """The support pass after step n's removal (see the module docstring). Labels the pieces,
     gathers contacts, breaks overloaded links (and labels again), moves every piece that is not
     anchored (the pieces as modelled stay put until something in them or under them changes)
-    and compacts the blocks. contacts (S, 8) float64 holds the contacts and the solver's
-    impulses (columns 5:8). Returns the number of pieces."""
+    and compacts the blocks. contacts (S, 8) float64 holds the contacts, whether each takes
+    part in the solve (column 4) and the solver's impulses (columns 5:8); centre (B, 3) float64:
+    the blocks' midpoints in the world (world_block). Returns the number of pieces."""
     count = label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
     settle_anchors(count, start, order, anchored)
-    gather_contacts(count, start, order, piece, midpoint, radius, support_ptr, support, pos,
+    gather_contacts(count, start, order, piece, centre, radius, support_ptr, support, pos,
                     frames, mats, squash, to_grid, box, body, anchored, up, floor, use_floor, dt,
                     params, contacts)
     if break_overloaded(count, start, order, piece, weight, member_ptr, neighbor_ptr, neighbors,
@@ -645,5 +671,5 @@ def support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, l
             move_piece(p, start, order, weight, member_ptr, centroid, spread, support_ptr,
                        contacts, mats, body, up, dt, params, contacts[:, 5:8])
     compact_blocks(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
-                   midpoint, mats, crush, up, dt, params)
+                   centre, crush, up, dt, params)
     return count
