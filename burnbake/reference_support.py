@@ -11,7 +11,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 
 
-def _rotation(q):
+def rotations(q):
     """(N, 3, 3) rotation matrices of (N, 4) unit quaternions (i, j, k, real)."""
     x, y, z, w = np.asarray(q, np.float64).T
     return np.stack([
@@ -30,8 +30,8 @@ def reference_world(model, pos, orient, body, crush):
     up = model.up
     nb = g.count
     m = g.midpoint
-    r = _rotation(orient)
-    q = _rotation(body[:, 0:4])
+    r = rotations(orient)
+    q = rotations(body[:, 0:4])
     k = 1.0 - crush.astype(np.float64)
     base = np.array([pos[g.support[g.support_ptr[b]:g.support_ptr[b + 1]], up].min()
                      if g.support_ptr[b + 1] > g.support_ptr[b] else m[b, up] for b in range(nb)])

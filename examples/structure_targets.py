@@ -31,6 +31,7 @@ import sys
 import numpy as np
 
 from burnbake.io.usd.reader import read_cache_info, read_instancer_frame, read_mesh_frame
+from burnbake.reference_support import rotations
 
 MODELS = pathlib.Path(__file__).resolve().parents[2] / "shared" / "models"
 EXAMPLES = pathlib.Path(__file__).resolve().parent
@@ -73,16 +74,6 @@ def _quat_conj_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw,
                      aw * bw - ax * bx - ay * by - az * bz], axis=1)
-
-
-def rotations(q: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotation matrices of (N, 4) quaternions (i, j, k, real)."""
-    x, y, z, w = np.asarray(q, np.float64).T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)
 
 
 def block_pairs(positions: np.ndarray, orientation: np.ndarray, scale: np.ndarray) -> np.ndarray:
