@@ -282,6 +282,11 @@ def gather_contacts(count, start, order, piece, centre, radius, support_ptr, sup
                         py -= ahead
                     else:
                         pz -= ahead
+                    fx = px - centre[q, 0]
+                    fy = py - centre[q, 1]
+                    fz = pz - centre[q, 2]
+                    if fx * fx + fy * fy + fz * fz > radius[q] * radius[q]:
+                        continue  # outside the sphere that holds the block
                     depth = depth_in_block(px, py, pz, q, frames, squash, to_grid, box, up)
                     if depth <= -1.0e29:
                         continue
@@ -529,19 +534,15 @@ def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_pt
                     impulse[i, 1] = 0.0
                     impulse[i, 2] = 0.0
                 for axis in range(3):
+                    if axis > 0 and impulse[i, 0] == 0.0 and impulse[i, axis] == 0.0:
+                        continue  # no friction without a normal impulse
                     # the point's velocity along this axis
                     ux = vx + wy * rz - wz * ry
                     uy = vy + wz * rx - wx * rz
                     uz = vz + wx * ry - wy * rx
                     ax, ay, az = world_axis(axis, up)
                     u = ux * ax + uy * ay + uz * az
-                    # effective mass along the axis at r: 1/m + a · ((I⁻¹ (r × a)) × r)
-                    tx = ry * az - rz * ay
-                    ty = rz * ax - rx * az
-                    tz = rx * ay - ry * ax
-                    kx, ky, kz = apply_inverse(j00, j01, j02, j11, j12, j22, tx, ty, tz)
-                    k = (inv_mass + ax * (ky * rz - kz * ry) + ay * (kz * rx - kx * rz)
-                         + az * (kx * ry - ky * rx))
+                    target = 0.0
                     if axis == 0:
                         # down no faster than the gap closes; none at all once touching; out
                         # of what it sank into past the slop, gently (no position jumps: they
@@ -550,8 +551,16 @@ def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_pt
                             target = depth / dt
                         elif depth > slop:
                             target = min(params[P_LIFT], 0.5 * (depth - slop) / dt)
-                        else:
-                            target = 0.0
+                        if impulse[i, 0] == 0.0 and u >= target:
+                            continue  # not closing in, nothing to take back
+                    # effective mass along the axis at r: 1/m + a · ((I⁻¹ (r × a)) × r)
+                    tx = ry * az - rz * ay
+                    ty = rz * ax - rx * az
+                    tz = rx * ay - ry * ax
+                    kx, ky, kz = apply_inverse(j00, j01, j02, j11, j12, j22, tx, ty, tz)
+                    k = (inv_mass + ax * (ky * rz - kz * ry) + ay * (kz * rx - kx * rz)
+                         + az * (kx * ry - ky * rx))
+                    if axis == 0:
                         new = max(0.0, impulse[i, 0] + (target - u) / k)
                         d = new - impulse[i, 0]
                         impulse[i, 0] = new
