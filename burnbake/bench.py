@@ -12,6 +12,7 @@ Cases (full / --quick):
   each of its stages (vertices, blocks, particles) timed on its own;
 - `burnbake preview` of that scene at 512x512: per frame the read through pxr, the render and
   the EXR encode, and whole previews to EXR and PNG (frames per second);
+- support (pieces resting, breaking, falling) late in a wood bake of the bunny, on and off;
 - a warm 1-frame bake as a subprocess of the installed command (wall time);
 - threads: the paper's scene and a mid-size bake on 1..N threads, alone and beside a busy
   process (a CPU-bound subprocess, bounded in time and killed after each column).
@@ -176,7 +177,8 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
     # one step a call, the reset before it untimed
     t_step = _kernel_time(lambda: backend.step(model, state), reset, repeats)
     state.step = n
-    t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n),
+    t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n,
+                                         state.drop),
                   1 if V > 200_000 else repeats, min_seconds=0.0)
     read, write = _step_bytes(model)
     ratio = max(1, int(round(read / write)))
@@ -215,8 +217,7 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
         state = sim.state
         _mid_bake(model, state)
         n = state.step
-        saved = {k: getattr(state, k).copy() for k in
-                 ("L", "orient", "own", "own_next", "weight", "removed_step", "flags")}
+        saved = _state_arrays(state)
 
         def reset():
             state.step = n
@@ -238,8 +239,9 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
     return out
 
 
-_STATE_ARRAYS = ("pos", "pos_next", "L", "orient", "own", "own_next", "weight", "burning",
-                 "smolder", "lost", "alive", "removed_step", "mats", "flags")
+def _state_arrays(state) -> dict:
+    """Copies of every array a State holds (what a timed step changes and a restore puts back)."""
+    return {k: v.copy() for k, v in vars(state).items() if isinstance(v, np.ndarray)}
 
 
 def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -> dict:
@@ -258,7 +260,7 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
                          fps=24.0, substeps=2, seed=0)
     sim.advance(steps_in)
     state = sim.state
-    saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
+    saved = _state_arrays(state)
     pools = state.pools.copy()
     n = state.step
 
@@ -292,6 +294,46 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
     out["frame_ms"] = _best(sim.outputs, repeats) * 1e3
     out["steps_per_s"] = 1e3 / out["step_ms"]
     log(f"bench scene {name}: {out['step_ms']:.3f} ms a whole step")
+    return out
+
+
+def bench_support(name, rest_mesh, *, frames_in: int = 110, repeats=5, log=print) -> dict:
+    """What support (MODEL §5.6) costs late in a default wood bake, when the object has broken
+    into pieces and some are falling: one whole step (particles off) with support on and, on
+    the same state, off (the paper's blocks), each from the same saved state."""
+    import dataclasses
+
+    from .backends.cpu import CpuBackend
+    from .baking import prepare
+    from .preset import load_preset
+
+    backend = CpuBackend()
+    preset = load_preset("wood", ["particles.fire.count=0", "particles.smoke.count=0"])
+    model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=preset.substeps, seed=0)
+    sim.advance(frames_in * model.substeps)
+    state = sim.state
+    saved = _state_arrays(state)
+    n = state.step
+
+    def restore():
+        for k, a in saved.items():
+            np.copyto(getattr(state, k), a)
+        state.step = n
+
+    out = {"case": name, "frames_in": frames_in, "vertices": model.vertex_count,
+           "blocks": model.block_count, "pieces": int(state.piece.max()) + 1,
+           "removed": int(state.removed().sum()), "broken": int((state.link == 0).sum() // 2)}
+    centre = np.einsum("bij,bj->bi", state.mats[:, :, :3], model.blocks.midpoint)
+    centre += state.mats[:, :, 3]
+    speed = np.linalg.norm(state.body[:, 7:10] + np.cross(state.body[:, 10:13], centre), axis=1)
+    out["moving"] = len(np.unique(state.piece[(speed > 1e-3 * model.diagonal)
+                                              & (state.piece >= 0)]))
+    for label, m in (("on", model), ("off", dataclasses.replace(model, support=False))):
+        out[f"step_ms_{label}"] = _kernel_time(lambda m=m: backend.step(m, state), restore,
+                                               repeats) * 1e3
+    restore()
+    out["overhead"] = out["step_ms_on"] / out["step_ms_off"] - 1.0
+    log(f"bench support {name}: {out['step_ms_on']:.3f} ms on, {out['step_ms_off']:.3f} off")
     return out
 
 
@@ -461,7 +503,7 @@ def bench_threads(rest_mesh, workdir: pathlib.Path, *, quick=False, log=print) -
                          fps=24.0, substeps=2, seed=0)
     sim.advance(120)
     state = sim.state
-    saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
+    saved = _state_arrays(state)
     pools = state.pools.copy()
     n = state.step
 
@@ -546,7 +588,7 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
     sphere = from_arrays(v, f, source="sphere")
     label = f"sphere {len(v) / 1e6:.2f}M" if len(v) > 500_000 else f"sphere {len(v) // 1000}K"
     blocks = []
-    scene = whole = warm = cuda = None
+    scene = whole = warm = cuda = support = None
     if cpu:
         kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
         kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3,
@@ -554,6 +596,7 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
         if mesh is not None:
             blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
             scene = bench_scene("bunny", mesh, log=log)
+            support = bench_support("bunny", mesh, log=log)
         blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3,
                                    log=log))
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
@@ -579,8 +622,8 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
                     "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
-        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm,
-        "threads": threads, "goals": GOALS, "cuda": cuda, "preview": view,
+        "kernels": kernels, "blocks": blocks, "scene": scene, "support": support, "bake": whole,
+        "warm": warm, "threads": threads, "goals": GOALS, "cuda": cuda, "preview": view,
     }
 
 
@@ -635,6 +678,13 @@ def format_table(r: dict) -> str:
                   f"{'whole step (fused, timed)':<28}{sc['step_ms']:>9.3f}{'':>8}  = "
                   f"{sc['steps_per_s']:,.0f} steps/s",
                   f"{'frame outputs (per frame)':<28}{sc['frame_ms']:>9.3f}"]
+    su = r.get("support")
+    if su:
+        lines += ["", f"support (MODEL 5.6): {su['case']} {su['frames_in']} frames into a wood "
+                  f"bake, {su['pieces']} pieces ({su['moving']} moving), {su['broken']} links "
+                  f"broken, {su['removed']} of {su['blocks']} blocks removed: a whole step "
+                  f"{su['step_ms_on']:.3f} ms with support, {su['step_ms_off']:.3f} ms without "
+                  f"({su['overhead']:+.0%})"]
     if r.get("cuda"):
         from .bench_cuda import format_cuda_table
 

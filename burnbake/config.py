@@ -51,6 +51,21 @@ CUDA_MAX_BLOCKS = 4096
 # The step loop in one cooperative launch per call (passes separated by grid syncs), or one
 # launch per pass per step (what `burnbake bench` times stage by stage).
 CUDA_FUSED_STEPS = True
+# Support (MODEL §5.6): a support point this close (fraction of D) to what is below it touches
+# it; a piece sunk into what holds it rises out at most this fast (D/s); a point deeper than
+# this (D) inside another piece's block did not land on it (blocks side by side that tilted into
+# each other): it is not pushed up out of it.
+CONTACT_SLOP = 0.002
+CONTACT_LIFT = 0.2
+CONTACT_DEPTH = 0.006
+# Contact solver passes per step (sequential impulses).
+CONTACT_ITERATIONS = 8
+# More damping (1/s) of a piece's turning while it touches something: rolling resistance.
+ROLLING_DAMPING = 6.0
+# How fast a charred block with nothing joined above compacts (share of its height per second).
+CRUSH_RATE = 1.0
+# The share of its fresh weight a burnt-out block keeps (charcoal and ash).
+ASH_WEIGHT = 0.3
 
 # --- preview (burnbake preview): the renderer's look and launch sizes ---
 # Square screen tiles the rasteriser and the sprite pass are binned into (one thread a tile).

@@ -155,9 +155,11 @@ class Simulation:
         if not m.structure:
             return FrameData(mesh=f.mesh, fire=f.fire, smoke=f.smoke)
         removed = f.removed_step <= f.step
+        # a block sits where its transform takes its midpoint, turned by its piece and its tilt
+        turn = quat_multiply(f.piece_turn, f.orient)
         data = FrameData(mesh=f.mesh, fire=f.fire, smoke=f.smoke, blocks=dict(
-            positions=m.blocks.midpoint.astype(np.float32),
-            orientations=quat_multiply(f.orient, m.blocks.axes).astype(np.float32),
+            positions=f.centre.astype(np.float32),
+            orientations=quat_multiply(turn, m.blocks.axes).astype(np.float32),
             invisible_ids=np.nonzero(removed)[0].astype(np.int64),
         ))
         if m.topology.mode == "varying":

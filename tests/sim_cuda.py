@@ -68,7 +68,8 @@ def _changed(before: dict, after: dict) -> bool:
 
 
 # pure outputs of the recorded launchers, overwritten in full by each call
-POISONED = {"matrix_kernel": ("mats",), "theta_kernel": ("out",),
+POISONED = {"world_kernel": ("frames", "mats", "nmats", "squash", "centre"),
+            "theta_kernel": ("out",),
             "frame_kernel": ("normals", "colors", "temp_out", "char_out", "state_out"),
             "skin_kernel": ("points", "normals", "colors", "temp", "char", "state"),
             "fire_frame_kernel": ("velocities", "scales", "temperature", "colors"),
@@ -82,12 +83,15 @@ def cases():
     Recorded: every CPU launcher called from Python during a short block and particle bake
     of a sphere (the last call of each). Then the last recorded step taken apart pass by pass
     on the CPU, each pass's inputs being the previous pass's results, for the passes the CPU
-    runs inside its fused loop (and the CUDA-only ones: a vertex pass, removal, prefix sums).
+    runs inside its fused loop (and the CUDA-only ones: a vertex pass, the serial block work,
+    the prefix sums).
     """
     import burnbake.backends.cpu as cpu
     import burnbake.backends.cpu_particles as cpu_particles
-    from burnbake.physics.blocks import remove_blocks
+    import burnbake.backends.cuda as K
+    from burnbake.physics.blocks import forget_removed, remove_blocks, remove_burnt
     from burnbake.physics.particles import block_prefix
+    from burnbake.physics.support import label_pieces, support_step
 
     import burnbake.backends.twins as twins
 
@@ -137,8 +141,8 @@ def cases():
                 ids="fire_ids")
     smoke = {k: v.replace("fire", "smoke") for k, v in fire.items()}
     # the vertex pass: the CPU's steps_kernel with blocks and particles off
-    vertex_names = ["n", "pos_in", "pos_out"] + _argnames(cpu.steps_kernel)[4:25]
-    vertex_renames = dict(pos_in="pos_a", pos_out="pos_b")
+    vertex_names = _argnames(K.vertex_kernel)
+    vertex_renames = dict(pos_in="pos_a", pos_out="pos_b", drop_in="drop_a", drop_out="drop_b")
     off = dict(s, blocks_on=False, particles_on=False)
     before = {a: copy.deepcopy(off[vertex_renames.get(a, a)]) for a in vertex_names}
     cpu.steps_kernel(*[off[a] for a in _argnames(cpu.steps_kernel)])
@@ -151,8 +155,31 @@ def cases():
     standing = np.nonzero(s["removed_step"] > s["n"])[0]
     s["weight"][standing[:2]] = 0
     s["lost"][standing[:2]] = 1
-    run("remove_kernel", remove_blocks, _argnames(remove_blocks))
-    run("matrix_kernel_step", cpu.matrix_kernel, _argnames(cpu.matrix_kernel))
+
+    def pieces(n, removal, support_on, weight, lost, removed_step, member_ptr, neighbor_ptr,
+               neighbors, stamp, target, queue, flags, flat_cell, live, link, piece, order,
+               start, anchored, midpoint, radius, support_ptr, support, pos, frames, mats,
+               squash, to_grid, box, body, crush, contacts, dist, load, up, floor, use_floor,
+               dt, support_params, centroid, spread, centre):  # the CPU steps_kernel's
+        if removal:
+            if support_on:
+                remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors, anchored,
+                             dist)
+            else:
+                remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
+                              target, queue, flags)
+            forget_removed(n, removed_step, flat_cell, live)
+        if support_on:
+            support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link,
+                         piece, order, start, anchored, midpoint, radius, support_ptr, support,
+                         pos, frames, mats, squash, to_grid, box, body, crush, contacts, dist,
+                         queue, load, up, floor, use_floor, dt, support_params, centroid,
+                         spread, centre)
+        else:
+            label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
+
+    run("pieces_kernel", pieces, _argnames(pieces), dict(pos="pos_b"))
+    run("world_kernel_step", cpu.world_kernel, _argnames(cpu.world_kernel), dict(pos="pos_b"))
     nb1 = len(s["weight"]) + 1
     s["fire_prefix"], s["smoke_prefix"] = np.zeros(nb1, np.int64), np.zeros(nb1, np.int64)
     particles = copy.deepcopy(s)
@@ -164,14 +191,14 @@ def cases():
 
     run("prefix_kernel", prefixes, ["burning", "smolder", "fire_prefix", "smoke_prefix"])
     run("fire_kernel", cpu_particles.fire_kernel, _argnames(cpu_particles.fire_kernel),
-        dict(fire, prefix="fire_prefix", vpos="pos_b"))
+        dict(fire, prefix="fire_prefix", vpos="pos_b", lookup="live"))
     run("smoke_kernel", cpu_particles.smoke_kernel, _argnames(cpu_particles.smoke_kernel),
         smoke)
     run("smolder_kernel", cpu_particles.smolder_kernel, _argnames(cpu_particles.smolder_kernel),
-        dict(smoke, prefix="smoke_prefix", vpos="pos_b"))
+        dict(smoke, prefix="smoke_prefix", vpos="pos_b", lookup="live"))
     s = particles  # the whole particle step again, from the same inputs
     run("particles_step", cpu_particles.particles_step, _argnames(cpu_particles.particles_step),
-        dict(pos="pos_b"))
+        dict(pos="pos_b", lookup="live"))
     return out, model
 
 
@@ -182,9 +209,9 @@ def _cuda_launcher(name):
     return getattr(K, name, None) or getattr(KP, name)
 
 
-LAUNCHERS = ["steps_kernel", "frame_kernel", "skin_kernel", "matrix_kernel", "arrival_kernel",
+LAUNCHERS = ["steps_kernel", "frame_kernel", "skin_kernel", "world_kernel", "arrival_kernel",
              "theta_kernel", "fire_frame_kernel", "smoke_frame_kernel", "vertex_kernel",
-             "tally_kernel", "turn_kernel", "remove_kernel", "matrix_kernel_step",
+             "tally_kernel", "turn_kernel", "pieces_kernel", "world_kernel_step",
              "prefix_kernel", "fire_kernel", "smoke_kernel", "smolder_kernel", "particles_step"]
 
 
@@ -230,9 +257,10 @@ def _assert_same_frames(a, b, diagonal):
             _assert_same(x[k], y[k], f"{part}.{k}", diagonal)
 
 
-@pytest.mark.parametrize("fused,topology", [(True, "constant"), (False, "constant"),
-                                            (True, "varying")])
-def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology):
+@pytest.mark.parametrize("fused,topology,support", [(True, "constant", True),
+                                                    (False, "constant", True),
+                                                    (True, "varying", False)])
+def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology, support):
     from burnbake import config
     from burnbake.backends.cuda_backend import CudaBackend
     from burnbake.backends.cuda_state import STATE_ARRAYS
@@ -241,7 +269,8 @@ def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology):
     # new sources spawn (their arrivals along the surface), so the host's spawn checks read
     # the device's state
     extra = ["heat.spread=multi", "heat.spawn.interval=0.05", "heat.spawn.min_spacing=0.05",
-             "heat.metric=surface", f"structure.topology={topology}"]
+             "heat.metric=surface", f"structure.topology={topology}",
+             f"structure.support={'true' if support else 'false'}"]
     cpu_model, cpu = _sphere(extra)
     gpu_model, gpu = _sphere(extra, backend=CudaBackend())
     _assert_same(cpu_model.theta, gpu_model.theta, "theta")

@@ -17,8 +17,9 @@ from ..jit import FASTMATH
 from ..model import FrameArrays, FrameOutputs
 from ..particles import particle_frame
 from . import twins
-from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
-                              turn_block)
+from ..physics.blocks import (forget_removed, remove_blocks, remove_burnt, skin_vertex,
+                              tally_block, turn_block)
+from ..physics.support import label_pieces, support_step, world_block
 from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
 from .cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
                             smoke_kernel, smolder_kernel)
@@ -38,43 +39,53 @@ def tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown
 
 @numba.njit(**_JIT)
 def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, removed_step,
-                orient):
+                orient, max_tilt, link):
     for b in prange(orient.shape[0]):
         turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                   removed_step, orient)
+                   removed_step, orient, max_tilt, link)
 
 
 @numba.njit(**_JIT)
-def matrix_kernel(orient, midpoint, mats):
+def world_kernel(orient, midpoint, body, crush, support_ptr, support, pos, up, frames, mats,
+                 nmats, squash, centre):
     for b in prange(orient.shape[0]):
-        block_matrix(b, orient, midpoint, mats)
+        world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up, frames,
+                    mats, nmats, squash, centre)
 
 
 @numba.njit(**_JIT)
 def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_block, beta, rho,
                  phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity,
-                 dt, up, floor, use_floor, blocks_on, member_ptr, members, rest, cooldown,
+                 dt, up, floor, use_floor, drop_a, drop_b, outward, below, melt, blocks_on,
+                 member_ptr, members, rest, cooldown,
                  midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, mode, seed,
                  weight, burning, smolder, lost, alive, own_a, own_b, propagation, removal,
+                 max_tilt,
                  stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
                  smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
-                 smoke_death, fire_params, smoke_params):
-    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions and the
-    # blocks' own rotations ping-pong between their a and b buffers, so after an odd count the
-    # results are in the b buffers
+                 smoke_death, fire_params, smoke_params, support_on, link, piece, order, start,
+                 anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
+                 contacts, dist, load, live, flat_cell, support_params, centroid, spread,
+                 centre):
+    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
+    # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
+    # odd count the results are in the b buffers
     for s in range(count):
         n = n0 + s + 1
         if s % 2 == 0:
             src, dst = pos_a, pos_b
             own_prev, own = own_a, own_b
+            drop_in, drop_out = drop_a, drop_b
         else:
             src, dst = pos_b, pos_a
             own_prev, own = own_b, own_a
+            drop_in, drop_out = drop_b, drop_a
         for v in prange(pos_a.shape[0]):
             step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
                         beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                        min_edge, gravity, dt, up, floor, use_floor)
+                        min_edge, up, floor, use_floor, drop_in, drop_out, rest, outward,
+                        below, melt)
         if blocks_on or particles_on:
             # after the vertex pass: the blocks' counts (flames are drawn by them too)
             tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
@@ -83,30 +94,45 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         if blocks_on:
             # own rotations, then turns (MODEL §5), removal (§6)
             turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                        removed_step, orient)
+                        removed_step, orient, max_tilt, link)
             if removal:
-                remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
-                              target, queue, flags)
+                if support_on:
+                    remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors,
+                                 anchored, dist)
+                else:
+                    remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
+                                  target, queue, flags)
+                forget_removed(n, removed_step, flat_cell, live)
+            # pieces rest, break, fall and tip (MODEL §5.6); then every block's transform
+            if support_on:
+                support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link,
+                             piece, order, start, anchored, midpoint, radius, support_ptr,
+                             support, dst, frames, mats, squash, to_grid, box, body, crush,
+                             contacts, dist, queue, load, up, floor, use_floor, dt,
+                             support_params, centroid, spread, centre)
+            else:
+                label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
+            world_kernel(orient, midpoint, body, crush, support_ptr, support, dst, up, frames,
+                         mats, nmats, squash, centre)
         if particles_on:
             # flames start on the surface where this step leaves it (MODEL §8)
-            if blocks_on:
-                matrix_kernel(orient, midpoint, mats)
             particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
                            fire_death, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
                            smoke_alive, smoke_death, fire_params, smoke_params, burning,
                            smolder, member_ptr, members, rest, dst, L, heat_step, L0, fan_ptr,
-                           fan_a, fan_c, lookup, dims, to_grid, mats, delay, cooldown, rigid,
+                           fan_a, fan_c, live, dims, to_grid, mats, delay, cooldown, rigid,
                            seed, up)
 
 
 @numba.njit(**_JIT)
 def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in, temp_in,
-                char_in, state_in, removed_step, midpoint, lookup, dims, to_grid, mats, up, floor,
-                use_floor, points, normals, colors, temp, char, state):
+                char_in, state_in, piece, midpoint, lookup, dims, to_grid, mats, up, floor,
+                use_floor, points, normals, colors, temp, char, state, nmats):
     for o in prange(src.shape[0]):
         skin_vertex(o, n, src, block, collapse, rigid, rest, pos, normals_in, colors_in,
-                    temp_in, char_in, state_in, removed_step, midpoint, lookup, dims, to_grid,
-                    mats, up, floor, use_floor, points, normals, colors, temp, char, state)
+                    temp_in, char_in, state_in, piece, midpoint, lookup, dims, to_grid,
+                    mats, up, floor, use_floor, points, normals, colors, temp, char, state,
+                    nmats)
 
 
 @numba.njit(**_JIT)
@@ -148,7 +174,7 @@ def steps_variant(vertices: bool, blocks: bool, fire: bool, smoke: bool):
             "smolder_kernel": keep(smolder_kernel, smoke)})
     return twins.variant(steps_kernel, "s_" + serial, parallel=True, swaps={
         "tally_kernel": keep(tally_kernel, vertices), "turn_kernel": keep(turn_kernel, blocks),
-        "matrix_kernel": keep(matrix_kernel, blocks), "particles_step": particles})
+        "world_kernel": keep(world_kernel, blocks), "particles_step": particles})
 
 
 _NO_SURFACE = np.zeros(1, dtype=np.float64)
@@ -204,14 +230,20 @@ class CpuBackend:
                      model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
-                     model.dt, model.up, model.floor, model.use_floor, blocks_on,
+                     model.dt, model.up, model.floor, model.use_floor, state.drop,
+                     state.drop_next, model.outward, model.below, model.melt, blocks_on,
                      g.member_ptr, g.members, model.rest, model.cooldown, g.midpoint,
                      state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
                      model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own, state.own_next, model.propagation,
-                     model.removal, state.stamp, state.target, state.queue, state.flags,
-                     particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
-                     *state.pools.arrays(), model.particles.fire, model.particles.smoke)
+                     model.removal, model.max_tilt, state.stamp, state.target, state.queue,
+                     state.flags, particles_on, state.mats, g.lookup, g.dims, g.to_grid,
+                     model.rigid, *state.pools.arrays(), model.particles.fire,
+                     model.particles.smoke, model.support, state.link, state.piece, state.order,
+                     state.start, state.anchored, g.radius, g.support_ptr, g.support,
+                     state.frames, state.nmats, state.squash, g.box, state.body, state.crush,
+                     state.contacts, state.dist, state.load, state.live, g.flat_cell,
+                     model.support_params, g.centroid, g.spread, state.centre)
 
     # -- one step's stages on their own, as the fused loop runs them for its first step
     # (burnbake bench times each directly). Step n = state.step + 1 is left half taken: the new
@@ -222,7 +254,8 @@ class CpuBackend:
         self._launch(model, state, 1, False, False)
 
     def blocks_stage(self, model, state) -> None:
-        """Step n's blocks after its vertex pass: the tally, the turns, the removal test."""
+        """Step n's blocks after its vertex pass: the tally, the turns, the removal, support
+        (MODEL §5.6) and the block transforms."""
         g, n = model.blocks, state.step + 1
         tally_kernel(n, g.member_ptr, g.members, model.rest, state.L, state.heat_step, model.L0,
                      model.delay, model.cooldown, g.midpoint, state.orient, state.removed_step,
@@ -230,20 +263,39 @@ class CpuBackend:
                      model.seed, model.up, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own_next)
         turn_kernel(n, state.own_next, state.own, g.neighbor_ptr, g.neighbors, state.alive,
-                    model.propagation, state.removed_step, state.orient)
+                    model.propagation, state.removed_step, state.orient, model.max_tilt,
+                    state.link)
         if model.removal:
-            remove_blocks(n, state.weight, state.lost, state.removed_step, g.neighbor_ptr,
-                          g.neighbors, state.stamp, state.target, state.queue, state.flags)
+            if model.support:
+                remove_burnt(n, state.weight, state.removed_step, state.piece, g.neighbor_ptr,
+                             g.neighbors, state.anchored, state.dist)
+            else:
+                remove_blocks(n, state.weight, state.lost, state.removed_step, g.neighbor_ptr,
+                              g.neighbors, state.stamp, state.target, state.queue, state.flags)
+            forget_removed(n, state.removed_step, g.flat_cell, state.live)
+        if model.support:
+            support_step(n, state.removed_step, state.weight, g.member_ptr, g.neighbor_ptr,
+                         g.neighbors, state.link, state.piece, state.order, state.start,
+                         state.anchored, g.midpoint, g.radius, g.support_ptr, g.support,
+                         state.pos_next, state.frames, state.mats, state.squash, g.to_grid,
+                         g.box, state.body, state.crush, state.contacts, state.dist, state.queue,
+                         state.load, model.up, model.floor, model.use_floor, model.dt,
+                         model.support_params, g.centroid, g.spread, state.centre)
+        else:
+            label_pieces(n, state.removed_step, g.neighbor_ptr, g.neighbors, state.link,
+                         state.piece, state.order, state.start)
+        world_kernel(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
+                     g.support, state.pos_next, model.up, state.frames, state.mats, state.nmats,
+                     state.squash, state.centre)
 
     def particles_stage(self, model, state) -> None:
-        """Step n's fire and smoke after its blocks: the block transforms, both pools."""
+        """Step n's fire and smoke after its blocks (whose transforms blocks_stage left in
+        state.mats): both pools."""
         g, n = model.blocks, state.step + 1
-        if model.structure:
-            matrix_kernel(state.orient, g.midpoint, state.mats)
         particles_step(n, *state.pools.arrays(), model.particles.fire, model.particles.smoke,
                        state.burning, state.smolder, g.member_ptr, g.members, model.rest,
                        state.pos_next, state.L, state.heat_step, model.L0, model.fan_ptr,
-                       model.fan_a, model.fan_c, g.lookup, g.dims, g.to_grid, state.mats,
+                       model.fan_a, model.fan_c, state.live, g.dims, g.to_grid, state.mats,
                        model.delay, model.cooldown, model.rigid, model.seed, model.up)
 
     def warm(self, model, state) -> None:
@@ -277,9 +329,13 @@ class CpuBackend:
         out.points[...] = state.pos
 
     def block_matrices(self, model, state) -> None:
-        """state.mats (B, 3, 4) from the blocks' orientations."""
-        matrix_launch = twins.pick(matrix_kernel, model.blocks.count)
-        matrix_launch(state.orient, model.blocks.midpoint, state.mats)
+        """state.mats (B, 3, 4) and nmats, frames, squash from the blocks' tilts, their pieces'
+        motion and compaction (physics.support.world_block)."""
+        g = model.blocks
+        world_launch = twins.pick(world_kernel, g.count)
+        world_launch(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
+                     g.support, state.pos, model.up, state.frames, state.mats, state.nmats,
+                     state.squash, state.centre)
 
     def skin(self, model, state, welded, out) -> None:
         """Output vertices in world space (MODEL §5.5): ``welded`` per welded vertex (from
@@ -288,9 +344,9 @@ class CpuBackend:
         skin_launch = twins.pick(skin_kernel, topo.vertex_count)
         skin_launch(state.step, topo.src, topo.block, topo.mode == "constant", model.rigid,
                     model.rest, state.pos, welded.normals, welded.colors, welded.temperature,
-                    welded.char, welded.state, state.removed_step, g.midpoint, g.lookup, g.dims,
+                    welded.char, welded.state, state.piece, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
-                    out.normals, out.colors, out.temperature, out.char, out.state)
+                    out.normals, out.colors, out.temperature, out.char, out.state, state.nmats)
 
     def outputs(self, model, state):
         """This step's frame outputs (model.FrameArrays in fresh arrays), computed now; returns
@@ -299,7 +355,7 @@ class CpuBackend:
         With blocks on, the mesh is skinned by the block transforms onto the output topology.
         """
         fire, smoke = particle_frame(state.pools, model.particles, state.step)
-        orient = removed_step = None
+        orient = removed_step = centre = piece_turn = None
         if not model.structure:
             mesh = FrameOutputs.empty(model.vertex_count)
             self.frame(model, state, mesh)
@@ -311,10 +367,12 @@ class CpuBackend:
             mesh = FrameOutputs.empty(model.topology.vertex_count)
             self.skin(model, state, self._welded, mesh)
             orient, removed_step = state.orient.copy(), state.removed_step.copy()
-        arrays = FrameArrays(mesh=mesh, orient=orient, removed_step=removed_step, fire=fire,
-                             smoke=smoke, step=state.step)
+            centre, piece_turn = state.centre.copy(), state.body[:, 0:4].copy()
+        arrays = FrameArrays(mesh=mesh, orient=orient, removed_step=removed_step, centre=centre,
+                             piece_turn=piece_turn, fire=fire, smoke=smoke, step=state.step)
         return lambda: arrays
 
+
 # what a bake launches from the host (the step kernel's callees compile into it)
-_BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, matrix_kernel, arrival_kernel,
+_BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, world_kernel, arrival_kernel,
                  theta_kernel, fire_frame_kernel, smoke_frame_kernel)

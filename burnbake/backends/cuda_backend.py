@@ -166,16 +166,14 @@ class CudaBackend:
             return
         dm, ds = self._bind(model, state)
         if config.CUDA_FUSED_STEPS and self.fused_problem is None:
-            args = (count, state.step, ds.pos, ds.pos_next, *self._step_args(model, dm, ds),
-                    ds.fire_prefix, ds.smoke_prefix)
+            args = (count, state.step, ds.pos, ds.pos_next, *self._step_args(model, dm, ds))
             elements = max(model.vertex_count, model.block_count, model.particles.fire_count,
                            model.particles.smoke_count)
-            try:
-                launch = self._launch_cooperative(args, elements)
+            try:  # a launch fails before it starts, or not at all (its errors are the host's)
+                self._launch_cooperative(args, elements)(*args)
             except Exception as e:  # no cooperative launch here (compile, link, driver)
                 self.fused_problem = f"{type(e).__name__}: {e}".replace("\n", " ")
                 return self.step(model, state, count)
-            launch(*args)
         else:
             for s in range(count):
                 self._step_staged(model, dm, ds, state.step + s + 1, s % 2 == 1)
@@ -188,34 +186,43 @@ class CudaBackend:
         self.step(model, state, 0)
 
     def _step_args(self, model, dm, ds) -> tuple:
-        """steps_kernel's arguments after count, n0, pos_a, pos_b (CpuBackend.step's order)."""
+        """steps_kernel's arguments after count, n0, pos_a, pos_b (CpuBackend._launch's order,
+        the prefix sums' scratch last)."""
         return (ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block, dm.beta, dm.rho,
                 dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay, model.relative,
                 model.k_scale, model.t_max, model.min_edge, model.gravity, model.dt, model.up,
-                model.floor, model.use_floor, model.structure, dm.member_ptr, dm.members,
-                dm.rest, model.cooldown, dm.midpoint, ds.orient, ds.removed_step,
-                dm.neighbor_ptr, dm.neighbors, dm.gamma, model.rotation_mode, model.seed,
-                ds.weight, ds.burning, ds.smolder, ds.lost, ds.alive, ds.own, ds.own_next,
-                model.propagation, model.removal, ds.stamp, ds.target, ds.queue, ds.flags,
-                model.particles_on, ds.mats, dm.lookup, dm.dims, dm.to_grid, model.rigid,
-                *ds.pool_arrays(), dm.fire_params, dm.smoke_params)
+                model.floor, model.use_floor, ds.drop, ds.drop_next, dm.outward, dm.below,
+                model.melt, model.structure, dm.member_ptr, dm.members, dm.rest, model.cooldown,
+                dm.midpoint, ds.orient, ds.removed_step, dm.neighbor_ptr, dm.neighbors,
+                dm.gamma, model.rotation_mode, model.seed, ds.weight, ds.burning, ds.smolder,
+                ds.lost, ds.alive, ds.own, ds.own_next, model.propagation, model.removal,
+                model.max_tilt, ds.stamp, ds.target, ds.queue, ds.flags, model.particles_on,
+                ds.mats, dm.lookup, dm.dims, dm.to_grid, model.rigid, *ds.pool_arrays(),
+                dm.fire_params, dm.smoke_params, model.support, ds.link, ds.piece, ds.order,
+                ds.start, ds.anchored, dm.radius, dm.support_ptr, dm.support, ds.frames,
+                ds.nmats, ds.squash, dm.box, ds.body, ds.crush, ds.contacts, ds.dist, ds.load,
+                ds.live, dm.flat_cell, model.support_params, dm.centroid, dm.spread, ds.centre,
+                ds.fire_prefix, ds.smoke_prefix)
 
     def _step_staged(self, model, dm, ds, n: int, odd: bool) -> None:
         """Step n as one launch per pass (the fused kernel's passes, in its order)."""
-        src, dst = (ds.pos_next, ds.pos) if odd else (ds.pos, ds.pos_next)
-        own_prev, own = (ds.own_next, ds.own) if odd else (ds.own, ds.own_next)
-        self._passes(model, dm, ds, n, src, dst, own_prev, own, STAGES)
+        pairs = [(ds.pos, ds.pos_next), (ds.own, ds.own_next), (ds.drop, ds.drop_next)]
+        (src, dst), (own_prev, own), (drop_in, drop_out) = [
+            (b, a) if odd else (a, b) for a, b in pairs]
+        self._passes(model, dm, ds, n, src, dst, own_prev, own, drop_in, drop_out, STAGES)
 
-    def _passes(self, model, dm, ds, n, src, dst, own_prev, own, stages) -> None:
-        """The passes of step n in ``stages`` (of STAGES), positions src → dst and the blocks'
-        own rotations own_prev → own."""
+    def _passes(self, model, dm, ds, n, src, dst, own_prev, own, drop_in, drop_out,
+                stages) -> None:
+        """The passes of step n in ``stages`` (of STAGES), positions src → dst, the melt's
+        drops drop_in → drop_out and the blocks' own rotations own_prev → own."""
         nb = model.block_count
         if "vertices" in stages:
             self._launch(K.vertex_kernel, model.vertex_count)(
                 n, src, dst, ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block,
                 dm.beta, dm.rho, dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay,
-                model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
-                model.dt, model.up, model.floor, model.use_floor)
+                model.relative, model.k_scale, model.t_max, model.min_edge, model.up,
+                model.floor, model.use_floor, drop_in, drop_out, dm.rest, dm.outward, dm.below,
+                model.melt)
         if "blocks" in stages and (model.structure or model.particles_on):
             self._launch(K.tally_kernel, nb)(
                 n, dm.member_ptr, dm.members, dm.rest, ds.L, ds.heat_step, dm.L0, model.delay,
@@ -225,20 +232,29 @@ class CudaBackend:
         if "blocks" in stages and model.structure:
             self._launch(K.turn_kernel, nb)(n, own, own_prev, dm.neighbor_ptr, dm.neighbors,
                                             ds.alive, model.propagation, ds.removed_step,
-                                            ds.orient)
-            if model.removal:
-                self._launch(K.remove_kernel, 1)(n, ds.weight, ds.lost, ds.removed_step,
-                                                 dm.neighbor_ptr, dm.neighbors, ds.stamp,
-                                                 ds.target, ds.queue, ds.flags)
+                                            ds.orient, model.max_tilt, ds.link)
+            self._launch(K.pieces_kernel, 1)(
+                n, model.removal, model.support, ds.weight, ds.lost, ds.removed_step,
+                dm.member_ptr, dm.neighbor_ptr, dm.neighbors, ds.stamp, ds.target, ds.queue,
+                ds.flags, dm.flat_cell, ds.live, ds.link, ds.piece, ds.order, ds.start,
+                ds.anchored, dm.midpoint, dm.radius, dm.support_ptr, dm.support, dst, ds.frames,
+                ds.mats, ds.squash, dm.to_grid, dm.box, ds.body, ds.crush, ds.contacts, ds.dist,
+                ds.load, model.up, model.floor, model.use_floor, model.dt, model.support_params,
+                dm.centroid, dm.spread, ds.centre)
+            self._world(model, dm, ds, dst)
         if "particles" in stages and model.particles_on:
-            if model.structure:
-                self._launch(K.matrix_kernel, nb)(ds.orient, dm.midpoint, ds.mats)
             KP.particles_step(
                 self._launch, n, *ds.pool_arrays(), dm.fire_params, dm.smoke_params, ds.burning,
                 ds.smolder, dm.member_ptr, dm.members, dm.rest, dst, ds.L, ds.heat_step, dm.L0,
-                dm.fan_ptr, dm.fan_a, dm.fan_c, dm.lookup, dm.dims, dm.to_grid, ds.mats,
+                dm.fan_ptr, dm.fan_a, dm.fan_c, ds.live, dm.dims, dm.to_grid, ds.mats,
                 model.delay, model.cooldown, model.rigid, model.seed, model.up, ds.fire_prefix,
                 ds.smoke_prefix)
+
+    def _world(self, model, dm, ds, pos) -> None:
+        """Enqueue world_kernel: every block's transforms from the positions ``pos``."""
+        self._launch(K.world_kernel, model.block_count)(
+            ds.orient, dm.midpoint, ds.body, ds.crush, dm.support_ptr, dm.support, pos, model.up,
+            ds.frames, ds.mats, ds.nmats, ds.squash, ds.centre)
 
     # one step's stages on their own, as CpuBackend's (burnbake bench times each): step
     # n = state.step + 1 is left half taken (the new positions in the device's pos_next, no
@@ -259,7 +275,7 @@ class CudaBackend:
     def _stage(self, model, state, stage: str) -> None:
         dm, ds = self._bind(model, state)
         self._passes(model, dm, ds, state.step + 1, ds.pos, ds.pos_next, ds.own, ds.own_next,
-                     (stage,))
+                     ds.drop, ds.drop_next, (stage,))
 
     def frame(self, model, state, out) -> None:
         """Fill a host FrameOutputs with the state's points, normals, colours, temperature, char
@@ -281,9 +297,10 @@ class CudaBackend:
             dm.ember_color, model.up, w.normals, w.colors, w.temperature, w.char, w.state)
 
     def block_matrices(self, model, state) -> None:
-        """The device state's mats (B, 3, 4) from the blocks' orientations."""
+        """The device state's mats, nmats, frames, squash and centre (physics.support.
+        world_block) from the blocks' tilts, their pieces' motion and compaction."""
         dm, ds = self._bind(model, state)
-        self._launch(K.matrix_kernel, model.block_count)(ds.orient, dm.midpoint, ds.mats)
+        self._world(model, dm, ds, ds.pos)
 
     def skin(self, model, state, welded, out) -> None:
         """Output vertices in world space (MODEL §5.5) from the host ``welded`` outputs into the
@@ -301,9 +318,9 @@ class CudaBackend:
     def _enqueue_skin(self, model, state, dm, ds, w, o) -> None:
         self._launch(K.skin_kernel, model.topology.vertex_count)(
             state.step, dm.src, dm.block, model.topology.mode == "constant", model.rigid, dm.rest,
-            ds.pos, w.normals, w.colors, w.temperature, w.char, w.state, ds.removed_step,
-            dm.midpoint, dm.lookup, dm.dims, dm.to_grid, ds.mats, model.up, model.floor,
-            model.use_floor, o.points, o.normals, o.colors, o.temperature, o.char, o.state)
+            ds.pos, w.normals, w.colors, w.temperature, w.char, w.state, ds.piece, dm.midpoint,
+            dm.lookup, dm.dims, dm.to_grid, ds.mats, model.up, model.floor, model.use_floor,
+            o.points, o.normals, o.colors, o.temperature, o.char, o.state, ds.nmats)
 
     # -- the frame pipeline --------------------------------------------------------------------
 
@@ -315,10 +332,10 @@ class CudaBackend:
         fb, s = self._fb, self.stream
         self._enqueue_frame(model, state, dm, ds, fb.welded)
         if model.structure:
-            self._launch(K.matrix_kernel, model.block_count)(ds.orient, dm.midpoint, ds.mats)
+            self._world(model, dm, ds, ds.pos)
             self._enqueue_skin(model, state, dm, ds, fb.welded, fb.mesh)
-            fb.back["orient"].copy_to_device(ds.orient, stream=s)
-            fb.back["removed_step"].copy_to_device(ds.removed_step, stream=s)
+            for name in ("orient", "removed_step", "centre", "body"):
+                fb.back[name].copy_to_device(getattr(ds, name), stream=s)
         else:
             fb.mesh.points.copy_to_device(ds.pos, stream=s)
         pools = (("fire", ds.fire, dm.fire_params, KP.fire_frame_kernel),
@@ -353,8 +370,10 @@ class CudaBackend:
                            got[f"{p}.colors"], extra)
                 if f"{p}.ids" in got else None
                 for p, extra in (("fire", "temperature"), ("smoke", "opacity")))
+            body = got.get("body")
             return FrameArrays(mesh=mesh, orient=got.get("orient"),
-                               removed_step=got.get("removed_step"), fire=fire, smoke=smoke,
-                               step=step)
+                               removed_step=got.get("removed_step"), centre=got.get("centre"),
+                               piece_turn=None if body is None else body[:, 0:4].copy(),
+                               fire=fire, smoke=smoke, step=step)
 
         return collect

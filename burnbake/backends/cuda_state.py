@@ -13,17 +13,18 @@ from dataclasses import fields
 import numpy as np
 from numba import cuda
 
-from ..model import FrameOutputs
+from ..model import FrameOutputs, State
 
 # Model arrays the kernels read, and the block grid's
 _MODEL = ("rest", "L0", "meltability", "theta", "base_color", "char_color", "ember_color",
-          "fan_ptr", "fan_a", "fan_c", "beta", "rho", "phi", "gamma")
+          "fan_ptr", "fan_a", "fan_c", "beta", "rho", "phi", "gamma", "outward", "below")
 _GRID = ("vertex_block", "member_ptr", "members", "midpoint", "neighbor_ptr", "neighbors",
-         "lookup", "dims", "to_grid")
-# State arrays; pos / pos_next and own / own_next ping-pong on the device as on the host
-STATE_ARRAYS = ("pos", "pos_next", "L", "heat_step", "orient", "own", "own_next", "weight",
-                "burning", "smolder", "lost", "alive", "removed_step", "mats", "stamp", "target",
-                "queue", "flags")
+         "lookup", "dims", "to_grid", "radius", "support_ptr", "support", "box", "flat_cell",
+         "centroid", "spread")
+# every array of the State (but its pools); X / X_next pairs ping-pong on the device as on the
+# host (State.swap)
+STATE_ARRAYS = tuple(f.name for f in fields(State) if f.name not in ("pools", "step", "sources"))
+_PAIRS = tuple((name, f"{name}_next") for name in STATE_ARRAYS if f"{name}_next" in STATE_ARRAYS)
 _POOL = ("pos", "vel", "age", "life", "ids", "alive", "death_step")  # particles.Pool.arrays()
 
 
@@ -65,8 +66,10 @@ class DeviceState:
         self.smoke_prefix = cuda.device_array(nb1, np.int64, stream=stream)
 
     def swap(self) -> None:
-        self.pos, self.pos_next = self.pos_next, self.pos
-        self.own, self.own_next = self.own_next, self.own
+        for a, b in _PAIRS:
+            first, second = getattr(self, a), getattr(self, b)
+            setattr(self, a, second)
+            setattr(self, b, first)
 
     def pool_arrays(self) -> list:
         """fire's then smoke's (pos, vel, age, life, ids, alive, death_step): particles_step's
@@ -99,7 +102,7 @@ class FrameBuffers:
     welded, mesh: FrameOutputs of device arrays over the welded and the output vertices (the
     same object with blocks off). ``back`` pairs each device array that comes back per frame
     with its pinned twin, by name: the mesh's fields ("mesh.points", …), the blocks'
-    orientations and removal steps, and per pool its look arrays with snapshots of the state
+    orientations, removal steps, world midpoints and piece motions, and per pool its look arrays with snapshots of the state
     arrays the looks do not copy (positions, ids, alive: the next steps change the originals
     while the copies run).
     """
@@ -112,6 +115,8 @@ class FrameBuffers:
         if model.structure:
             self.back["orient"] = cuda.device_array((B, 4), np.float32)
             self.back["removed_step"] = cuda.device_array(B, np.int32)
+            self.back["centre"] = cuda.device_array((B, 3), np.float64)
+            self.back["body"] = cuda.device_array((B, 13), np.float64)
         for pool, count in (("fire", model.particles.fire_count),
                             ("smoke", model.particles.smoke_count)):
             if count == 0:
