@@ -673,7 +673,7 @@ def format_table(r: dict) -> str:
                   f"{'stage':<32}{'wall ms':>9}{'cpu ms':>9}",
                   f"{'read the frame through pxr':<32}{pv['read_ms']:>9.1f}{pv['read_cpu_ms']:>9.1f}",
                   f"{'render (all kernels)':<32}{pv['render_ms']:>9.1f}{pv['render_cpu_ms']:>9.1f}",
-                  f"{'EXR encode + write (OIIO)':<32}{pv['encode_ms']:>9.1f}{pv['encode_cpu_ms']:>9.1f}",
+                  f"{'EXR encode + write (OpenEXR)':<32}{pv['encode_ms']:>9.1f}{pv['encode_cpu_ms']:>9.1f}",
                   f"read + render alone: {pv['read_render_fps']:.1f} fps; whole previews of "
                   f"{pv['frames']} frames (encoding on the writer thread): {pv['exr_fps']:.1f} fps "
                   f"to EXR, {pv['png_fps']:.1f} fps to PNG"]
