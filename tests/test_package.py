@@ -22,9 +22,11 @@ def test_import_stays_cheap():
     assert out.stdout.strip() == "[]"
 
 
-def test_python_dash_m():
+def test_python_dash_m(tmp_path):
+    # cwd away from the checkout: `-m` puts the working directory first on sys.path, and the
+    # source tree's burnbake/ has no cli/ inside it (setuptools maps cli/ there at install)
     out = subprocess.run([sys.executable, "-m", "burnbake", "--version"], capture_output=True,
-                         text=True)
+                         text=True, cwd=tmp_path)
     assert out.returncode == 0 and out.stdout.strip() == f"burnbake, version {burnbake.__version__}"
 
 

@@ -541,7 +541,7 @@ def test_cli_json_report(cache, tmp_path):
         [sys.executable, "-m", "burnbake.cli.main", "preview", str(cache), "-o",
          str(tmp_path / "pv" / "f.####.png"), "--frames", "1:12x4", "--size", "64x64",
          "--json", "--quiet", "--contact-sheet", str(tmp_path / "s.png")],
-        capture_output=True, text=True)
+        capture_output=True, text=True, cwd=tmp_path)  # not the checkout: see test_python_dash_m
     assert run.returncode == 0, run.stderr
     assert run.stderr == ""
     report = json.loads(run.stdout)
