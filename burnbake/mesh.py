@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 
 from burnbake import config
 from burnbake.errors import InputError
+from burnbake.winding import orient_faces
 
 # Formats burnbake accepts (a subset of trimesh's loaders: the ones that carry triangle meshes).
 SUPPORTED_FORMATS = ("obj", "ply", "stl", "off", "glb", "gltf", "3mf")
@@ -53,6 +54,9 @@ class RestMesh:
         pieces_before_weld: the same count as loaded, before welding (``chair_model.obj``: 2,216;
             trimesh.split's 6,766 also splits it along its double-sided, non-manifold edges).
             Both are -1 when the mesh was loaded with ``count=False``.
+        corner_normal: (F, 3, 3) float32 the source's normal at each face corner (zeros where
+            the source had none), or None when it had none anywhere: where the file's author
+            wanted hard edges (topology.smoothing_groups reads it).
     """
 
     vertices: np.ndarray
@@ -65,6 +69,7 @@ class RestMesh:
     pieces: int
     pieces_before_weld: int
     group_aliases: tuple[tuple[str, ...], ...] = ()
+    corner_normal: np.ndarray | None = None
 
     def __post_init__(self):
         # Catch programming errors at construction, not deep inside a kernel.
@@ -79,6 +84,9 @@ class RestMesh:
             raise ValueError(f"face_group must be ({len(f)},), got {self.face_group.shape}")
         if len(f) and (self.face_group.min() < 0 or self.face_group.max() >= len(self.group_names)):
             raise ValueError("face_group must index into group_names")
+        if self.corner_normal is not None and self.corner_normal.shape != (len(f), 3, 3):
+            raise ValueError(f"corner_normal must be ({len(f)}, 3, 3), got "
+                             f"{self.corner_normal.shape}")
         if self.vertex_color is not None and self.vertex_color.shape != (len(v), 4):
             raise ValueError(f"vertex_color must be ({len(v)}, 4), got {self.vertex_color.shape}")
         if not self.group_aliases:
@@ -337,6 +345,7 @@ class _Part:
     node: str  # the scene frame (may be a name trimesh made up)
     nodes: tuple[str, ...]  # the node's own name and its ancestors', the made-up ones left out
     aliases: tuple[str, ...]
+    normals: np.ndarray | None = None  # (m, 3, 3) float32 per corner, when the file has them
 
 
 def _visual_uv(geom) -> np.ndarray | None:
@@ -348,6 +357,19 @@ def _visual_uv(geom) -> np.ndarray | None:
     if uv.ndim != 2 or uv.shape[0] != len(geom.vertices) or uv.shape[1] < 2:
         return None  # a malformed attribute: treat as absent rather than misindex
     return uv[:, :2]
+
+
+def _loaded_normals(geom, transform) -> np.ndarray | None:
+    """(n, 3) float64 unit vertex normals the file gave (trimesh keeps them in its cache; they
+    are not computed here), turned by the node transform (its inverse transpose), or None."""
+    if "vertex_normals" not in geom._cache:
+        return None
+    normals = np.asarray(geom._cache["vertex_normals"], dtype=np.float64)
+    if normals.shape != (len(geom.vertices), 3) or not np.isfinite(normals).all():
+        return None
+    normals = normals @ np.linalg.inv(transform[:3, :3])  # rows: n' = M^-T n
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
 def _visual_color(geom) -> np.ndarray | None:
@@ -403,10 +425,13 @@ def _flatten(scene, where: str) -> list[_Part]:
         vertices = vertices @ transform[:3, :3].T + transform[:3, 3]
         uv = _visual_uv(geom)
         face_uv = None if uv is None else uv[faces].astype(np.float32)
+        normals = _loaded_normals(geom, transform)
+        corner_normal = None if normals is None else normals[faces].astype(np.float32)
         if np.linalg.det(transform[:3, :3]) < 0:
             # A mirroring node turns the winding inside out: swap two corners to keep it CCW.
             faces = faces[:, [0, 2, 1]]
             face_uv = None if face_uv is None else face_uv[:, [0, 2, 1]]
+            corner_normal = None if corner_normal is None else corner_normal[:, [0, 2, 1]]
         aliases = [str(geom_name)]
         if (material := _material_name(geom)) is not None:
             aliases.append(material)
@@ -422,6 +447,7 @@ def _flatten(scene, where: str) -> list[_Part]:
                 node=str(node),
                 nodes=nodes,
                 aliases=tuple(dict.fromkeys(aliases)),
+                normals=corner_normal,
             )
         )
     if not parts:
@@ -474,6 +500,11 @@ def _concatenate(parts: list[_Part]):
                 for p in parts
             ]
         )
+    normals = None
+    if any(p.normals is not None for p in parts):
+        # zeros: no normal there (the crease angle decides)
+        normals = np.concatenate([p.normals if p.normals is not None
+                                  else np.zeros((len(p.faces), 3, 3), np.float32) for p in parts])
     color = None
     if any(p.color is not None for p in parts):
         color = np.concatenate(
@@ -484,7 +515,7 @@ def _concatenate(parts: list[_Part]):
                 for p in parts
             ]
         )
-    return vertices, faces, face_uv, face_group, color
+    return vertices, faces, face_uv, face_group, color, normals
 
 
 def load_mesh(path: str | os.PathLike, *, up_axis: str = "Y", count: bool = True) -> RestMesh:
@@ -506,12 +537,12 @@ def load_mesh(path: str | os.PathLike, *, up_axis: str = "Y", count: bool = True
     path = Path(path)
     ext = _check_path(path, up_axis)
     parts = _flatten(_load_scene(path, ext), str(path))
-    vertices, faces, face_uv, face_group, color = _concatenate(parts)
+    vertices, faces, face_uv, face_group, color, normals = _concatenate(parts)
     names = _group_names(parts)
     aliases = tuple(tuple(dict.fromkeys((n,) + p.aliases)) for n, p in zip(names, parts))
     return _prepare(
         vertices, faces, face_uv, face_group, color, tuple(names), aliases, str(path), path.name,
-        count=count,
+        count=count, corner_normal=normals,
     )
 
 
@@ -549,8 +580,9 @@ def from_arrays(
 
 
 def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where, source,
-             count=True):
-    """Validate, weld, drop degenerate/duplicate faces and unused vertices; build the RestMesh."""
+             count=True, corner_normal=None):
+    """Validate, weld, drop degenerate/duplicate faces and unused vertices, wind the faces
+    consistently outward (burnbake.winding); build the RestMesh."""
     bad = ~np.isfinite(vertices).all(axis=1)
     if bad.any():
         raise _refuse(
@@ -575,7 +607,13 @@ def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where,
         raise _refuse(where, "every face is degenerate (zero area); expected a triangle mesh")
     faces, face_group = faces[good], face_group[good]
     face_uv = None if face_uv is None else face_uv[good]
+    corner_normal = None if corner_normal is None else corner_normal[good]
     vertices, faces, color = _compact(vertices, faces, color)
+    faces, flipped = orient_faces(vertices, faces)
+    if flipped.any():  # per-corner attributes follow their corners
+        for corner in (face_uv, corner_normal):
+            if corner is not None:
+                corner[flipped] = corner[flipped][:, [0, 2, 1]]
 
     return RestMesh(
         vertices=np.ascontiguousarray(vertices, dtype=np.float64),
@@ -588,6 +626,8 @@ def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where,
         pieces=count_pieces(faces) if count else -1,
         pieces_before_weld=pieces_before,
         group_aliases=aliases,
+        corner_normal=None if corner_normal is None else np.ascontiguousarray(corner_normal,
+                                                                              np.float32),
     )
 
 
@@ -633,6 +673,13 @@ def refine(mesh: RestMesh, max_edge: float) -> RestMesh:
     vertices = mesh.vertices
     faces = mesh.faces.astype(np.int64)
     face_uv, face_group, color = mesh.face_uv, mesh.face_group, mesh.vertex_color
+    # corner normals ride along with the uvs (both are interpolated per corner, channel by
+    # channel): channels [0, 2) uv, [2, 5) normal; a missing one is zeros and dropped after
+    uv_k = 0 if face_uv is None else 2
+    if mesh.corner_normal is not None:
+        blank = np.zeros((len(faces), 3, uv_k), np.float32)
+        face_uv = np.concatenate([blank if face_uv is None else face_uv, mesh.corner_normal],
+                                 axis=2)
     while True:
         edges, face_edge = _unique_edges(faces)
         lengths = np.linalg.norm(vertices[edges[:, 1]] - vertices[edges[:, 0]], axis=1)
@@ -649,10 +696,15 @@ def refine(mesh: RestMesh, max_edge: float) -> RestMesh:
         vertices, faces, face_uv, face_group, color = _split_once(
             vertices, faces, face_uv, face_group, color, edges, face_edge, split
         )
+    corner_normal = None
+    if mesh.corner_normal is not None:
+        corner_normal = np.ascontiguousarray(face_uv[:, :, uv_k:], dtype=np.float32)
+        face_uv = face_uv[:, :, :uv_k] if uv_k else None
     return replace(
         mesh,
         vertices=np.ascontiguousarray(vertices, dtype=np.float64),
         faces=np.ascontiguousarray(faces, dtype=np.int32),
+        corner_normal=corner_normal,
         face_uv=None if face_uv is None else np.ascontiguousarray(face_uv, dtype=np.float32),
         face_group=np.ascontiguousarray(face_group, dtype=np.int32),
         vertex_color=None if color is None else np.ascontiguousarray(color, dtype=np.float32),
