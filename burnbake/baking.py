@@ -274,7 +274,8 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             out = data.mesh
             t_sim += time.perf_counter() - t0
             thread.put(start + i, dict(points=out.points, normals=out.normals,
-                                       colors=out.colors, temperature=out.temperature,
+                                       colors=out.colors, emission=out.emission,
+                                       temperature=out.temperature,
                                        char=out.char, state=out.state, faces=data.faces,
                                        face_ids=data.face_ids, blocks=data.blocks,
                                        fire=data.fire, smoke=data.smoke))

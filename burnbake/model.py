@@ -14,10 +14,13 @@ import numpy as np
 from . import config
 from .blockgrid import BlockGrid, build_block_grid
 from .mesh import mesh_edges
-from .particles import ParticleParams, ParticlePools
+from .particles import ParticleParams, ParticlePools, area_weights
 from .physics import NEVER
 from .physics.blocks import ROTATION_RANDOM, ROTATION_WEIGHTED
-from .topology import OutputTopology, build_output_topology, face_blocks
+from .glow import glow_ramp
+from .interior import BAND, Interior, build_interior
+from .physics import look as LK
+from .topology import OutputTopology, build_output_topology, face_blocks, smoothing_groups
 
 UP_INDEX = {"X": 0, "Y": 1, "Z": 2}
 
@@ -37,7 +40,12 @@ class Model:
     (physics.blocks.ROTATION_*); propagation; rigid (skinning); removal.
     topology: the output mesh (topology.OutputTopology). guide_color (3,) float32.
     particles: the fire and smoke pools' sizes and parameters (particles.ParticleParams).
-    char_color, ember_color (3,) float32.
+    weight (V,) int32: each vertex's area weight (particles.area_weights), what flames are
+    drawn by; interior: the inside test particles keep out of (interior.Interior), None
+    without particles.
+    palette (3, 3) float32: scorch, char and ash albedo (physics.look); glow_ramp, flame_ramp
+    (RAMP_SIZE, 3) float32: the surface's and the flames' emission over temperature
+    (burnbake.glow); look (LOOK_COUNT,) float64: physics.look's constants, times in steps.
     Scalars: diagonal D, mean_edge h̄ (rest units); dt (s); substeps; fps; delay and cooldown
     (steps); ember (temperature); psi (ψ, 1/units²); delta_r (Δr per step); amplitude (A);
     relative (β's reading, see physics.vertex.step_vertex); k_scale; t_max; min_edge (units);
@@ -68,8 +76,12 @@ class Model:
     topology: OutputTopology
     guide_color: np.ndarray
     particles: ParticleParams
-    char_color: np.ndarray
-    ember_color: np.ndarray
+    weight: np.ndarray
+    interior: Interior | None
+    palette: np.ndarray
+    glow_ramp: np.ndarray
+    flame_ramp: np.ndarray
+    look: np.ndarray
     diagonal: float
     mean_edge: float
     dt: float
@@ -193,9 +205,9 @@ class State:
 
 @dataclass
 class FrameOutputs:
-    """Per-frame arrays a writer takes: points, normals, colors (V, 3) float32; temperature,
-    char (V,) float32; state (V,) int32 (physics.COLD … INERT). V is the welded or the output
-    vertex count, whichever the arrays are for."""
+    """Per-frame arrays a writer takes: points, normals, colors (albedo), emission (linear HDR
+    glow) (V, 3) float32; temperature, char (V,) float32; state (V,) int32 (physics.COLD …
+    INERT). V is the welded or the output vertex count, whichever the arrays are for."""
 
     points: np.ndarray
     normals: np.ndarray
@@ -203,6 +215,7 @@ class FrameOutputs:
     temperature: np.ndarray
     char: np.ndarray
     state: np.ndarray
+    emission: np.ndarray | None = None
 
     @classmethod
     def empty(cls, vertex_count: int) -> "FrameOutputs":
@@ -213,7 +226,24 @@ class FrameOutputs:
             temperature=np.zeros(vertex_count, np.float32),
             char=np.zeros(vertex_count, np.float32),
             state=np.zeros(vertex_count, np.int32),
+            emission=np.zeros((vertex_count, 3), np.float32),
         )
+
+
+def look_constants(look, dt: float, length: float) -> np.ndarray:
+    """(LOOK_COUNT,) float64 physics.look constants from a preset's Look: times in steps,
+    frequencies per rest unit (length = D with relative units, else 1)."""
+    c = np.zeros(LK.LOOK_COUNT, np.float64)
+    c[LK.ASH_STEPS] = look.ash_time / dt
+    c[LK.SPOTS] = look.char_spots
+    c[LK.SPOT_FREQUENCY] = look.spot_frequency / length
+    c[LK.FRONT_GAIN] = look.front_gain
+    c[LK.FRONT_STEPS] = look.front_time / dt
+    c[LK.EMBER_COVERAGE] = look.ember_coverage
+    c[LK.EMBER_FREQUENCY] = look.ember_frequency / length
+    c[LK.EMBER_DRIFT] = look.ember_flicker * dt
+    c[LK.EMBER_FLOOR] = look.ember_floor
+    return c
 
 
 def vertex_fans(faces: np.ndarray, vertex_count: int):
@@ -286,7 +316,10 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
     else:  # no blocks: the welded mesh as it is
         mode = "welded"
         face_block = blocks.vertex_block[faces[:, 0]] if len(faces) else np.zeros(0, np.int32)
-    topology = build_output_topology(faces, face_block, blocks.vertex_block, V, mode)
+    corner_group, group_vertex = smoothing_groups(
+        rest64, faces, preset.look.crease_angle, getattr(mesh, "corner_normal", None))
+    topology = build_output_topology(faces, face_block, blocks.vertex_block, V, mode,
+                                     corner_group, group_vertex)
 
     heat = preset.heat
     psi = heat.heat_index / (length * length)
@@ -307,6 +340,20 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
     up = UP_INDEX[up_axis]
     burn = preset.burn
     deform = preset.deform
+    weight, area_unit = area_weights(rest64, faces)
+    interior = None
+    margin = deep = 0.0
+    if preset.particles.fire.count + preset.particles.smoke.count > 0:
+        interior = build_interior(rest64, faces, face_block, blocks)
+        # a voxel's worth off the surface (the distance is exact to about half of one), and
+        # culled beyond most of the distance band
+        margin, deep = 0.75 * interior.h, (BAND - 0.5) * interior.h
+    delay = int(round(burn.ignition_delay / dt))
+    cooldown = max(1, int(round(burn.cooldown / dt)))
+    particles = ParticleParams.from_preset(preset, D, dt, area_unit=area_unit, margin=margin,
+                                           deep=deep, floor=float(rest64[:, up].min()),
+                                           use_floor=deform.floor != "none", delay=delay,
+                                           cooldown=cooldown)
     return Model(
         rest=rest,
         faces=faces,
@@ -331,16 +378,20 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         removal=bool(st.removal),
         topology=topology,
         guide_color=np.asarray(st.guide_color, np.float32),
-        particles=ParticleParams.from_preset(preset, D, dt),
-        char_color=np.asarray(look.char_color, np.float32),
-        ember_color=np.asarray(look.ember_color, np.float32),
+        particles=particles,
+        weight=weight,
+        interior=interior,
+        palette=np.asarray([look.scorch_color, look.char_color, look.ash_color], np.float32),
+        glow_ramp=glow_ramp(look.glow_kelvin, look.glow_intensity),
+        flame_ramp=glow_ramp(look.flame_kelvin, look.flame_intensity),
+        look=look_constants(look, dt, length),
         diagonal=D,
         mean_edge=mean_edge,
         dt=dt,
         substeps=int(substeps),
         fps=float(fps),
-        delay=int(round(burn.ignition_delay / dt)),
-        cooldown=max(1, int(round(burn.cooldown / dt))),
+        delay=delay,
+        cooldown=cooldown,
         ember=float(burn.ember_temperature),
         psi=float(psi),
         delta_r=delta_r,

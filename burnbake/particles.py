@@ -2,11 +2,12 @@
 
 Public API::
 
-    ParticleParams.from_preset(preset, diagonal, dt) -> ParticleParams   # absolute units
+    ParticleParams.from_preset(preset, diagonal, dt, **scene) -> ParticleParams   # absolute
     ParticlePools.empty(fire_count, smoke_count) -> ParticlePools
     ParticlePools.arrays() -> the 14 pool arrays in particles_step's order
+    area_weights(vertices, faces) -> (weights (V,) int32, area unit)
     step_particles(pools, params, n, **scene)        # one step on the CPU (outside a fused loop)
-    particle_frame(pools, params, n) -> (fire dict or None, smoke dict or None)
+    particle_frame(pools, params, n, ramp, up) -> (fire dict or None, smoke dict or None)
 
 The physics is in burnbake.physics.particles, its CPU launchers in
 burnbake.backends.cpu_particles. No pxr here: the dicts are what the USD writer takes.
@@ -21,9 +22,27 @@ import numpy as np
 from .physics import particles as P
 
 # What particle_frame's dicts hold; both have positions, velocities, scales, ids, invisible_ids
-# and colors, fire adds temperature and smoke opacity.
-FIRE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "temperature", "colors")
+# and colors, fire adds temperature, orientations and emission, smoke opacity.
+FIRE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "temperature", "colors",
+             "orientations", "emission")
 SMOKE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "opacity", "colors")
+# Total area weight of a mesh: per-vertex weights are its share of the surface in units of
+# area / AREA_QUANTA (at least 1), so sums over a million vertices stay well inside int64
+AREA_QUANTA = 1 << 24
+
+
+def area_weights(vertices, faces) -> tuple[np.ndarray, float]:
+    """(weights (V,) int32, unit): each vertex's share of the rest surface (a third of each
+    incident triangle's area) in units of total area / AREA_QUANTA, rounded, at least 1; unit
+    in units² per weight. What flames are drawn by (∝ area, however the mesh is cut)."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]),
+                                axis=1)
+    share = np.bincount(f.reshape(-1), np.repeat(area / 3.0, 3), len(v))
+    total = float(area.sum())
+    unit = total / AREA_QUANTA if total > 0 else 1.0
+    return np.maximum(1, np.rint(share / unit)).astype(np.int32), unit
 
 
 def _pool_params(pool, wind, length: float, dt: float) -> np.ndarray:
@@ -45,7 +64,9 @@ def _pool_params(pool, wind, length: float, dt: float) -> np.ndarray:
     p[P.OPACITY] = getattr(pool, "opacity", 0.0)
     p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0)
     p[P.DT] = dt
-    p[P.RESPAWN] = getattr(pool, "respawn", 0.0)
+    # per D² → per unit²
+    p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0) / (length * length)
+    p[P.DENSITY] = getattr(pool, "density", 0.0) / (length * length)
     return p
 
 
@@ -62,14 +83,31 @@ class ParticleParams:
     dt: float
 
     @classmethod
-    def from_preset(cls, preset, diagonal: float, dt: float) -> "ParticleParams":
+    def from_preset(cls, preset, diagonal: float, dt: float, *, area_unit: float = 1.0,
+                    margin: float = 0.0, deep: float = 0.0, floor: float = 0.0,
+                    use_floor: bool = False, delay: int = 0, cooldown: int = 1
+                    ) -> "ParticleParams":
         """preset.particles with lengths, speeds and accelerations × D when preset.units is
-        "relative" (noise frequencies, per D, ÷ D), as given when "absolute"."""
+        "relative" (noise frequencies, per D, ÷ D; densities and rates per D², ÷ D²), as given
+        when "absolute". The scene's: area_unit (units² per area weight, area_weights), margin
+        and deep (units: how far outside the interior test keeps particles, and how deep one is
+        culled), floor (units along up) and use_floor; the model's delay and cooldown (steps:
+        the emitters' states)."""
         length = float(diagonal) if preset.units == "relative" else 1.0
         cfg = preset.particles
+        pools = [_pool_params(cfg.fire, cfg.wind, length, dt),
+                 _pool_params(cfg.smoke, cfg.wind, length, dt)]
+        for p in pools:
+            p[P.AREA_UNIT] = area_unit
+            p[P.MARGIN] = margin
+            p[P.DEEP] = deep
+            p[P.FLOOR] = floor
+            p[P.USE_FLOOR] = 1.0 if use_floor else 0.0
+            p[P.DELAY] = delay
+            p[P.COOLDOWN] = cooldown
         return cls(
-            fire=_pool_params(cfg.fire, cfg.wind, length, dt),
-            smoke=_pool_params(cfg.smoke, cfg.wind, length, dt),
+            fire=pools[0],
+            smoke=pools[1],
             fire_count=int(cfg.fire.count),
             smoke_count=int(cfg.smoke.count),
             dt=float(dt),
@@ -139,51 +177,68 @@ class ParticlePools:
         return ParticlePools(self.fire.copy(), self.smoke.copy())
 
 
-def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, burning, smolder,
-                   member_ptr, members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                   lookup, dims, to_grid, mats, delay, cooldown, rigid, seed, up) -> None:
+def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, member_ptr,
+                   members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
+                   to_grid, mats, delay, cooldown, rigid, seed, up, weight, interior,
+                   removed_step) -> None:
     """Step n (≥ 1) of both pools on the CPU, in place; the arguments as particles_step's
-    (burning, smolder: the blocks' tally after vertex step n)."""
+    (interior: a burnbake.interior.Interior, or None for no interior test)."""
     from .backends.cpu_particles import particles_step
 
     if n < 1:
         raise ValueError(f"particle steps are numbered from 1, got {n}")
-    particles_step(int(n), *pools.arrays(), params.fire, params.smoke, burning, smolder,
-                   member_ptr, members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                   lookup, dims, to_grid, mats, int(delay), int(cooldown), bool(rigid),
-                   int(seed), int(up))
+    sdf, sdims, to_voxel, voxel_block = interior_arrays(interior)
+    particles_step(int(n), *pools.arrays(), params.fire, params.smoke, member_ptr, members,
+                   rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid,
+                   mats, int(delay), int(cooldown), bool(rigid), int(seed), int(up), weight,
+                   sdf, sdims, to_voxel, voxel_block, removed_step)
 
 
-def particle_frame(pools: ParticlePools, params: ParticleParams, n: int):
+def interior_arrays(interior):
+    """(sdf, dims, to_voxel, voxel_block) of a burnbake.interior.Interior as the kernels take
+    them; for None, a one-voxel grid with no block, so nothing is ever inside."""
+    if interior is None:
+        return (np.zeros(8, np.float32), np.full(3, 2, np.int32), np.zeros((3, 4)),
+                np.full(8, -1, np.int32))
+    return interior.sdf, interior.dims, interior.to_voxel, interior.voxel_block
+
+
+def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, up: int = 1):
     """(fire, smoke) outputs of the pools at step n, each None when its pool has no slots.
 
-    fire: positions (F, 3) float32, velocities (F, 3) float32 units/s, scales (F,) float32
-    diameters, ids (F,) int64, invisible_ids (K,) int64 (the dead slots' ids), temperature (F,)
-    float32, colors (F, 3) float32. smoke: the same with opacity (S,) float32 for temperature.
-    Arrays are fresh copies (a writer thread may hold them). The looks depend on age and life
-    only, so n is not read; it names the step the outputs belong to.
+    fire: positions (F, 3) float32, velocities (F, 3) float32 units/s, scales (F, 3) float32
+    (width, height, width of the flame prototype, which stands along +Y), orientations (F, 4)
+    float32 unit quaternions (i, j, k, real) turning it onto the velocity, ids (F,) int64,
+    invisible_ids (K,) int64 (the dead slots' ids), temperature (F,) float32, emission (F, 3)
+    float32 linear HDR (ramp (R, 3) float32, the flame ramp, at the temperature), colors (F, 3)
+    float32 its hue. smoke: positions, velocities, scales (S,) float32 diameters, ids,
+    invisible_ids, opacity (S,) float32 and colors. Arrays are fresh copies (a writer thread may
+    hold them). The looks depend on age, life and velocity only, so n is not read; it names the
+    step the outputs belong to. up: the axis a still flame stands along.
     """
     from .backends.cpu_particles import fire_frame_kernel, smoke_frame_kernel
 
-    out = []
-    for pool, p, kernel, extra in ((pools.fire, params.fire, fire_frame_kernel, "temperature"),
-                                   (pools.smoke, params.smoke, smoke_frame_kernel, "opacity")):
-        N = pool.count
-        if N == 0:
-            out.append(None)
-            continue
-        velocities = np.empty((N, 3), np.float32)
-        scales = np.empty(N, np.float32)
-        values = np.empty(N, np.float32)
-        colors = np.empty((N, 3), np.float32)
-        kernel(pool.vel, pool.age, pool.life, pool.alive, p, velocities, scales, values, colors)
-        out.append({
-            "positions": pool.pos.copy(),
-            "velocities": velocities,
-            "scales": scales,
-            "ids": pool.ids.copy(),
-            "invisible_ids": pool.ids[pool.alive == 0].copy(),
-            extra: values,
-            "colors": colors,
-        })
-    return out[0], out[1]
+    fire = smoke = None
+    pool, p = pools.fire, params.fire
+    F = pool.count
+    if F:
+        fire = dict(velocities=np.empty((F, 3), np.float32), scales=np.empty((F, 3), np.float32),
+                    orientations=np.empty((F, 4), np.float32),
+                    temperature=np.empty(F, np.float32), colors=np.empty((F, 3), np.float32),
+                    emission=np.empty((F, 3), np.float32))
+        fire_frame_kernel(pool.vel, pool.age, pool.life, pool.alive, p,
+                          np.ascontiguousarray(ramp, np.float32), int(up), fire["velocities"],
+                          fire["scales"], fire["orientations"], fire["temperature"],
+                          fire["colors"], fire["emission"])
+        fire.update(positions=pool.pos.copy(), ids=pool.ids.copy(),
+                    invisible_ids=pool.ids[pool.alive == 0].copy())
+    pool, p = pools.smoke, params.smoke
+    S = pool.count
+    if S:
+        smoke = dict(velocities=np.empty((S, 3), np.float32), scales=np.empty(S, np.float32),
+                     opacity=np.empty(S, np.float32), colors=np.empty((S, 3), np.float32))
+        smoke_frame_kernel(pool.vel, pool.age, pool.life, pool.alive, p, smoke["velocities"],
+                           smoke["scales"], smoke["opacity"], smoke["colors"])
+        smoke.update(positions=pool.pos.copy(), ids=pool.ids.copy(),
+                     invisible_ids=pool.ids[pool.alive == 0].copy())
+    return fire, smoke

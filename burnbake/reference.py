@@ -94,7 +94,8 @@ def reference_step(model, pos, L, heat_step, n):
 
 
 def reference_frame(model, pos, L, heat_step, n):
-    """(normals, colors, temperature, char, state) at step n, as the frame kernel computes them."""
+    """(normals, colors, temperature, char, state, emission) at step n, as the frame kernel
+    computes them (colors: the albedo; emission: the glow, physics.look)."""
     L0 = model.L0
     state = reference_states(n, heat_step, L, L0, model.delay)
     hs = heat_step.astype(np.float64)
@@ -112,8 +113,7 @@ def reference_frame(model, pos, L, heat_step, n):
         temp[it] = np.where(since < delay, (since + 1.0) / (delay + 1.0),
                             np.maximum(0.0, 1 - (since - delay) / cool))
         char = np.where(L0 > 0, 1.0 - L / np.maximum(L0, 1), 0.0)
-    charred = model.base_color + char[:, None] * (model.char_color[None, :] - model.base_color)
-    colors = charred + (temp ** 2)[:, None] * (model.ember_color[None, :] - charred)
+    colors, emission = reference_look(model, n, heat_step, L, state, temp, char)
     p = pos.astype(np.float64)
     f = model.faces
     fn = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
@@ -126,7 +126,113 @@ def reference_frame(model, pos, L, heat_step, n):
     normals[flat] = 0.0
     normals[flat, model.up] = 1.0
     return (normals.astype(np.float32), colors.astype(np.float32), temp.astype(np.float32),
-            char.astype(np.float32), state)
+            char.astype(np.float32), state, emission.astype(np.float32))
+
+
+# --- the look (physics.look) ----------------------------------------------------------------
+
+
+def reference_noise(seed, pts) -> np.ndarray:
+    """(N,) value noise at pts (N, 3), lattice units: the hash draws of rng.uniform on the
+    noise stream at the eight surrounding lattice points, quintic-faded trilinear blend."""
+    from .physics.rng import STREAM_NOISE, uniform
+
+    pts = np.asarray(pts, np.float64).reshape(-1, 3)
+    base = np.floor(pts)
+    t = pts - base
+    f = t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
+    off, span = 1 << 20, 1 << 21
+    out = np.zeros(len(pts))
+    cache = {}
+    for n, (i, j, k) in enumerate(base.astype(np.int64)):
+        for di in (0, 1):
+            for dj in (0, 1):
+                for dk in (0, 1):
+                    key = (i + di, j + dj, k + dk)
+                    if key not in cache:
+                        a, b, c = ((x + off) % span for x in key)
+                        cache[key] = uniform(seed, STREAM_NOISE, (a * span + b) * span + c, 0)
+                    w = ((f[n, 0] if di else 1 - f[n, 0]) * (f[n, 1] if dj else 1 - f[n, 1])
+                         * (f[n, 2] if dk else 1 - f[n, 2]))
+                    out[n] += w * cache[key]
+    return out
+
+
+def _smoothstep(a, b, x):
+    s = np.clip((x - a) / (b - a), 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def reference_look(model, n, heat_step, L, state, temp, char):
+    """(albedo (V, 3), emission (V, 3)) float64 at step n (physics.look, MODEL §3), from the
+    states, temperatures and char levels."""
+    from .physics import look as LK
+
+    look, pal, seed = model.look, model.palette.astype(np.float64), model.seed
+    rest = model.rest.astype(np.float64)
+    L0 = model.L0.astype(np.float64)
+    hs = heat_step.astype(np.float64)
+    delay, cool = model.delay, float(model.cooldown)
+    base = model.base_color.astype(np.float64)
+    # char progress: ch^(2^(spots·(4u − 2))) strictly between 0 and 1
+    c = np.clip(char.astype(np.float64), 0.0, 1.0)
+    mid = (c > 0) & (c < 1)
+    if mid.any():
+        u = reference_noise(seed + LK.SPOT_SEED, rest[mid] * look[LK.SPOT_FREQUENCY])
+        c[mid] = c[mid] ** (2.0 ** (look[LK.SPOTS] * (4.0 * u - 2.0)))
+    lo = c[:, None] < 0.5
+    s1 = 2.0 * c[:, None]
+    s2 = 2.0 * c[:, None] - 1.0
+    albedo = np.where(lo, base + s1 * (pal[LK.SCORCH] - base),
+                      pal[LK.SCORCH] + s2 * (pal[LK.CHAR] - pal[LK.SCORCH]))
+    if look[LK.ASH_STEPS] > 0:
+        bt = state == BURNT
+        a = _smoothstep(0.0, look[LK.ASH_STEPS], n - (hs[bt] + delay + L0[bt]))[:, None]
+        albedo[bt] += a * (pal[LK.ASH] - albedo[bt])
+    it = state == INERT
+    s = np.clip((n - hs[it] - delay) / (cool + 1.0), 0.0, 1.0)[:, None]
+    albedo[it] = base[it] + s * (pal[LK.SCORCH] - base[it])
+
+    ramp = model.glow_ramp.astype(np.float64)
+    x = np.linspace(0.0, 1.0, len(ramp))
+    glow = np.stack([np.interp(np.clip(temp, 0, 1), x, ramp[:, k]) for k in range(3)], axis=1)
+    k = np.zeros(len(L))
+    k[state == READY] = temp[state == READY] ** 2
+    k[it] = 1.0
+    hot = (state == BURNING) | (state == BURNT)
+    if hot.any():
+        tau = n * look[LK.EMBER_DRIFT]
+        q = rest[hot] * look[LK.EMBER_FREQUENCY]
+        a = reference_noise(seed + LK.EMBER_SEED, q + [0.0, tau, 0.0])
+        b = reference_noise(seed + LK.EMBER_SEED + 1, 2.0 * q + [-tau, 0.0, tau])
+        cut = LK.EMBER_CUT - LK.EMBER_CUT_SLOPE * look[LK.EMBER_COVERAGE]
+        e = look[LK.EMBER_FLOOR] + (1 - look[LK.EMBER_FLOOR]) * _smoothstep(
+            cut - LK.EMBER_SOFT, cut + LK.EMBER_SOFT, 0.7 * (1 - np.abs(2 * a - 1)) + 0.3 * b)
+        ember = np.zeros(len(L))
+        ember[hot] = e
+        bu = state == BURNING
+        band = np.exp(-(n - (hs[bu] + delay)) / look[LK.FRONT_STEPS])
+        k[bu] = look[LK.FRONT_GAIN] * band + ember[bu] + band * (1.0 - ember[bu])
+        k[state == BURNT] = ember[state == BURNT]
+    return albedo, glow * k[:, None]
+
+
+def reference_output_normals(model, points, fallback) -> np.ndarray:
+    """(Vo, 3) float32 unit normals of the output vertices (physics.vertex.output_vertex): the
+    sum over each one's smoothing group of its faces' area-weighted normals from the output
+    points (Vo, 3); fallback (Vo, 3) where that sum is 0."""
+    topo = model.topology
+    p = np.asarray(points, np.float64)
+    f = topo.faces
+    fn = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+    group_sum = np.zeros((len(topo.group_ptr) - 1, 3))
+    corner = topo.group_corner
+    owner = np.repeat(np.arange(len(group_sum)), np.diff(topo.group_ptr))
+    np.add.at(group_sum, owner, fn[corner // 3])
+    n = group_sum[topo.group]
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0),
+                    np.asarray(fallback, np.float64)).astype(np.float32)
 
 
 # --- blocks (MODEL §5–6) -------------------------------------------------------------------

@@ -3,9 +3,10 @@
 The oracle for backends/cpu_particles. It draws the same hash numbers (rng.uniform and
 rng.hash4, called from Python) but shares no other code with the kernels: the curl noise is
 central differences of its own value noise over its own split of the lattice hashes, world
-positions come from its own trilinear skinning, normals from the faces, and the block draws
-from np.cumsum and np.searchsorted. Whole-array expressions for the motion,
-a Python loop over slots for the spawns.
+positions come from its own trilinear skinning, normals from the faces, the block and vertex
+draws from np.cumsum and np.searchsorted over area weights, the interior's distance from its
+own trilinear blend of the voxel cube (the gradient as differences across it). Whole-array
+expressions for the motion, a Python loop over slots for the spawns.
 """
 
 from __future__ import annotations
@@ -72,6 +73,75 @@ def reference_curl(seed: int, pts) -> np.ndarray:
             d[c, a] = (lat.noise(c, pts + e) - lat.noise(c, pts - e)) / (2 * _H)
     curl = np.stack([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]], axis=1)
     return curl / CURL_RMS
+
+
+def reference_weights(n, vertex_block, block_count, weight, heat_step, L, L0, delay, cooldown):
+    """(fire, smoke) (B,) int64: each block's area weight BURNING, and BURNT and cooling, in
+    the state step n + 1 starts from."""
+    burn, smol = reference_emitters(n + 1, heat_step, L, L0, delay, cooldown)
+    w = np.asarray(weight, np.int64)
+    return (np.bincount(vertex_block[burn], w[burn], block_count).astype(np.int64),
+            np.bincount(vertex_block[smol], w[smol], block_count).astype(np.int64))
+
+
+def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up):
+    """Push the slots in `live` out of the object, or cull them, and keep them above the floor
+    (in place): physics.particles.keep_outside's rule, by its own arithmetic."""
+    if interior is None and not p[P.USE_FLOOR]:
+        return
+    idx = np.flatnonzero(live)
+    for i in idx:
+        x = pool.pos[i].astype(np.float64)
+        if interior is not None:
+            g = interior.to_voxel[:, :3] @ x + interior.to_voxel[:, 3]
+            dims = interior.dims.astype(np.int64)
+            if np.all(g >= 0) and np.all(g < dims):
+                cell = (int(g[0]) * dims[1] + int(g[1])) * dims[2] + int(g[2])
+                b = interior.voxel_block[cell]
+                if b >= 0 and removed_step[b] > n:
+                    R, t = mats[b][:, :3], mats[b][:, 3]
+                    r = R.T @ (x - t)
+                    d, grad = _distance(interior, r)
+                    if d < p[P.MARGIN]:
+                        if d < -p[P.DEEP]:
+                            pool.alive[i] = 0
+                            pool.death_step[i] = n - 1
+                            continue
+                        w = R @ grad
+                        if np.linalg.norm(w) > 0:
+                            w /= np.linalg.norm(w)
+                            x = x + (p[P.MARGIN] - d) * w
+                            v = pool.vel[i].astype(np.float64)
+                            inward = v @ w
+                            if inward < 0:
+                                pool.vel[i] = v - inward * w
+        if p[P.USE_FLOOR] and x[up] < p[P.FLOOR] + p[P.MARGIN]:
+            x[up] = p[P.FLOOR] + p[P.MARGIN]
+            pool.vel[i, up] = max(pool.vel[i, up], 0.0)
+        pool.pos[i] = x
+
+
+def _distance(interior, r):
+    """(signed distance, gradient (3,) voxel units) of the interior at rest point r: trilinear
+    over the voxel centres, clamped into the grid, the gradient by central differences of the
+    same interpolant within the cell."""
+    dims = interior.dims.astype(np.int64)
+    grid = interior.sdf.reshape(tuple(dims)).astype(np.float64)
+    u = interior.to_voxel[:, :3] @ r + interior.to_voxel[:, 3] - 0.5
+    base = np.clip(np.floor(u).astype(np.int64), 0, dims - 2)
+    t = np.clip(u - base, 0.0, 1.0)
+    cube = grid[base[0]:base[0] + 2, base[1]:base[1] + 2, base[2]:base[2] + 2]
+
+    def at(tt):
+        w = [np.array([1 - tt[a], tt[a]]) for a in range(3)]
+        return np.einsum("i,j,k,ijk->", w[0], w[1], w[2], cube)
+
+    grad = np.zeros(3)
+    for a in range(3):  # exact for a trilinear function: its differences along a, across [0, 1]
+        lo, hi = t.copy(), t.copy()
+        lo[a], hi[a] = 0.0, 1.0
+        grad[a] = at(hi) - at(lo)
+    return at(t), grad
 
 
 def reference_emitters(n1, heat_step, L, L0, delay, cooldown):
@@ -161,21 +231,25 @@ def _life(p, seed, stream, slot, n):
     return p[P.LIFETIME] * (1.0 + p[P.JITTER] * (2.0 * u - 1.0))
 
 
-def _spawn(pool: Pool, i, n, p, counts, emitter, members, member_ptr, world, normal, seed,
-           stream):
-    """Respawn slot i over an emitter drawn block first (∝ counts), then within the block."""
-    cum = np.concatenate([[0], np.cumsum(counts, dtype=np.int64)])
+def _spawn(pool: Pool, i, n, p, weights, emitter, members, member_ptr, world, normal, seed,
+           stream, weight, up, smoke):
+    """Respawn slot i over an emitter drawn block first (∝ its emitting weight), then within
+    the block (∝ each emitter's weight); no flame on a surface facing down."""
+    cum = np.concatenate([[0], np.cumsum(weights, dtype=np.int64)])
     total = int(cum[-1])
     u = uniform(seed, stream, i, n * P.DRAWS + P.DRAW_SITE)
     k = min(int(u * total), total - 1)
     b = int(np.searchsorted(cum, k, side="right") - 1)
     block = members[member_ptr[b]:member_ptr[b + 1]]
     candidates = block[emitter[block]]
+    running = np.cumsum(np.asarray(weight, np.int64)[candidates])
     j = k - int(cum[b])
-    if j >= len(candidates):
+    if not len(running) or j >= running[-1]:
         return
-    v = candidates[j]
-    pool.pos[i] = world[v] + p[P.OFFSET] * normal[v]
+    v = candidates[int(np.searchsorted(running, j, side="right"))]
+    if not smoke and normal[v, up] < P.FACING_DOWN:
+        return
+    pool.pos[i] = world[v] + max(p[P.OFFSET], p[P.MARGIN]) * normal[v]
     pool.vel[i] = p[P.SPEED] * normal[v]
     pool.age[i] = 0.0
     pool.life[i] = _life(p, seed, stream, i, n)
@@ -184,9 +258,10 @@ def _spawn(pool: Pool, i, n, p, counts, emitter, members, member_ptr, world, nor
     pool.death_step[i] = -1
 
 
-def reference_particles_step(n, pools: ParticlePools, params, *, burning, smolder, member_ptr,
-                             members, vertex_block, rest, pos, faces, L, heat_step, L0, lookup,
-                             dims, to_grid, mats, delay, cooldown, rigid, seed, up):
+def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, members,
+                             vertex_block, rest, pos, faces, L, heat_step, L0, lookup, dims,
+                             to_grid, mats, delay, cooldown, rigid, seed, up, weight, interior,
+                             removed_step):
     """Step n of both pools: a new ParticlePools (the input is not changed). params: a
     ParticleParams. Scene arguments as step_particles', with faces (T, 3) and vertex_block
     (V,) in place of the fan CSR."""
@@ -196,21 +271,37 @@ def reference_particles_step(n, pools: ParticlePools, params, *, burning, smolde
     burn, smol = reference_emitters(n + 1, heat_step, L, L0, delay, cooldown)
     world, normal = reference_surface(rest, pos, faces, vertex_block, lookup,
                                       np.asarray(dims, np.int64), to_grid, mats, rigid, up)
+    B = len(member_ptr) - 1
+    fire_w, smoke_w = reference_weights(n, vertex_block, B, weight, heat_step, L, L0, delay,
+                                        cooldown)
 
-    # fire: live flames move; slots dead at the start respawn while anything burns
+    def chance(rate, dead):
+        return 0.0 if dead == 0 else min(1.0, rate * fp[P.DT] / dead)
+
+    # fire: live flames move and keep out; dead slots respawn at the birth rate
     fire_dead = fire.alive == 0
+    fire_chance = chance(fp[P.DENSITY] * fire_w.sum() * fp[P.AREA_UNIT] / fp[P.LIFETIME],
+                         fire_dead.sum())
+    smoke_chance = chance(sp[P.SMOLDER_RATE] * smoke_w.sum() * sp[P.AREA_UNIT],
+                          (smoke.alive == 0).sum())
     _move(fire, ~fire_dead, n, fp, seed, up)
-    if burning.sum() > 0:
+    reference_inside(fire, (fire.alive == 1) & ~fire_dead, n, fp, interior, removed_step, mats, up)
+    # a culled slot is dead since "the step before", so it may respawn now
+    fire_dead |= (fire.alive == 0) & (fire.death_step == n - 1)
+    if fire_w.sum() > 0:
         for i in np.flatnonzero(fire_dead):
             gate = uniform(seed, STREAM_FIRE, i, n * P.DRAWS + P.DRAW_RESPAWN)
-            if gate >= fp[P.RESPAWN] * fp[P.DT] / fp[P.LIFETIME]:
+            if gate >= fire_chance:
                 continue
-            _spawn(fire, i, n, fp, burning, burn, members, member_ptr, world, normal, seed,
-                   STREAM_FIRE)
+            _spawn(fire, i, n, fp, fire_w, burn, members, member_ptr, world, normal, seed,
+                   STREAM_FIRE, weight, up, False)
 
     # smoke: live puffs move; a slot dead at the start takes a flame that died now, or smoulders
     smoke_dead = smoke.alive == 0
     _move(smoke, ~smoke_dead, n, sp, seed, up)
+    reference_inside(smoke, (smoke.alive == 1) & ~smoke_dead, n, sp, interior, removed_step, mats,
+                     up)
+    smoke_dead |= (smoke.alive == 0) & (smoke.death_step == n - 1)
     S, F = smoke.count, fire.count
     for q in np.flatnonzero(smoke_dead):
         for f in range(q, F, S):
@@ -226,14 +317,15 @@ def reference_particles_step(n, pools: ParticlePools, params, *, burning, smolde
                 break
         else:
             gate = uniform(seed, STREAM_SMOKE, q, n * P.DRAWS + P.DRAW_GATE)
-            if smolder.sum() > 0 and burning.sum() > 0 and gate < sp[P.SMOLDER_RATE] * sp[P.DT]:
-                _spawn(smoke, q, n, sp, smolder, smol, members, member_ptr, world, normal, seed,
-                       STREAM_SMOKE)
+            if smoke_w.sum() > 0 and gate < smoke_chance:
+                _spawn(smoke, q, n, sp, smoke_w, smol, members, member_ptr, world, normal, seed,
+                       STREAM_SMOKE, weight, up, True)
     return out
 
 
-def reference_looks(pools: ParticlePools, params):
-    """(fire, smoke) dicts as particle_frame gives them (None for an empty pool)."""
+def reference_looks(pools: ParticlePools, params, ramp, up=1):
+    """(fire, smoke) dicts as particle_frame gives them (None for an empty pool); ramp (R, 3)
+    the flame ramp."""
     out = []
     for pool, p, kind in ((pools.fire, params.fire, "fire"), (pools.smoke, params.smoke, "smoke")):
         if pool.count == 0:
@@ -242,16 +334,34 @@ def reference_looks(pools: ParticlePools, params):
         live = pool.alive == 1
         with np.errstate(divide="ignore", invalid="ignore"):
             x = np.where(pool.life > 0, np.clip(pool.age / pool.life, 0.0, 1.0), 1.0)
-        d = {"positions": pool.pos.copy(),
-             "velocities": np.where(live[:, None], pool.vel, 0.0).astype(np.float32),
+        vel = np.where(live[:, None], pool.vel, 0.0).astype(np.float64)
+        d = {"positions": pool.pos.copy(), "velocities": vel.astype(np.float32),
              "ids": pool.ids.copy(), "invisible_ids": pool.ids[~live]}
         if kind == "fire":
             temp = np.where(live, 1.0 - x, 0.0)
-            d["scales"] = np.where(live, p[P.SIZE] * P.BUMP * x * (1 - x) ** 2, 0.0)
+            width = np.where(live, p[P.SIZE] * P.BUMP * x * (1 - x) ** 2, 0.0)
+            speed = np.linalg.norm(vel, axis=1)
+            rise = p[P.BUOYANCY] / p[P.DRAG]
+            aspect = np.minimum(P.FLAME_ASPECT + P.FLAME_STRETCH * speed / rise,
+                                P.FLAME_ASPECT_MAX)
+            d["scales"] = np.stack([width, width * aspect, width], axis=1)
+            axis = np.where(speed[:, None] > 0, vel / np.where(speed > 0, speed, 1)[:, None],
+                            np.eye(3)[up])
+            # the turn of +Y onto the axis: about Y × axis by the angle between them
+            q = np.zeros((pool.count, 4))
+            half = np.arccos(np.clip(axis[:, 1], -1, 1)) / 2
+            cross = np.stack([axis[:, 2], np.zeros(pool.count), -axis[:, 0]], axis=1)
+            cl = np.linalg.norm(cross, axis=1, keepdims=True)
+            unit = np.where(cl > 1e-12, cross / np.where(cl > 1e-12, cl, 1), [1.0, 0.0, 0.0])
+            q[:, :3] = unit * np.sin(half)[:, None]
+            q[:, 3] = np.cos(half)
+            d["orientations"] = q
             d["temperature"] = temp
-            knots = np.array([P.FIRE_COOL, P.FIRE_WARM, P.FIRE_HOT])
-            d["colors"] = np.stack([np.interp(temp, [0.0, 0.5, 1.0], knots[:, c])
-                                    for c in range(3)], axis=1)
+            xs = np.linspace(0, 1, len(ramp))
+            emission = np.stack([np.interp(temp, xs, ramp[:, c]) for c in range(3)], axis=1)
+            d["emission"] = emission
+            top = emission.max(axis=1, keepdims=True)
+            d["colors"] = np.where(top > 0, emission / np.where(top > 0, top, 1), [1.0, 0.0, 0.0])
         else:
             d["scales"] = np.where(live, p[P.SIZE] * (1 + p[P.GROWTH] * x), 0.0)
             d["opacity"] = np.where(live, p[P.OPACITY] * (1 - x), 0.0)

@@ -131,19 +131,24 @@ class Simulation:
         """What the cache stores for the current step, in fresh arrays (a writer may hold them).
 
         With blocks on, the mesh is skinned by the block transforms onto the output topology;
-        removed faces collapse (constant) or are left out (varying).
+        removed faces collapse (constant) or are left out (varying). Either way the output
+        vertices are split along creases and their normals come from the final surface.
         """
         m, s = self.model, self.state
-        fire, smoke = particle_frame(s.pools, m.particles, s.step)
-        if not m.structure:
-            return FrameData(mesh=self.frame(FrameOutputs.empty(m.vertex_count)), fire=fire,
-                             smoke=smoke)
+        fire, smoke = particle_frame(s.pools, m.particles, s.step, m.flame_ramp, m.up)
         if self._welded is None:
             self._welded = FrameOutputs.empty(m.vertex_count)
         welded = self.frame(self._welded)
+        topo = m.topology
+        out = FrameOutputs.empty(topo.vertex_count)
+        if not m.structure:
+            for name in ("points", "normals", "colors", "temperature", "char", "state"):
+                np.take(getattr(welded, name), topo.src, axis=0, out=getattr(out, name))
+            self.backend.output(m, welded, out)
+            return FrameData(mesh=out, fire=fire, smoke=smoke)
         self.backend.block_matrices(m, s)
-        out = FrameOutputs.empty(m.topology.vertex_count)
         self.backend.skin(m, s, welded, out)
+        self.backend.output(m, welded, out)
         removed = s.removed()
         data = FrameData(mesh=out, fire=fire, smoke=smoke, blocks=dict(
             positions=m.blocks.midpoint.astype(np.float32),

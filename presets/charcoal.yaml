@@ -60,7 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.5       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.6     # most flames end as smoke
-    respawn: 2.0           # sparse flames over the embers
+    density: 1500.0        # barely flames: a few small licks over the embers
   smoke:
     count: 2400            # smokes more than it flames
     lifetime: 5.0          # s: long-lived, lazy wisps
@@ -75,15 +75,30 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.2       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.5           # grey, translucent
-    smolder_rate: 2.0      # 1/s: high, the smouldering embers keep feeding smoke
+    smolder_rate: 800.0    # high: the smouldering embers keep feeding smoke
 
 refine:
   max_edge: 0.03           # D
 
-look:
+look:                      # albedo (displayColor) and glow (burn:emission), kept apart
   base_color: [0.06, 0.055, 0.05]    # near-black charcoal
+  scorch_color: [0.045, 0.04, 0.037]
   char_color: [0.02, 0.02, 0.02]     # burnt out
-  ember_color: [1.0, 0.32, 0.05]     # deep orange glow
+  ash_color: [0.62, 0.61, 0.58]      # white ash skin
+  ash_time: 12.0           # s: white ash creeps over the cooling coal
+  char_spots: 0.5
+  spot_frequency: 15.0     # per D
   roughness: 0.95
+  glow_kelvin: [900, 1400] # deep orange glow
+  glow_intensity: 3.0
+  front_gain: 1.0          # a soft front: the glow creeps
+  front_time: 0.6          # s
+  ember_coverage: 0.7      # most of the coal glows, in cracks
+  ember_frequency: 20.0    # per D
+  ember_flicker: 0.8       # noise cells/s: a slow breathing glow
+  ember_floor: 0.2
+  flame_kelvin: [1200, 1800]
+  flame_intensity: 4.0
+  crease_angle: 40.0       # degrees
 
 regions: []

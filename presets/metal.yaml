@@ -60,7 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.5       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.2     # little smoke from the few flames
-    respawn: 2.0           # a few lazy flames
+    density: 2000.0        # only burning regions (paint, a wooden grip) ever flame
   smoke:
     count: 300             # small pool: a faint haze at most
     lifetime: 2.0          # s
@@ -75,15 +75,30 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.3           # thin heat haze
-    smolder_rate: 0.0      # 1/s: inert metal leaves nothing to smoulder
+    smolder_rate: 0.0      # inert metal leaves nothing to smoulder
 
 refine:
   max_edge: 0.03           # D
 
-look:
+look:                      # albedo (displayColor) and glow (burn:emission), kept apart
   base_color: [0.56, 0.57, 0.58]     # steel grey
-  char_color: [0.22, 0.20, 0.19]     # heat tint and soot
-  ember_color: [1.0, 0.35, 0.10]     # red-hot
-  roughness: 0.35                    # metallic sheen
+  scorch_color: [0.30, 0.28, 0.33]   # heat tint: the oxide left as it cools (never chars)
+  char_color: [0.22, 0.20, 0.19]     # (burning regions only)
+  ash_color: [0.22, 0.20, 0.19]
+  ash_time: 0.0            # s: no ash
+  char_spots: 0.0
+  spot_frequency: 12.0     # per D
+  roughness: 0.35          # metallic sheen
+  glow_kelvin: [750, 1150] # red heat: dull red to cherry
+  glow_intensity: 1.2      # emission luminance while hottest
+  front_gain: 0.0          # no burning front on metal
+  front_time: 0.2          # s
+  ember_coverage: 1.0      # (burning regions only)
+  ember_frequency: 25.0    # per D
+  ember_flicker: 2.0       # noise cells/s
+  ember_floor: 0.5
+  flame_kelvin: [1100, 1800]
+  flame_intensity: 5.0
+  crease_angle: 40.0       # degrees
 
 regions: []

@@ -60,7 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.8       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.1     # paper burns clean: few flames leave smoke
-    respawn: 8.0           # flares fast: dead slots refill at once
+    density: 6000.0        # a bright sheet of flame along the front
   smoke:
     count: 600             # little smoke
     lifetime: 2.0          # s: thin wisps that clear quickly
@@ -75,15 +75,30 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.4       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.3           # pale wisps
-    smolder_rate: 0.1      # 1/s: the ash cools fast and barely smokes
+    smolder_rate: 100.0    # the ash cools fast and barely smokes
 
 refine:
   max_edge: 0.02           # D: finer, curls need triangles
 
-look:
+look:                      # albedo (displayColor) and glow (burn:emission), kept apart
   base_color: [0.92, 0.90, 0.84]     # off-white paper
-  char_color: [0.08, 0.07, 0.06]     # black ash
-  ember_color: [1.0, 0.55, 0.15]     # bright orange edge
+  scorch_color: [0.50, 0.34, 0.16]   # browned edge ahead of the burn
+  char_color: [0.04, 0.035, 0.03]    # black char
+  ash_color: [0.55, 0.55, 0.53]      # pale grey ash
+  ash_time: 1.5            # s: the char greys to ash almost at once
+  char_spots: 0.4
+  spot_frequency: 18.0     # per D
   roughness: 0.9
+  glow_kelvin: [1000, 1700]
+  glow_intensity: 4.0
+  front_gain: 4.0          # a sharp bright burning edge
+  front_time: 0.1          # s: thin
+  ember_coverage: 0.3      # sparks of glow in the ash
+  ember_frequency: 40.0    # per D
+  ember_flicker: 4.0       # noise cells/s
+  ember_floor: 0.03
+  flame_kelvin: [1200, 2000]
+  flame_intensity: 8.0
+  crease_angle: 40.0       # degrees
 
 regions: []

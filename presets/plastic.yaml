@@ -60,7 +60,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.4       # 1/s
     drag: 2.0              # 1/s
     smoke_handoff: 0.7     # most dying flames turn to soot
-    respawn: 4.0           # ~80% of the pool alight
+    density: 4000.0        # lazy, sooty flames
   smoke:
     count: 3000            # lots of smoke
     lifetime: 4.5          # s: thick plumes linger
@@ -75,15 +75,30 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.9           # dense, dark soot
-    smolder_rate: 0.8      # 1/s: hot melt keeps fuming after the flames
+    smolder_rate: 500.0    # hot melt keeps fuming after the flames
 
 refine:
   max_edge: 0.03           # D
 
-look:
+look:                      # albedo (displayColor) and glow (burn:emission), kept apart
   base_color: [0.62, 0.63, 0.65]     # grey plastic
-  char_color: [0.10, 0.10, 0.11]     # sooty black
-  ember_color: [1.0, 0.45, 0.12]
-  roughness: 0.4                     # smooth, a little glossy
+  scorch_color: [0.36, 0.24, 0.11]   # browns as it softens
+  char_color: [0.04, 0.04, 0.045]    # sooty black
+  ash_color: [0.04, 0.04, 0.045]     # no ash: plastic leaves soot
+  ash_time: 0.0            # never ashes
+  char_spots: 0.9          # blisters: the browning runs ahead in bubbles
+  spot_frequency: 35.0     # per D: small blisters
+  roughness: 0.4           # smooth, a little glossy
+  glow_kelvin: [850, 1300] # a dull, smoky glow
+  glow_intensity: 1.5
+  front_gain: 1.5
+  front_time: 0.3          # s
+  ember_coverage: 0.2      # little glows in the melt
+  ember_frequency: 20.0    # per D
+  ember_flicker: 1.0       # noise cells/s
+  ember_floor: 0.03
+  flame_kelvin: [1000, 1600]         # sooty orange flames
+  flame_intensity: 5.0
+  crease_angle: 40.0       # degrees
 
 regions: []

@@ -61,7 +61,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.5       # 1/s: how fast the flicker pattern drifts
     drag: 2.0              # 1/s
     smoke_handoff: 0.3     # share of dying flames that turn to smoke
-    respawn: 4.0           # dead flame slots refill at 4/lifetime: ~80% of the pool burns
+    density: 5000.0        # live flames per D² of burning surface: the fire grows with the front
   smoke:
     count: 1800            # the paper's pool; 0 = no smoke
     lifetime: 3.0          # s (mean)
@@ -76,15 +76,30 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.6           # at birth, fading to 0 at death
-    smolder_rate: 0.5      # 1/s: respawns over cooling BURNT surface after the flames
+    smolder_rate: 300.0    # puffs/s per D² of cooling char, after the flames
 
 refine:
   max_edge: 0.03           # D: subdivide until no edge is longer (null = off)
 
-look:                      # displayColor: base → char → ember glow
+look:                      # albedo (displayColor) and glow (burn:emission), kept apart
   base_color: [0.55, 0.36, 0.20]     # raw wood
-  char_color: [0.05, 0.04, 0.035]    # charred
-  ember_color: [1.0, 0.38, 0.08]     # glowing embers
+  scorch_color: [0.22, 0.11, 0.05]   # browned, half-way to char
+  char_color: [0.03, 0.025, 0.02]    # charcoal black (luminance ~0.026)
+  ash_color: [0.40, 0.39, 0.37]      # grey ash
+  ash_time: 20.0           # s after burning out to full ash: the char stays black for the burn
+  char_spots: 0.3          # the char spreads a little patchily
+  spot_frequency: 12.0     # per D
   roughness: 0.8
+  glow_kelvin: [900, 1500] # blackbody hue from cooling embers (deep red) to a fresh burn (orange)
+  glow_intensity: 1.2      # emission luminance at temperature 1
+  front_gain: 6.0          # the thin band where the wood has just caught glows 7x
+  front_time: 0.12         # s the band lasts
+  ember_coverage: 0.25     # share of the char glowing, in cracks
+  ember_frequency: 22.0    # per D: ember cracks
+  ember_flicker: 2.0       # noise cells/s: the embers churn
+  ember_floor: 0.03        # glow between the embers
+  flame_kelvin: [1100, 1900]         # flames: dying red to yellow-white at birth
+  flame_intensity: 6.0     # flame emission luminance at birth
+  crease_angle: 40.0       # degrees: sharper edges keep hard normals (planks, boxes)
 
 regions: []                # per-vertex overrides (box / sphere / material / vertex_color)

@@ -260,9 +260,11 @@ def test_bunny_varying_topology_drops_removed_faces(models_dir, tmp_path):
     out = tmp_path / "bunny.usdc"
     report = bake(path, output=out, preset="wood", frames="1:96",
                   overrides=["structure.topology=varying"])
-    assert report.topology == "varying" and report.output_vertices == report.vertices
-    assert report.blocks_removed > 0
     model = _model_for(path, ["structure.topology=varying"])
+    # the welded mesh, split only along creases
+    assert report.topology == "varying" and report.output_vertices == model.topology.vertex_count
+    assert report.vertices <= report.output_vertices < 1.1 * report.vertices
+    assert report.blocks_removed > 0
     info = read_cache_info(out)
     assert info.topology == "varying"
     assert info.blocks_removed[-1] == report.blocks_removed
@@ -271,8 +273,8 @@ def test_bunny_varying_topology_drops_removed_faces(models_dir, tmp_path):
         mesh = read_mesh_frame(out, frame)
         removed = read_instancer_frame(out, "Blocks", frame)["invisible_ids"]
         kept = ~np.isin(model.topology.face_block, removed)
-        np.testing.assert_array_equal(mesh["faces"], model.faces[kept])
-        assert len(mesh["points"]) == model.vertex_count
+        np.testing.assert_array_equal(mesh["faces"], model.topology.faces[kept])
+        assert len(mesh["points"]) == model.topology.vertex_count
         counts.append(len(mesh["faces"]))
     assert counts[0] == model.face_count and counts[-1] < counts[0]
     assert all(b <= a for a, b in zip(counts, counts[1:]))
@@ -319,14 +321,15 @@ def test_flames_climb_with_the_front_and_smoke_rises_above(bunny_fire):
     out, report = bunny_fire
     assert report.fire_live_max > 1000 and report.smoke_live_max > 100
     stage = Usd.Stage.Open(str(out))
-    fire_h, smoke_h, front_h = [], [], []
-    for frame in (24, 36, 48, 60, 72):
+    fire_h, smoke_h, front_h, live = [], [], [], []
+    for frame in (36, 48, 60, 72):
         mesh = read_mesh_frame(stage, frame)
         burning = mesh["state"] == BURNING
         fire = read_instancer_frame(stage, "Fire", frame)
         smoke = read_instancer_frame(stage, "Smoke", frame)
         live_fire, live_smoke = _live(fire), _live(smoke)
-        assert live_fire.sum() > 500 and burning.any()
+        assert live_fire.sum() > 50 and burning.any() and live_smoke.any()
+        live.append(live_fire.sum())
         front_h.append(np.median(mesh["points"][burning, 1]))
         fire_h.append(np.median(fire["positions"][live_fire, 1]))
         smoke_h.append(np.median(smoke["positions"][live_smoke, 1]) if live_smoke.any() else -np.inf)
@@ -337,6 +340,7 @@ def test_flames_climb_with_the_front_and_smoke_rises_above(bunny_fire):
         assert np.median(d) < 0.05 * diag
     assert all(b > a for a, b in zip(front_h, front_h[1:]))  # the front climbs from the base
     assert np.corrcoef(front_h, fire_h)[0, 1] > 0.9  # and the flames with it
+    assert all(b > a for a, b in zip(live, live[1:]))  # the fire grows with the front
     assert all(s > f for s, f in zip(smoke_h[1:], fire_h[1:]))  # smoke above the flames
 
 

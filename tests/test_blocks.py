@@ -7,8 +7,8 @@ import trimesh
 from burnbake.backends.cpu import tally_kernel, turn_kernel
 from burnbake.physics import NEVER
 from burnbake.physics.blocks import ROTATION_WEIGHTED, remove_blocks
-from burnbake.reference import (reference_blocks, reference_components, reference_removal,
-                                reference_skin)
+from burnbake.reference import (reference_blocks, reference_components,
+                                reference_output_normals, reference_removal, reference_skin)
 from conftest import make_sim, rest_mesh
 
 FAST = ["refine.max_edge=null", "burn.burn_time=0.25", "heat.spread_speed=0.6",
@@ -222,7 +222,10 @@ def test_skinning_matches_the_reference(extra):
         pts, nrm = reference_skin(model, sim.state.pos, sim._welded.normals, sim.state.orient,
                                   sim.state.removed_step, sim.state.step)
         np.testing.assert_allclose(data.mesh.points, pts, rtol=0, atol=2e-6)
-        np.testing.assert_allclose(data.mesh.normals, nrm, rtol=0, atol=2e-5)
+        # the output's normals come from the skinned surface itself (creases kept), the
+        # skinned smooth ones only where a block collapsed
+        nrm = reference_output_normals(model, pts, nrm)
+        np.testing.assert_allclose(data.mesh.normals, nrm, rtol=0, atol=2e-4)
     assert np.abs(sim.state.orient[:, :3]).max() > 0.05  # the blocks did turn
 
 

@@ -52,12 +52,13 @@ def test_kernel_matches_the_numpy_oracle(seed):
     tol = 1e-5 * model.diagonal
     np.testing.assert_allclose(sim.state.pos, pos, atol=tol, rtol=0)
     sim.frame(out)
-    normals, colors, temp, char, state = reference_frame(model, sim.state.pos, sim.state.L,
-                                                         sim.state.heat_step, sim.state.step)
+    normals, colors, temp, char, state, emission = reference_frame(
+        model, sim.state.pos, sim.state.L, sim.state.heat_step, sim.state.step)
     assert np.array_equal(out.state, state)
     np.testing.assert_allclose(out.temperature, temp, atol=1e-6)
     np.testing.assert_allclose(out.char, char, atol=1e-6)
     np.testing.assert_allclose(out.colors, colors, atol=1e-5)
+    np.testing.assert_allclose(out.emission, emission, rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(out.normals, normals, atol=1e-4)
     # the test must have exercised burning and moving vertices
     assert (L < model.L0).any() and np.abs(pos - model.rest).max() > 0

@@ -13,19 +13,23 @@ import scipy.stats
 import trimesh
 
 from burnbake.blockgrid import build_block_grid
+from burnbake.glow import glow_ramp
+from burnbake.interior import build_interior
 from burnbake.model import vertex_fans
 from burnbake.particles import (FIRE_KEYS, SMOKE_KEYS, ParticleParams, ParticlePools,
-                                particle_frame, step_particles)
+                                area_weights, particle_frame, step_particles)
 from burnbake.physics import NEVER
 from burnbake.physics import particles as P
 from burnbake.physics.blocks import block_matrix
 from burnbake.physics.noise import curl_noise, lattice3, potential_grad
 from burnbake.preset import load_preset
-from burnbake.reference_particles import (reference_counts, reference_curl, reference_emitters,
-                                          reference_looks, reference_particles_step,
-                                          reference_surface)
+from burnbake.reference_particles import (reference_curl, reference_emitters, reference_looks,
+                                          reference_particles_step, reference_surface,
+                                          reference_weights)
+from burnbake.topology import face_blocks
 
 DT = 1.0 / 48.0
+RAMP = glow_ramp((1100.0, 1900.0), 6.0)  # wood's flames
 
 
 @dataclass
@@ -40,6 +44,10 @@ class Scene:
     L0: np.ndarray
     L: np.ndarray
     heat_step: np.ndarray
+    weight: np.ndarray
+    area_unit: float
+    interior: object
+    removed_step: np.ndarray
     delay: int = 2
     cooldown: int = 10**6
     rigid: bool = False
@@ -62,19 +70,20 @@ class Scene:
             self.L[mask] = 40
             self.L0[mask] = 40
 
-    def counts(self, n):
-        return reference_counts(n, self.grid.vertex_block, self.grid.count, self.heat_step,
-                                self.L, self.L0, self.delay, self.cooldown)
+    def weights(self, n):
+        """(fire, smoke) (B,) area weights emitting in step n's particle pass."""
+        return reference_weights(n, self.grid.vertex_block, self.grid.count, self.weight,
+                                 self.heat_step, self.L, self.L0, self.delay, self.cooldown)
 
     def kernel_args(self, n):
-        burning, smolder = self.counts(n)
         g = self.grid
-        return dict(burning=burning, smolder=smolder, member_ptr=g.member_ptr, members=g.members,
+        return dict(member_ptr=g.member_ptr, members=g.members,
                     rest=self.rest, pos=self.rest, L=self.L, heat_step=self.heat_step, L0=self.L0,
                     fan_ptr=self.fans[0], fan_a=self.fans[1], fan_c=self.fans[2],
                     lookup=g.lookup, dims=g.dims, to_grid=g.to_grid, mats=self.mats,
                     delay=self.delay, cooldown=self.cooldown, rigid=self.rigid, seed=self.seed,
-                    up=self.up)
+                    up=self.up, weight=self.weight, interior=self.interior,
+                    removed_step=self.removed_step)
 
     def reference_args(self, n):
         a = self.kernel_args(n)
@@ -89,11 +98,14 @@ class Scene:
                                  self.up)
 
 
-def make_scene(subdiv=2, turn=0.15, **kw) -> Scene:
+def make_scene(subdiv=2, turn=0.15, interior=True, **kw) -> Scene:
     s = trimesh.creation.icosphere(subdiv)
     rest = np.ascontiguousarray(s.vertices, np.float32)
     faces = np.ascontiguousarray(s.faces, np.int32)
     g = build_block_grid(rest, (3, 3, 3))
+    weight, unit = area_weights(rest, faces)
+    inside = (build_interior(rest, faces, face_blocks(rest, faces, g), g, resolution=24)
+              if interior else None)
     rng = np.random.default_rng(3)
     axis = rng.normal(size=(g.count, 3))
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
@@ -106,21 +118,31 @@ def make_scene(subdiv=2, turn=0.15, **kw) -> Scene:
     V = len(rest)
     return Scene(rest=rest, faces=faces, grid=g, mats=mats, fans=vertex_fans(faces, V),
                  L0=np.full(V, 40, np.int32), L=np.full(V, 40, np.int32),
-                 heat_step=np.full(V, NEVER, np.int32), **kw)
+                 heat_step=np.full(V, NEVER, np.int32), weight=weight, area_unit=unit,
+                 interior=inside, removed_step=np.full(g.count, NEVER, np.int32), **kw)
 
 
-def make_params(fire=64, smoke=48, fire_set=(), smoke_set=(), overrides=()) -> ParticleParams:
+def make_params(fire=64, smoke=48, fire_set=(), smoke_set=(), overrides=(), scene=None
+                ) -> ParticleParams:
     """Wood's particles at fps 24 × 2 substeps on the unit icosphere (D = 2√3), with
-    fire_set / smoke_set pairs (index, value) written over the resolved arrays."""
+    fire_set / smoke_set pairs (index, value) written over the resolved arrays; the scene's
+    area unit and interior margins (a default scene's when none is given)."""
     preset = load_preset("wood", [f"particles.fire.count={fire}",
                                   f"particles.smoke.count={smoke}", *overrides])
-    p = ParticleParams.from_preset(preset, 2.0 * np.sqrt(3.0), DT)
-    p.fire[P.RESPAWN] = 1e9  # every dead flame respawns at once (the gate has its own test)
+    sc = scene or _DEFAULT_SCENE
+    h = sc.interior.h if sc.interior is not None else 0.0
+    p = ParticleParams.from_preset(preset, 2.0 * np.sqrt(3.0), DT, area_unit=sc.area_unit,
+                                   margin=0.75 * h, deep=1.5 * h, delay=sc.delay,
+                                   cooldown=min(sc.cooldown, 2**30))
+    p.fire[P.DENSITY] = 1e12  # every dead flame respawns at once (the rate has its own test)
     for i, v in fire_set:
         p.fire[i] = v
     for i, v in smoke_set:
         p.smoke[i] = v
     return p
+
+
+_DEFAULT_SCENE = make_scene()
 
 
 def run(scene, params, steps, start=1, pools=None, record=None):
@@ -196,47 +218,75 @@ def test_curl_noise_is_normalised_and_matches_the_reference():
 # --- emission -----------------------------------------------------------------------------
 
 
-def test_emission_per_block_follows_the_burning_counts():
+def test_emission_follows_the_burning_area():
     sc = make_scene(subdiv=3)
     g = sc.grid
     rng = np.random.default_rng(0)
     share = (np.arange(g.count) % 4) / 3.0  # blocks burn 0, 1/3, 2/3 or all of their members
-    sc.set_states(burning=rng.random(len(sc.rest)) < share[g.vertex_block])
-    burning, _ = sc.counts(1)
-    assert (burning == 0).any() and len(set(burning[burning > 0])) > 5
+    # only surfaces facing up enough to hold a flame (FACING_DOWN), whatever the blocks' turns
+    up_facing = sc.rest[:, 1] > -0.3
+    sc.set_states(burning=(rng.random(len(sc.rest)) < share[g.vertex_block]) & up_facing)
+    fire_w, _ = sc.weights(1)
+    assert (fire_w == 0).any() and len(set(fire_w[fire_w > 0])) > 5
     F = 20000
-    params = make_params(F, 0, fire_set=[(P.OFFSET, 0.0)])
+    params = make_params(F, 0, fire_set=[(P.OFFSET, 0.0)], scene=sc)
     pools = run(sc, params, 1)
-    assert pools.fire.alive.all()  # every dead slot respawns while anything burns
-    world, _ = sc.surface()
-    dist, v = scipy.spatial.cKDTree(world).query(pools.fire.pos.astype(np.float64))
+    assert pools.fire.alive.all()  # every dead slot respawns when the births outnumber them
+    world, normal = sc.surface()
+    sites = world + params.fire[P.MARGIN] * normal  # a flame starts no nearer than the margin
+    dist, v = scipy.spatial.cKDTree(sites).query(pools.fire.pos.astype(np.float64))
     assert dist.max() < 1e-5
     per_block = np.bincount(g.vertex_block[v], minlength=g.count)
-    assert np.all(per_block[burning == 0] == 0)
-    hot = burning > 0
-    expected = F * burning[hot] / burning.sum()
+    assert np.all(per_block[fire_w == 0] == 0)
+    hot = fire_w > 0
+    expected = F * fire_w[hot] / fire_w.sum()
     assert scipy.stats.chisquare(per_block[hot], expected).pvalue > 1e-3
-    # within a block uniformly, so every burning vertex is equally likely
+    # each burning vertex as likely as its share of the surface
     burn, _ = reference_emitters(2, sc.heat_step, sc.L, sc.L0, sc.delay, sc.cooldown)
     per_vertex = np.bincount(v, minlength=len(sc.rest))
     assert np.all(per_vertex[~burn] == 0)
-    assert scipy.stats.chisquare(per_vertex[burn]).pvalue > 1e-3
+    w = sc.weight[burn].astype(np.float64)
+    assert w.std() > 0.05 * w.mean()  # the icosphere's areas differ enough to tell
+    assert scipy.stats.chisquare(per_vertex[burn], F * w / w.sum()).pvalue > 1e-3
+
+
+def test_area_weights_share_the_surface():
+    s = trimesh.creation.icosphere(2)
+    weight, unit = area_weights(s.vertices, s.faces)
+    assert weight.dtype == np.int32 and weight.min() >= 1
+    assert weight.sum() * unit == pytest.approx(s.area, rel=1e-5)
+    tri = s.area_faces
+    share = np.bincount(s.faces.reshape(-1), np.repeat(tri / 3, 3), len(s.vertices))
+    assert np.allclose(weight * unit, share, rtol=1e-4)
+
+
+def test_no_flame_starts_on_a_surface_facing_down():
+    sc = make_scene()
+    sc.set_states(burning=np.ones(len(sc.rest), bool))
+    params = make_params(4000, 0, fire_set=[(P.OFFSET, 0.0)])
+    pools = run(sc, params, 1)
+    world, normal = sc.surface()
+    sites = world + params.fire[P.MARGIN] * normal
+    _, v = scipy.spatial.cKDTree(sites).query(pools.fire.pos[pools.fire.alive == 1])
+    assert normal[v, 1].min() >= P.FACING_DOWN
+    assert (normal[:, 1] < P.FACING_DOWN).sum() > 10  # there were such sites to refuse
+    assert 0 < pools.fire.alive.mean() < 1
 
 
 def test_spawns_sit_off_emitting_vertices_along_their_normals():
     sc = make_scene()
     y = sc.rest[:, 1]
     n = 1
-    sc.set_states(burning=y < -0.3, burnt=y > 0.6, inert=np.abs(y) < 0.05,
-                  ready_at=((y > -0.3) & (y < -0.1), n + 1))
+    sc.set_states(burning=y > 0.3, burnt=y < -0.6, inert=np.abs(y) < 0.05,
+                  ready_at=((y > 0.1) & (y < 0.3), n + 1))
     burn, smol = reference_emitters(n + 1, sc.heat_step, sc.L, sc.L0, sc.delay, sc.cooldown)
     assert burn.sum() > 10 and smol.sum() > 10
-    params = make_params(2000, 1000, smoke_set=[(P.SMOLDER_RATE, 1.0 / DT)])
+    params = make_params(2000, 1000, smoke_set=[(P.SMOLDER_RATE, 1e12)])
     pools = run(sc, params, 1, start=n)
     world, normal = sc.surface()
     for pool, p, emitter in ((pools.fire, params.fire, burn), (pools.smoke, params.smoke, smol)):
         assert pool.alive.all()
-        sites = world + p[P.OFFSET] * normal
+        sites = world + max(p[P.OFFSET], p[P.MARGIN]) * normal
         dist, v = scipy.spatial.cKDTree(sites).query(pool.pos.astype(np.float64))
         assert dist.max() < 1e-5
         assert emitter[v].all()
@@ -250,12 +300,12 @@ def test_spawns_sit_off_emitting_vertices_along_their_normals():
 def test_nothing_spawns_where_nothing_burns_and_the_pools_drain():
     sc = make_scene()
     params = make_params(200, 120, fire_set=[(P.LIFETIME, 8 * DT)],
-                         smoke_set=[(P.LIFETIME, 12 * DT), (P.SMOLDER_RATE, 0.2 / DT)])
+                         smoke_set=[(P.LIFETIME, 12 * DT), (P.SMOLDER_RATE, 100.0)])
     sc.set_states(cold=np.ones(len(sc.rest), bool))
     pools = run(sc, params, 10)
     assert not pools.fire.alive.any() and not pools.smoke.alive.any()
     assert np.array_equal(pools.fire.ids, np.arange(200))  # nothing ever spawned
-    sc.set_states(burning=sc.rest[:, 1] < 0)
+    sc.set_states(burning=sc.rest[:, 1] > 0)
     pools = run(sc, params, 10, start=11, pools=pools)
     # a dead flame respawns the next step: the only dead slots are the ones that just died
     assert np.all(pools.fire.death_step[pools.fire.alive == 0] == 20)
@@ -263,7 +313,7 @@ def test_nothing_spawns_where_nothing_burns_and_the_pools_drain():
     # everything burns out, long ago enough that nothing smoulders either
     sc.cooldown = 5
     sc.set_states(burnt=np.ones(len(sc.rest), bool))
-    assert sc.counts(21)[0].sum() == 0 and sc.counts(21)[1].sum() == 0
+    assert sc.weights(21)[0].sum() == 0 and sc.weights(21)[1].sum() == 0
     fire_ids = pools.fire.ids.copy()
     history = []
     run(sc, params, 40, start=21, pools=pools, record=history)
@@ -277,29 +327,75 @@ def test_nothing_spawns_where_nothing_burns_and_the_pools_drain():
     assert births and max(births) <= 21 + 8 * 1.3 + 1
 
 
-def test_respawn_rate_spreads_births_and_sets_the_live_share():
-    # respawn r per lifetime: a dead slot respawns with probability r·dt/lifetime per step, so
-    # while everything burns about r/(1 + r) of the pool is alive, and births are spread out
+def test_live_flames_settle_on_density_times_burning_area():
+    # births of density·area·dt/lifetime a step: the live count settles on density·area
+    # (capped by the pool), starting small rather than flaring the whole pool
     sc = make_scene()
-    sc.set_states(burning=np.ones(len(sc.rest), bool))
-    for r in (1.0, 4.0):
-        params = make_params(2000, 0, fire_set=[(P.RESPAWN, r), (P.LIFETIME, 12 * DT),
-                                                (P.JITTER, 0.0)])
+    for top in (0.5, -0.2):
+        sc.set_states(cold=np.ones(len(sc.rest), bool))
+        sc.set_states(burning=sc.rest[:, 1] > top)
+        fire_w, _ = sc.weights(1)
+        area = fire_w.sum() * sc.area_unit
+        F = 3000
+        density = 0.5 * F / area  # half the pool
+        # a life of 12.5 steps: each flame is seen alive after 13 steps' passes
+        params = make_params(F, 0, fire_set=[(P.DENSITY, density), (P.LIFETIME, 12.5 * DT),
+                                             (P.JITTER, 0.0)])
         history = []
         run(sc, params, 150, record=history)
-        first = [int((state.fire.ids >= 2000).sum()) for _, state in history[:3]]
-        assert first[0] < 2000 * (r * DT / (12 * DT)) * 1.3  # no flare of the whole pool
-        live = np.mean([state.fire.alive.mean() for _, state in history[100:]])
-        assert live == pytest.approx(r / (1 + r), abs=0.06), r
+        born = int((history[0][1].fire.ids >= F).sum())
+        assert born <= 1.3 * density * area * DT / (12.5 * DT) + 10  # no flare
+        live = np.mean([state.fire.alive.sum() for _, state in history[100:]])
+        assert live == pytest.approx(density * area * 13 / 12.5, rel=0.06), top
+        # a pool too small for the area is full, but for the slots that died this step
+        params = make_params(200, 0, fire_set=[(P.DENSITY, density), (P.LIFETIME, 12 * DT)])
+        full = run(sc, params, 80)
+        assert full.fire.alive.mean() >= 1 - 1.5 / 12
+
+
+def test_particles_are_kept_outside_the_object():
+    # flames started on the sphere's lower side rise straight into it; the interior test
+    # pushes them back out (to the margin) and culls those too deep, blocks turned or removed
+    from burnbake.lookstats import winding_numbers
+
+    def inside_share(sc, pool):
+        world, _ = sc.surface()
+        live = pool.alive == 1
+        return (winding_numbers(world, sc.faces, pool.pos[live]) > 0.5).mean()
+
+    still = [(P.LIFETIME, 60 * DT), (P.TURBULENCE, 0.0), (P.SPEED, 0.0), (P.OFFSET, 0.0)]
+    shares = {}
+    for interior in (True, False):
+        sc = make_scene(interior=interior)
+        y = sc.rest[:, 1]
+        sc.set_states(burning=(y < -0.25) & (y > -0.45), burnt=(y < -0.5))
+        params = make_params(600, 300, fire_set=still, smoke_set=[(P.SMOLDER_RATE, 200.0)],
+                             scene=sc)
+        pools = run(sc, params, 40)
+        shares[interior] = inside_share(sc, pools.fire)
+        if interior:
+            assert inside_share(sc, pools.smoke) <= 0.1  # smoke never goes through the body
+            margin = params.fire[P.MARGIN]
+            assert margin > 0
+    assert shares[False] > 0.5  # without the test they rise through the body
+    assert shares[True] <= 0.1
+    # a removed block's material is gone: nothing is pushed out of it any more
+    sc = make_scene()
+    sc.removed_step[:] = 0
+    sc.set_states(burning=(sc.rest[:, 1] < -0.25) & (sc.rest[:, 1] > -0.45))
+    pools = run(sc, make_params(600, 0, fire_set=still, scene=sc), 40)
+    assert inside_share(sc, pools.fire) > 0.3  # (they start a margin out, so rise in later)
 
 
 # --- motion -------------------------------------------------------------------------------
 
 
 def test_velocity_agrees_with_motion_between_frames():
-    sc = make_scene()
-    sc.set_states(burning=sc.rest[:, 1] < 0)
-    params = make_params(300, 200)
+    # (without the interior test: a push out of the body moves a particle by more than its
+    # velocity says, as a collision does)
+    sc = make_scene(interior=False)
+    sc.set_states(burning=sc.rest[:, 1] > 0)
+    params = make_params(300, 200, scene=sc)
     history = []
     run(sc, params, 48, record=history)
     K = 2  # a frame of the default bake (24 fps, 2 substeps)
@@ -339,13 +435,16 @@ def test_kernel_matches_the_numpy_reference(rigid):
     sc.set_states(burning=pick < 0.3, burnt=pick > 0.8)
     F, S = 48, 32
     params = make_params(F, S, fire_set=[(P.LIFETIME, 4 * DT), (P.HANDOFF, 0.7),
-                                         (P.TURBULENCE, 3.0), (P.WIND_X, 0.2)],
-                         smoke_set=[(P.LIFETIME, 5 * DT), (P.SMOLDER_RATE, 0.4 / DT)])
+                                         (P.TURBULENCE, 3.0), (P.WIND_X, 0.2),
+                                         (P.DENSITY, 16.0)],
+                         smoke_set=[(P.LIFETIME, 5 * DT), (P.SMOLDER_RATE, 150.0)], scene=sc)
     pools = ParticlePools.empty(F, S)
     handoffs = smolders = 0
     for n in range(1, 15):
         if n == 8:  # the fire moves on: some flames out, new ones lit
             sc.set_states(burning=(pick > 0.5) & (pick < 0.7), burnt=pick < 0.1)
+        if n == 11:  # a block goes: its voxels are empty
+            sc.removed_step[sc.grid.vertex_block[np.argmin(sc.rest[:, 1])]] = 10
         expected = reference_particles_step(n, pools, params, **sc.reference_args(n))
         before = pools.copy()
         step_particles(pools, params, n, **sc.kernel_args(n))
@@ -372,7 +471,7 @@ def test_ids_are_unique_per_spawn():
     sc.set_states(burning=sc.rest[:, 1] < 0.2, burnt=sc.rest[:, 1] > 0.7)
     F, S = 100, 60
     params = make_params(F, S, fire_set=[(P.LIFETIME, 5 * DT)],
-                         smoke_set=[(P.LIFETIME, 7 * DT), (P.SMOLDER_RATE, 0.3 / DT)])
+                         smoke_set=[(P.LIFETIME, 7 * DT), (P.SMOLDER_RATE, 150.0)])
     history = []
     run(sc, params, 40, record=history)
     for pool_of, N in ((lambda s: s.fire, F), (lambda s: s.smoke, S)):
@@ -395,7 +494,7 @@ def test_a_fixed_seed_gives_identical_pools():
         sc = make_scene(seed=seed)
         sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.6)
         params = make_params(120, 80, fire_set=[(P.LIFETIME, 6 * DT)],
-                             smoke_set=[(P.SMOLDER_RATE, 0.2 / DT)])
+                             smoke_set=[(P.SMOLDER_RATE, 100.0)])
         pools = run(sc, params, 20)
         return pools.arrays()
 
@@ -407,11 +506,11 @@ def test_a_fixed_seed_gives_identical_pools():
 @pytest.mark.parametrize("fire, smoke", [(0, 0), (0, 40), (40, 0)])
 def test_pools_may_be_empty(fire, smoke):
     sc = make_scene(subdiv=1)
-    sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.5)
-    params = make_params(fire, smoke, smoke_set=[(P.SMOLDER_RATE, 1.0 / DT)])
+    sc.set_states(burning=sc.rest[:, 1] > 0, burnt=sc.rest[:, 1] < -0.5)
+    params = make_params(fire, smoke, smoke_set=[(P.SMOLDER_RATE, 1e12)])
     assert (params.fire_count, params.smoke_count) == (fire, smoke)
     pools = run(sc, params, 5)
-    f, s = particle_frame(pools, params, 5)
+    f, s = particle_frame(pools, params, 5, RAMP)
     assert (f is None) == (fire == 0) and (s is None) == (smoke == 0)
     if fire:
         assert pools.fire.alive.all()
@@ -427,11 +526,11 @@ def test_frame_outputs_are_what_the_writer_takes():
     sc.set_states(burning=sc.rest[:, 1] < 0, burnt=sc.rest[:, 1] > 0.6)
     F, S = 150, 90
     params = make_params(F, S, fire_set=[(P.LIFETIME, 10 * DT)],
-                         smoke_set=[(P.SMOLDER_RATE, 0.1 / DT)])
+                         smoke_set=[(P.SMOLDER_RATE, 20.0)])
     pools = run(sc, params, 17)
     assert 0 < pools.smoke.alive.sum() < S  # some dead slots to hide
-    fire, smoke = particle_frame(pools, params, 17)
-    want = reference_looks(pools, params)
+    fire, smoke = particle_frame(pools, params, 17, RAMP)
+    want = reference_looks(pools, params, RAMP)
     for got, ref, keys, N, pool in ((fire, want[0], FIRE_KEYS, F, pools.fire),
                                     (smoke, want[1], SMOKE_KEYS, S, pools.smoke)):
         assert set(got) == set(keys)
@@ -440,7 +539,7 @@ def test_frame_outputs_are_what_the_writer_takes():
             assert np.all(np.isfinite(got[k])), k
             assert np.allclose(got[k], ref[k], atol=1e-6), k
         assert got["positions"].shape == got["velocities"].shape == got["colors"].shape == (N, 3)
-        assert got["scales"].shape == (N,)
+        assert got["scales"].shape == ((N, 3) if "orientations" in keys else (N,))
         assert np.array_equal(np.sort(got["invisible_ids"]), np.sort(pool.ids[pool.alive == 0]))
         assert np.all(got["scales"][pool.alive == 0] == 0)
     # fire: hot and small at birth, peaking at a third of its life, cooling to deep red
@@ -451,6 +550,19 @@ def test_frame_outputs_are_what_the_writer_takes():
     assert np.allclose(fire["temperature"][live], 1 - pools.fire.age[live] / pools.fire.life[live],
                        atol=1e-6)
     assert np.all(smoke["opacity"] <= np.float32(params.smoke[P.OPACITY]))
+    # flames are shaped like flames: taller than wide, turned onto their velocity, glowing
+    # with the ramp at their temperature
+    width, height = fire["scales"][live, 0], fire["scales"][live, 1]
+    assert np.all(height >= P.FLAME_ASPECT * width * (1 - 1e-6))
+    assert np.all(height <= P.FLAME_ASPECT_MAX * width * (1 + 1e-6))
+    q = fire["orientations"][live].astype(np.float64)
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-6)
+    x, y, z, w = q.T  # +Y turned by q
+    turned = np.stack([2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)], 1)
+    v = pools.fire.vel[live] / np.linalg.norm(pools.fire.vel[live], axis=1, keepdims=True)
+    assert np.allclose(turned, v, atol=1e-5)
+    assert np.all(fire["emission"][~live] == 0) and (fire["emission"][live] > 0).any()
+    assert np.allclose(fire["colors"].max(axis=1), 1.0)
 
 
 def test_params_resolve_relative_and_absolute_units():
@@ -467,4 +579,7 @@ def test_params_resolve_relative_and_absolute_units():
     assert (rel.fire_count, rel.smoke_count) == (3000, 1800)
     assert rel.fire[P.LIFETIME] == 0.8 and rel.fire[P.HANDOFF] == 0.3
     assert rel.smoke[P.GROWTH] == 2.0 and rel.smoke[P.OPACITY] == 0.6
-    assert rel.smoke[P.SMOLDER_RATE] == 0.5 and rel.fire[P.DT] == DT
+    # per D² of surface → per unit²
+    assert ab.smoke[P.SMOLDER_RATE] == 300.0 and ab.fire[P.DENSITY] == 5000.0
+    assert rel.smoke[P.SMOLDER_RATE] == pytest.approx(300.0 / D**2)
+    assert rel.fire[P.DENSITY] == pytest.approx(5000.0 / D**2) and rel.fire[P.DT] == DT

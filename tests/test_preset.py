@@ -161,12 +161,12 @@ def test_structure_and_particles_defaults(tmp_path):
     assert fire.model_dump() == dict(
         count=3000, lifetime=0.8, lifetime_jitter=0.3, size=0.03, offset=0.005, speed=0.05, buoyancy=0.8,
         turbulence=0.4, noise_frequency=4.0, noise_speed=0.5, drag=2.0, smoke_handoff=0.3,
-        respawn=4.0,
+        density=5000.0,
     )
     assert smoke.model_dump() == dict(
         count=1800, lifetime=3.0, lifetime_jitter=0.3, size=0.04, offset=0.01, speed=0.02, buoyancy=0.3,
         turbulence=0.12, noise_frequency=2.0, noise_speed=0.3, drag=1.0, growth=2.0, opacity=0.6,
-        smolder_rate=0.5,
+        smolder_rate=300.0,
     )
     # one set of shared keys, typed alike in both pools, in the same order
     shared = list(ParticlePool.model_fields)

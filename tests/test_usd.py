@@ -154,11 +154,12 @@ def test_material_bound(baked):
     surface = material.ComputeSurfaceSource()[0]
     assert surface.GetIdAttr().Get() == "UsdPreviewSurface"
     assert surface.GetInput("roughness").Get() == pytest.approx(0.6)
-    assert not surface.GetInput("emissiveColor")  # the glow lives in displayColor
-    source = surface.GetInput("diffuseColor").GetConnectedSources()[0][0].source
-    reader = UsdShade.Shader(source.GetPrim())
-    assert reader.GetIdAttr().Get() == "UsdPrimvarReader_float3"
-    assert reader.GetInput("varname").Get() == "displayColor"
+    # albedo and glow apart: displayColor is the diffuse colour, burn:emission the emission
+    for name, varname in (("diffuseColor", "displayColor"), ("emissiveColor", "burn:emission")):
+        source = surface.GetInput(name).GetConnectedSources()[0][0].source
+        reader = UsdShade.Shader(source.GetPrim())
+        assert reader.GetIdAttr().Get() == "UsdPrimvarReader_float3"
+        assert reader.GetInput("varname").Get() == varname
 
 
 def test_validation_clean(baked):
@@ -444,7 +445,9 @@ def pool_frame(kind, frame):
              colors=rng.random((n, 3), dtype=np.float32))
     if kind == "fire":
         d.update(scales=rng.random(n, dtype=np.float32) * 0.2 + 0.05,  # uniform: (N,)
-                 temperature=rng.random(n, dtype=np.float32))
+                 temperature=rng.random(n, dtype=np.float32),
+                 orientations=unit_quats(n, 50 + frame),
+                 emission=rng.random((n, 3), dtype=np.float32) * 8)
     else:
         d.update(scales=rng.random((n, 3), dtype=np.float32) * 0.3 + 0.05,
                  opacity=rng.random(n, dtype=np.float32))
@@ -654,7 +657,7 @@ def test_blocks_info(full):
 
 
 @pytest.mark.parametrize("kind,proto,own", [
-    ("fire", "Flame", ("burn:temperature",)),
+    ("fire", "Flame", ("burn:temperature", "burn:emission")),
     ("smoke", "Puff", ("burn:opacity", "displayOpacity")),
 ])
 def test_particles_round_trip(full, kind, proto, own):
@@ -663,18 +666,25 @@ def test_particles_round_trip(full, kind, proto, own):
     n = POOLS[kind]
     pi = UsdGeom.PointInstancer(stage.GetPrimAtPath(f"/Burn/{name}"))
     assert pi and not pi.GetPurposeAttr().HasAuthoredValue()  # default purpose: rendered
-    sphere_path = Sdf.Path(f"/Burn/{name}/Prototypes/{proto}")
-    assert pi.GetPrototypesRel().GetTargets() == [sphere_path]
-    sphere = UsdGeom.Sphere(stage.GetPrimAtPath(sphere_path))
-    assert sphere.GetRadiusAttr().Get() == 0.5
-    np.testing.assert_array_equal(sphere.GetExtentAttr().Get(), [(-0.5,) * 3, (0.5,) * 3])
+    proto_path = Sdf.Path(f"/Burn/{name}/Prototypes/{proto}")
+    assert pi.GetPrototypesRel().GetTargets() == [proto_path]
+    # a Mesh (importers bind materials to Mesh prototypes only), 1 across
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath(proto_path))
+    assert mesh and len(mesh.GetPointsAttr().Get()) > 30
+    lo, hi = np.asarray(mesh.GetExtentAttr().Get())
+    np.testing.assert_allclose(hi[[0, 2]] - lo[[0, 2]], 1.0, atol=0.02)
+    np.testing.assert_allclose(hi[1] - lo[1], 1.0, atol=1e-6)
     assert pi.GetPrim().GetCustomDataByKey("burnbake:particleSize") == (
         0.1 if kind == "fire" else 0.25)
-    for attr in (pi.GetPositionsAttr(), pi.GetVelocitiesAttr(), pi.GetScalesAttr(),
-                 pi.GetIdsAttr(), pi.GetProtoIndicesAttr(), pi.GetInvisibleIdsAttr(),
-                 pi.GetExtentAttr()):
+    attrs = [pi.GetPositionsAttr(), pi.GetVelocitiesAttr(), pi.GetScalesAttr(),
+             pi.GetIdsAttr(), pi.GetProtoIndicesAttr(), pi.GetInvisibleIdsAttr(),
+             pi.GetExtentAttr()]
+    if kind == "fire":  # flames turn onto their velocity; puffs are round
+        attrs.append(pi.GetOrientationsAttr())
+    else:
+        assert not pi.GetOrientationsAttr().HasAuthoredValue()
+    for attr in attrs:
         assert [int(t) for t in attr.GetTimeSamples()] == list(VARYING_FRAMES), attr.GetName()
-    assert not pi.GetOrientationsAttr().HasAuthoredValue()
     pvs = UsdGeom.PrimvarsAPI(pi)
     for pv_name in ("displayColor",) + own:
         pv = pvs.GetPrimvar(pv_name)
@@ -696,7 +706,10 @@ def test_particles_round_trip(full, kind, proto, own):
         np.testing.assert_array_equal(got["scales"], np.broadcast_to(scales, (n, 3)))
         np.testing.assert_array_equal(got["displayColor"], want["colors"])
         for pv_name in own:
-            np.testing.assert_array_equal(got[pv_name], want[value_key], err_msg=pv_name)
+            key = "emission" if pv_name == "burn:emission" else value_key
+            np.testing.assert_array_equal(got[pv_name], want[key], err_msg=pv_name)
+        if kind == "fire":
+            np.testing.assert_allclose(got["orientations"], want["orientations"], atol=1e-3)
         ext = np.asarray(pi.GetExtentAttr().Get(f))
         np.testing.assert_allclose(ext, np.asarray(pi.ComputeExtentAtTime(f, f)), rtol=1e-6)
     assert usd.read_instancer_frame(stage, name, 1)["ids"][0] != \
@@ -726,7 +739,7 @@ def test_particle_looks(full):
     flame = UsdShade.Material(stage.GetPrimAtPath("/Burn/Looks/Flame")).ComputeSurfaceSource()[0]
     assert flame.GetIdAttr().Get() == "UsdPreviewSurface"
     assert tuple(flame.GetInput("diffuseColor").Get()) == (0, 0, 0)
-    assert reader_of(flame, "emissiveColor") == ("UsdPrimvarReader_float3", "displayColor")
+    assert reader_of(flame, "emissiveColor") == ("UsdPrimvarReader_float3", "burn:emission")
     smoke = UsdShade.Material(stage.GetPrimAtPath("/Burn/Looks/Smoke")).ComputeSurfaceSource()[0]
     assert reader_of(smoke, "opacity") == ("UsdPrimvarReader_float", "displayOpacity")
     assert reader_of(smoke, "diffuseColor") == ("UsdPrimvarReader_float3", "displayColor")
@@ -766,6 +779,7 @@ def test_count_zero_pool_writes_no_prim(tmp_path, sphere):
                      ids=[1, 2, 3], invisible_ids=[], opacity=np.ones(3), colors=np.ones((3, 3)))
         empty = {k: np.zeros((0,) + np.shape(v)[1:]) for k, v in smoke.items()}
         empty["temperature"] = empty.pop("opacity")
+        empty.update(orientations=np.zeros((0, 4)), emission=np.zeros((0, 3)))
         w.write_frame(1, **frame_arrays(vertices, 1), smoke=smoke)
         w.write_frame(2, **frame_arrays(vertices, 2), fire=empty, smoke=smoke)
         with pytest.raises(ValueError, match="count is 0"):
@@ -859,7 +873,7 @@ def test_bad_specs_refused(tmp_path, sphere, kw, message):
 
 def test_instancer_bytes_cap_save_every(tmp_path, sphere, monkeypatch):
     faces = sphere[1]
-    mesh_bytes = len(np.unique(faces)) * 48
+    mesh_bytes = len(np.unique(faces)) * 60
     monkeypatch.setattr(usd_writer.config, "SAVE_EVERY_BYTES", mesh_bytes * 10)
     kw = dict(faces=faces, fps=24, start_frame=1, end_frame=2, save_every=50)
     w = CacheWriter(tmp_path / "a.usdc", **kw)

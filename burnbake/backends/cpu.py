@@ -16,7 +16,9 @@ from numba import prange
 from ..jit import FASTMATH
 from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
                               turn_block)
-from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
+from ..physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
+                              theta_vertex)
+from ..particles import interior_arrays
 from .cpu_particles import particles_step
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
@@ -55,7 +57,8 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
                  smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
-                 smoke_death, fire_params, smoke_params):
+                 smoke_death, fire_params, smoke_params, area_weight, sdf, sdims, to_voxel,
+                 voxel_block):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions and the
     # blocks' own rotations ping-pong between their a and b buffers, so after an odd count the
     # results are in the b buffers
@@ -89,10 +92,10 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                 matrix_kernel(orient, midpoint, mats)
             particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
                            fire_death, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
-                           smoke_alive, smoke_death, fire_params, smoke_params, burning,
-                           smolder, member_ptr, members, rest, dst, L, heat_step, L0, fan_ptr,
-                           fan_a, fan_c, lookup, dims, to_grid, mats, delay, cooldown, rigid,
-                           seed, up)
+                           smoke_alive, smoke_death, fire_params, smoke_params, member_ptr,
+                           members, rest, dst, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
+                           dims, to_grid, mats, delay, cooldown, rigid, seed, up, area_weight,
+                           sdf, sdims, to_voxel, voxel_block, removed_step)
 
 
 @numba.njit(**_JIT)
@@ -106,13 +109,21 @@ def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in
 
 
 @numba.njit(**_JIT)
-def frame_kernel(n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                 base_color, char_color, ember_color, up, normals, colors, temp_out, char_out,
-                 state_out):
+def frame_kernel(n, pos, rest, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
+                 base_color, palette, ramp, look, seed, up, normals, colors, emission, temp_out,
+                 char_out, state_out):
     for v in prange(pos.shape[0]):
-        frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                     base_color, char_color, ember_color, up, normals, colors, temp_out,
-                     char_out, state_out)
+        frame_vertex(v, n, pos, rest, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
+                     fan_c, base_color, palette, ramp, look, seed, up, normals, colors, emission,
+                     temp_out, char_out, state_out)
+
+
+@numba.njit(**_JIT)
+def output_kernel(src, group, group_ptr, group_corner, faces, points, emission_in, fallback,
+                  normals, emission):
+    for o in prange(src.shape[0]):
+        output_vertex(o, src, group, group_ptr, group_corner, faces, points, emission_in,
+                      fallback, normals, emission)
 
 
 @numba.njit(**_JIT)
@@ -165,7 +176,8 @@ class CpuBackend:
                      state.lost, state.alive, state.own, state.own_next, model.propagation,
                      model.removal, state.stamp, state.target, state.queue, state.flags,
                      model.particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
-                     *state.pools.arrays(), model.particles.fire, model.particles.smoke)
+                     *state.pools.arrays(), model.particles.fire, model.particles.smoke,
+                     model.weight, *interior_arrays(model.interior))
         if count % 2:
             state.swap()
         state.step += count
@@ -173,10 +185,18 @@ class CpuBackend:
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's normals, colours, temperature, char and states
         per welded vertex (rest frame)."""
-        frame_kernel(state.step, state.pos, state.L, state.heat_step, model.L0, model.delay,
-                     float(model.cooldown), model.ember, model.fan_ptr, model.fan_a, model.fan_c,
-                     model.base_color, model.char_color, model.ember_color, model.up,
-                     out.normals, out.colors, out.temperature, out.char, out.state)
+        frame_kernel(state.step, state.pos, model.rest, state.L, state.heat_step, model.L0,
+                     model.delay, float(model.cooldown), model.ember, model.fan_ptr, model.fan_a,
+                     model.fan_c, model.base_color, model.palette, model.glow_ramp, model.look,
+                     model.seed, model.up, out.normals, out.colors, out.emission,
+                     out.temperature, out.char, out.state)
+
+    def output(self, model, welded, out) -> None:
+        """The output vertices' creased normals (from out.points, final) and emission (from
+        welded's); out.normals holds the smooth ones on entry, kept where faces collapsed."""
+        topo = model.topology
+        output_kernel(topo.src, topo.group, topo.group_ptr, topo.group_corner, topo.faces,
+                      out.points, welded.emission, out.normals, out.normals, out.emission)
 
     def block_matrices(self, model, state) -> None:
         """state.mats (B, 3, 4) from the blocks' orientations."""

@@ -8,18 +8,39 @@ only after that pool's passes are done (a gather: order-free, no atomics):
 
 Consecutive functions of one pool read no other slot of it, so a launcher may run them for a
 slot in one pass; only handoff_slot waits for the whole fire pool. Every per-slot function
-takes move_slot's arguments first (slot, n, pool arrays, params, seed, up; handoff_slot stops
-before up), then its own: one launcher's argument list then starts with each of the functions
-it runs (how tests/test_cuda_ptx.py types an inlined function).
+takes the pool's arguments first (slot, n, pool arrays, params, seed, up), then its own:
+move_slot the interior, handoff_slot (after move_slot's) the fire pool, fire_slot and
+smolder_slot the scene. A launcher's argument list then starts with those of the function it
+is typed by (tests/test_cuda_ptx.py types an inlined function that way: the smoke kernel
+types move_slot and handoff_slot). Inlined functions take at most 30 arguments (numba passes
+more as a *args closure, which its inliner refuses), so the model's delay and cooldown ride in
+the params.
 
 Only a slot dead since before the step respawns (dead_before), so a death is seen for a frame
 and a dying flame's position is still there for the smoke pass. Every random choice is a hash
 draw of (seed, stream, slot, step) (MODEL §9).
 
-Emission without atomics: a step's burning counts per block are turned into a prefix sum once
-(block_prefix, sequential: B is small); a dead slot draws one uniform u, takes k = ⌊u·total⌋,
-finds the block holding k by binary search (probability ∝ the block's count) and the
-(k − prefix[b])-th qualifying member of that block (uniform within it).
+The fire grows with the front: a step's births are density · (burning area) · dt / lifetime
+(capped by the dead slots), so the live count settles on density · area, capped by the pool,
+and a fresh ignition is a small flame; each dead slot respawns with the probability births /
+dead, which the driver works out once per step (emission_weights, birth_chance). Smoke
+smoulders off cooling char the same way, smolder_rate puffs a second per unit of its area.
+
+Emission without atomics: every vertex has an integer area weight (its share of the rest
+surface in quanta); a step's emitting weight per block is a per-block gather
+(emission_weights) turned into a prefix sum once (block_prefix, sequential: B is small); a
+dead slot draws one uniform u, takes k = ⌊u·total⌋, finds the block holding k by binary search
+and the member of that block holding k − prefix[b] in the running sum of its emitters'
+weights: a site is drawn with probability ∝ its area, so flames cover the burning surface
+evenly however it is triangulated.
+
+Outside the object: after moving, a particle inside the rest surface (the voxel signed
+distance of burnbake.interior, read in the rest frame of the block that carries the voxel, so
+it follows blocks as they tilt, and empty where a block was removed) is pushed back out along
+the distance's gradient to MARGIN off the surface, its inward velocity removed; one deeper than
+DEEP is culled (recorded as dead since the step before, so no smoke takes over
+from inside the body). Particles stay above the floor too. No flame starts on a surface facing
+down (FACING_DOWN): there is no air under it for a flame, and buoyancy would drive it in.
 
 A pool's parameters are one (PARAM_COUNT,) float64 array in absolute units, indexed by the
 constants below (burnbake.particles.ParticleParams builds it from the preset). Per-slot
@@ -36,6 +57,7 @@ from ..jit import device
 from . import BURNING, BURNT
 from .blocks import skin_point
 from .burn import vertex_state
+from .look import glow_color
 from .noise import curl_noise
 from .rng import STREAM_FIRE, STREAM_SMOKE, uniform
 from .vertex import fan_normal
@@ -55,10 +77,17 @@ WIND_X = 10  # units/s; WIND_X + 1, WIND_X + 2 for y and z
 HANDOFF = 13  # fire: probability that a dying flame becomes smoke
 GROWTH = 14  # smoke: diameter at death = size·(1 + growth)
 OPACITY = 15  # smoke: opacity at birth, fading to 0
-SMOLDER_RATE = 16  # smoke: 1/s, chance per second a dead slot respawns over cooling BURNT surface
+SMOLDER_RATE = 16  # smoke: puffs per second per unit² of cooling BURNT surface
 DT = 17  # s, the step (both pools)
-RESPAWN = 18  # fire: a dead slot respawns with probability respawn·dt/lifetime per step
-PARAM_COUNT = 19
+DENSITY = 18  # fire: live flames per unit² of burning surface (the pool caps them)
+AREA_UNIT = 19  # units² of rest surface per integer area weight (both pools)
+MARGIN = 20  # units: how far off the surface the interior test keeps particles
+FLOOR = 21  # units along up: the rest floor
+USE_FLOOR = 22  # 1: particles stay above the floor, 0: no floor
+DEEP = 23  # units: a particle deeper inside than this is culled rather than pushed out
+DELAY = 24  # steps a heated vertex is READY (the model's; for the emitters' states)
+COOLDOWN = 25  # steps a BURNT vertex cools, so smoulders for (the model's)
+PARAM_COUNT = 26
 
 # A slot's hash draws at step n use step index n·DRAWS + one of these.
 DRAW_SITE = 0  # where it spawns
@@ -67,22 +96,19 @@ DRAW_GATE = 2  # fire: the smoke hand-off when it dies; smoke: the smoulder resp
 DRAW_RESPAWN = 3  # fire: whether a dead slot respawns this step
 DRAWS = 4
 
-# A dead flame respawns with probability respawn·dt/lifetime per step (params[RESPAWN], the
-# preset's particles.fire.respawn, 4 by default): about respawn/(1 + respawn) = 80% of the pool
-# lives while the object burns, and births spread out instead of the whole pool flaring at the
-# ignition vertex in one step and dying together a lifetime later.
-
 # death_step of a slot that has not died since it last spawned (or never spawned)
 ALIVE_OR_NEW = -1
 
-# Fire colour ramp over temperature (linear RGB): 0 deep red, 0.5 orange, 1 yellow-white.
-FIRE_COOL = (0.45, 0.04, 0.01)
-FIRE_WARM = (1.0, 0.42, 0.05)
-FIRE_HOT = (1.0, 0.93, 0.65)
 SMOKE_GREY = 0.3  # smoke colour, all channels (linear)
 # fire diameter = size · BUMP · x (1 − x)²: 0 at birth and death, the peak `size` at x = 1/3
 BUMP = 6.75
-
+# A flame is FLAME_ASPECT times as tall as wide at rest, FLAME_STRETCH more per multiple of
+# its terminal rise speed (buoyancy / drag) it moves at, at most FLAME_ASPECT_MAX
+FLAME_ASPECT = 2.0
+FLAME_STRETCH = 0.6
+FLAME_ASPECT_MAX = 4.0
+# No flame starts where the outward normal's up component is below this (a face looking down)
+FACING_DOWN = -0.5
 
 @device
 def block_prefix(counts, prefix):
@@ -127,17 +153,50 @@ def emits(n1, hs, delay, lv, l0, cooldown, smoke):
     return state == BURNT and n1 - (hs + delay + l0) < cooldown
 
 
+@device(inline=True)
+def emission_weights(b, n, member_ptr, members, heat_step, L, L0, delay, cooldown, weight,
+                     fire_weight, smoke_weight):
+    """Block b's emitting area after step n, in area weights: fire_weight, smoke_weight (B,)
+    int64 ← the sums of weight (V,) int32 over its members BURNING, and BURNT and cooling, in
+    the state step n + 1 starts from. A gather over the block's members (the CSR member_ptr,
+    members): no atomics."""
+    fw = 0
+    sw = 0
+    for m in range(member_ptr[b], member_ptr[b + 1]):
+        v = members[m]
+        hs = heat_step[v]
+        lv = L[v]
+        l0 = L0[v]
+        if emits(n + 1, hs, delay, lv, l0, cooldown, False):
+            fw += weight[v]
+        elif emits(n + 1, hs, delay, lv, l0, cooldown, True):
+            sw += weight[v]
+    fire_weight[b] = fw
+    smoke_weight[b] = sw
+
+
 @device
-def nth_emitter(b, j, n1, member_ptr, members, heat_step, L, L0, delay, cooldown, smoke):
-    """The j-th emitting member of block b in CSR order, or −1 if it has fewer than j + 1 (the
-    counts and the vertex arrays disagree: then nothing spawns)."""
+def birth_chance(rate, dt, dead):
+    """The probability a dead slot respawns this step so that the pool gains `rate` particles
+    a second on average: rate·dt / dead, at most 1 (then every dead slot does)."""
+    if dead <= 0:
+        return 0.0
+    return min(1.0, rate * dt / dead)
+
+
+@device
+def nth_emitter(b, j, n1, member_ptr, members, heat_step, L, L0, delay, cooldown, smoke,
+                weight):
+    """The emitting member of block b (in CSR order) whose span of the running sum of the
+    emitters' weights holds j, or −1 if their weights sum to j or less (the sums and the vertex
+    arrays disagree: then nothing spawns)."""
     seen = 0
     for m in range(member_ptr[b], member_ptr[b + 1]):
         v = members[m]
         if emits(n1, heat_step[v], delay, L[v], L0[v], cooldown, smoke):
-            if seen == j:
+            seen += weight[v]
+            if j < seen:
                 return v
-            seen += 1
     return -1
 
 
@@ -175,20 +234,27 @@ def particle_id(n, slot, count):
 @device
 def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, params, prefix,
                    member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                   lookup, dims, to_grid, mats, delay, cooldown, rigid, seed, up, smoke):
+                   lookup, dims, to_grid, mats, rigid, seed, up, smoke, weight):
     """Respawn dead slot i at step n over an emitting vertex (MODEL §8): its block drawn from
-    prefix (B+1,) int64 (total > 0), the vertex uniformly among the block's emitters; it starts
-    offset along the unit normal from the deformed world position, moving at speed along it.
-    Returns whether it spawned. Not inlined: only slots that respawn get here."""
+    prefix (B+1,) int64 of the blocks' emitting weights (total > 0), the vertex among the
+    block's emitters ∝ its weight; it starts max(offset, margin) along the unit normal from
+    the deformed world position, moving at speed along it. A flame never starts on a surface facing down
+    (FACING_DOWN). Returns whether it spawned. Not inlined: only slots that respawn get here."""
     u = uniform(seed, stream, i, n * DRAWS + DRAW_SITE)
     b, j = pick_block(prefix, u)
-    v = nth_emitter(b, j, n + 1, member_ptr, members, heat_step, L, L0, delay, cooldown, smoke)
+    v = nth_emitter(b, j, n + 1, member_ptr, members, heat_step, L, L0, int(params[DELAY]),
+                    int(params[COOLDOWN]), smoke, weight)
     if v < 0:
         return False
     # members are sorted by block, so v's own block is b
     x, y, z, nx, ny, nz = surface_point(v, b, rest, vpos, fan_ptr, fan_a, fan_c, lookup, dims,
                                         to_grid, mats, rigid, up)
-    offset = params[OFFSET]
+    if not smoke:
+        facing = nx if up == 0 else (ny if up == 1 else nz)
+        if facing < FACING_DOWN:
+            return False
+    # no nearer the surface than the interior test keeps particles (it would push it at once)
+    offset = max(params[OFFSET], params[MARGIN])
     speed = params[SPEED]
     pos[i, 0] = x + offset * nx
     pos[i, 1] = y + offset * ny
@@ -205,8 +271,132 @@ def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, pa
     return True
 
 
+@device
+def voxel_index(x, y, z, sdims, to_voxel):
+    """The flat index of the voxel holding rest point (x, y, z) (burnbake.interior's layout),
+    or −1 outside the grid."""
+    gx = to_voxel[0, 0] * x + to_voxel[0, 1] * y + to_voxel[0, 2] * z + to_voxel[0, 3]
+    gy = to_voxel[1, 0] * x + to_voxel[1, 1] * y + to_voxel[1, 2] * z + to_voxel[1, 3]
+    gz = to_voxel[2, 0] * x + to_voxel[2, 1] * y + to_voxel[2, 2] * z + to_voxel[2, 3]
+    if gx < 0.0 or gy < 0.0 or gz < 0.0 or gx >= sdims[0] or gy >= sdims[1] or gz >= sdims[2]:
+        return -1
+    return (int(gx) * sdims[1] + int(gy)) * sdims[2] + int(gz)
+
+
+@device
+def interior_distance(x, y, z, sdf, sdims, to_voxel):
+    """The interior's signed distance at rest point (x, y, z), trilinear over the voxel
+    centres (clamped at the grid's edges), and its gradient in voxel units: (d, gx, gy, gz)."""
+    nx = sdims[0]
+    ny = sdims[1]
+    nz = sdims[2]
+    ux = to_voxel[0, 0] * x + to_voxel[0, 1] * y + to_voxel[0, 2] * z + to_voxel[0, 3] - 0.5
+    uy = to_voxel[1, 0] * x + to_voxel[1, 1] * y + to_voxel[1, 2] * z + to_voxel[1, 3] - 0.5
+    uz = to_voxel[2, 0] * x + to_voxel[2, 1] * y + to_voxel[2, 2] * z + to_voxel[2, 3] - 0.5
+    i = min(max(int(math.floor(ux)), 0), nx - 2)
+    j = min(max(int(math.floor(uy)), 0), ny - 2)
+    k = min(max(int(math.floor(uz)), 0), nz - 2)
+    tx = min(max(ux - i, 0.0), 1.0)
+    ty = min(max(uy - j, 0.0), 1.0)
+    tz = min(max(uz - k, 0.0), 1.0)
+    base = (i * ny + j) * nz + k
+    sy = nz
+    sx = ny * nz
+    c000 = sdf[base]
+    c001 = sdf[base + 1]
+    c010 = sdf[base + sy]
+    c011 = sdf[base + sy + 1]
+    c100 = sdf[base + sx]
+    c101 = sdf[base + sx + 1]
+    c110 = sdf[base + sx + sy]
+    c111 = sdf[base + sx + sy + 1]
+    # along z, then y, then x; each partial derivative from the differences along its axis
+    z00 = c000 + tz * (c001 - c000)
+    z01 = c010 + tz * (c011 - c010)
+    z10 = c100 + tz * (c101 - c100)
+    z11 = c110 + tz * (c111 - c110)
+    y0 = z00 + ty * (z01 - z00)
+    y1 = z10 + ty * (z11 - z10)
+    d = y0 + tx * (y1 - y0)
+    gx = y1 - y0
+    gy = (1.0 - tx) * (z01 - z00) + tx * (z11 - z10)
+    e00 = c001 - c000
+    e01 = c011 - c010
+    e10 = c101 - c100
+    e11 = c111 - c110
+    gz = (1.0 - tx) * (e00 + ty * (e01 - e00)) + tx * (e10 + ty * (e11 - e10))
+    return d, gx, gy, gz
+
+
+@device
+def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
+                 voxel_block, removed_step, mats):
+    """Keep live slot i (after its move through step n) out of the object: where its voxel's
+    block is still there, its point taken back to that block's rest frame (T_b⁻¹) has signed
+    distance d < MARGIN to the rest surface, it is pushed out along the distance's gradient to
+    MARGIN and its velocity's inward part removed; deeper than DEEP it is culled, dying "the
+    step before" (so no smoke takes over). Then it is
+    kept above the floor. sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64,
+    voxel_block (X·Y·Z,) int32 from burnbake.interior; removed_step (B,) int32; mats (B, 3, 4)
+    float64 the block transforms."""
+    x = pos[i, 0]
+    y = pos[i, 1]
+    z = pos[i, 2]
+    cell = voxel_index(x, y, z, sdims, to_voxel)
+    if cell >= 0:
+        b = voxel_block[cell]
+        if b >= 0 and removed_step[b] > n:
+            # T_b(x) = R x + t, so the rest point is Rᵀ (p − t)
+            px = x - mats[b, 0, 3]
+            py = y - mats[b, 1, 3]
+            pz = z - mats[b, 2, 3]
+            rx = mats[b, 0, 0] * px + mats[b, 1, 0] * py + mats[b, 2, 0] * pz
+            ry = mats[b, 0, 1] * px + mats[b, 1, 1] * py + mats[b, 2, 1] * pz
+            rz = mats[b, 0, 2] * px + mats[b, 1, 2] * py + mats[b, 2, 2] * pz
+            d, gx, gy, gz = interior_distance(rx, ry, rz, sdf, sdims, to_voxel)
+            margin = params[MARGIN]
+            if d < margin:
+                if d < -params[DEEP]:
+                    alive[i] = 0
+                    death_step[i] = n - 1
+                    return
+                # the gradient (voxel units, rest frame) turned into the world
+                wx = mats[b, 0, 0] * gx + mats[b, 0, 1] * gy + mats[b, 0, 2] * gz
+                wy = mats[b, 1, 0] * gx + mats[b, 1, 1] * gy + mats[b, 1, 2] * gz
+                wz = mats[b, 2, 0] * gx + mats[b, 2, 1] * gy + mats[b, 2, 2] * gz
+                length = math.sqrt(wx * wx + wy * wy + wz * wz)
+                if length > 0.0:
+                    wx /= length
+                    wy /= length
+                    wz /= length
+                    push = margin - d
+                    x += push * wx
+                    y += push * wy
+                    z += push * wz
+                    inward = vel[i, 0] * wx + vel[i, 1] * wy + vel[i, 2] * wz
+                    if inward < 0.0:
+                        vel[i, 0] = vel[i, 0] - inward * wx
+                        vel[i, 1] = vel[i, 1] - inward * wy
+                        vel[i, 2] = vel[i, 2] - inward * wz
+    if params[USE_FLOOR] > 0.0:
+        lowest = params[FLOOR] + params[MARGIN]
+        if up == 0 and x < lowest:
+            x = lowest
+            vel[i, 0] = max(vel[i, 0], 0.0)
+        elif up == 1 and y < lowest:
+            y = lowest
+            vel[i, 1] = max(vel[i, 1], 0.0)
+        elif up == 2 and z < lowest:
+            z = lowest
+            vel[i, 2] = max(vel[i, 2], 0.0)
+    pos[i, 0] = x
+    pos[i, 1] = y
+    pos[i, 2] = z
+
+
 @device(inline=True)
-def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up):
+def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
+              to_voxel, voxel_block, removed_step, mats):
     """Age a live slot i by dt and move it through step n (MODEL §8):
 
         v' = v + (buoyancy·up + turbulence·curl_noise(x·frequency + drift·up) − drag·(v − wind))·dt
@@ -216,10 +406,12 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up):
     mean of the old and new velocity, so the stored velocity is the motion's rate at the step's
     end (what motion blur reads), not half a step behind it. The slot dies when its age reaches
     its life (death_step = n), keeping its last position and velocity (a dying flame hands
-    them to smoke). A dead slot is left as it is.
+    them to smoke); otherwise keep_outside keeps it out of the object and above the floor. A
+    dead slot is left as it is.
 
     pos, vel (N, 3) float32 (world units, units/s); age, life (N,) float32 s; alive (N,) uint8;
-    death_step (N,) int32; params (PARAM_COUNT,) float64; seed; up (axis index).
+    death_step (N,) int32; params (PARAM_COUNT,) float64; seed; up (axis index); the interior
+    and the blocks as keep_outside takes them.
     """
     if not alive[i]:
         return
@@ -265,6 +457,9 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up):
     if a >= life[i]:
         alive[i] = 0
         death_step[i] = n
+        return
+    keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
+                 voxel_block, removed_step, mats)
 
 
 @device
@@ -277,37 +472,37 @@ def dead_before(n, alive, died):
 @device(inline=True)
 def fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
               member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
-              dims, to_grid, mats, delay, rigid):
+              dims, to_grid, mats, rigid, weight, chance):
     """After move_slot (of the same slot: a launcher may run both in one pass, as nothing else
-    is read): fire slot i, dead since before step n, respawns at a BURNING vertex while
-    anything burns, with probability respawn·dt/lifetime.
+    is read): fire slot i, dead since before step n, respawns at a BURNING vertex (∝ area)
+    with probability `chance` (birth_chance of the step's births).
 
-    move_slot's arguments, then ids (F,) int64 and prefix (B+1,) int64 from
-    block_prefix(burning). The scene, read only: member_ptr (B+1,), members (V,) int32 (the
-    block CSR); rest, vpos (V, 3) float32 rest and internally deformed positions after step n;
-    L, heat_step, L0 (V,) int32 (L after step n); fan_ptr (V+1,), fan_a, fan_c (3T,) int32;
-    lookup, dims, to_grid, mats as physics.blocks.skin_point takes them; delay (steps), rigid
-    (bool).
+    The pool's arguments, then ids (F,) int64 and prefix (B+1,) int64 from
+    block_prefix(fire weights). The scene, read only: member_ptr (B+1,), members (V,) int32
+    (the block CSR); rest, vpos (V, 3) float32 rest and internally deformed positions after
+    step n; L, heat_step, L0 (V,) int32 (L after step n); fan_ptr (V+1,), fan_a, fan_c (3T,)
+    int32; lookup, dims, to_grid, mats as physics.blocks.skin_point takes them; rigid (bool);
+    weight (V,) int32 area weights.
     """
     if prefix[prefix.shape[0] - 1] == 0 or not dead_before(n, alive[i], death_step[i]):
         return
-    if uniform(seed, STREAM_FIRE, i, n * DRAWS + DRAW_RESPAWN) >= (
-            params[RESPAWN] * params[DT] / params[LIFETIME]):
+    if uniform(seed, STREAM_FIRE, i, n * DRAWS + DRAW_RESPAWN) >= chance:
         return
     spawn_particle(i, n, STREAM_FIRE, pos, vel, age, life, ids, alive, death_step, params,
                    prefix, member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a,
-                   fan_c, lookup, dims, to_grid, mats, delay, 0, rigid, seed, up, False)
+                   fan_c, lookup, dims, to_grid, mats, rigid, seed, up, False, weight)
 
 
 @device(inline=True)
-def handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, ids, fire_pos,
-                 fire_vel, fire_death, fire_params):
+def handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
+                 to_voxel, voxel_block, removed_step, mats, ids, fire_pos, fire_vel, fire_death,
+                 fire_params):
     """After the fire pool's passes and smoke slot q's move_slot: smoke slot q, dead since
     before step n, takes over from the first fire slot f ∈ {q, q+S, q+2S, …} that died in step
     n and whose hand-off draw is below smoke_handoff (each flame maps to one smoke slot, so no
-    two claim it), at the flame's last position and velocity. Pool arrays as fire_slot's (S
-    slots); fire_pos, fire_vel (F, 3) float32, fire_death (F,) int32 and fire_params from the
-    fire pool.
+    two claim it), at the flame's last position and velocity. move_slot's arguments (S
+    slots), then ids (S,) int64; fire_pos, fire_vel (F, 3) float32, fire_death (F,) int32 and
+    fire_params from the fire pool.
     """
     if not dead_before(n, alive[q], death_step[q]):
         return
@@ -333,19 +528,17 @@ def handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, ids
 @device(inline=True)
 def smolder_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                  member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                 lookup, dims, to_grid, mats, delay, cooldown, rigid):
+                 lookup, dims, to_grid, mats, rigid, weight, chance):
     """After handoff_slot: smoke slot q, still dead since before step n, respawns with
-    probability smolder_rate·dt over a cooling BURNT vertex, drawn from prefix (B+1,) int64 of
-    the blocks' `smolder` counts as fire is from the burning ones. Arguments as fire_slot's;
-    cooldown (steps) as the tally's.
+    probability `chance` over a cooling BURNT vertex (∝ area), drawn from prefix (B+1,) int64
+    of the blocks' smoke weights as fire is from the burning ones. Arguments as fire_slot's.
     """
     if prefix[prefix.shape[0] - 1] == 0 or not dead_before(n, alive[q], death_step[q]):
         return
-    chance = params[SMOLDER_RATE] * params[DT]
     if uniform(seed, STREAM_SMOKE, q, n * DRAWS + DRAW_GATE) < chance:
         spawn_particle(q, n, STREAM_SMOKE, pos, vel, age, life, ids, alive, death_step, params,
                        prefix, member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a,
-                       fan_c, lookup, dims, to_grid, mats, delay, cooldown, rigid, seed, up, True)
+                       fan_c, lookup, dims, to_grid, mats, rigid, seed, up, True, weight)
 
 
 @device
@@ -357,41 +550,77 @@ def life_fraction(age, life):
 
 
 @device
-def fire_color(temp):
-    """Linear RGB of a flame at temperature temp ∈ [0, 1]: FIRE_COOL → FIRE_WARM → FIRE_HOT."""
-    if temp < 0.5:
-        s = 2.0 * temp
-        return (FIRE_COOL[0] + s * (FIRE_WARM[0] - FIRE_COOL[0]),
-                FIRE_COOL[1] + s * (FIRE_WARM[1] - FIRE_COOL[1]),
-                FIRE_COOL[2] + s * (FIRE_WARM[2] - FIRE_COOL[2]))
-    s = 2.0 * temp - 1.0
-    return (FIRE_WARM[0] + s * (FIRE_HOT[0] - FIRE_WARM[0]),
-            FIRE_WARM[1] + s * (FIRE_HOT[1] - FIRE_WARM[1]),
-            FIRE_WARM[2] + s * (FIRE_HOT[2] - FIRE_WARM[2]))
+def axis_quaternion(ax, ay, az):
+    """The unit quaternion (i, j, k, real) of the shortest turn taking +Y onto the unit vector
+    a (half-way: (Y×a, 1 + Y·a) normalised); a half turn about +X when a is −Y."""
+    w = 1.0 + ay
+    if w < 1e-6:
+        return 1.0, 0.0, 0.0, 0.0
+    qx = az
+    qz = -ax
+    norm = math.sqrt(qx * qx + qz * qz + w * w)
+    return qx / norm, 0.0, qz / norm, w / norm
 
 
 @device(inline=True)
-def fire_look(i, vel, age, life, alive, params, velocities, scales, temperature, colors):
-    """Fire slot i's per-frame outputs: velocities (F, 3) float32 (units/s), scales (F,) float32
-    diameters size·BUMP·x(1 − x)², temperature (F,) float32 1 − x, colors (F, 3) float32 from
-    the ramp, x = age/life. A dead slot: zero velocity, scale and temperature (finite)."""
+def fire_look(i, vel, age, life, alive, params, ramp, up, velocities, scales, orientations,
+              temperature, colors, emission):
+    """Fire slot i's per-frame outputs, x = age/life: velocities (F, 3) float32 (units/s);
+    temperature (F,) float32 1 − x; emission (F, 3) float32 the flame ramp (RAMP, 3) at it
+    (linear HDR) and colors (F, 3) float32 its hue, brightest channel 1; the shape: a flame
+    (the prototype stands along +Y) turned onto its velocity (orientations (F, 4) float32,
+    i, j, k, real; along up when still) and scaled (scales (F, 3) float32) to width
+    w = size·BUMP·x(1 − x)² across and w·aspect along, aspect = FLAME_ASPECT + FLAME_STRETCH
+    per terminal rise speed it moves at (≤ FLAME_ASPECT_MAX). A dead slot: zero velocity,
+    scale, temperature and emission, identity orientation (finite)."""
+    vx = 0.0
+    vy = 0.0
+    vz = 0.0
+    width = 0.0
+    temp = 0.0
     if alive[i]:
         x = life_fraction(age[i], life[i])
         temp = 1.0 - x
-        scale = params[SIZE] * BUMP * x * (1.0 - x) * (1.0 - x)
-        for c in range(3):
-            velocities[i, c] = vel[i, c]
+        width = params[SIZE] * BUMP * x * (1.0 - x) * (1.0 - x)
+        vx = vel[i, 0]
+        vy = vel[i, 1]
+        vz = vel[i, 2]
+    velocities[i, 0] = vx
+    velocities[i, 1] = vy
+    velocities[i, 2] = vz
+    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    rise = params[BUOYANCY] / max(params[DRAG], 1e-9)
+    aspect = min(FLAME_ASPECT + FLAME_STRETCH * speed / max(rise, 1e-9), FLAME_ASPECT_MAX)
+    if speed > 0.0:
+        ax = vx / speed
+        ay = vy / speed
+        az = vz / speed
     else:
-        temp = 0.0
-        scale = 0.0
-        for c in range(3):
-            velocities[i, c] = 0.0
-    scales[i] = scale
+        ax = 1.0 if up == 0 else 0.0
+        ay = 1.0 if up == 1 else 0.0
+        az = 1.0 if up == 2 else 0.0
+    qx, qy, qz, qw = axis_quaternion(ax, ay, az)
+    orientations[i, 0] = qx
+    orientations[i, 1] = qy
+    orientations[i, 2] = qz
+    orientations[i, 3] = qw
+    scales[i, 0] = width
+    scales[i, 1] = width * aspect
+    scales[i, 2] = width
     temperature[i] = temp
-    r, g, b = fire_color(temp)
-    colors[i, 0] = r
-    colors[i, 1] = g
-    colors[i, 2] = b
+    r, g, b = glow_color(ramp, temp)
+    emission[i, 0] = r
+    emission[i, 1] = g
+    emission[i, 2] = b
+    top = max(r, max(g, b))
+    if top > 0.0:
+        colors[i, 0] = r / top
+        colors[i, 1] = g / top
+        colors[i, 2] = b / top
+    else:  # a dead or cold flame: the ramp's hottest hue, finite
+        colors[i, 0] = 1.0
+        colors[i, 1] = 0.0
+        colors[i, 2] = 0.0
 
 
 @device(inline=True)

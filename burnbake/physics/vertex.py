@@ -12,6 +12,7 @@ from . import BURNING, COLD
 from .burn import char_level, temperature, vertex_state
 from .deform import cevian_point, sag
 from .heat import arrival_step, boundary_value, theta
+from .look import char_progress, surface_albedo, surface_emission
 
 
 @device(inline=True)
@@ -112,14 +113,17 @@ def fan_normal(v, pos, fan_ptr, fan_a, fan_c):
 
 
 @device(inline=True)
-def frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                 base_color, char_color, ember_color, up,
-                 normals, colors, temp_out, char_out, state_out):
-    """Vertex v's per-frame outputs at step n.
+def frame_vertex(v, n, pos, rest, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
+                 fan_c, base_color, palette, ramp, look, seed, up, normals, colors, emission,
+                 temp_out, char_out, state_out):
+    """Vertex v's per-frame outputs at step n (rest frame; physics.look says what they mean).
 
-    normals, colors (V, 3) float32: area-weighted normal of the deformed fan; display colour
-    base → char → ember glow. temp_out, char_out (V,) float32, state_out (V,) int32.
-    char_color, ember_color (3,) float32; base_color (V, 3) float32.
+    normals (V, 3) float32: area-weighted unit normal of the deformed fan (the smooth normal;
+    the output's creased ones are output_vertex's). colors (V, 3) float32: albedo.
+    emission (V, 3) float32: linear HDR glow, 0 when COLD. temp_out, char_out (V,) float32,
+    state_out (V,) int32. rest (V, 3) float32 (where the noise is sampled); base_color (V, 3)
+    float32; palette (3, 3) float32 scorch, char, ash; ramp (R, 3) float32 the glow table;
+    look (LOOK_COUNT,) float64; seed.
     """
     lv = L[v]
     l0 = L0[v]
@@ -130,10 +134,19 @@ def frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, f
     state_out[v] = state
     temp_out[v] = t
     char_out[v] = ch
-    glow = t * t
-    for j in range(3):
-        charred = base_color[v, j] + ch * (char_color[j] - base_color[v, j])
-        colors[v, j] = charred + glow * (ember_color[j] - charred)
+    x = rest[v, 0]
+    y = rest[v, 1]
+    z = rest[v, 2]
+    c = char_progress(seed, x, y, z, ch, look)
+    r, g, b = surface_albedo(state, n, hs, delay, l0, cooldown, c, base_color[v, 0],
+                             base_color[v, 1], base_color[v, 2], palette, look)
+    colors[v, 0] = r
+    colors[v, 1] = g
+    colors[v, 2] = b
+    r, g, b = surface_emission(state, n, hs, delay, t, seed, x, y, z, ramp, look)
+    emission[v, 0] = r
+    emission[v, 1] = g
+    emission[v, 2] = b
     nx, ny, nz = fan_normal(v, pos, fan_ptr, fan_a, fan_c)
     length = math.sqrt(nx * nx + ny * ny + nz * nz)
     if length > 0.0:
@@ -145,6 +158,60 @@ def frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, f
         normals[v, 1] = 0.0
         normals[v, 2] = 0.0
         normals[v, up] = 1.0
+
+
+@device
+def group_normal(g, points, group_ptr, group_corner, faces):
+    """Smoothing group g's normal, unnormalised: the sum over its faces' corners (3·face + k,
+    group_corner from group_ptr (G+1,)) of (C − B) × (A − B), B the corner's own vertex and A,
+    C the corners before and after it, from points (Vo, 3) and faces (F, 3) int32 over them:
+    each face's normal times twice its area, from the surface as it is (deformed, skinned)."""
+    nx = 0.0
+    ny = 0.0
+    nz = 0.0
+    for i in range(group_ptr[g], group_ptr[g + 1]):
+        corner = group_corner[i]
+        f = corner // 3
+        k = corner - 3 * f
+        b = faces[f, k]
+        a = faces[f, (k + 2) % 3]
+        c = faces[f, (k + 1) % 3]
+        ux = points[c, 0] - points[b, 0]
+        uy = points[c, 1] - points[b, 1]
+        uz = points[c, 2] - points[b, 2]
+        wx = points[a, 0] - points[b, 0]
+        wy = points[a, 1] - points[b, 1]
+        wz = points[a, 2] - points[b, 2]
+        nx += uy * wz - uz * wy
+        ny += uz * wx - ux * wz
+        nz += ux * wy - uy * wx
+    return nx, ny, nz
+
+
+@device(inline=True)
+def output_vertex(o, src, group, group_ptr, group_corner, faces, points, emission_in, fallback,
+                  normals, emission):
+    """Output vertex o's creased normal and emission, after its points are final (skinned).
+
+    src, group (Vo,) int32: its welded vertex and smoothing group (topology.OutputTopology);
+    points (Vo, 3) float32; emission_in (V, 3) float32 per welded vertex; fallback (Vo, 3)
+    float32, the normal to keep where o's faces have no area left (a collapsed block: then the
+    skinned smooth normal). Writes normals, emission (Vo, 3) float32.
+    """
+    nx, ny, nz = group_normal(group[o], points, group_ptr, group_corner, faces)
+    length = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if length > 0.0:
+        normals[o, 0] = nx / length
+        normals[o, 1] = ny / length
+        normals[o, 2] = nz / length
+    else:
+        normals[o, 0] = fallback[o, 0]
+        normals[o, 1] = fallback[o, 1]
+        normals[o, 2] = fallback[o, 2]
+    v = src[o]
+    emission[o, 0] = emission_in[v, 0]
+    emission[o, 1] = emission_in[v, 1]
+    emission[o, 2] = emission_in[v, 2]
 
 
 @device(inline=True)

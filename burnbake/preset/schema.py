@@ -310,7 +310,7 @@ class Fire(ParticlePool):
     noise_speed: NonNeg = 0.5
     drag: NonNeg = 2.0
     smoke_handoff: Unit = 0.3  # probability a dying fire particle becomes smoke
-    respawn: Positive = 4.0  # per lifetime: a dead slot respawns with probability respawn·dt/lifetime
+    density: NonNeg = 5000.0  # live flames per D² of burning surface (the pool caps them)
 
 
 class Smoke(ParticlePool):
@@ -328,7 +328,7 @@ class Smoke(ParticlePool):
     drag: NonNeg = 1.0
     growth: NonNeg = 2.0  # diameter at death = size·(1 + growth)
     opacity: Unit = 0.6  # at birth, fading to 0 at death
-    smolder_rate: NonNeg = 0.5  # 1/s: chance per second a dead slot respawns over cooling BURNT surface
+    smolder_rate: NonNeg = 300.0  # puffs a second per D² of cooling BURNT surface
 
 
 class Particles(_Base):
@@ -343,11 +343,48 @@ class Refine(_Base):
     max_edge: Positive | None = 0.03  # D (relative); null = off
 
 
+Kelvin = _bounded(float, 500.0, 10000.0)
+
+
+def _kelvin_pair(v):
+    if isinstance(v, (list, tuple)) and len(v) == 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in v) and v[0] > v[1]:
+        raise PydanticCustomError(
+            "kelvin_order", "expected [cold, hot] with cold <= hot, got {got}", {"got": _fmt(v)})
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise PydanticCustomError(
+            "pair", "expected a list of 2 temperatures [cold, hot] in kelvin, got {got}",
+            {"got": _fmt(v)})
+    return v
+
+
+KelvinPair = Annotated[tuple[Kelvin, Kelvin], BeforeValidator(_kelvin_pair)]
+
+
 class Look(_Base):
+    """The surface and the flames as a renderer sees them: albedo (displayColor: base → scorch
+    → char → ash), glow (burn:emission: a blackbody ramp of temperature, a bright band where the
+    surface catches, embers in the char), the flames' glow, and the normals' crease angle."""
+
     base_color: Color = (0.55, 0.36, 0.20)
-    char_color: Color = (0.05, 0.04, 0.035)
-    ember_color: Color = (1.0, 0.38, 0.08)
+    scorch_color: Color = (0.22, 0.11, 0.05)  # half-way through charring (browned)
+    char_color: Color = (0.03, 0.025, 0.02)
+    ash_color: Color = (0.40, 0.39, 0.37)
+    ash_time: NonNeg = 0.0  # s after burning out to full ash; 0 = never ashes
+    char_spots: Unit = 0.3  # how patchily the char spreads (0 = evenly)
+    spot_frequency: Positive = 12.0  # per D: size of the char spots
     roughness: Unit = 0.8
+    glow_kelvin: KelvinPair = (900.0, 1500.0)  # blackbody hue at temperature 0+ and 1
+    glow_intensity: NonNeg = 1.2  # emission luminance at temperature 1
+    front_gain: NonNeg = 6.0  # extra glow where the surface has just caught, × the ramp
+    front_time: Positive = 0.12  # s: the bright band fades over this
+    ember_coverage: Unit = 0.25  # share of the char that glows (in cracks)
+    ember_frequency: Positive = 22.0  # per D: size of the ember pattern
+    ember_flicker: NonNeg = 2.0  # noise cells per second the pattern churns by
+    ember_floor: Unit = 0.03  # glow between the embers, × the ramp
+    flame_kelvin: KelvinPair = (1100.0, 1900.0)  # flame hue from dying to just born
+    flame_intensity: NonNeg = 6.0  # flame emission luminance at birth
+    crease_angle: _bounded(float, 0.0, 180.0) = 40.0  # degrees: sharper edges keep hard normals
 
 
 class Box(_Base):

@@ -1,16 +1,18 @@
 """The USD cache: a streaming writer for a bake and a reader for `burnbake info` (MODEL §10).
 
     /Burn          Xform, the default prim; customData = the bake's metadata
-      Mesh         Mesh: per frame points, normals, extent, displayColor, primvars
-                   burn:temperature, burn:char, burn:state; topology and st once (`constant`),
-                   or faceVertexCounts/Indices and the st indices per frame (`varying`)
+      Mesh         Mesh: per frame points, normals, extent, displayColor (albedo), primvars
+                   burn:emission (glow), burn:temperature, burn:char, burn:state; topology and
+                   st once (`constant`), or faceVertexCounts/Indices and the st indices per
+                   frame (`varying`)
       Blocks       PointInstancer, purpose guide, prototype Prototypes/Cube (size 1): ids, scales,
                    protoIndices once; positions, orientations, invisibleIds, extent per frame
-      Fire         PointInstancer, prototype Prototypes/Flame (sphere, diameter 1): positions,
-                   velocities, scales, ids, protoIndices, invisibleIds, extent and primvars
-                   displayColor, burn:temperature (one value per instance) per frame
-      Smoke        the same with Prototypes/Puff, and primvars displayColor, burn:opacity,
-                   displayOpacity
+      Fire         PointInstancer, prototype Prototypes/Flame (a low-poly Mesh 1 tall along +Y):
+                   positions, velocities, orientations, scales, ids, protoIndices,
+                   invisibleIds, extent and primvars displayColor, burn:temperature,
+                   burn:emission (one value per instance) per frame
+      Smoke        the same with Prototypes/Puff (a Mesh sphere), no orientations, and
+                   primvars displayColor, burn:opacity, displayOpacity
       Looks        Scope of UsdPreviewSurface materials: Burnt (the mesh), Flame, Smoke
 
 `CacheWriter` owns the stage, its metadata, the periodic saves and the temp-file/rename lifecycle.
@@ -26,16 +28,16 @@ it knows nothing of numba, presets or click.
 """
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from .names import (BLOCKS_PATH, CHAR_PRIMVAR, FIRE_PATH, INSTANCERS, LOOKS_PATH, MESH_PATH,
-                    OPACITY_PRIMVAR, ROOT_PATH, SMOKE_PATH, STATE_NAMES, STATE_PRIMVAR,
-                    TEMPERATURE_PRIMVAR, TOPOLOGIES)
+from .names import (BLOCKS_PATH, CHAR_PRIMVAR, EMISSION_PRIMVAR, FIRE_PATH, INSTANCERS,
+                    LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR, ROOT_PATH, SMOKE_PATH, STATE_NAMES,
+                    STATE_PRIMVAR, TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from .parts import InstancerPart, MeshPart
 from .reader import CacheInfo, read_cache_info, read_instancer_frame, read_mesh_frame
 from .scene import BlocksSpec, ParticleSpec
 from .writer import CacheWriter, check_target
 
 __all__ = [
-    "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "INSTANCERS", "LOOKS_PATH", "MESH_PATH",
+    "BLOCKS_PATH", "CHAR_PRIMVAR", "EMISSION_PRIMVAR", "FIRE_PATH", "INSTANCERS", "LOOKS_PATH", "MESH_PATH",
     "OPACITY_PRIMVAR", "ROOT_PATH", "SMOKE_PATH", "STATE_NAMES", "STATE_PRIMVAR",
     "TEMPERATURE_PRIMVAR", "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheWriter",
     "InstancerPart", "MeshPart", "ParticleSpec", "bind_material", "check_target",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
+from .names import EMISSION_PRIMVAR
+
 
 def _primvar_reader(stage, material_path: Sdf.Path, name: str, varname: str, fallback):
     """A UsdPrimvarReader_float3 (a 3-tuple ``fallback``) or _float (a float) shader reading
@@ -28,22 +30,26 @@ def _preview_surface(stage, material: UsdShade.Material, *, roughness: float) ->
 
 def define_looks(stage: Usd.Stage, looks_path: Sdf.Path, *, roughness: float) -> UsdShade.Material:
     """/Burn/Looks and its Burnt material: a UsdPreviewSurface whose diffuse colour is the mesh's
-    displayColor (charring and ember glow are already in it, so there is no emissive term)."""
+    displayColor (the albedo: base, char, ash) and whose emissive colour is its burn:emission
+    (the glow, linear HDR, black where cold)."""
     UsdGeom.Scope.Define(stage, looks_path)
     material = UsdShade.Material.Define(stage, looks_path.AppendChild("Burnt"))
     color = _primvar_reader(stage, material.GetPath(), "DisplayColor", "displayColor",
                             (0.5, 0.5, 0.5))
+    glow = _primvar_reader(stage, material.GetPath(), "Emission", EMISSION_PRIMVAR,
+                           (0.0, 0.0, 0.0))
     surface = _preview_surface(stage, material, roughness=roughness)
     surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(color)
+    surface.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(glow)
     return material
 
 
 def define_flame_material(stage: Usd.Stage, looks_path: Sdf.Path) -> UsdShade.Material:
-    """Looks/Flame: black diffuse, emission = the instance's displayColor (the flame's colour
-    already follows its temperature, so the surface only has to glow with it)."""
+    """Looks/Flame: black diffuse, emission = the instance's burn:emission (linear HDR, the
+    flame ramp at its temperature, so the surface only has to glow with it)."""
     material = UsdShade.Material.Define(stage, looks_path.AppendChild("Flame"))
-    color = _primvar_reader(stage, material.GetPath(), "DisplayColor", "displayColor",
-                            (1.0, 0.45, 0.1))
+    color = _primvar_reader(stage, material.GetPath(), "Emission", EMISSION_PRIMVAR,
+                            (3.0, 0.6, 0.05))
     surface = _preview_surface(stage, material, roughness=1.0)
     surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set((0.0, 0.0, 0.0))
     surface.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(color)

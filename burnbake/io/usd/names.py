@@ -21,6 +21,7 @@ TEMPERATURE_PRIMVAR = "burn:temperature"
 CHAR_PRIMVAR = "burn:char"
 STATE_PRIMVAR = "burn:state"
 OPACITY_PRIMVAR = "burn:opacity"
+EMISSION_PRIMVAR = "burn:emission"
 
 TOPOLOGIES = ("constant", "varying")
 

@@ -12,7 +12,8 @@ from collections.abc import Callable
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
-from .names import CHAR_PRIMVAR, STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR, TOPOLOGIES
+from .names import (CHAR_PRIMVAR, EMISSION_PRIMVAR, STATE_NAMES, STATE_PRIMVAR,
+                    TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from .vt import _checked, _checked_ints, _extent, _floats, _instancer_extent, _ints, _to_vt, _vec3f
 
 
@@ -44,8 +45,9 @@ class MeshPart:
         self.n_faces = len(faces)
         self.min_vertices = int(faces.max()) + 1
         self.n_vertices: int | None = None  # fixed by the first frame
-        # per frame: points, normals, colors (3 float32 each), temperature, char, state (4 bytes)
-        self.frame_bytes = len(np.unique(faces)) * (3 * 4 * 3 + 4 * 3)
+        # per frame: points, normals, colors, emission (3 float32 each), temperature, char,
+        # state (4 bytes)
+        self.frame_bytes = len(np.unique(faces)) * (4 * 4 * 3 + 4 * 3)
         if self.varying:  # per face: 3 indices and a count, and 3 st indices
             self.frame_bytes += self.n_faces * 4 * (4 + (3 if face_uv is not None else 0))
 
@@ -98,12 +100,16 @@ class MeshPart:
         self._char = vertex_primvar(
             CHAR_PRIMVAR, floats, "Char = 1 - L/L0: 0 fresh, 1 burnt out (0 for INERT)."
         )
+        self._emission = vertex_primvar(
+            EMISSION_PRIMVAR, Sdf.ValueTypeNames.Color3fArray,
+            "Light the surface gives off, linear RGB, HDR (0 where cold); displayColor is the "
+            "albedo alone.")
         states = ", ".join(f"{i} {n.upper()}" for i, n in enumerate(STATE_NAMES))
         self._state = vertex_primvar(STATE_PRIMVAR, ints, f"Vertex state: {states}.")
         self._state.SetCustomDataByKey("states", {str(i): n for i, n in enumerate(STATE_NAMES)})
 
     def prepare(self, *, points, normals, colors, temperature, char, state, faces=None,
-                face_ids=None) -> Commit:
+                face_ids=None, emission=None) -> Commit:
         """Check and convert one frame (as in write()); returns the commit that writes it."""
         pts = _checked(points, np.float32, (self.n_vertices, 3), "points")
         n = len(pts)
@@ -119,6 +125,8 @@ class MeshPart:
             (self._char, _floats(char, n, "char")),
             (self._state, _ints(state, n, "state")),
         ]
+        if emission is not None:
+            values.append((self._emission, _vec3f(emission, n, "emission")))
         if self.varying:
             values += self._topology(faces, face_ids, n)
         elif faces is not None or face_ids is not None:
@@ -155,18 +163,20 @@ class MeshPart:
         return values
 
     def write(self, time: Usd.TimeCode, *, points, normals, colors, temperature, char, state,
-              faces=None, face_ids=None) -> None:
+              faces=None, face_ids=None, emission=None) -> None:
         """Sample every per-vertex array at ``time``; all are (V,) or (V, 3), V fixed by frame 1.
 
         points (V, 3) float32, normals (V, 3) float32 unit, colors (V, 3) float32 linear RGB,
         temperature (V,) float32 in [0, 1], char (V,) float32 in [0, 1], state (V,) int
-        (index into STATE_NAMES; any integer dtype).
+        (index into STATE_NAMES; any integer dtype); emission (V, 3) float32 linear HDR, or
+        None (the frame has no burn:emission sample).
         Varying topology only (refused for constant): faces (F', 3) int32, this frame's
         triangles, indexing the V points (some points may go unused), and face_ids (F',) int32,
         the row of each in the constructor's faces, which keeps st right (needed with face_uv).
         """
         self.prepare(points=points, normals=normals, colors=colors, temperature=temperature,
-                     char=char, state=state, faces=faces, face_ids=face_ids)(time)
+                     char=char, state=state, faces=faces, face_ids=face_ids,
+                     emission=emission)(time)
 
 
 def _unit_cube(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
@@ -175,14 +185,6 @@ def _unit_cube(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
     cube.CreateSizeAttr(1.0)
     cube.CreateExtentAttr(Vt.Vec3fArray([(-0.5, -0.5, -0.5), (0.5, 0.5, 0.5)]))  # not size 2's
     return cube
-
-
-def _unit_sphere(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
-    """A Sphere of radius 0.5 (diameter 1) at the origin: an instance's scales are diameters."""
-    sphere = UsdGeom.Sphere.Define(stage, path)
-    sphere.CreateRadiusAttr(0.5)
-    sphere.CreateExtentAttr(Vt.Vec3fArray([(-0.5, -0.5, -0.5), (0.5, 0.5, 0.5)]))  # not radius 1's
-    return sphere
 
 
 # per-instance primvar types → (VtArray type, per-instance shape)

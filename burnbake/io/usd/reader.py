@@ -10,8 +10,8 @@ from pxr import Tf, Usd, UsdGeom
 
 from burnbake.errors import InputError
 
-from .names import (BLOCKS_PATH, CHAR_PRIMVAR, INSTANCERS, MESH_PATH, ROOT_PATH, STATE_NAMES,
-                    STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
+from .names import (BLOCKS_PATH, CHAR_PRIMVAR, EMISSION_PRIMVAR, INSTANCERS, MESH_PATH,
+                    ROOT_PATH, STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
 
 
 @dataclass
@@ -122,7 +122,7 @@ def read_cache_info(path) -> CacheInfo:
 
 def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
     """The mesh arrays at ``frame``: points, normals, colors (V, 3) float32; temperature, char
-    (V,) float32; state (V,) int32. Also faces (F, 3) int32 and, when present, face_uv
+    (V,) float32; state (V,) int32; emission (V, 3) float32 where the cache has it. Also faces (F, 3) int32 and, when present, face_uv
     (F, 3, 2) float32, both that frame's (varying topology) or the fixed ones."""
     stage = _as_stage(path_or_stage)
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath(MESH_PATH))
@@ -144,6 +144,9 @@ def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
         "state": get(primvars.GetPrimvar(STATE_PRIMVAR).GetAttr(), np.int32, (-1,)),
         "faces": get(mesh.GetFaceVertexIndicesAttr(), np.int32, (-1, 3)),
     }
+    emission = primvars.GetPrimvar(EMISSION_PRIMVAR)
+    if emission and emission.GetAttr().Get(t) is not None:
+        out["emission"] = get(emission.GetAttr(), np.float32, (-1, 3))
     st = primvars.GetPrimvar("st")
     if st:
         out["face_uv"] = np.array(st.ComputeFlattened(t), np.float32).reshape(-1, 3, 2)

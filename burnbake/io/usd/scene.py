@@ -9,8 +9,9 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from .looks import bind_material
-from .names import BLOCKS_PATH, OPACITY_PRIMVAR, TEMPERATURE_PRIMVAR
-from .parts import InstancerPart, _unit_cube, _unit_sphere
+from .names import BLOCKS_PATH, EMISSION_PRIMVAR, OPACITY_PRIMVAR, TEMPERATURE_PRIMVAR
+from .parts import InstancerPart, _unit_cube
+from .prototypes import flame_mesh, puff_mesh
 from .vt import _checked
 
 
@@ -36,8 +37,9 @@ class ParticleSpec:
     count : the pool length N, the same every frame; 0 writes no instancer at all (write_frame
             then takes None, or a dict of empty arrays)
     size  : the nominal particle diameter in scene units, recorded on the instancer as
-            customData burnbake:particleSize. The prototype is a sphere of diameter 1, so a
-            particle's scales are its diameters in scene units (not multiples of ``size``).
+            customData burnbake:particleSize. The prototypes are 1 across (a flame 1 tall
+            standing along +Y, a puff of diameter 1: io.usd.prototypes), so a particle's scales
+            are its sizes in scene units (not multiples of ``size``).
     """
 
     count: int
@@ -73,27 +75,35 @@ def _pool_count(spec: ParticleSpec, name: str) -> int:
     return count
 
 
+_PROTOTYPES = {"Flame": flame_mesh, "Puff": puff_mesh}
+
+
 def _particles_part(stage: Usd.Stage, path: Sdf.Path, spec: ParticleSpec, *, proto: str,
                     material: UsdShade.Material, primvars: dict) -> InstancerPart:
     count = _pool_count(spec, path.name.lower())
     primvars = {"displayColor": (Sdf.ValueTypeNames.Color3fArray,
                                  "Linear RGB per particle."), **primvars}
-    part = InstancerPart(stage, path, prototypes={proto: _unit_sphere}, count=count,
+    part = InstancerPart(stage, path, prototypes={proto: _PROTOTYPES[proto]}, count=count,
                          primvars=primvars)
     part.prim.SetCustomDataByKey("burnbake:particleSize", float(spec.size))
     bind_material(part.prototypes[0].GetPrim(), material)
-    # positions, velocities, scales, colours (12 each), id and invisible id (8 each),
-    # protoIndex (4), one float per float primvar
-    part.frame_bytes = count * (4 * 12 + 2 * 8 + 4 + 4 * (len(primvars) - 1))
+    # positions, velocities, scales (12 each), quath orientations (8), id and invisible id (8
+    # each), protoIndex (4), 12 per colour primvar and 4 per float one
+    per_primvar = sum(12 if t == Sdf.ValueTypeNames.Color3fArray else 4
+                      for t, _ in primvars.values())
+    part.frame_bytes = count * (3 * 12 + 8 + 2 * 8 + 4 + per_primvar)
     return part
 
 
 _BLOCK_KEYS = ("positions", "orientations", "invisible_ids")
 _PARTICLE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "colors")
-# pool → (its frame dict's keys, the key of its own value, the primvars that value goes to)
+# pool → (its frame dict's keys, {primvar: the key of the value it takes}); orientations, when
+# a pool has them, go to the instancer's own attribute
 _POOLS = {
-    "fire": (_PARTICLE_KEYS + ("temperature",), "temperature", (TEMPERATURE_PRIMVAR,)),
-    "smoke": (_PARTICLE_KEYS + ("opacity",), "opacity", (OPACITY_PRIMVAR, "displayOpacity")),
+    "fire": (_PARTICLE_KEYS + ("temperature", "orientations", "emission"),
+             {TEMPERATURE_PRIMVAR: "temperature", EMISSION_PRIMVAR: "emission"}),
+    "smoke": (_PARTICLE_KEYS + ("opacity",),
+              {OPACITY_PRIMVAR: "opacity", "displayOpacity": "opacity"}),
 }
 
 

@@ -12,8 +12,8 @@ from burnbake import config
 from burnbake.errors import BurnbakeError, InputError
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from .names import (FIRE_PATH, LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR, ROOT_PATH, SMOKE_PATH,
-                    TEMPERATURE_PRIMVAR, _SUFFIXES)
+from .names import (EMISSION_PRIMVAR, FIRE_PATH, LOOKS_PATH, MESH_PATH, OPACITY_PRIMVAR,
+                    ROOT_PATH, SMOKE_PATH, TEMPERATURE_PRIMVAR, _SUFFIXES)
 from .parts import MeshPart
 from .scene import (_BLOCK_KEYS, _POOLS, BlocksSpec, ParticleSpec, _blocks_part, _frame_dict,
                     _particle_scales, _particles_part, _pool_count)
@@ -135,9 +135,14 @@ class CacheWriter:
                 self.fire = _particles_part(
                     stage, FIRE_PATH, fire, proto="Flame",
                     material=define_flame_material(stage, LOOKS_PATH),
-                    primvars={TEMPERATURE_PRIMVAR: (
-                        Sdf.ValueTypeNames.FloatArray,
-                        "Particle temperature in [0, 1]: 1 at spawn, 0 at death.")},
+                    primvars={
+                        TEMPERATURE_PRIMVAR: (
+                            Sdf.ValueTypeNames.FloatArray,
+                            "Particle temperature in [0, 1]: 1 at spawn, 0 at death."),
+                        EMISSION_PRIMVAR: (
+                            Sdf.ValueTypeNames.Color3fArray,
+                            "Flame emission, linear RGB, HDR (displayColor is its hue)."),
+                    },
                 )
             if smoke is not None and _pool_count(smoke, "smoke"):
                 self.smoke = _particles_part(
@@ -174,7 +179,8 @@ class CacheWriter:
     # -- frames -----------------------------------------------------------------------------
 
     def write_frame(self, frame: int, *, points, normals, colors, temperature, char, state,
-                    faces=None, face_ids=None, blocks=None, fire=None, smoke=None) -> None:
+                    faces=None, face_ids=None, blocks=None, fire=None, smoke=None,
+                    emission=None) -> None:
         """Sample every part at time code ``frame``. All arrays are checked before any is
         written: a bad frame raises ValueError and writes nothing.
 
@@ -183,10 +189,13 @@ class CacheWriter:
             orientations (B, 4) float32 unit quaternions (i, j, k, real), invisible_ids (K,)
             int64 the removed blocks' ids; K may be 0).
         fire (when the cache has a fire pool, else None): dict(positions (N, 3) float32,
-            velocities (N, 3) float32 units per second, scales (N, 3) float32 diameters or (N,)
-            uniform ones, ids (N,) int64 unique (a new id per spawn), invisible_ids (K,) int64
-            the dead slots' ids, temperature (N,) float32 in [0, 1], colors (N, 3) float32).
-        smoke: the same with opacity (N,) float32 in [0, 1] in place of temperature.
+            velocities (N, 3) float32 units per second, scales (N, 3) float32 (width, height,
+            width of the flame prototype) or (N,) uniform ones, orientations (N, 4) float32 unit
+            quaternions (i, j, k, real), ids (N,) int64 unique (a new id per spawn),
+            invisible_ids (K,) int64 the dead slots' ids, temperature (N,) float32 in [0, 1],
+            colors (N, 3) float32 hue, emission (N, 3) float32 linear HDR).
+        smoke: positions, velocities, scales, ids, invisible_ids, colors and opacity (N,)
+            float32 in [0, 1].
         N is the pool's count, every frame.
         """
         if self._stage is None:
@@ -198,7 +207,7 @@ class CacheWriter:
             raise ValueError(f"frame {frame} does not follow frame {self._last_frame}")
         commits = [self.mesh.prepare(
             points=points, normals=normals, colors=colors, temperature=temperature, char=char,
-            state=state, faces=faces, face_ids=face_ids,
+            state=state, faces=faces, face_ids=face_ids, emission=emission,
         )]
         if self.blocks is None:
             if blocks is not None:
@@ -228,7 +237,7 @@ class CacheWriter:
     def _prepare_pool(self, name: str, d):
         """The commit for one particle pool's frame, or None where the pool writes nothing."""
         part = getattr(self, name)
-        keys, value_key, value_primvars = _POOLS[name]
+        keys, value_primvars = _POOLS[name]
         if d is None:
             if part is not None:
                 raise ValueError(f"{name}: this cache has a {name} pool; every frame needs it")
@@ -242,9 +251,10 @@ class CacheWriter:
                 raise ValueError(f"{name}: the pool's count is 0, its arrays must be empty")
             return None
         n = part.count
-        primvars = {"displayColor": d["colors"], **{p: d[value_key] for p in value_primvars}}
+        primvars = {"displayColor": d["colors"], **{p: d[k] for p, k in value_primvars.items()}}
         return part.prepare(
             positions=d["positions"], velocities=d["velocities"],
+            orientations=d.get("orientations"),
             scales=_particle_scales(d["scales"], n, f"{name}.scales"), ids=d["ids"],
             # protoIndices every frame alongside ids: some importers read them as a pair
             proto_indices=np.zeros(n, np.int32), invisible_ids=d["invisible_ids"],

@@ -1,0 +1,185 @@
+"""The object's inside, as particles test it (MODEL §8): a voxel grid of signed distance to the
+rest surface and the block that carries each voxel. Host-side numpy/scipy, built once per bake.
+
+A particle's world position is taken back to the rest frame by the inverse of its voxel's
+block transform (so the test follows blocks as they tilt), a voxel whose block was removed is
+empty (the test follows blocks as they go), and the distance there says whether the particle is
+inside and which way is out (physics.particles.keep_outside).
+
+The distance is exact within a band of BAND voxels of the surface (nearest surface sample, with
+the side from that sample's outward face normal: the winding is oriented at preparation), and
+clamped to ±BAND·h beyond it, the side there the majority of three ray-parity votes (crossings
+counted along x, y and z from the voxel centre), so a scan with holes, like the bunny's base,
+still has an inside: a voxel is misjudged only where two of its three rays leave through holes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+# voxels along the rest bounding box's longest side
+RESOLUTION = 48
+# the exact-distance band, in voxels each side of the surface
+BAND = 2
+# surface samples per voxel edge (samples closer than this never leave a distance error
+# above about h / (2·SAMPLES))
+SAMPLES = 1
+# at most this many surface samples (a dense mesh's vertices and centroids are enough)
+MAX_SAMPLES = 4_000_000
+
+
+@dataclass(frozen=True)
+class Interior:
+    """sdf (X·Y·Z,) float32: signed distance (rest units, < 0 inside) at voxel centres, cell
+    (i, j, k) at index (i·Y + j)·Z + k; dims (3,) int32 = (X, Y, Z); to_voxel (3, 4) float64:
+    rest → voxel coordinates (voxel (i, j, k) spans [i, i+1) …, its centre at + ½);
+    voxel_block (X·Y·Z,) int32: the block whose transform carries the voxel, −1 where no
+    material is near (more than BAND voxels outside); h: the voxel size."""
+
+    sdf: np.ndarray
+    dims: np.ndarray
+    to_voxel: np.ndarray
+    voxel_block: np.ndarray
+    h: float
+
+
+def surface_samples(vertices, faces, spacing: float):
+    """(points (N, 3), unit normals (N, 3), face (N,)) on the triangles, no two neighbours on a
+    triangle further apart than about `spacing`: barycentric lattices of k = ⌈longest edge /
+    spacing⌉ subdivisions per face (its corners and centroid at least)."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    tri = v[f]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    edge = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    k = np.clip(np.ceil(edge / spacing), 1, 64).astype(np.int64)
+    # cap the total: coarser lattices on every face if the mesh is dense and large
+    while ((k + 1) * (k + 2) // 2).sum() > MAX_SAMPLES and k.max() > 1:
+        k = np.maximum(1, k // 2)
+    pts, nrm, owner = [v, ], [], []
+    # corners are the vertices themselves; their normal: any face using them (first)
+    first = np.full(len(v), -1, np.int64)
+    first[f[::-1].reshape(-1)] = np.repeat(np.arange(len(f))[::-1], 3)
+    nrm.append(n[np.maximum(first, 0)])
+    owner.append(np.maximum(first, 0))
+    pts.append(tri.mean(axis=1))
+    nrm.append(n)
+    owner.append(np.arange(len(f)))
+    for kk in np.unique(k[k > 1]):
+        sel = np.flatnonzero(k == kk)
+        i, j = np.meshgrid(np.arange(kk + 1), np.arange(kk + 1), indexing="ij")
+        keep = (i + j <= kk) & ~((i == 0) & (j == 0)) & ~((i == kk) | (j == kk))
+        a, b = i[keep] / kk, j[keep] / kk
+        if not len(a):
+            continue
+        t = tri[sel]
+        p = (t[:, None, 0] + a[None, :, None] * (t[:, None, 1] - t[:, None, 0])
+             + b[None, :, None] * (t[:, None, 2] - t[:, None, 0]))
+        pts.append(p.reshape(-1, 3))
+        nrm.append(np.repeat(n[sel], len(a), axis=0))
+        owner.append(np.repeat(sel, len(a)))
+    return np.concatenate(pts), np.concatenate(nrm), np.concatenate(owner)
+
+
+def parity_inside(rest, faces, origin, h, dims, axis: int) -> np.ndarray:
+    """(X, Y, Z) bool: voxel centres with an odd number of surface crossings on the ray from
+    them along +axis (inside a closed surface). Each triangle is rasterised onto the columns
+    of voxel centres along `axis` whose other two coordinates fall in it (half-open edges, so
+    a column through a shared edge counts once)."""
+    u, w = [a for a in range(3) if a != axis]
+    tri = np.asarray(rest, np.float64)[np.asarray(faces, np.int64)]
+    # column coordinates: centre c_i = origin + (i + ½) h
+    gu = (tri[:, :, u] - origin[u]) / h - 0.5
+    gw = (tri[:, :, w] - origin[w]) / h - 0.5
+    i0 = np.clip(np.ceil(gu.min(axis=1)), 0, dims[u]).astype(np.int64)
+    i1 = np.clip(np.floor(gu.max(axis=1)), -1, dims[u] - 1).astype(np.int64)
+    j0 = np.clip(np.ceil(gw.min(axis=1)), 0, dims[w]).astype(np.int64)
+    j1 = np.clip(np.floor(gw.max(axis=1)), -1, dims[w] - 1).astype(np.int64)
+    nu, nw = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
+    count = nu * nw
+    face = np.repeat(np.arange(len(tri)), count)
+    local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    ci = i0[face] + local // np.maximum(nw[face], 1)
+    cj = j0[face] + local % np.maximum(nw[face], 1)
+    pu, pw = gu[face], gw[face]  # (H, 3) corners in column units
+    # barycentric coordinates of the column point in the projected triangle
+    d = ((pu[:, 1] - pu[:, 0]) * (pw[:, 2] - pw[:, 0]) - (pu[:, 2] - pu[:, 0]) * (pw[:, 1] - pw[:, 0]))
+    ok = d != 0
+    l1 = ((ci - pu[:, 0]) * (pw[:, 2] - pw[:, 0]) - (pu[:, 2] - pu[:, 0]) * (cj - pw[:, 0]))
+    l2 = ((pu[:, 1] - pu[:, 0]) * (cj - pw[:, 0]) - (ci - pu[:, 0]) * (pw[:, 1] - pw[:, 0]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b1, b2 = l1 / d, l2 / d
+        b0 = 1.0 - b1 - b2
+    hit = ok & (b0 >= 0) & (b1 >= 0) & (b2 > 0) | ok & (b0 > 0) & (b1 > 0) & (b2 == 0)
+    pa = (tri[face, :, axis] - origin[axis]) / h - 0.5  # along the ray, in centre units
+    t = (b0 * pa[:, 0] + b1 * pa[:, 1] + b2 * pa[:, 2])[hit]
+    column = (ci * dims[w] + cj)[hit]
+    # crossings beyond each centre k of its column: the column's count minus those at or below k
+    order = np.lexsort((t, column))
+    column, t = column[order], t[order]
+    ncol = dims[u] * dims[w]
+    start = np.searchsorted(column, np.arange(ncol))
+    total = np.diff(np.r_[start, len(column)])
+    k = np.arange(dims[axis])
+    key = column.astype(np.float64) * (dims[axis] + 2) + np.clip(t, -1, dims[axis])
+    grid_key = (np.arange(ncol)[:, None] * (dims[axis] + 2) + k[None, :]).astype(np.float64)
+    below = np.searchsorted(key, grid_key.reshape(-1), side="right").reshape(ncol, -1)
+    above = total[:, None] - (below - start[:, None])
+    inside = (above % 2 == 1).reshape(dims[u], dims[w], dims[axis])
+    # back to (X, Y, Z) order
+    order_axes = [u, w, axis]
+    return np.transpose(inside, np.argsort(order_axes))
+
+
+def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) -> Interior:
+    """The Interior of the rest mesh (rest (V, 3), faces (F, 3) outward), its voxels carried
+    by the blocks of face_block (F,) int32 (near the surface: the nearest sample's face's
+    block) or of the block grid (grid, a BlockGrid: deeper inside, the nearest nonempty block's
+    midpoint)."""
+    rest = np.asarray(rest, np.float64)
+    lo, hi = rest.min(axis=0), rest.max(axis=0)
+    h = float((hi - lo).max()) / resolution
+    if h <= 0:
+        h = 1.0
+    origin = lo - (BAND + 0.5) * h
+    dims = np.ceil((hi - origin) / h).astype(np.int64) + BAND + 1
+    to_voxel = np.zeros((3, 4))
+    to_voxel[:, :3] = np.eye(3) / h
+    to_voxel[:, 3] = -origin / h
+    axes = [origin[a] + (np.arange(dims[a]) + 0.5) * h for a in range(3)]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+    pts, nrm, owner = surface_samples(rest, faces, h / SAMPLES)
+    band = BAND * h
+    # only voxels near a sampled one can be within the band: query those
+    cell = np.clip(np.floor((pts - origin) / h).astype(np.int64), 0, dims - 1)
+    shell = np.zeros(tuple(dims), bool)
+    shell[cell[:, 0], cell[:, 1], cell[:, 2]] = True
+    near_shell = np.flatnonzero(ndimage.binary_dilation(shell, np.ones((3, 3, 3), bool),
+                                                        iterations=BAND + 1))
+    dist = np.full(len(centres), np.inf)
+    near = np.zeros(len(centres), np.int64)
+    dist[near_shell], near[near_shell] = cKDTree(pts).query(centres[near_shell],
+                                                            distance_upper_bound=band)
+    close = np.isfinite(dist)
+    votes = sum(parity_inside(rest, faces, origin, h, dims, axis) for axis in range(3))
+    solid = (votes >= 2).reshape(-1)
+
+    sdf = np.where(solid, -band, band)
+    side = np.einsum("ij,ij->i", centres[close] - pts[near[close]], nrm[near[close]])
+    sdf[close] = np.where(side < 0, -dist[close], dist[close])
+
+    voxel_block = np.full(len(centres), -1, np.int64)
+    voxel_block[close] = np.asarray(face_block, np.int64)[owner[near[close]]]
+    deep = solid & ~close
+    if deep.any() and grid.count:
+        _, nb = cKDTree(grid.midpoint).query(centres[deep])
+        voxel_block[deep] = nb
+    return Interior(sdf=np.ascontiguousarray(sdf, np.float32),
+                    dims=np.asarray(dims, np.int32), to_voxel=to_voxel,
+                    voxel_block=voxel_block.astype(np.int32), h=h)
