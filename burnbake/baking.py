@@ -178,14 +178,15 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
 def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
          substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
          device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
-         progress=None, quiet: bool = True) -> BakeReport:
+         progress=None, quiet: bool = True, crease_angle: float | None = None) -> BakeReport:
     """Burn ``mesh`` (a path trimesh reads) with ``preset`` (a built-in name or a YAML path) and
     write a USD cache to ``output`` (.usdc).
 
     frames: 'START:END' or (start, end), inclusive; frame START is the state at t = 0 and each
     later frame is ``substeps`` steps of 1 / (fps · substeps) s. ignite: absolute points (x, y, z)
     snapped to the nearest vertex (default: the preset's sources, else the lowest vertex along
-    up). overrides: 'key.path=value' strings applied to the preset. progress: called as
+    up). overrides: 'key.path=value' strings applied to the preset. crease_angle: degrees,
+    the preset's look.crease_angle when None (edges sharper keep hard normals). progress: called as
     progress(done_frames, total_frames, steps, seconds) after each frame.
     Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
     """
@@ -205,6 +206,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     mesh_path = pathlib.Path(mesh)
     check_target(output)
     backend = select_backend(device, quiet=True)
+    if crease_angle is not None:
+        if not (isinstance(crease_angle, (int, float)) and 0.0 <= crease_angle <= 180.0):
+            raise InputError("--crease-angle", f"expected degrees in [0, 180], got {crease_angle}")
+        overrides = list(overrides) + [f"look.crease_angle={float(crease_angle)!r}"]
     the_preset = load_preset(preset, overrides)
     substeps = int(substeps if substeps is not None else the_preset.substeps)
     if not 1 <= substeps <= 64:

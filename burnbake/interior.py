@@ -6,11 +6,12 @@ block transform (so the test follows blocks as they tilt), a voxel whose block w
 empty (the test follows blocks as they go), and the distance there says whether the particle is
 inside and which way is out (physics.particles.keep_outside).
 
-The distance is exact within a band of BAND voxels of the surface (nearest surface sample, with
-the side from that sample's outward face normal: the winding is oriented at preparation), and
-clamped to ±BAND·h beyond it, the side there the majority of three ray-parity votes (crossings
+The distance is the nearest surface sample's within a band of BAND voxels of the surface and
+clamped to ±BAND·h beyond it; the side is the majority of three ray-parity votes (crossings
 counted along x, y and z from the voxel centre), so a scan with holes, like the bunny's base,
-still has an inside: a voxel is misjudged only where two of its three rays leave through holes.
+still has an inside (a voxel is misjudged only where two of its three rays leave through
+holes), and parts that overlap, like a crate's planks, are inside where any of them is (the
+nearest sample's side would not say so, nor at a box's edges and corners).
 """
 
 from __future__ import annotations
@@ -50,7 +51,8 @@ class Interior:
 def surface_samples(vertices, faces, spacing: float):
     """(points (N, 3), unit normals (N, 3), face (N,)) on the triangles, no two neighbours on a
     triangle further apart than about `spacing`: barycentric lattices of k = ⌈longest edge /
-    spacing⌉ subdivisions per face (its corners and centroid at least)."""
+    spacing⌉ subdivisions per face (its corners and centroid at least); a corner's normal and
+    face are its first face's."""
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
     tri = v[f]
@@ -171,8 +173,7 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     solid = (votes >= 2).reshape(-1)
 
     sdf = np.where(solid, -band, band)
-    side = np.einsum("ij,ij->i", centres[close] - pts[near[close]], nrm[near[close]])
-    sdf[close] = np.where(side < 0, -dist[close], dist[close])
+    sdf[close] = np.where(solid[close], -dist[close], dist[close])
 
     voxel_block = np.full(len(centres), -1, np.int64)
     voxel_block[close] = np.asarray(face_block, np.int64)[owner[near[close]]]

@@ -353,7 +353,7 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
     particles = ParticleParams.from_preset(preset, D, dt, area_unit=area_unit, margin=margin,
                                            deep=deep, floor=float(rest64[:, up].min()),
                                            use_floor=deform.floor != "none", delay=delay,
-                                           cooldown=cooldown)
+                                           cooldown=cooldown, rigid=st.skinning == "rigid")
     return Model(
         rest=rest,
         faces=faces,

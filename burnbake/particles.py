@@ -4,7 +4,7 @@ Public API::
 
     ParticleParams.from_preset(preset, diagonal, dt, **scene) -> ParticleParams   # absolute
     ParticlePools.empty(fire_count, smoke_count) -> ParticlePools
-    ParticlePools.arrays() -> the 14 pool arrays in particles_step's order
+    ParticlePools.arrays() -> the 16 pool arrays in particles_step's order
     area_weights(vertices, faces) -> (weights (V,) int32, area unit)
     step_particles(pools, params, n, **scene)        # one step on the CPU (outside a fused loop)
     particle_frame(pools, params, n, ramp, up) -> (fire dict or None, smoke dict or None)
@@ -85,14 +85,14 @@ class ParticleParams:
     @classmethod
     def from_preset(cls, preset, diagonal: float, dt: float, *, area_unit: float = 1.0,
                     margin: float = 0.0, deep: float = 0.0, floor: float = 0.0,
-                    use_floor: bool = False, delay: int = 0, cooldown: int = 1
-                    ) -> "ParticleParams":
+                    use_floor: bool = False, delay: int = 0, cooldown: int = 1,
+                    rigid: bool = False) -> "ParticleParams":
         """preset.particles with lengths, speeds and accelerations × D when preset.units is
         "relative" (noise frequencies, per D, ÷ D; densities and rates per D², ÷ D²), as given
         when "absolute". The scene's: area_unit (units² per area weight, area_weights), margin
         and deep (units: how far outside the interior test keeps particles, and how deep one is
         culled), floor (units along up) and use_floor; the model's delay and cooldown (steps:
-        the emitters' states)."""
+        the emitters' states) and rigid (its skinning: where spawn sites are)."""
         length = float(diagonal) if preset.units == "relative" else 1.0
         cfg = preset.particles
         pools = [_pool_params(cfg.fire, cfg.wind, length, dt),
@@ -105,6 +105,7 @@ class ParticleParams:
             p[P.USE_FLOOR] = 1.0 if use_floor else 0.0
             p[P.DELAY] = delay
             p[P.COOLDOWN] = cooldown
+            p[P.RIGID] = 1.0 if rigid else 0.0
         return cls(
             fire=pools[0],
             smoke=pools[1],
@@ -123,6 +124,7 @@ class Pool:
     slot gets a new id); a slot that never spawned has id = slot, which no spawn can take
     (spawn steps are ≥ 1). A dead slot keeps the id of its last particle. alive (N,) uint8.
     death_step (N,) int32: the step its last particle died in, −1 while alive or never spawned.
+    site (N,) int32: the vertex a flame burns from (−1: smoke, or never spawned).
     A dead slot's arrays stay finite (its last particle's position, zeros if never spawned).
     """
 
@@ -133,6 +135,7 @@ class Pool:
     ids: np.ndarray
     alive: np.ndarray
     death_step: np.ndarray
+    site: np.ndarray
 
     @classmethod
     def empty(cls, count: int) -> "Pool":
@@ -144,6 +147,7 @@ class Pool:
             ids=np.arange(count, dtype=np.int64),
             alive=np.zeros(count, np.uint8),
             death_step=np.full(count, P.ALIVE_OR_NEW, np.int32),
+            site=np.full(count, -1, np.int32),
         )
 
     @property
@@ -151,7 +155,8 @@ class Pool:
         return len(self.ids)
 
     def arrays(self) -> tuple:
-        return (self.pos, self.vel, self.age, self.life, self.ids, self.alive, self.death_step)
+        return (self.pos, self.vel, self.age, self.life, self.ids, self.alive, self.death_step,
+                self.site)
 
     def copy(self) -> "Pool":
         return Pool(*(a.copy() for a in self.arrays()))
@@ -169,8 +174,8 @@ class ParticlePools:
         return cls(fire=Pool.empty(int(fire_count)), smoke=Pool.empty(int(smoke_count)))
 
     def arrays(self) -> tuple:
-        """fire's then smoke's (pos, vel, age, life, ids, alive, death_step): particles_step's
-        arguments after n."""
+        """fire's then smoke's (pos, vel, age, life, ids, alive, death_step, site):
+        particles_step's arguments after n."""
         return self.fire.arrays() + self.smoke.arrays()
 
     def copy(self) -> "ParticlePools":
@@ -179,7 +184,7 @@ class ParticlePools:
 
 def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, member_ptr,
                    members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
-                   to_grid, mats, delay, cooldown, rigid, seed, up, weight, interior,
+                   to_grid, mats, delay, cooldown, seed, up, weight, interior,
                    removed_step) -> None:
     """Step n (≥ 1) of both pools on the CPU, in place; the arguments as particles_step's
     (interior: a burnbake.interior.Interior, or None for no interior test)."""
@@ -190,8 +195,8 @@ def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, memb
     sdf, sdims, to_voxel, voxel_block = interior_arrays(interior)
     particles_step(int(n), *pools.arrays(), params.fire, params.smoke, member_ptr, members,
                    rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid,
-                   mats, int(delay), int(cooldown), bool(rigid), int(seed), int(up), weight,
-                   sdf, sdims, to_voxel, voxel_block, removed_step)
+                   mats, int(delay), int(cooldown), int(seed), int(up), weight, sdf, sdims,
+                   to_voxel, voxel_block, removed_step)
 
 
 def interior_arrays(interior):

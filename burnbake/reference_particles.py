@@ -202,14 +202,20 @@ def reference_surface(rest, pos, faces, vertex_block, lookup, dims, to_grid, mat
     return world, unit
 
 
-def _move(pool: Pool, live, n, p, seed, up):
-    """Age and move the slots in `live` through step n (in place); mark those that die."""
+def _move(pool: Pool, live, n, p, seed, up, burning):
+    """Age and move the slots in `live` through step n (in place); mark those that die. A
+    flame whose site is not `burning` (V,) bool has its life cut to FLAME_FADE of a lifetime."""
     if not live.any():
         return
     dt = p[P.DT]
     x = pool.pos[live].astype(np.float64)
     v = pool.vel[live].astype(np.float64)
     age = (pool.age[live].astype(np.float64) + dt).astype(np.float32)
+    idx = np.flatnonzero(live)
+    site = pool.site[idx]
+    out = (site >= 0) & ~burning[np.maximum(site, 0)]
+    cut = (age[out] + np.float32(P.FLAME_FADE * p[P.LIFETIME])).astype(np.float32)
+    pool.life[idx[out]] = np.minimum(pool.life[idx[out]], cut)
     sample = x * p[P.FREQUENCY]
     sample[:, up] += n * dt * p[P.NOISE_SPEED]
     wind = p[P.WIND_X:P.WIND_X + 3]
@@ -256,11 +262,12 @@ def _spawn(pool: Pool, i, n, p, weights, emitter, members, member_ptr, world, no
     pool.ids[i] = n * pool.count + i
     pool.alive[i] = 1
     pool.death_step[i] = -1
+    pool.site[i] = -1 if smoke else v
 
 
 def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, members,
                              vertex_block, rest, pos, faces, L, heat_step, L0, lookup, dims,
-                             to_grid, mats, delay, cooldown, rigid, seed, up, weight, interior,
+                             to_grid, mats, delay, cooldown, seed, up, weight, interior,
                              removed_step):
     """Step n of both pools: a new ParticlePools (the input is not changed). params: a
     ParticleParams. Scene arguments as step_particles', with faces (T, 3) and vertex_block
@@ -270,7 +277,8 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
     fp, sp = params.fire, params.smoke
     burn, smol = reference_emitters(n + 1, heat_step, L, L0, delay, cooldown)
     world, normal = reference_surface(rest, pos, faces, vertex_block, lookup,
-                                      np.asarray(dims, np.int64), to_grid, mats, rigid, up)
+                                      np.asarray(dims, np.int64), to_grid, mats,
+                                      bool(fp[P.RIGID]), up)
     B = len(member_ptr) - 1
     fire_w, smoke_w = reference_weights(n, vertex_block, B, weight, heat_step, L, L0, delay,
                                         cooldown)
@@ -284,7 +292,7 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
                          fire_dead.sum())
     smoke_chance = chance(sp[P.SMOLDER_RATE] * smoke_w.sum() * sp[P.AREA_UNIT],
                           (smoke.alive == 0).sum())
-    _move(fire, ~fire_dead, n, fp, seed, up)
+    _move(fire, ~fire_dead, n, fp, seed, up, burn)
     reference_inside(fire, (fire.alive == 1) & ~fire_dead, n, fp, interior, removed_step, mats, up)
     # a culled slot is dead since "the step before", so it may respawn now
     fire_dead |= (fire.alive == 0) & (fire.death_step == n - 1)
@@ -298,7 +306,7 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
 
     # smoke: live puffs move; a slot dead at the start takes a flame that died now, or smoulders
     smoke_dead = smoke.alive == 0
-    _move(smoke, ~smoke_dead, n, sp, seed, up)
+    _move(smoke, ~smoke_dead, n, sp, seed, up, burn)
     reference_inside(smoke, (smoke.alive == 1) & ~smoke_dead, n, sp, interior, removed_step, mats,
                      up)
     smoke_dead |= (smoke.alive == 0) & (smoke.death_step == n - 1)
@@ -314,6 +322,7 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
                 smoke.ids[q] = n * S + q
                 smoke.alive[q] = 1
                 smoke.death_step[q] = -1
+                smoke.site[q] = -1
                 break
         else:
             gate = uniform(seed, STREAM_SMOKE, q, n * P.DRAWS + P.DRAW_GATE)

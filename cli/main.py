@@ -98,10 +98,13 @@ def cli():
               help="The mesh's up axis (gravity points down it); written as the stage upAxis.")
 @click.option("--meters-per-unit", default=1.0, show_default=True, type=float,
               help="The stage's metersPerUnit.")
+@click.option("--crease-angle", default=None, type=float, metavar="DEGREES",
+              help="Edges sharper than this keep hard normals [default: the preset's "
+                   "look.crease_angle, 40].")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, quiet, as_json):
+         meters_per_unit, crease_angle, quiet, as_json):
     """Burn MESH with a preset and write a USD cache."""
     from burnbake.baking import bake as run_bake
 
@@ -110,6 +113,7 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
         mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
         seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
         meters_per_unit=meters_per_unit, progress=None if quiet else _Progress(), quiet=quiet,
+        crease_angle=crease_angle,
     )
     for w in report.warnings:
         _err(f"warning: {w}")

@@ -81,7 +81,7 @@ class Scene:
                     rest=self.rest, pos=self.rest, L=self.L, heat_step=self.heat_step, L0=self.L0,
                     fan_ptr=self.fans[0], fan_a=self.fans[1], fan_c=self.fans[2],
                     lookup=g.lookup, dims=g.dims, to_grid=g.to_grid, mats=self.mats,
-                    delay=self.delay, cooldown=self.cooldown, rigid=self.rigid, seed=self.seed,
+                    delay=self.delay, cooldown=self.cooldown, seed=self.seed,
                     up=self.up, weight=self.weight, interior=self.interior,
                     removed_step=self.removed_step)
 
@@ -133,7 +133,7 @@ def make_params(fire=64, smoke=48, fire_set=(), smoke_set=(), overrides=(), scen
     h = sc.interior.h if sc.interior is not None else 0.0
     p = ParticleParams.from_preset(preset, 2.0 * np.sqrt(3.0), DT, area_unit=sc.area_unit,
                                    margin=0.75 * h, deep=1.5 * h, delay=sc.delay,
-                                   cooldown=min(sc.cooldown, 2**30))
+                                   cooldown=min(sc.cooldown, 2**30), rigid=sc.rigid)
     p.fire[P.DENSITY] = 1e12  # every dead flame respawns at once (the rate has its own test)
     for i, v in fire_set:
         p.fire[i] = v
@@ -325,6 +325,23 @@ def test_nothing_spawns_where_nothing_burns_and_the_pools_drain():
     # smoke spawned after the burn-out only from flames dying then
     births = [n for n, state in history if np.any(state.smoke.ids // 120 == n)]
     assert births and max(births) <= 21 + 8 * 1.3 + 1
+
+
+def test_a_flame_goes_out_soon_after_its_site_stops_burning():
+    sc = make_scene()
+    top = sc.rest[:, 1] > 0
+    sc.set_states(burning=top)
+    life = 96 * DT  # far longer than the test
+    params = make_params(300, 0, fire_set=[(P.LIFETIME, life), (P.JITTER, 0.0)])
+    pools = run(sc, params, 10)
+    assert pools.fire.alive.all() and np.all(top[pools.fire.site])
+    half = sc.rest[:, 1] > 0.5
+    sc.set_states(burnt=top & ~half)  # the fuel runs out under some flames
+    pools = run(sc, params, int(P.FLAME_FADE * life / DT) + 2, start=11, pools=pools)
+    alive = pools.fire.alive == 1
+    assert alive.any() and np.all(half[pools.fire.site[alive]])
+    # the ones that went out did so early, not at the end of their lives
+    assert np.all(pools.fire.age[alive] < life)
 
 
 def test_live_flames_settle_on_density_times_burning_area():

@@ -56,9 +56,9 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  weight, burning, smolder, lost, alive, own_a, own_b, propagation, removal,
                  stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
-                 smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
-                 smoke_death, fire_params, smoke_params, area_weight, sdf, sdims, to_voxel,
-                 voxel_block):
+                 fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
+                 smoke_death, smoke_site, fire_params, smoke_params, area_weight, sdf, sdims,
+                 to_voxel, voxel_block):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions and the
     # blocks' own rotations ping-pong between their a and b buffers, so after an odd count the
     # results are in the b buffers
@@ -91,11 +91,12 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
             if blocks_on:
                 matrix_kernel(orient, midpoint, mats)
             particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
-                           fire_death, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
-                           smoke_alive, smoke_death, fire_params, smoke_params, member_ptr,
-                           members, rest, dst, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
-                           dims, to_grid, mats, delay, cooldown, rigid, seed, up, area_weight,
-                           sdf, sdims, to_voxel, voxel_block, removed_step)
+                           fire_death, fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life,
+                           smoke_ids, smoke_alive, smoke_death, smoke_site, fire_params,
+                           smoke_params, member_ptr, members, rest, dst, L, heat_step, L0,
+                           fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats, delay, cooldown,
+                           seed, up, area_weight, sdf, sdims, to_voxel, voxel_block,
+                           removed_step)
 
 
 @numba.njit(**_JIT)

@@ -41,49 +41,49 @@ def weights_kernel(n, member_ptr, members, heat_step, L, L0, delay, cooldown, we
 @numba.njit(**_JIT)
 def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                 member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
-                dims, to_grid, mats, rigid, weight, chance, sdf, sdims, to_voxel, voxel_block,
+                dims, to_grid, mats, site, weight, chance, sdf, sdims, to_voxel, voxel_block,
                 removed_step):
     # move_slot then fire_slot per slot: both read and write slot i alone
     for i in prange(pos.shape[0]):
         move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                  to_voxel, voxel_block, removed_step, mats)
+                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0)
         fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                   member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                  lookup, dims, to_grid, mats, rigid, weight, chance)
+                  lookup, dims, to_grid, mats, site, weight, chance)
 
 
 @numba.njit(**_JIT)
 def smoke_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                 to_voxel, voxel_block, removed_step, mats, ids, fire_pos, fire_vel, fire_death,
-                 fire_params):
+                 to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, ids, fire_pos,
+                 fire_vel, fire_death, fire_params):
     # move_slot then handoff_slot per slot (handoff reads the fire pool, complete by now)
     for q in prange(pos.shape[0]):
         move_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                  to_voxel, voxel_block, removed_step, mats)
+                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0)
         handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                     to_voxel, voxel_block, removed_step, mats, ids, fire_pos, fire_vel,
-                     fire_death, fire_params)
+                     to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, ids,
+                     fire_pos, fire_vel, fire_death, fire_params)
 
 
 @numba.njit(**_JIT)
 def smolder_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                    member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                   lookup, dims, to_grid, mats, rigid, weight, chance):
+                   lookup, dims, to_grid, mats, site, weight, chance):
     # a pass of its own: smoulder respawns only slots that handoff_slot left dead (a third
     # function in smoke_kernel would have no launcher whose arguments start with its own, which
     # tests/test_cuda_ptx.py needs to type it)
     for q in prange(pos.shape[0]):
         smolder_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                      member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                     lookup, dims, to_grid, mats, rigid, weight, chance)
+                     lookup, dims, to_grid, mats, site, weight, chance)
 
 
 @numba.njit(**_SERIAL)
 def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
-                   fire_death, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
-                   smoke_alive, smoke_death, fire_params, smoke_params, member_ptr, members,
-                   rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid,
-                   mats, delay, cooldown, rigid, seed, up, weight, sdf, sdims, to_voxel,
+                   fire_death, fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
+                   smoke_alive, smoke_death, smoke_site, fire_params, smoke_params, member_ptr,
+                   members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
+                   to_grid, mats, delay, cooldown, seed, up, weight, sdf, sdims, to_voxel,
                    voxel_block, removed_step):
     """Step n (≥ 1) of both pools, after the vertex pass (and the blocks' turns and removal)
     of step n.
@@ -91,9 +91,10 @@ def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_al
     pos (V, 3) float32 and L the vertices after step n; mats (B, 3, 4) float64 the current
     block transforms; weight (V,) int32 area weights; sdf, sdims, to_voxel, voxel_block the
     interior (burnbake.interior); removed_step (B,) int32. Pool and scene arrays as
-    physics.particles.fire_slot documents them; dt, the densities, the area unit and the delay
-    and cooldown (the same as `delay`, `cooldown` here) are in the params. The births: density · burning area flames over a lifetime (a second's worth
-    times dt), smolder_rate · cooling area puffs a second, shared among the dead slots.
+    physics.particles.fire_slot documents them; dt, the densities, the area unit, the skinning
+    and the delay and cooldown (the same as `delay`, `cooldown` here) are in the params. The
+    births: density · burning area flames over a lifetime (a second's worth times dt),
+    smolder_rate · cooling area puffs a second, shared among the dead slots.
     """
     nb = member_ptr.shape[0] - 1
     fire_weight = np.empty(nb, np.int64)
@@ -116,16 +117,17 @@ def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_al
                                 smoke_dead)
     fire_kernel(n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death, fire_params,
                 seed, up, fire_ids, fire_prefix, member_ptr, members, rest, pos, L, heat_step, L0,
-                fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats, rigid, weight, fire_chance,
-                sdf, sdims, to_voxel, voxel_block, removed_step)
+                fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats, fire_site, weight,
+                fire_chance, sdf, sdims, to_voxel, voxel_block, removed_step)
     # after the whole fire pool: smoke reads which flames died in this step
     smoke_kernel(n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death,
                  smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block, removed_step, mats,
-                 smoke_ids, fire_pos, fire_vel, fire_death, fire_params)
+                 smoke_site, L, heat_step, L0, smoke_ids, fire_pos, fire_vel, fire_death,
+                 fire_params)
     smolder_kernel(n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death,
                    smoke_params, seed, up, smoke_ids, smoke_prefix, member_ptr, members, rest,
                    pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats,
-                   rigid, weight, smoke_chance)
+                   smoke_site, weight, smoke_chance)
 
 
 @numba.njit(**_JIT)

@@ -13,8 +13,12 @@ move_slot the interior, handoff_slot (after move_slot's) the fire pool, fire_slo
 smolder_slot the scene. A launcher's argument list then starts with those of the function it
 is typed by (tests/test_cuda_ptx.py types an inlined function that way: the smoke kernel
 types move_slot and handoff_slot). Inlined functions take at most 30 arguments (numba passes
-more as a *args closure, which its inliner refuses), so the model's delay and cooldown ride in
-the params.
+more as a *args closure, which its inliner refuses), so the model's delay, cooldown and
+skinning ride in the params.
+
+A flame needs fuel: each remembers its site (the vertex it started from) and, once that has
+stopped burning, goes out within FLAME_FADE of its lifetime, so the fire dies down with the
+burning area instead of a lifetime after it.
 
 Only a slot dead since before the step respawns (dead_before), so a death is seen for a frame
 and a dying flame's position is still there for the smoke pass. Every random choice is a hash
@@ -87,7 +91,8 @@ USE_FLOOR = 22  # 1: particles stay above the floor, 0: no floor
 DEEP = 23  # units: a particle deeper inside than this is culled rather than pushed out
 DELAY = 24  # steps a heated vertex is READY (the model's; for the emitters' states)
 COOLDOWN = 25  # steps a BURNT vertex cools, so smoulders for (the model's)
-PARAM_COUNT = 26
+RIGID = 26  # 1: rigid skinning (the model's), where spawn sites are on the surface
+PARAM_COUNT = 27
 
 # A slot's hash draws at step n use step index n·DRAWS + one of these.
 DRAW_SITE = 0  # where it spawns
@@ -109,6 +114,8 @@ FLAME_STRETCH = 0.6
 FLAME_ASPECT_MAX = 4.0
 # No flame starts where the outward normal's up component is below this (a face looking down)
 FACING_DOWN = -0.5
+# A flame whose site has stopped burning goes out within this share of its lifetime
+FLAME_FADE = 0.25
 
 @device
 def block_prefix(counts, prefix):
@@ -234,12 +241,13 @@ def particle_id(n, slot, count):
 @device
 def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, params, prefix,
                    member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                   lookup, dims, to_grid, mats, rigid, seed, up, smoke, weight):
+                   lookup, dims, to_grid, mats, seed, up, smoke, weight, site):
     """Respawn dead slot i at step n over an emitting vertex (MODEL §8): its block drawn from
     prefix (B+1,) int64 of the blocks' emitting weights (total > 0), the vertex among the
     block's emitters ∝ its weight; it starts max(offset, margin) along the unit normal from
-    the deformed world position, moving at speed along it. A flame never starts on a surface facing down
-    (FACING_DOWN). Returns whether it spawned. Not inlined: only slots that respawn get here."""
+    the deformed world position, moving at speed along it; site (N,) int32 ← the vertex (−1
+    for smoke). A flame never starts on a surface facing down (FACING_DOWN). Returns whether
+    it spawned. Not inlined: only slots that respawn get here."""
     u = uniform(seed, stream, i, n * DRAWS + DRAW_SITE)
     b, j = pick_block(prefix, u)
     v = nth_emitter(b, j, n + 1, member_ptr, members, heat_step, L, L0, int(params[DELAY]),
@@ -248,7 +256,7 @@ def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, pa
         return False
     # members are sorted by block, so v's own block is b
     x, y, z, nx, ny, nz = surface_point(v, b, rest, vpos, fan_ptr, fan_a, fan_c, lookup, dims,
-                                        to_grid, mats, rigid, up)
+                                        to_grid, mats, params[RIGID] > 0.0, up)
     if not smoke:
         facing = nx if up == 0 else (ny if up == 1 else nz)
         if facing < FACING_DOWN:
@@ -268,6 +276,7 @@ def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, pa
     ids[i] = particle_id(n, i, pos.shape[0])
     alive[i] = 1
     death_step[i] = ALIVE_OR_NEW
+    site[i] = -1 if smoke else v
     return True
 
 
@@ -396,7 +405,7 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
 
 @device(inline=True)
 def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-              to_voxel, voxel_block, removed_step, mats):
+              to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0):
     """Age a live slot i by dt and move it through step n (MODEL §8):
 
         v' = v + (buoyancy·up + turbulence·curl_noise(x·frequency + drift·up) − drag·(v − wind))·dt
@@ -404,20 +413,25 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
 
     with the noise field drifting up by noise_speed·t lattice cells at t = n·dt. x moves by the
     mean of the old and new velocity, so the stored velocity is the motion's rate at the step's
-    end (what motion blur reads), not half a step behind it. The slot dies when its age reaches
-    its life (death_step = n), keeping its last position and velocity (a dying flame hands
-    them to smoke); otherwise keep_outside keeps it out of the object and above the floor. A
-    dead slot is left as it is.
+    end (what motion blur reads), not half a step behind it. A flame whose site no longer burns
+    (after step n) has its life cut to at most FLAME_FADE·lifetime more. The slot dies when its
+    age reaches its life (death_step = n), keeping its last position and velocity (a dying
+    flame hands them to smoke); otherwise keep_outside keeps it out of the object and above
+    the floor. A dead slot is left as it is.
 
     pos, vel (N, 3) float32 (world units, units/s); age, life (N,) float32 s; alive (N,) uint8;
     death_step (N,) int32; params (PARAM_COUNT,) float64; seed; up (axis index); the interior
-    and the blocks as keep_outside takes them.
+    and the blocks as keep_outside takes them; site (N,) int32 each slot's vertex (−1: none);
+    L, heat_step, L0 (V,) int32 the vertices after step n.
     """
     if not alive[i]:
         return
     dt = params[DT]
     a = np.float32(age[i] + dt)
     age[i] = a
+    v = site[i]
+    if v >= 0 and not emits(n + 1, heat_step[v], int(params[DELAY]), L[v], L0[v], 0, False):
+        life[i] = min(life[i], np.float32(a + FLAME_FADE * params[LIFETIME]))
     freq = params[FREQUENCY]
     drift = n * dt * params[NOISE_SPEED]
     sx = pos[i, 0] * freq
@@ -472,7 +486,7 @@ def dead_before(n, alive, died):
 @device(inline=True)
 def fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
               member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
-              dims, to_grid, mats, rigid, weight, chance):
+              dims, to_grid, mats, site, weight, chance):
     """After move_slot (of the same slot: a launcher may run both in one pass, as nothing else
     is read): fire slot i, dead since before step n, respawns at a BURNING vertex (∝ area)
     with probability `chance` (birth_chance of the step's births).
@@ -481,8 +495,8 @@ def fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, id
     block_prefix(fire weights). The scene, read only: member_ptr (B+1,), members (V,) int32
     (the block CSR); rest, vpos (V, 3) float32 rest and internally deformed positions after
     step n; L, heat_step, L0 (V,) int32 (L after step n); fan_ptr (V+1,), fan_a, fan_c (3T,)
-    int32; lookup, dims, to_grid, mats as physics.blocks.skin_point takes them; rigid (bool);
-    weight (V,) int32 area weights.
+    int32; lookup, dims, to_grid, mats as physics.blocks.skin_point takes them; site (F,)
+    int32; weight (V,) int32 area weights.
     """
     if prefix[prefix.shape[0] - 1] == 0 or not dead_before(n, alive[i], death_step[i]):
         return
@@ -490,13 +504,13 @@ def fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, id
         return
     spawn_particle(i, n, STREAM_FIRE, pos, vel, age, life, ids, alive, death_step, params,
                    prefix, member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a,
-                   fan_c, lookup, dims, to_grid, mats, rigid, seed, up, False, weight)
+                   fan_c, lookup, dims, to_grid, mats, seed, up, False, weight, site)
 
 
 @device(inline=True)
 def handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                 to_voxel, voxel_block, removed_step, mats, ids, fire_pos, fire_vel, fire_death,
-                 fire_params):
+                 to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, ids, fire_pos,
+                 fire_vel, fire_death, fire_params):
     """After the fire pool's passes and smoke slot q's move_slot: smoke slot q, dead since
     before step n, takes over from the first fire slot f ∈ {q, q+S, q+2S, …} that died in step
     n and whose hand-off draw is below smoke_handoff (each flame maps to one smoke slot, so no
@@ -522,13 +536,14 @@ def handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up,
         ids[q] = particle_id(n, q, slots)
         alive[q] = 1
         death_step[q] = ALIVE_OR_NEW
+        site[q] = -1
         return
 
 
 @device(inline=True)
 def smolder_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                  member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
-                 lookup, dims, to_grid, mats, rigid, weight, chance):
+                 lookup, dims, to_grid, mats, site, weight, chance):
     """After handoff_slot: smoke slot q, still dead since before step n, respawns with
     probability `chance` over a cooling BURNT vertex (∝ area), drawn from prefix (B+1,) int64
     of the blocks' smoke weights as fire is from the burning ones. Arguments as fire_slot's.
@@ -538,7 +553,7 @@ def smolder_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up,
     if uniform(seed, STREAM_SMOKE, q, n * DRAWS + DRAW_GATE) < chance:
         spawn_particle(q, n, STREAM_SMOKE, pos, vel, age, life, ids, alive, death_step, params,
                        prefix, member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a,
-                       fan_c, lookup, dims, to_grid, mats, rigid, seed, up, True, weight)
+                       fan_c, lookup, dims, to_grid, mats, seed, up, True, weight, site)
 
 
 @device
