@@ -159,7 +159,7 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
         rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
     params = resolve_vertex_params(the_preset, rest_mesh, dt)
     model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
-                        up_axis=up_axis, theta_fn=backend.theta)
+                        up_axis=up_axis, theta_fn=backend.theta, noise_fn=backend.look_noise)
     if ignite:
         points = [np.asarray(p, np.float64) for p in ignite]
     else:

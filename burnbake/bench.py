@@ -27,6 +27,8 @@ import numba
 import numpy as np
 from numba import prange
 
+from .physics.particles import keep_outside
+
 
 GOALS = {
     "vs_numpy": 30.0,  # ≥ 30 × the NumPy step
@@ -268,11 +270,63 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
             out["fire_count"] = model.particles.fire_count
             out["smoke_count"] = model.particles.smoke_count
             out["frame_ms"] = _best(sim.outputs, repeats) * 1e3
+            out.update(_look_costs(model, sim, backend, repeats))
         out["vertices"] = model.vertex_count
         out["triangles"] = model.face_count
         out["burning"] = float(np.mean(sim.burning_mask()))
     out["steps_per_s"] = 1e3 / out["particles_ms"]
     log(f"bench scene {name}: {out['particles_ms']:.3f} ms a whole step")
+    return out
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def _inside_kernel(n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel, voxel_block,
+                   removed_step, mats):
+    # the particles' inside test alone, over the live slots (as move_slot runs it)
+    for i in prange(pos.shape[0]):
+        if alive[i]:
+            keep_outside(i, n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel,
+                         voxel_block, removed_step, mats)
+
+
+def _look_costs(model, sim, backend, repeats) -> dict:
+    """What the look's work costs (issue 9), in ms: per step, the particles' inside test (over
+    both pools' live slots) and the emitting-area pass; per frame, the surface's albedo and
+    glow (the welded frame pass), the creased normals (the output pass) and the flames'
+    shapes and glow (particle_frame)."""
+    from .backends.cpu_particles import weights_kernel
+    from .model import FrameOutputs
+    from .particles import interior_arrays, particle_frame
+
+    state, g = sim.state, model.blocks
+    out = {}
+    sdf, sdims, to_voxel, voxel_block = interior_arrays(model.interior)
+    pools = [(p.pos.copy(), p.vel.copy(), p.alive.copy(), p.death_step.copy(), params)
+             for p, params in ((state.pools.fire, model.particles.fire),
+                               (state.pools.smoke, model.particles.smoke))]
+
+    def inside():
+        for pos, vel, alive, death, params in pools:
+            _inside_kernel(state.step, pos, vel, alive, death, params, model.up, sdf, sdims,
+                           to_voxel, voxel_block, state.removed_step, state.mats)
+
+    out["inside_ms"] = _best(inside, repeats) * 1e3
+    fire_w = np.empty(g.count, np.int64)
+    smoke_w = np.empty(g.count, np.int64)
+
+    def weights():
+        weights_kernel(state.step, g.member_ptr, g.members, state.heat_step, state.L, model.L0,
+                       model.delay, model.cooldown, model.weight, fire_w, smoke_w)
+
+    out["weights_ms"] = _best(weights, repeats) * 1e3
+    welded = FrameOutputs.empty(model.vertex_count)
+    out["look_frame_ms"] = _best(lambda: backend.frame(model, state, welded), repeats) * 1e3
+    data = sim.outputs()
+    out["normals_frame_ms"] = _best(lambda: backend.output(model, welded, data.mesh),
+                                    repeats) * 1e3
+    out["flames_frame_ms"] = _best(
+        lambda: particle_frame(state.pools, model.particles, state.step, model.flame_ramp,
+                               model.up), repeats) * 1e3
     return out
 
 
@@ -409,7 +463,18 @@ def format_table(r: dict) -> str:
                   f"{'blocks (§5-6)':<26}{bl - v:>9.3f}{(bl - v) / p:>8.0%}",
                   f"{'particles (§8)':<26}{p - bl:>9.3f}{(p - bl) / p:>8.0%}",
                   f"{'whole step':<26}{p:>9.3f}{'':>8}  = {sc['steps_per_s']:,.0f} steps/s",
-                  f"{'frame outputs (per frame)':<26}{sc['frame_ms']:>9.3f}"]
+                  f"{'frame outputs (per frame)':<26}{sc['frame_ms']:>9.3f}",
+                  "the look's share (issue 9): per step, of the particles' time above",
+                  f"{'  inside test (§8)':<26}{sc['inside_ms']:>9.3f}{sc['inside_ms'] / p:>8.0%}",
+                  f"{'  emitting-area pass':<26}{sc['weights_ms']:>9.3f}"
+                  f"{sc['weights_ms'] / p:>8.0%}",
+                  "  per frame, of the frame outputs above",
+                  f"{'  albedo, glow (welded)':<26}{sc['look_frame_ms']:>9.3f}"
+                  f"{sc['look_frame_ms'] / sc['frame_ms']:>8.0%}",
+                  f"{'  creased normals':<26}{sc['normals_frame_ms']:>9.3f}"
+                  f"{sc['normals_frame_ms'] / sc['frame_ms']:>8.0%}",
+                  f"{'  flame shapes, glow':<26}{sc['flames_frame_ms']:>9.3f}"
+                  f"{sc['flames_frame_ms'] / sc['frame_ms']:>8.0%}"]
     b = r["bake"]
     lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
               f"{'cache MB':>10}",

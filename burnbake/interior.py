@@ -110,7 +110,8 @@ def parity_inside(rest, faces, origin, h, dims, axis: int) -> np.ndarray:
     cj = j0[face] + local % np.maximum(nw[face], 1)
     pu, pw = gu[face], gw[face]  # (H, 3) corners in column units
     # barycentric coordinates of the column point in the projected triangle
-    d = ((pu[:, 1] - pu[:, 0]) * (pw[:, 2] - pw[:, 0]) - (pu[:, 2] - pu[:, 0]) * (pw[:, 1] - pw[:, 0]))
+    d = ((pu[:, 1] - pu[:, 0]) * (pw[:, 2] - pw[:, 0])
+         - (pu[:, 2] - pu[:, 0]) * (pw[:, 1] - pw[:, 0]))
     ok = d != 0
     l1 = ((ci - pu[:, 0]) * (pw[:, 2] - pw[:, 0]) - (pu[:, 2] - pu[:, 0]) * (cj - pw[:, 0]))
     l2 = ((pu[:, 1] - pu[:, 0]) * (cj - pw[:, 0]) - (ci - pu[:, 0]) * (pw[:, 1] - pw[:, 0]))
@@ -136,6 +137,38 @@ def parity_inside(rest, faces, origin, h, dims, axis: int) -> np.ndarray:
     # back to (X, Y, Z) order
     order_axes = [u, w, axis]
     return np.transpose(inside, np.argsort(order_axes))
+
+
+def distance_at(interior: Interior, points) -> np.ndarray:
+    """(N,) float64 signed distance of the interior at rest points (N, 3): trilinear over the
+    voxel centres, clamped into the grid (physics.particles.interior_distance's reading)."""
+    p = np.asarray(points, np.float64).reshape(-1, 3)
+    dims = interior.dims.astype(np.int64)
+    grid = interior.sdf.reshape(tuple(dims)).astype(np.float64)
+    u = p @ interior.to_voxel[:, :3].T + interior.to_voxel[:, 3] - 0.5
+    base = np.clip(np.floor(u).astype(np.int64), 0, dims - 2)
+    t = np.clip(u - base, 0.0, 1.0)
+    out = np.zeros(len(p))
+    for corner in range(8):
+        bits = np.array([(corner >> a) & 1 for a in range(3)])
+        w = np.prod(np.where(bits == 1, t, 1.0 - t), axis=1)
+        c = base + bits
+        out += w * grid[c[:, 0], c[:, 1], c[:, 2]]
+    return out
+
+
+def buried_vertices(interior: Interior, vertices, faces, offset: float) -> np.ndarray:
+    """(V,) bool: vertices whose point `offset` out along their (area-weighted) normal is still
+    inside the object: surface inside another part (planks that overlap, a mesh inside a
+    mesh), where no flame or smoke can start."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n = np.zeros_like(v)
+    for c in range(3):
+        np.add.at(n, f[:, c], fn)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    return distance_at(interior, v + offset * n) < 0.0
 
 
 def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) -> Interior:

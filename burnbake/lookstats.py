@@ -82,8 +82,8 @@ def spearman(a, b) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def look_stats(cache, *, every: int = 6, inside_every: int = 12, corner_degrees: float = 25.0
-               ) -> dict:
+def look_stats(cache, *, every: int = 6, inside_every: int = 12, corner_degrees: float = 25.0,
+               span: tuple[int, int] | None = None) -> dict:
     """Issue 9's figures from a cache file.
 
     albedo_burnt_median: median albedo (displayColor) luminance of BURNT vertices at the first
@@ -94,7 +94,8 @@ def look_stats(cache, *, every: int = 6, inside_every: int = 12, corner_degrees:
     sampled frames); inside_max: the largest share of visible flames with winding number > 0.5
     on that frame's mesh, every `inside_every` frames (inside_frames: each frame's share);
     spearman: rank correlation of live flames with BURNING vertices over every frame;
-    early_pool: the largest share of the fire pool alive while under 2% of vertices burn.
+    early_pool: the largest share of the fire pool alive while under 2% of vertices burn;
+    with span (first, last frame), spearman_span and early_pool_span over those frames too.
     States, like the figures, count output vertices (the cache's).
     """
     from pxr import Usd
@@ -150,9 +151,16 @@ def look_stats(cache, *, every: int = 6, inside_every: int = 12, corner_degrees:
             inside[f] = float((w > 0.5).mean())
     out["inside_frames"] = inside
     out["inside_max"] = max(inside.values()) if inside else 0.0
-    out["spearman"] = spearman(live, burning)
-    early = burning < 0.02
-    out["early_pool"] = float(live[early].max() / pool) if pool and early.any() else 0.0
+    def fire_figures(sel):
+        early = sel & (burning < 0.02)
+        return (spearman(live[sel], burning[sel]),
+                float(live[early].max() / pool) if pool and early.any() else 0.0)
+
+    out["spearman"], out["early_pool"] = fire_figures(np.ones(len(frames), bool))
+    if span is not None:
+        f = np.asarray(frames)
+        out["spearman_span"], out["early_pool_span"] = fire_figures((f >= span[0])
+                                                                    & (f <= span[1]))
     out["pool"] = pool
     out["live_max"] = float(live.max()) if len(live) else 0.0
     return out

@@ -18,7 +18,7 @@ from .particles import ParticleParams, ParticlePools, area_weights
 from .physics import NEVER
 from .physics.blocks import ROTATION_RANDOM, ROTATION_WEIGHTED
 from .glow import glow_ramp
-from .interior import BAND, Interior, build_interior
+from .interior import BAND, Interior, build_interior, buried_vertices
 from .physics import look as LK
 from .topology import OutputTopology, build_output_topology, face_blocks, smoothing_groups
 
@@ -41,11 +41,12 @@ class Model:
     topology: the output mesh (topology.OutputTopology). guide_color (3,) float32.
     particles: the fire and smoke pools' sizes and parameters (particles.ParticleParams).
     weight (V,) int32: each vertex's area weight (particles.area_weights), what flames are
-    drawn by; interior: the inside test particles keep out of (interior.Interior), None
-    without particles.
+    drawn by, 0 where the surface is buried inside another part; interior: the inside test
+    particles keep out of (interior.Interior), None without particles.
     palette (3, 3) float32: scorch, char and ash albedo (physics.look); glow_ramp, flame_ramp
     (RAMP_SIZE, 3) float32: the surface's and the flames' emission over temperature
-    (burnbake.glow); look (LOOK_COUNT,) float64: physics.look's constants, times in steps.
+    (burnbake.glow); look (LOOK_COUNT,) float64: physics.look's constants, times in steps;
+    noise (V, NOISE_FIELDS) float32: the look's noise fields per vertex (look_noise_vertex).
     Scalars: diagonal D, mean_edge h̄ (rest units); dt (s); substeps; fps; delay and cooldown
     (steps); ember (temperature); psi (ψ, 1/units²); delta_r (Δr per step); amplitude (A);
     relative (β's reading, see physics.vertex.step_vertex); k_scale; t_max; min_edge (units);
@@ -82,6 +83,7 @@ class Model:
     glow_ramp: np.ndarray
     flame_ramp: np.ndarray
     look: np.ndarray
+    noise: np.ndarray
     diagonal: float
     mean_edge: float
     dt: float
@@ -241,7 +243,7 @@ def look_constants(look, dt: float, length: float) -> np.ndarray:
     c[LK.FRONT_STEPS] = look.front_time / dt
     c[LK.EMBER_COVERAGE] = look.ember_coverage
     c[LK.EMBER_FREQUENCY] = look.ember_frequency / length
-    c[LK.EMBER_DRIFT] = look.ember_flicker * dt
+    c[LK.EMBER_RATE] = look.ember_flicker * dt
     c[LK.EMBER_FLOOR] = look.ember_floor
     return c
 
@@ -277,10 +279,12 @@ def block_means(vertex_block: np.ndarray, values: np.ndarray, block_count: int) 
 
 
 def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, up_axis: str,
-                theta_fn) -> Model:
+                theta_fn, noise_fn) -> Model:
     """Assemble the Model from a RestMesh, a validated Preset and its resolved VertexParams.
 
-    ``theta_fn(rest, seed, frequency) -> (V,) float32`` draws Θ on the chosen backend.
+    ``theta_fn(rest, seed, frequency) -> (V,) float32`` draws Θ and ``noise_fn(rest, seed,
+    spot_frequency, ember_frequency) -> (V, NOISE_FIELDS) float32`` the look's noise on the
+    chosen backend.
     """
     rest64 = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
     rest = rest64.astype(np.float32)
@@ -348,6 +352,8 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         # a voxel's worth off the surface (the distance is exact to about half of one), and
         # culled beyond most of the distance band
         margin, deep = 0.75 * interior.h, (BAND - 0.5) * interior.h
+        # surface buried inside another part never emits (area weight 0)
+        weight[buried_vertices(interior, rest64, faces, margin)] = 0
     delay = int(round(burn.ignition_delay / dt))
     cooldown = max(1, int(round(burn.cooldown / dt)))
     particles = ParticleParams.from_preset(preset, D, dt, area_unit=area_unit, margin=margin,
@@ -385,6 +391,8 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
         glow_ramp=glow_ramp(look.glow_kelvin, look.glow_intensity),
         flame_ramp=glow_ramp(look.flame_kelvin, look.flame_intensity),
         look=look_constants(look, dt, length),
+        noise=np.ascontiguousarray(noise_fn(rest, int(seed), look.spot_frequency / length,
+                                            look.ember_frequency / length), np.float32),
         diagonal=D,
         mean_edge=mean_edge,
         dt=dt,

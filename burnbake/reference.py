@@ -163,13 +163,28 @@ def _smoothstep(a, b, x):
     return s * s * (3.0 - 2.0 * s)
 
 
+def reference_look_noise(model) -> np.ndarray:
+    """(V, 3) float64: the look's noise fields per vertex (physics.look.look_noise_vertex) from
+    reference_noise at the rest positions: spots, cracks, phase."""
+    from .physics import look as LK
+
+    look, seed = model.look, model.seed
+    rest = model.rest.astype(np.float64)
+    return np.stack([
+        reference_noise(seed + LK.SPOT_SEED, rest * look[LK.SPOT_FREQUENCY]),
+        reference_noise(seed + LK.EMBER_SEED, rest * look[LK.EMBER_FREQUENCY]),
+        reference_noise(seed + LK.EMBER_SEED + 1,
+                        rest * (look[LK.EMBER_FREQUENCY] * LK.PHASE_SCALE)),
+    ], axis=1)
+
+
 def reference_look(model, n, heat_step, L, state, temp, char):
     """(albedo (V, 3), emission (V, 3)) float64 at step n (physics.look, MODEL §3), from the
     states, temperatures and char levels."""
     from .physics import look as LK
 
-    look, pal, seed = model.look, model.palette.astype(np.float64), model.seed
-    rest = model.rest.astype(np.float64)
+    look, pal = model.look, model.palette.astype(np.float64)
+    noise = reference_look_noise(model)
     L0 = model.L0.astype(np.float64)
     hs = heat_step.astype(np.float64)
     delay, cool = model.delay, float(model.cooldown)
@@ -177,9 +192,7 @@ def reference_look(model, n, heat_step, L, state, temp, char):
     # char progress: ch^(2^(spots·(4u − 2))) strictly between 0 and 1
     c = np.clip(char.astype(np.float64), 0.0, 1.0)
     mid = (c > 0) & (c < 1)
-    if mid.any():
-        u = reference_noise(seed + LK.SPOT_SEED, rest[mid] * look[LK.SPOT_FREQUENCY])
-        c[mid] = c[mid] ** (2.0 ** (look[LK.SPOTS] * (4.0 * u - 2.0)))
+    c[mid] = c[mid] ** (2.0 ** (look[LK.SPOTS] * (4.0 * noise[mid, 0] - 2.0)))
     lo = c[:, None] < 0.5
     s1 = 2.0 * c[:, None]
     s2 = 2.0 * c[:, None] - 1.0
@@ -199,21 +212,18 @@ def reference_look(model, n, heat_step, L, state, temp, char):
     k = np.zeros(len(L))
     k[state == READY] = temp[state == READY] ** 2
     k[it] = 1.0
-    hot = (state == BURNING) | (state == BURNT)
-    if hot.any():
-        tau = n * look[LK.EMBER_DRIFT]
-        q = rest[hot] * look[LK.EMBER_FREQUENCY]
-        a = reference_noise(seed + LK.EMBER_SEED, q + [0.0, tau, 0.0])
-        b = reference_noise(seed + LK.EMBER_SEED + 1, 2.0 * q + [-tau, 0.0, tau])
-        cut = LK.EMBER_CUT - LK.EMBER_CUT_SLOPE * look[LK.EMBER_COVERAGE]
-        e = look[LK.EMBER_FLOOR] + (1 - look[LK.EMBER_FLOOR]) * _smoothstep(
-            cut - LK.EMBER_SOFT, cut + LK.EMBER_SOFT, 0.7 * (1 - np.abs(2 * a - 1)) + 0.3 * b)
-        ember = np.zeros(len(L))
-        ember[hot] = e
-        bu = state == BURNING
+    cov = look[LK.EMBER_COVERAGE]
+    cut = 1.0 - LK.EMBER_CUT_A * cov - LK.EMBER_CUT_B * cov * cov
+    lit = _smoothstep(cut - LK.EMBER_SOFT, cut + LK.EMBER_SOFT, 1 - np.abs(2 * noise[:, 1] - 1))
+    pulse = 0.5 + 0.5 * np.sin(2 * np.pi * (n * look[LK.EMBER_RATE] + LK.PHASE_TURNS * noise[:, 2]))
+    floor = look[LK.EMBER_FLOOR]
+    ember = floor + (1 - floor) * lit * (LK.EMBER_STEADY + (1 - LK.EMBER_STEADY) * pulse)
+    bu = state == BURNING
+    with np.errstate(over="ignore"):
         band = np.exp(-(n - (hs[bu] + delay)) / look[LK.FRONT_STEPS])
-        k[bu] = look[LK.FRONT_GAIN] * band + ember[bu] + band * (1.0 - ember[bu])
-        k[state == BURNT] = ember[state == BURNT]
+    k[bu] = look[LK.FRONT_GAIN] * band + ember[bu] + band * (1.0 - ember[bu])
+    k[state == BURNT] = ember[state == BURNT]
+    k[temp <= 0] = 0.0
     return albedo, glow * k[:, None]
 
 

@@ -6,7 +6,8 @@ import trimesh
 
 from burnbake.model import FrameOutputs
 from burnbake.physics import BURNT, COLD, NEVER
-from burnbake.reference import reference_arrival, reference_frame, reference_step
+from burnbake.reference import (reference_arrival, reference_frame, reference_look_noise,
+                                reference_step)
 from conftest import make_sim, rest_mesh
 
 
@@ -59,6 +60,8 @@ def test_kernel_matches_the_numpy_oracle(seed):
     np.testing.assert_allclose(out.char, char, atol=1e-6)
     np.testing.assert_allclose(out.colors, colors, atol=1e-5)
     np.testing.assert_allclose(out.emission, emission, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(model.noise, reference_look_noise(model), atol=1e-6)
+    assert (emission > 0).any() and np.ptp(model.noise[:, 1]) > 0.3
     np.testing.assert_allclose(out.normals, normals, atol=1e-4)
     # the test must have exercised burning and moving vertices
     assert (L < model.L0).any() and np.abs(pos - model.rest).max() > 0

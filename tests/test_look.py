@@ -139,7 +139,8 @@ def test_source_normals_decide_where_they_are_trusted():
     fn = cyl.face_normals
     # the file's normals: smooth round the side (radial), hard at the caps (the caps' own)
     radial = v[f] * [1, 1, 0]
-    radial /= np.linalg.norm(radial, axis=2, keepdims=True)
+    r = np.linalg.norm(radial, axis=2, keepdims=True)
+    radial = np.divide(radial, r, out=np.zeros_like(radial), where=r > 0)
     side = np.abs(fn[:, 2]) < 0.5
     corner = np.where(side[:, None, None], radial, fn[:, None, :]).astype(np.float32)
     # the side's 30° facets would crease at 10°; the file says they are smooth
@@ -176,11 +177,11 @@ def test_the_inside_test_agrees_with_winding_numbers(models_dir):
     from burnbake.blockgrid import build_block_grid
     from burnbake.topology import face_blocks
 
-    for mesh in (load_mesh(models_dir / "torus.STL"), from_arrays(
-            trimesh.creation.box((1, 0.3, 0.6)).vertices, trimesh.creation.box((1, 0.3, 0.6)).faces)):
+    box = trimesh.creation.box((1, 0.3, 0.6))
+    for mesh in (load_mesh(models_dir / "torus.STL"), from_arrays(box.vertices, box.faces)):
         g = build_block_grid(mesh.vertices, (3, 3, 3))
-        inside = build_interior(mesh.vertices, mesh.faces, face_blocks(mesh.vertices, mesh.faces, g),
-                                g, resolution=24)
+        blocks = face_blocks(mesh.vertices, mesh.faces, g)
+        inside = build_interior(mesh.vertices, mesh.faces, blocks, g, resolution=24)
         X, Y, Z = inside.dims
         idx = np.random.default_rng(0).choice(X * Y * Z, 800, replace=False)
         ijk = np.stack([idx // (Y * Z), (idx // Z) % Y, idx % Z], axis=1)

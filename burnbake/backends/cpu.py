@@ -16,6 +16,7 @@ from numba import prange
 from ..jit import FASTMATH
 from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
                               turn_block)
+from ..physics.look import NOISE_FIELDS, look_noise_vertex
 from ..physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
                               theta_vertex)
 from ..particles import interior_arrays
@@ -110,13 +111,19 @@ def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in
 
 
 @numba.njit(**_JIT)
-def frame_kernel(n, pos, rest, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                 base_color, palette, ramp, look, seed, up, normals, colors, emission, temp_out,
+def frame_kernel(n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
+                 base_color, palette, ramp, look, up, normals, colors, emission, temp_out,
                  char_out, state_out):
     for v in prange(pos.shape[0]):
-        frame_vertex(v, n, pos, rest, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
-                     fan_c, base_color, palette, ramp, look, seed, up, normals, colors, emission,
+        frame_vertex(v, n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
+                     fan_c, base_color, palette, ramp, look, up, normals, colors, emission,
                      temp_out, char_out, state_out)
+
+
+@numba.njit(**_JIT)
+def look_noise_kernel(noise, rest, seed, spot_frequency, ember_frequency):
+    for v in prange(rest.shape[0]):
+        look_noise_vertex(v, noise, rest, seed, spot_frequency, ember_frequency)
 
 
 @numba.njit(**_JIT)
@@ -154,6 +161,14 @@ class CpuBackend:
         theta_kernel(out, np.ascontiguousarray(rest, np.float32), np.int64(seed), float(frequency))
         return out
 
+    def look_noise(self, rest, seed: int, spot_frequency: float, ember_frequency: float
+                   ) -> np.ndarray:
+        """(V, NOISE_FIELDS) float32: the look's noise fields per vertex (physics.look)."""
+        out = np.empty((len(rest), NOISE_FIELDS), dtype=np.float32)
+        look_noise_kernel(out, np.ascontiguousarray(rest, np.float32), np.int64(seed),
+                          float(spot_frequency), float(ember_frequency))
+        return out
+
     def arrival(self, model, state, vertex: int, start_step: int, surface_dist=None) -> None:
         """Fold a heat source at rest vertex ``vertex`` starting at ``start_step`` into heat_step."""
         use_surface = surface_dist is not None
@@ -186,11 +201,11 @@ class CpuBackend:
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's normals, colours, temperature, char and states
         per welded vertex (rest frame)."""
-        frame_kernel(state.step, state.pos, model.rest, state.L, state.heat_step, model.L0,
+        frame_kernel(state.step, state.pos, model.noise, state.L, state.heat_step, model.L0,
                      model.delay, float(model.cooldown), model.ember, model.fan_ptr, model.fan_a,
                      model.fan_c, model.base_color, model.palette, model.glow_ramp, model.look,
-                     model.seed, model.up, out.normals, out.colors, out.emission,
-                     out.temperature, out.char, out.state)
+                     model.up, out.normals, out.colors, out.emission, out.temperature, out.char,
+                     out.state)
 
     def output(self, model, welded, out) -> None:
         """The output vertices' creased normals (from out.points, final) and emission (from

@@ -5,11 +5,14 @@ fuel goes (patchily: coherent noise bends each spot's progress), then greys to `
 burning out; INERT material never chars but takes the scorch colour as an oxide tint while it
 cools. Emission is light the surface gives off, linear and HDR, exactly 0 when COLD: a
 blackbody-like ramp of temperature (a table built from the preset, burnbake.glow), brightest in
-a thin band where the surface has just caught, then glowing embers in the char behind it whose
-pattern is value noise moving through space and time, fading as the char cools.
+a thin band where the surface has just caught, then glowing embers in the char behind it: a
+network of cracks (the ridges of value noise) that pulse, each patch at its own phase (a second,
+smoother noise field), fading as the char cools. So the pattern is coherent in space and time.
 
-The constants below index the (LOOK_COUNT,) float64 `look` array the model builds from the
-preset (times in steps, frequencies per rest unit).
+The noise is sampled once per vertex at preparation (look_noise_vertex: three fields in the
+(V, NOISE_FIELDS) `noise` array, static in the rest frame as the char's cracks are); a frame
+only reads it. The constants below index the (LOOK_COUNT,) float64 `look` array the model builds
+from the preset (times in steps, frequencies per rest unit).
 """
 
 import math
@@ -26,24 +29,36 @@ FRONT_GAIN = 3  # extra glow of a surface that has just caught, × the ramp
 FRONT_STEPS = 4  # steps the front band fades over (e-folding)
 EMBER_COVERAGE = 5  # 0..1: share of the char that glows as embers
 EMBER_FREQUENCY = 6  # noise cells per unit of the ember pattern
-EMBER_DRIFT = 7  # noise cells per step the ember pattern moves by (its flicker)
+EMBER_RATE = 7  # pulses per step of the embers' glow (their flicker)
 EMBER_FLOOR = 8  # glow of the char between embers, × the ramp
 LOOK_COUNT = 9
+
+# noise fields per vertex (look_noise_vertex)
+NOISE_SPOT = 0  # the char spots, at SPOT_FREQUENCY
+NOISE_CRACK = 1  # the ember cracks, at EMBER_FREQUENCY
+NOISE_PHASE = 2  # the embers' pulse phase, at EMBER_FREQUENCY · PHASE_SCALE
+NOISE_FIELDS = 3
 
 # palette rows (3 linear RGB colours): the albedo's stages after the base colour
 SCORCH = 0
 CHAR = 1
 ASH = 2
 
-# Seed offsets of the two noise fields (independent lattices, and not the heat boundary's Θ)
+# Seed offsets of the noise fields (independent lattices, and not the heat boundary's Θ)
 SPOT_SEED = 7919
 EMBER_SEED = 104729
 # Half-width of the ember mask's soft edge in noise value
-EMBER_SOFT = 0.05
-# The ember pattern's cut for a coverage c is EMBER_CUT − EMBER_CUT_SLOPE·c: the pattern's
-# quantile 1 − c to within a few percent (measured over 4000 points)
-EMBER_CUT = 0.86
-EMBER_CUT_SLOPE = 0.52
+EMBER_SOFT = 0.04
+# The cracks' cut for a coverage c is 1 − EMBER_CUT_A·c − EMBER_CUT_B·c²: the ridge field's
+# quantile 1 − c to within 0.05 for c ≤ 0.9 (measured over 6000 points)
+EMBER_CUT_A = 0.5
+EMBER_CUT_B = 0.2
+# The phase field is this much smoother than the cracks and spans PHASE_TURNS pulses, so
+# neighbouring cracks pulse nearly together and distant ones apart
+PHASE_SCALE = 0.35
+PHASE_TURNS = 3.0
+# An ember's glow pulses between this share of full and full
+EMBER_STEADY = 0.5
 
 
 @device
@@ -68,33 +83,46 @@ def smoothstep(a, b, x):
     return s * s * (3.0 - 2.0 * s)
 
 
+@device(inline=True)
+def look_noise_vertex(v, noise, rest, seed, spot_frequency, ember_frequency):
+    """Vertex v's noise fields (noise (V, NOISE_FIELDS) float32) at its rest point (rest (V, 3)
+    float32): value noise at spot_frequency and ember_frequency (cells per unit), and at
+    ember_frequency·PHASE_SCALE for the pulse phase; each on its own lattice."""
+    x = rest[v, 0]
+    y = rest[v, 1]
+    z = rest[v, 2]
+    f = spot_frequency
+    noise[v, NOISE_SPOT] = value_noise(seed + SPOT_SEED, x * f, y * f, z * f)
+    f = ember_frequency
+    noise[v, NOISE_CRACK] = value_noise(seed + EMBER_SEED, x * f, y * f, z * f)
+    f = ember_frequency * PHASE_SCALE
+    noise[v, NOISE_PHASE] = value_noise(seed + EMBER_SEED + 1, x * f, y * f, z * f)
+
+
 @device
-def ember_level(seed, x, y, z, n, look):
-    """How strongly the char at rest point (x, y, z) glows at step n, in [floor, 1]: ridges of
-    value noise (1 − |2·noise − 1|, high along the noise's mid-level: veins, like the cracks of
-    burning char) at EMBER_FREQUENCY drifting EMBER_DRIFT cells a step, a second, finer field
-    moving across the first so the pattern churns rather than scrolls, thresholded to the
-    EMBER_COVERAGE share."""
-    f = look[EMBER_FREQUENCY]
-    tau = n * look[EMBER_DRIFT]
-    a = value_noise(seed + EMBER_SEED, x * f, y * f + tau, z * f)
-    b = value_noise(seed + EMBER_SEED + 1, 2.0 * x * f - tau, 2.0 * y * f, 2.0 * z * f + tau)
-    m = 0.7 * (1.0 - abs(2.0 * a - 1.0)) + 0.3 * b
-    cut = EMBER_CUT - EMBER_CUT_SLOPE * look[EMBER_COVERAGE]
+def ember_level(crack, phase, n, look):
+    """How strongly the char glows at step n, in [floor, 1], where the noise fields read crack
+    and phase: on the ridges of the crack field (1 − |2·crack − 1|, high along its mid-level:
+    a network of lines, like the cracks of burning char), thresholded to the EMBER_COVERAGE
+    share, pulsing EMBER_RATE times a step between EMBER_STEADY and full at the phase's
+    offset."""
+    m = 1.0 - abs(2.0 * crack - 1.0)
+    c = look[EMBER_COVERAGE]
+    cut = 1.0 - EMBER_CUT_A * c - EMBER_CUT_B * c * c
+    pulse = 0.5 + 0.5 * math.sin(2.0 * math.pi * (n * look[EMBER_RATE] + PHASE_TURNS * phase))
     floor = look[EMBER_FLOOR]
-    return floor + (1.0 - floor) * smoothstep(cut - EMBER_SOFT, cut + EMBER_SOFT, m)
+    lit = smoothstep(cut - EMBER_SOFT, cut + EMBER_SOFT, m)
+    return floor + (1.0 - floor) * lit * (EMBER_STEADY + (1.0 - EMBER_STEADY) * pulse)
 
 
 @device
-def char_progress(seed, x, y, z, ch, look):
-    """The albedo's char progress at rest point (x, y, z) for char level ch: ch^k with
-    k = 2^(SPOTS·(2·noise − 1)), so spots run ahead or lag behind while 0 stays 0 and a burnt
-    out vertex (ch = 1) is fully charred."""
+def char_progress(spot, ch, look):
+    """The albedo's char progress for char level ch where the spot field reads `spot`: ch^k
+    with k = 2^(SPOTS·(4·spot − 2)), so spots run ahead or lag behind while 0 stays 0 and a
+    burnt out vertex (ch = 1) is fully charred."""
     if ch <= 0.0 or ch >= 1.0:
         return min(max(ch, 0.0), 1.0)
-    f = look[SPOT_FREQUENCY]
-    u = value_noise(seed + SPOT_SEED, x * f, y * f, z * f)
-    return math.pow(ch, math.pow(2.0, look[SPOTS] * (4.0 * u - 2.0)))
+    return math.pow(ch, math.pow(2.0, look[SPOTS] * (4.0 * spot - 2.0)))
 
 
 @device
@@ -128,14 +156,15 @@ def surface_albedo(state, n, hs, delay, l0, cooldown, c, base_r, base_g, base_b,
 
 
 @device
-def surface_emission(state, n, hs, delay, t, seed, x, y, z, ramp, look):
-    """Emission (r, g, b), linear HDR, of a vertex in `state` at temperature t, rest point
-    (x, y, z): 0 when COLD; READY glows faintly as it heats (× t²); BURNING: the ramp times
-    the front band b = e^(−s/FRONT_STEPS), s steps after catching (FRONT_GAIN·b over an even
-    glow), handing over to the embers' pattern as the band fades: the thin bright line of the
-    front, then glowing cracks in the char behind it; BURNT: embers only, fading with t (the
-    ramp falls to 0 as it cools); INERT: the ramp."""
-    if state == COLD:
+def surface_emission(state, n, hs, delay, t, crack, phase, ramp, look):
+    """Emission (r, g, b), linear HDR, of a vertex in `state` at temperature t, its noise
+    fields reading crack and phase (ember_level): 0 when COLD or cooled (t = 0); READY glows
+    faintly as it heats (× t²); BURNING: the ramp times the front band b = e^(−s/FRONT_STEPS),
+    s steps after catching (FRONT_GAIN·b over an even glow), handing over to the embers'
+    pattern as the band fades: the thin bright line of the front, then glowing cracks in the
+    char behind it; BURNT: embers only, fading with t (the ramp falls to 0 as it cools);
+    INERT: the ramp."""
+    if state == COLD or t <= 0.0:
         return 0.0, 0.0, 0.0
     r, g, b = glow_color(ramp, t)
     if state == READY:
@@ -143,7 +172,7 @@ def surface_emission(state, n, hs, delay, t, seed, x, y, z, ramp, look):
     elif state == INERT:
         k = 1.0
     else:
-        e = ember_level(seed, x, y, z, n, look)
+        e = ember_level(crack, phase, n, look)
         if state == BURNING:
             band = math.exp(-(n - (hs + delay)) / look[FRONT_STEPS])
             k = look[FRONT_GAIN] * band + e + band * (1.0 - e)

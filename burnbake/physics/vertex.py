@@ -12,7 +12,8 @@ from . import BURNING, COLD
 from .burn import char_level, temperature, vertex_state
 from .deform import cevian_point, sag
 from .heat import arrival_step, boundary_value, theta
-from .look import char_progress, surface_albedo, surface_emission
+from .look import (NOISE_CRACK, NOISE_PHASE, NOISE_SPOT, char_progress, surface_albedo,
+                   surface_emission)
 
 
 @device(inline=True)
@@ -113,17 +114,17 @@ def fan_normal(v, pos, fan_ptr, fan_a, fan_c):
 
 
 @device(inline=True)
-def frame_vertex(v, n, pos, rest, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
-                 fan_c, base_color, palette, ramp, look, seed, up, normals, colors, emission,
+def frame_vertex(v, n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
+                 fan_c, base_color, palette, ramp, look, up, normals, colors, emission,
                  temp_out, char_out, state_out):
     """Vertex v's per-frame outputs at step n (rest frame; physics.look says what they mean).
 
     normals (V, 3) float32: area-weighted unit normal of the deformed fan (the smooth normal;
     the output's creased ones are output_vertex's). colors (V, 3) float32: albedo.
     emission (V, 3) float32: linear HDR glow, 0 when COLD. temp_out, char_out (V,) float32,
-    state_out (V,) int32. rest (V, 3) float32 (where the noise is sampled); base_color (V, 3)
-    float32; palette (3, 3) float32 scorch, char, ash; ramp (R, 3) float32 the glow table;
-    look (LOOK_COUNT,) float64; seed.
+    state_out (V,) int32. noise (V, NOISE_FIELDS) float32 (physics.look.look_noise_vertex);
+    base_color (V, 3) float32; palette (3, 3) float32 scorch, char, ash; ramp (R, 3) float32
+    the glow table; look (LOOK_COUNT,) float64.
     """
     lv = L[v]
     l0 = L0[v]
@@ -134,16 +135,14 @@ def frame_vertex(v, n, pos, rest, L, heat_step, L0, delay, cooldown, ember, fan_
     state_out[v] = state
     temp_out[v] = t
     char_out[v] = ch
-    x = rest[v, 0]
-    y = rest[v, 1]
-    z = rest[v, 2]
-    c = char_progress(seed, x, y, z, ch, look)
+    c = char_progress(noise[v, NOISE_SPOT], ch, look)
     r, g, b = surface_albedo(state, n, hs, delay, l0, cooldown, c, base_color[v, 0],
                              base_color[v, 1], base_color[v, 2], palette, look)
     colors[v, 0] = r
     colors[v, 1] = g
     colors[v, 2] = b
-    r, g, b = surface_emission(state, n, hs, delay, t, seed, x, y, z, ramp, look)
+    r, g, b = surface_emission(state, n, hs, delay, t, noise[v, NOISE_CRACK],
+                               noise[v, NOISE_PHASE], ramp, look)
     emission[v, 0] = r
     emission[v, 1] = g
     emission[v, 2] = b

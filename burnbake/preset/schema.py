@@ -380,7 +380,7 @@ class Look(_Base):
     front_time: Positive = 0.12  # s: the bright band fades over this
     ember_coverage: Unit = 0.25  # share of the char that glows (in cracks)
     ember_frequency: Positive = 22.0  # per D: size of the ember pattern
-    ember_flicker: NonNeg = 2.0  # noise cells per second the pattern churns by
+    ember_flicker: NonNeg = 1.5  # Hz: how fast the embers pulse
     ember_floor: Unit = 0.03  # glow between the embers, × the ramp
     flame_kelvin: KelvinPair = (1100.0, 1900.0)  # flame hue from dying to just born
     flame_intensity: NonNeg = 6.0  # flame emission luminance at birth

@@ -27,7 +27,8 @@ def _radius(s: float) -> float:
 
 
 def _smooth_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    n = np.cross(points[faces[:, 1]] - points[faces[:, 0]], points[faces[:, 2]] - points[faces[:, 0]])
+    p = points[faces]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     out = np.zeros_like(points)
     for c in range(3):
         np.add.at(out, faces[:, c], n)
@@ -70,7 +71,8 @@ def _mesh(stage: Usd.Stage, path: Sdf.Path, points, faces) -> UsdGeom.Mesh:
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray([3] * len(faces)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(faces.reshape(-1).tolist()))
-    mesh.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(_smooth_normals(points, faces).astype(np.float32)))
+    normals = _smooth_normals(points, faces).astype(np.float32)
+    mesh.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(normals))
     mesh.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
