@@ -95,7 +95,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   front_time: 0.6          # s
   ember_coverage: 0.7      # most of the coal glows, in cracks
   ember_frequency: 20.0    # per D
-  ember_flicker: 0.8       # noise cells/s: a slow breathing glow
+  ember_flicker: 0.4       # Hz: a slow breathing glow
   ember_floor: 0.2
   flame_kelvin: [1200, 1800]
   flame_intensity: 4.0

@@ -95,7 +95,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   front_time: 0.2          # s
   ember_coverage: 1.0      # (burning regions only)
   ember_frequency: 25.0    # per D
-  ember_flicker: 2.0       # noise cells/s
+  ember_flicker: 1.0       # Hz
   ember_floor: 0.5
   flame_kelvin: [1100, 1800]
   flame_intensity: 5.0

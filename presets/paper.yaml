@@ -95,7 +95,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   front_time: 0.1          # s: thin
   ember_coverage: 0.3      # sparks of glow in the ash
   ember_frequency: 40.0    # per D
-  ember_flicker: 4.0       # noise cells/s
+  ember_flicker: 3.0       # Hz: sparks of glow come and go
   ember_floor: 0.03
   flame_kelvin: [1200, 2000]
   flame_intensity: 8.0

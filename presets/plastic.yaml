@@ -95,7 +95,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   front_time: 0.3          # s
   ember_coverage: 0.2      # little glows in the melt
   ember_frequency: 20.0    # per D
-  ember_flicker: 1.0       # noise cells/s
+  ember_flicker: 0.8       # Hz
   ember_floor: 0.03
   flame_kelvin: [1000, 1600]         # sooty orange flames
   flame_intensity: 5.0

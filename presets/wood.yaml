@@ -96,7 +96,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   front_time: 0.12         # s the band lasts
   ember_coverage: 0.25     # share of the char glowing, in cracks
   ember_frequency: 22.0    # per D: ember cracks
-  ember_flicker: 2.0       # noise cells/s: the embers churn
+  ember_flicker: 1.5       # Hz: the embers pulse
   ember_floor: 0.03        # glow between the embers
   flame_kelvin: [1100, 1900]         # flames: dying red to yellow-white at birth
   flame_intensity: 6.0     # flame emission luminance at birth
