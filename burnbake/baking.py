@@ -10,6 +10,8 @@ shared memory cost more than they saved.)
 from __future__ import annotations
 
 import hashlib
+import math
+import os
 import pathlib
 import queue
 import sys
@@ -19,12 +21,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from . import config
+from . import config, interrupt
 from .version import __version__
 from .errors import InputError
 from .model import FrameOutputs, build_model
 from .physics import BURNT, STATE_NAMES
 from .physics.particles import SIZE as P_SIZE
+from .physics.rng import reduce_seed
 from .sim import Simulation, lowest_vertex, snap_to_vertices
 
 
@@ -55,10 +58,15 @@ class BakeReport:
     fire_live_max: int = 0
     smoke_live_max: int = 0
     sources: list = field(default_factory=list)
+    estimated_bytes: int = 0
     seconds: float = 0.0
-    prepare_seconds: float = 0.0
-    simulate_seconds: float = 0.0
-    steps_per_second: float = 0.0
+    prepare_seconds: float = 0.0  # everything before the first frame: load + compile_seconds
+    load_seconds: float = 0.0  # the preset and the mesh read
+    compile_seconds: float = 0.0  # the model built, the kernels compiled or loaded, frame 1 out
+    compiled: bool = False  # kernels were compiled (a cold numba cache), not loaded
+    simulate_seconds: float = 0.0  # the simulation steps alone
+    frame_seconds: float = 0.0  # the frames' outputs (normals, colours, skinning, particles)
+    steps_per_second: float = 0.0  # steps / simulate_seconds: compile and load excluded
     burnt_fraction: float = 0.0
     state_fractions: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
@@ -84,6 +92,15 @@ def parse_frames(spec) -> tuple[int, int]:
     if end < start:
         raise InputError("--frames", f"expected START <= END, got {start}:{end}")
     return start, end
+
+
+def _phase(progress, name: str, **info) -> None:
+    """Tell ``progress`` what the bake is doing, if it listens (an object with .phase()):
+    "load", then "compile" (kernels not in numba's cache: the first run) or "prepare", then
+    "bake" (frames follow), then "finish" (the last frames written, the file committed)."""
+    listen = getattr(progress, "phase", None)
+    if listen is not None:
+        listen(name, **info)
 
 
 def _inputs_hash(mesh_path: pathlib.Path, preset_hash: str, **settings) -> str:
@@ -145,19 +162,24 @@ class _WriterThread:
 
 
 def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
-            up_axis: str = "Y"):
+            up_axis: str = "Y", before_kernels=None):
     """Refine, resolve the preset, build the Model and a Simulation with its heat sources.
 
     ignite: absolute points (snapped to vertices); default: the preset's sources, else the
-    lowest vertex along up. Returns (model, simulation).
+    lowest vertex along up. before_kernels: called once the inputs are checked (refinement,
+    regions), before the first kernel is launched (compiled on a cold cache).
+    Returns (model, simulation).
     """
     from .mesh import refine
     from .preset import resolve_length, resolve_point, resolve_vertex_params
 
+    seed = reduce_seed(seed)
     dt = 1.0 / (fps * substeps)
     if the_preset.refine.max_edge is not None:
         rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
     params = resolve_vertex_params(the_preset, rest_mesh, dt)
+    if before_kernels is not None:
+        before_kernels()
     model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
                         up_axis=up_axis, theta_fn=backend.theta, noise_fn=backend.look_noise)
     if ignite:
@@ -175,50 +197,84 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     return model, sim
 
 
+def _free_bytes(folder: pathlib.Path) -> int:
+    st = os.statvfs(folder)
+    return st.f_bavail * st.f_frsize
+
+
 def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
          substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
          device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
-         progress=None, quiet: bool = True, crease_angle: float | None = None) -> BakeReport:
+         progress=None, quiet: bool = True, wait: bool = False,
+         crease_angle: float | None = None) -> BakeReport:
     """Burn ``mesh`` (a path trimesh reads) with ``preset`` (a built-in name or a YAML path) and
     write a USD cache to ``output`` (.usdc).
 
     frames: 'START:END' or (start, end), inclusive; frame START is the state at t = 0 and each
     later frame is ``substeps`` steps of 1 / (fps · substeps) s. ignite: absolute points (x, y, z)
     snapped to the nearest vertex (default: the preset's sources, else the lowest vertex along
-    up). overrides: 'key.path=value' strings applied to the preset. crease_angle: degrees,
-    the preset's look.crease_angle when None (edges sharper keep hard normals). progress: called as
-    progress(done_frames, total_frames, steps, seconds) after each frame.
-    Raises InputError for bad input (nothing is written) and BurnbakeError if the bake fails.
+    up). overrides: 'key.path=value' strings applied to the preset. progress: called as
+    progress(done_frames, total_frames, steps, seconds) after each frame; if it also has a
+    phase(name, **info) method, that is called as each phase starts (see _phase). seed: any
+    integer (rng.reduce_seed). wait: when another bake holds the target's lock, wait for it
+    (else TargetBusy, a BurnbakeError naming it). crease_angle: degrees, the preset's
+    look.crease_angle when None (edges sharper keep hard normals).
+    Raises InputError for bad input (nothing is written), including a cache estimated larger
+    than the free space of its file system, and BurnbakeError if the bake fails.
     """
     from .backends import select_backend
     from .io.usd import BlocksSpec, CacheWriter, ParticleSpec, check_target
+    from .io.usd.scene import cache_bytes
+    from .io.usd.target import TargetLock, size_text
     from .mesh import load_mesh
     from .preset import load_preset, preset_warnings
 
     t_start = time.perf_counter()
     start, end = parse_frames(frames)
-    if not fps > 0:
-        raise InputError("--fps", f"expected a number > 0, got {fps}")
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError("--fps", f"expected a finite number > 0, got {fps}")
     if up_axis not in ("Y", "Z"):
         raise InputError("--up-axis", f"expected Y or Z, got {up_axis!r}")
-    if not meters_per_unit > 0:
-        raise InputError("--meters-per-unit", f"expected a number > 0, got {meters_per_unit}")
+    if not (math.isfinite(meters_per_unit) and meters_per_unit > 0):
+        raise InputError("--meters-per-unit",
+                         f"expected a finite number > 0, got {meters_per_unit}")
+    seed = reduce_seed(seed)
     mesh_path = pathlib.Path(mesh)
-    check_target(output)
+    folder = check_target(output).parent
+    if not wait:  # another bake of this target: fail now, not after loading (else wait below)
+        peek = TargetLock(output).acquire()
+        peek.release()
+        _say_removed(peek.removed, quiet)
     backend = select_backend(device, quiet=True)
     if crease_angle is not None:
         if not (isinstance(crease_angle, (int, float)) and 0.0 <= crease_angle <= 180.0):
             raise InputError("--crease-angle", f"expected degrees in [0, 180], got {crease_angle}")
         overrides = list(overrides) + [f"look.crease_angle={float(crease_angle)!r}"]
+    _phase(progress, "load", mesh=str(mesh_path))
     the_preset = load_preset(preset, overrides)
     substeps = int(substeps if substeps is not None else the_preset.substeps)
     if not 1 <= substeps <= 64:
         raise InputError("--substeps", f"expected an integer in [1, 64], got {substeps}")
 
     rest_mesh = load_mesh(mesh_path, up_axis=up_axis, count=False)
+    interrupt.checkpoint()
     warnings = list(preset_warnings(the_preset, rest_mesh))
+    compiled_before = getattr(backend, "kernels_compiled", lambda: 0)()
+    t_load = t_start
+
+    def kernels_next():  # the inputs are checked: the rest compiles (or loads) the kernels
+        nonlocal t_load
+        t_load = time.perf_counter()
+        cached = getattr(backend, "kernels_cached", lambda: None)()
+        _phase(progress, "prepare" if cached else "compile", cached=cached)
+
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
-                         ignite=ignite, up_axis=up_axis)
+                         ignite=ignite, up_axis=up_axis, before_kernels=kernels_next)
+    interrupt.checkpoint()
+    # every kernel compiled (or loaded) now, and frame 1 out: the frame loop times the bake alone
+    sim.warm()
+    first = sim.outputs()
+    interrupt.checkpoint()
     sources = [v for v, _ in sim.state.sources]
     settings = dict(seed=int(seed), frames=(start, end), fps=float(fps), substeps=substeps,
                     sources=tuple(sources), up_axis=up_axis, meters_per_unit=float(meters_per_unit))
@@ -243,12 +299,30 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         preset_hash=the_preset.hash(), inputs_hash=inputs_hash, seed=int(seed),
         device=backend.name, start_frame=start, end_frame=end, fps=float(fps),
         substeps=substeps, steps=0, vertices=model.vertex_count, faces=model.face_count,
-        blocks=model.blocks.count, sources=[], warnings=warnings,
+        blocks=model.blocks.count if model.structure else 0, sources=[], warnings=warnings,
         output_vertices=model.topology.vertex_count,
         topology="varying" if model.topology.mode == "varying" else "constant",
         fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
     )
-    report.prepare_seconds = time.perf_counter() - t_start
+    report.load_seconds = t_load - t_start
+    report.compile_seconds = time.perf_counter() - t_load
+    report.compiled = getattr(backend, "kernels_compiled", lambda: 0)() > compiled_before
+    total = end - start + 1
+    frame_bytes, report.estimated_bytes = cache_bytes(
+        frames=total, vertices=model.topology.vertex_count, faces=len(model.topology.faces),
+        uv=model.face_uv is not None, topology=report.topology,
+        blocks=model.blocks.count if model.structure else 0,
+        fire=report.fire_count, smoke=report.smoke_count, primvars=the_preset.cache.primvars,
+        velocities=the_preset.cache.velocities, particle_schema=the_preset.particles.schema)
+    free = _free_bytes(folder)
+    if report.estimated_bytes > free:
+        raise InputError("--frames", (
+            f"{start}:{end} is {total:,} frames of about {size_text(frame_bytes)}, "
+            f"{size_text(report.estimated_bytes)} in all; expected a cache that fits the "
+            f"{size_text(free)} free in {folder}"))
+    if not quiet:
+        print(f"burnbake: will write up to about {size_text(report.estimated_bytes)} "
+              f"({total:,} frames) to {output}", file=sys.stderr)
 
     if device == "auto" and not quiet:
         print(f"burnbake: device auto: using the {backend.name.upper()} backend", file=sys.stderr)
@@ -265,19 +339,29 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         roughness=the_preset.look.roughness, topology=report.topology, blocks=blocks,
         fire=ParticleSpec(model.particles.fire_count, float(model.particles.fire[P_SIZE])),
         smoke=ParticleSpec(model.particles.smoke_count, float(model.particles.smoke[P_SIZE])),
+        particle_schema=the_preset.particles.schema, primvars=the_preset.cache.primvars,
+        velocities=the_preset.cache.velocities,
+        wait=wait, on_wait=None if quiet else (
+            lambda holder: print(f"burnbake: waiting for {holder}, which is writing {output}",
+                                 file=sys.stderr)),
     )
-    total = end - start + 1
-    t_sim = 0.0
+    _say_removed(writer.removed, quiet)
+    t_sim = t_frames = 0.0
+    report.prepare_seconds = time.perf_counter() - t_start
+    _phase(progress, "bake", total=total, steps_per_frame=substeps)
     thread = _WriterThread(writer)
     try:
         for i in range(total):
+            interrupt.checkpoint()
             t0 = time.perf_counter()
             if i > 0:
                 sim.advance(substeps)
+            t1 = time.perf_counter()
             # fresh arrays each frame: the writer thread still holds the previous ones
-            data = sim.outputs()
+            data = sim.outputs() if i > 0 else first
             out = data.mesh
-            t_sim += time.perf_counter() - t0
+            t_sim += t1 - t0
+            t_frames += time.perf_counter() - t1
             thread.put(start + i, dict(points=out.points, normals=out.normals,
                                        colors=out.colors, emission=out.emission,
                                        temperature=out.temperature,
@@ -289,6 +373,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             report.smoke_live_max = max(report.smoke_live_max, int(s.smoke.alive.sum()))
             if progress is not None:
                 progress(i + 1, total, sim.state.step, time.perf_counter() - t_start)
+        _phase(progress, "finish", output=str(output))
         thread.finish()
         writer.close()
     except BaseException:
@@ -300,12 +385,22 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     # states over the welded vertices (output copies would count split vertices twice)
     welded_state = sim.frame(FrameOutputs.empty(model.vertex_count)).state
     counts = np.bincount(welded_state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)
-    report.blocks_removed = int(sim.state.removed().sum())
+    report.blocks_removed = int(sim.state.removed().sum()) if model.structure else 0
     report.steps = sim.state.step
     report.sources = [list(s) for s in sim.state.sources]
     report.seconds = time.perf_counter() - t_start
     report.simulate_seconds = t_sim
+    report.frame_seconds = t_frames
     report.steps_per_second = sim.state.step / t_sim if t_sim > 0 else 0.0
     report.burnt_fraction = float(counts[BURNT])
     report.state_fractions = {name: float(c) for name, c in zip(STATE_NAMES, counts)}
     return report
+
+
+def _say_removed(removed, quiet: bool) -> None:
+    from .io.usd.target import size_text
+
+    for r in removed:
+        if r.removed and not quiet:
+            print(f"burnbake: removed the stale temporary {r.path.name} ({size_text(r.size)}, "
+                  f"{r.reason})", file=sys.stderr)

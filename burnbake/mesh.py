@@ -296,18 +296,30 @@ def _load_scene(path: Path, ext: str):
     return loaded
 
 
+# an index 0 in a face line (v, vt or vn): OBJ counts from 1, and trimesh would read 0 as -1,
+# the last vertex
+_OBJ_ZERO_INDEX = re.compile(rb"^[ \t]*f[ \t][^\n]*?(?<![\w.+-])[-+]?0+(?=[/ \t\r\n]|$)",
+                             re.MULTILINE)
+
+
 def _obj_split(path: Path) -> dict:
     """trimesh OBJ options: one geometry per `o` object, or per `g` group when there are no `o`s.
 
     So parts are nameable by regions (trimesh's default splits by material only, and calls a
     material it can't find in a missing .mtl "material_0"); splitting by both would name parts
-    "object_group".
+    "object_group". A face with an index 0 is refused (InputError naming the line).
     """
     try:
         with open(path, "rb") as handle:
-            has_objects = re.search(rb"^[ \t]*o[ \t]", handle.read(), re.MULTILINE) is not None
+            text = handle.read()
     except OSError:
         return {}
+    zero = _OBJ_ZERO_INDEX.search(text)
+    if zero is not None:
+        line = text.count(b"\n", 0, zero.start()) + 1
+        raise _refuse(f"{path}: line {line}",
+                      "face index 0; expected OBJ indices from 1 (or negative, counting back)")
+    has_objects = re.search(rb"^[ \t]*o[ \t]", text, re.MULTILINE) is not None
     return {"split_objects": True} if has_objects else {"split_groups": True}
 
 
@@ -422,7 +434,8 @@ def _flatten(scene, where: str) -> list[_Part]:
         if faces.min() < 0 or faces.max() >= len(vertices):
             raise _refuse(where, f"geometry {geom_name!r} has face indices outside its vertices")
         transform = np.asarray(transform, dtype=np.float64)
-        vertices = vertices @ transform[:3, :3].T + transform[:3, 3]
+        with np.errstate(all="ignore"):  # an inf coordinate is refused in _prepare, in one line
+            vertices = vertices @ transform[:3, :3].T + transform[:3, 3]
         uv = _visual_uv(geom)
         face_uv = None if uv is None else uv[faces].astype(np.float32)
         normals = _loaded_normals(geom, transform)
@@ -591,10 +604,17 @@ def _prepare(vertices, faces, face_uv, face_group, color, names, aliases, where,
             f"inf; the first is vertex {int(np.flatnonzero(bad)[0])}); expected finite numbers",
         )
     pieces_before = count_pieces(faces) if count else -1
-    diagonal = bbox_diagonal(vertices[np.unique(faces)])
+    used = vertices[np.unique(faces)]
+    with np.errstate(over="ignore", invalid="ignore"):  # 1e308 coordinates: refused below
+        diagonal = bbox_diagonal(used)
     if diagonal == 0.0:
         raise _refuse(
             where, "all vertices coincide (zero extent); expected a mesh with a nonzero size"
+        )
+    if not config.MIN_DIAGONAL <= diagonal <= config.MAX_DIAGONAL:
+        raise _refuse(
+            where, f"bounding-box diagonal {diagonal:.3g}; expected {config.MIN_DIAGONAL:g} to "
+                   f"{config.MAX_DIAGONAL:g} units (scale the file; --meters-per-unit names the unit)"
         )
 
     keep, inverse = _weld_map(vertices, config.WELD_TOLERANCE * diagonal)

@@ -170,12 +170,18 @@ def reference_look_noise(model) -> np.ndarray:
 
     look, seed = model.look, model.seed
     rest = model.rest.astype(np.float64)
-    return np.stack([
-        reference_noise(seed + LK.SPOT_SEED, rest * look[LK.SPOT_FREQUENCY]),
-        reference_noise(seed + LK.EMBER_SEED, rest * look[LK.EMBER_FREQUENCY]),
-        reference_noise(seed + LK.EMBER_SEED + 1,
-                        rest * (look[LK.EMBER_FREQUENCY] * LK.PHASE_SCALE)),
-    ], axis=1)
+    q = rest * look[LK.EMBER_FREQUENCY]
+    phase = reference_noise(seed + LK.EMBER_SEED + 1, q * LK.PHASE_SCALE)
+    s = LK.WARP_SCALE
+    q = q.copy()
+    q[:, 0] += LK.CRACK_WARP * (reference_noise(seed + LK.EMBER_SEED + 2, q * s) - 0.5)
+    q[:, 1] += LK.CRACK_WARP * (reference_noise(seed + LK.EMBER_SEED + 3,
+                                                q * s + [0.0, 17.3, 0.0]) - 0.5)
+    q[:, 2] += LK.CRACK_WARP * (phase - 0.5)
+    crack = (0.7 * reference_noise(seed + LK.EMBER_SEED, q)
+             + 0.3 * reference_noise(seed + LK.EMBER_SEED + 4, 2.1 * q))
+    return np.stack([reference_noise(seed + LK.SPOT_SEED, rest * look[LK.SPOT_FREQUENCY]),
+                     crack, phase], axis=1)
 
 
 def reference_look(model, n, heat_step, L, state, temp, char):
@@ -210,7 +216,7 @@ def reference_look(model, n, heat_step, L, state, temp, char):
     x = np.linspace(0.0, 1.0, len(ramp))
     glow = np.stack([np.interp(np.clip(temp, 0, 1), x, ramp[:, k]) for k in range(3)], axis=1)
     k = np.zeros(len(L))
-    k[state == READY] = temp[state == READY] ** 2
+    k[state == READY] = LK.READY_GLOW * temp[state == READY] ** 4
     k[it] = 1.0
     cov = look[LK.EMBER_COVERAGE]
     cut = 1.0 - LK.EMBER_CUT_A * cov - LK.EMBER_CUT_B * cov * cov

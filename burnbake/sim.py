@@ -23,8 +23,11 @@ def snap_to_vertices(rest: np.ndarray, points) -> list[int]:
     """Indices of the rest vertices nearest to each point (ties: the lowest index)."""
     out = []
     for p in points:
-        d2 = np.sum((rest.astype(np.float64) - np.asarray(p, np.float64)) ** 2, axis=1)
-        out.append(int(np.argmin(d2)))
+        d = rest.astype(np.float64) - np.asarray(p, np.float64)
+        scale = np.abs(d).max()
+        if scale > 0:  # a point 1e308 away: squares would overflow, ratios do not
+            d /= scale
+        out.append(int(np.argmin(np.sum(d * d, axis=1))))
     return out
 
 
@@ -106,6 +109,13 @@ class Simulation:
             if gap >= self.min_spacing:
                 self.add_source(v, s.step)
                 return
+
+    def warm(self) -> None:
+        """Compile (or load from numba's cache) everything a step calls, taking no step: the
+        backend's kernels, and the host-side draw that places spawned sources."""
+        getattr(self.backend, "warm", lambda model, state: None)(self.model, self.state)
+        if self.spread == "multi":
+            uniform(self.model.seed, STREAM_SPAWN, 0, 0)  # the types _maybe_spawn passes
 
     def step(self) -> None:
         self.advance(1)

@@ -77,6 +77,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     drag: 1.0              # 1/s
     opacity: 0.6           # at birth, fading to 0 at death
     smolder_rate: 300.0    # puffs/s per D² of cooling char, after the flames
+  schema: both             # in the cache: instancer | points (live particles) | both
 
 refine:
   max_edge: 0.03           # D: subdivide until no edge is longer (null = off)
@@ -103,3 +104,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   crease_angle: 40.0       # degrees: sharper edges keep hard normals (planks, boxes)
 
 regions: []                # per-vertex overrides (box / sphere / material / vertex_color)
+
+cache:                     # what the USD cache stores besides points, normals, topology
+  primvars: [displayColor, "burn:emission", "burn:temperature", "burn:char", "burn:state"]
+  velocities: true         # mesh velocities (units/s) for motion blur

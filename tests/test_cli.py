@@ -174,7 +174,7 @@ def test_an_interrupted_bake_leaves_no_file(mesh, tmp_path, sig):
 
     exe = shutil.which("burnbake") or str(__import__("pathlib").Path(sys.executable).with_name("burnbake"))
     out = tmp_path / "long.usdc"
-    proc = subprocess.Popen([exe, "bake", str(mesh), "--output", str(out), "--frames", "1:1000000",
+    proc = subprocess.Popen([exe, "bake", str(mesh), "--output", str(out), "--frames", "1:5000",
                              "--device", "cpu"], stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     for line in proc.stderr:  # wait until frames are being written
@@ -185,3 +185,64 @@ def test_an_interrupted_bake_leaves_no_file(mesh, tmp_path, sig):
     assert proc.wait(timeout=60) == 1
     assert "nothing was written" in rest.strip().splitlines()[-1]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_presets_list_shows_sources(tmp_path, monkeypatch):
+    (tmp_path / "wood.yaml").write_text("extends: wood\ndescription: studio wood\n")
+    monkeypatch.setenv("BURNBAKE_PRESET_PATH", str(tmp_path))
+    r = invoke("presets", "list")
+    assert r.exit_code == 0
+    lines = r.stdout.splitlines()
+    assert lines[0].split()[:2] == ["wood", str(tmp_path / "wood.yaml")]
+    hidden = next(line for line in lines if "hidden by" in line)
+    assert hidden.split()[:2] == ["wood", "built-in"]
+    r = invoke("presets", "list", "--json")
+    assert json.loads(r.stdout)[0]["description"] == "studio wood"
+
+
+def test_primvars_and_particles_flags(mesh, tmp_path):
+    from pxr import Usd, UsdGeom
+
+    out = tmp_path / "p.usda"
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:4", "--primvars",
+               "displayColor,burn:state", "--particles", "points", "--quiet")
+    assert r.exit_code == 0, r.stderr
+    stage = Usd.Stage.Open(str(out))
+    names = {str(p.GetPrimvarName()) for p in
+             UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Burn/Mesh")).GetAuthoredPrimvars()}
+    assert names == {"displayColor", "burn:state"}
+    assert stage.GetPrimAtPath("/Burn/FirePoints") and not stage.GetPrimAtPath("/Burn/Fire")
+    r = invoke("bake", mesh, "--output", tmp_path / "q.usdc", "--primvars", "burn:heat")
+    assert r.exit_code == 2 and not (tmp_path / "q.usdc").exists()
+    assert r.stderr.strip() == ("burnbake: --primvars: expected some of displayColor, "
+                                "burn:emission, burn:temperature, burn:char, burn:state "
+                                "(comma-separated) or none, got 'burn:heat'")
+
+
+def test_bake_and_info_agree_on_vertex_counts(mesh, tmp_path):
+    """Both say the welded vertices and the points written (split where blocks meet)."""
+    out = tmp_path / "agree.usdc"
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:2")
+    assert r.exit_code == 0, r.stderr
+    said = r.stderr.splitlines()[-1]
+    counts = said.split(" frames, ")[1].split(", ")[0]
+    assert "welded vertices written as" in counts
+    info = invoke("info", out)
+    assert f"  mesh        {counts}, " in info.stdout
+    assert "a frame; arrays at frame" in info.stdout  # bytes per frame, from the file
+
+
+def test_structure_off_reports_no_blocks(mesh, tmp_path):
+    out = tmp_path / "flat.usdc"
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:2", "--set",
+               "structure.enabled=false")
+    assert r.exit_code == 0, r.stderr
+    assert "blocks" not in r.stderr.splitlines()[-1]
+    r = invoke("bake", mesh, "--output", out, "--frames", "1:2", "--set",
+               "structure.enabled=false", "--json", "--quiet")
+    report = json.loads(r.stdout)
+    assert (report["blocks"], report["blocks_removed"]) == (0, 0)
+    assert report["vertices"] == report["output_vertices"]
+    info = invoke("info", out)
+    assert "blocks" not in info.stdout and "removed" not in info.stdout
+    assert json.loads(invoke("info", out, "--json").stdout)["blocks"] == 0

@@ -51,8 +51,13 @@ EMBER_SEED = 104729
 EMBER_SOFT = 0.04
 # The cracks' cut for a coverage c is 1 − EMBER_CUT_A·c − EMBER_CUT_B·c²: the ridge field's
 # quantile 1 − c to within 0.05 for c ≤ 0.9 (measured over 6000 points)
-EMBER_CUT_A = 0.5
-EMBER_CUT_B = 0.2
+EMBER_CUT_A = 0.42
+EMBER_CUT_B = 0.1
+# The cracks' domain is warped by up to CRACK_WARP / 2 cells by fields WARP_SCALE as fine
+CRACK_WARP = 1.2
+WARP_SCALE = 0.5
+# READY surface glows faintly ahead of the front: READY_GLOW · t⁴ of the ramp
+READY_GLOW = 0.3
 # The phase field is this much smoother than the cracks and spans PHASE_TURNS pulses, so
 # neighbouring cracks pulse nearly together and distant ones apart
 PHASE_SCALE = 0.35
@@ -86,17 +91,30 @@ def smoothstep(a, b, x):
 @device(inline=True)
 def look_noise_vertex(v, noise, rest, seed, spot_frequency, ember_frequency):
     """Vertex v's noise fields (noise (V, NOISE_FIELDS) float32) at its rest point (rest (V, 3)
-    float32): value noise at spot_frequency and ember_frequency (cells per unit), and at
-    ember_frequency·PHASE_SCALE for the pulse phase; each on its own lattice."""
+    float32), each on its own lattice: value noise at spot_frequency (cells per unit); the
+    phase, value noise at ember_frequency·PHASE_SCALE; and the cracks, two octaves of value
+    noise at ember_frequency, their domain warped by CRACK_WARP cells (by the phase and two
+    more smooth fields), so the ridges wander like the cracks of char rather than follow the
+    lattice's axes."""
     x = rest[v, 0]
     y = rest[v, 1]
     z = rest[v, 2]
     f = spot_frequency
     noise[v, NOISE_SPOT] = value_noise(seed + SPOT_SEED, x * f, y * f, z * f)
     f = ember_frequency
-    noise[v, NOISE_CRACK] = value_noise(seed + EMBER_SEED, x * f, y * f, z * f)
-    f = ember_frequency * PHASE_SCALE
-    noise[v, NOISE_PHASE] = value_noise(seed + EMBER_SEED + 1, x * f, y * f, z * f)
+    qx = x * f
+    qy = y * f
+    qz = z * f
+    s = PHASE_SCALE
+    phase = value_noise(seed + EMBER_SEED + 1, qx * s, qy * s, qz * s)
+    noise[v, NOISE_PHASE] = phase
+    s = WARP_SCALE
+    qx += CRACK_WARP * (value_noise(seed + EMBER_SEED + 2, qx * s, qy * s, qz * s) - 0.5)
+    qy += CRACK_WARP * (value_noise(seed + EMBER_SEED + 3, qx * s, qy * s + 17.3, qz * s) - 0.5)
+    qz += CRACK_WARP * (phase - 0.5)
+    noise[v, NOISE_CRACK] = (0.7 * value_noise(seed + EMBER_SEED, qx, qy, qz)
+                             + 0.3 * value_noise(seed + EMBER_SEED + 4, 2.1 * qx, 2.1 * qy,
+                                                 2.1 * qz))
 
 
 @device
@@ -159,7 +177,7 @@ def surface_albedo(state, n, hs, delay, l0, cooldown, c, base_r, base_g, base_b,
 def surface_emission(state, n, hs, delay, t, crack, phase, ramp, look):
     """Emission (r, g, b), linear HDR, of a vertex in `state` at temperature t, its noise
     fields reading crack and phase (ember_level): 0 when COLD or cooled (t = 0); READY glows
-    faintly as it heats (× t²); BURNING: the ramp times the front band b = e^(−s/FRONT_STEPS),
+    faintly as it heats (× READY_GLOW·t⁴); BURNING: the ramp times the front band b = e^(−s/FRONT_STEPS),
     s steps after catching (FRONT_GAIN·b over an even glow), handing over to the embers'
     pattern as the band fades: the thin bright line of the front, then glowing cracks in the
     char behind it; BURNT: embers only, fading with t (the ramp falls to 0 as it cools);
@@ -168,7 +186,7 @@ def surface_emission(state, n, hs, delay, t, crack, phase, ramp, look):
         return 0.0, 0.0, 0.0
     r, g, b = glow_color(ramp, t)
     if state == READY:
-        k = t * t
+        k = READY_GLOW * t * t * t * t
     elif state == INERT:
         k = 1.0
     else:

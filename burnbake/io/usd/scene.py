@@ -9,7 +9,8 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from .looks import bind_material
-from .names import BLOCKS_PATH, EMISSION_PRIMVAR, OPACITY_PRIMVAR, TEMPERATURE_PRIMVAR
+from .names import (BLOCKS_PATH, EMISSION_PRIMVAR, MESH_PRIMVARS, OPACITY_PRIMVAR,
+                    TEMPERATURE_PRIMVAR)
 from .parts import InstancerPart, _unit_cube
 from .prototypes import flame_mesh, puff_mesh
 from .vt import _checked
@@ -46,6 +47,38 @@ class ParticleSpec:
     size: float = 1.0
 
 
+def cache_bytes(*, frames: int, vertices: int, faces: int, uv: bool = False,
+                topology: str = "constant", blocks: int = 0, fire: int = 0,
+                smoke: int = 0, primvars=None, velocities: bool = True,
+                particle_schema: str = "both") -> tuple[int, int]:
+    """(bytes one frame adds, bytes of the whole cache) for ``frames`` frames of a mesh of
+    ``vertices`` output vertices and ``faces`` triangles, with ``blocks`` guide blocks and pools
+    of ``fire`` and ``smoke`` particles: the arrays as written, before the crate compresses
+    its integer arrays, so a little over what lands on disk. ``primvars``: the mesh primvars
+    written (None: all); ``velocities``: mesh velocities; ``particle_schema``: instancer,
+    points or both. The writer's save cap and the bake's size check both use it."""
+    sizes = {"displayColor": 12, "burn:temperature": 4, "burn:char": 4, "burn:state": 1,
+             "burn:emission": 12}
+    chosen = MESH_PRIMVARS if primvars is None else primvars
+    # per vertex: points, normals (3 float32 each), velocities, and the chosen primvars
+    frame = vertices * (24 + 12 * bool(velocities) + sum(sizes.get(p, 12) for p in chosen))
+    # per face: a count and 3 indices, and 3 st indices; once, or every frame when varying
+    topo = faces * 4 * (4 + (3 if uv else 0))
+    frame += topo if topology == "varying" else 0
+    frame += blocks * (12 + 8 + 8)  # positions, quath orientations, an invisible id
+    if particle_schema != "points":
+        # per instance: positions, velocities, scales, orientations, colours (12 each, quath
+        # 8), id and invisible id (8 each), protoIndex (4), one float per float primvar and
+        # fire's emission (12)
+        frame += fire * (4 * 12 + 3 * 8 + 4 + 4 + 12) + smoke * (4 * 12 + 3 * 8 + 4 + 8)
+    if particle_schema != "instancer":
+        # per live point at most: positions, velocities (12 each), a width (4), an id (8), a
+        # colour (12), the float primvars, fire's emission (12)
+        frame += fire * (48 + 4 + 12) + smoke * (48 + 8)
+    static = topo + (faces * 3 * 8 if uv else 0) + blocks * 40 + (64 << 10)  # + prims, looks
+    return frame, static + frames * frame
+
+
 def _blocks_part(stage: Usd.Stage, spec: BlocksSpec) -> InstancerPart:
     mid = _checked(spec.midpoints, np.float32, (None, 3), "blocks.midpoints")
     b = len(mid)
@@ -61,7 +94,6 @@ def _blocks_part(stage: Usd.Stage, spec: BlocksSpec) -> InstancerPart:
     # removed does, per frame.
     part.write(Usd.TimeCode.Default(), positions=mid, proto_indices=np.zeros(b, np.int32),
                ids=spec.ids, scales=spec.scales)
-    part.frame_bytes = b * (12 + 8 + 8)  # positions, quath orientations, an invisible id
     return part
 
 
@@ -87,23 +119,18 @@ def _particles_part(stage: Usd.Stage, path: Sdf.Path, spec: ParticleSpec, *, pro
                          primvars=primvars)
     part.prim.SetCustomDataByKey("burnbake:particleSize", float(spec.size))
     bind_material(part.prototypes[0].GetPrim(), material)
-    # positions, velocities, scales (12 each), quath orientations (8), id and invisible id (8
-    # each), protoIndex (4), 12 per colour primvar and 4 per float one
-    per_primvar = sum(12 if t == Sdf.ValueTypeNames.Color3fArray else 4
-                      for t, _ in primvars.values())
-    part.frame_bytes = count * (3 * 12 + 8 + 2 * 8 + 4 + per_primvar)
     return part
 
 
 _BLOCK_KEYS = ("positions", "orientations", "invisible_ids")
 _PARTICLE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "colors")
-# pool → (its frame dict's keys, {primvar: the key of the value it takes}); orientations, when
-# a pool has them, go to the instancer's own attribute
+# pool → (its frame dict's keys, the key of its own value, the float primvars that value goes
+# to, {colour primvar: the key of its value}); fire's orientations go to the instancer's own
+# attribute
 _POOLS = {
-    "fire": (_PARTICLE_KEYS + ("temperature", "orientations", "emission"),
-             {TEMPERATURE_PRIMVAR: "temperature", EMISSION_PRIMVAR: "emission"}),
-    "smoke": (_PARTICLE_KEYS + ("opacity",),
-              {OPACITY_PRIMVAR: "opacity", "displayOpacity": "opacity"}),
+    "fire": (_PARTICLE_KEYS + ("temperature", "orientations", "emission"), "temperature",
+             (TEMPERATURE_PRIMVAR,), {EMISSION_PRIMVAR: "emission"}),
+    "smoke": (_PARTICLE_KEYS + ("opacity",), "opacity", (OPACITY_PRIMVAR, "displayOpacity"), {}),
 }
 
 
