@@ -199,6 +199,8 @@ def reference_look(model, n, heat_step, L, state, temp, char):
     c = np.clip(char.astype(np.float64), 0.0, 1.0)
     mid = (c > 0) & (c < 1)
     c[mid] = c[mid] ** (2.0 ** (look[LK.SPOTS] * (4.0 * noise[mid, 0] - 2.0)))
+    ready = state == READY
+    c[ready] = 0.5 * LK.READY_SCORCH * np.clip((n - hs[ready] + 1.0) / (delay + 1.0), 0.0, 1.0)
     lo = c[:, None] < 0.5
     s1 = 2.0 * c[:, None]
     s2 = 2.0 * c[:, None] - 1.0

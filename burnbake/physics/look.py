@@ -56,8 +56,10 @@ EMBER_CUT_B = 0.1
 # The cracks' domain is warped by up to CRACK_WARP / 2 cells by fields WARP_SCALE as fine
 CRACK_WARP = 1.2
 WARP_SCALE = 0.5
-# READY surface glows faintly ahead of the front: READY_GLOW · t⁴ of the ramp
+# READY surface glows faintly ahead of the front: READY_GLOW · t⁴ of the ramp; and browns
+# as it heats, up to READY_SCORCH of the way to the scorch colour (char progress ½·READY_SCORCH)
 READY_GLOW = 0.3
+READY_SCORCH = 0.6
 # The phase field is this much smoother than the cracks and spans PHASE_TURNS pulses, so
 # neighbouring cracks pulse nearly together and distant ones apart
 PHASE_SCALE = 0.35
@@ -147,13 +149,16 @@ def char_progress(spot, ch, look):
 def surface_albedo(state, n, hs, delay, l0, cooldown, c, base_r, base_g, base_b, palette,
                    look):
     """Albedo (r, g, b) for char progress c ∈ [0, 1] (char_progress): base → scorch (c = ½) →
-    char (c = 1), then toward ash over ASH_STEPS after burning out; INERT: base → scorch as it
-    cools after the front passed (an oxide tint, never char). palette (3, 3) float32."""
+    char (c = 1), then toward ash over ASH_STEPS after burning out; READY browns as it heats
+    (READY_SCORCH of the way to scorch at ignition); INERT: base → scorch as it cools after the
+    front passed (an oxide tint, never char). palette (3, 3) float32."""
     if state == INERT:
         s = min(max((n - hs - delay) / (cooldown + 1.0), 0.0), 1.0)
         return (base_r + s * (palette[SCORCH, 0] - base_r),
                 base_g + s * (palette[SCORCH, 1] - base_g),
                 base_b + s * (palette[SCORCH, 2] - base_b))
+    if state == READY:
+        c = 0.5 * READY_SCORCH * min(max((n - hs + 1.0) / (delay + 1.0), 0.0), 1.0)
     if c < 0.5:
         s = 2.0 * c
         r = base_r + s * (palette[SCORCH, 0] - base_r)
