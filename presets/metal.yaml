@@ -89,8 +89,8 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   char_spots: 0.0
   spot_frequency: 12.0     # per D
   roughness: 0.35          # metallic sheen
-  glow_kelvin: [750, 1150] # red heat: dull red to cherry
-  glow_intensity: 1.2      # emission luminance while hottest
+  glow_kelvin: [700, 1050] # red heat: dull red to cherry
+  glow_intensity: 0.25     # emission luminance while hottest: a deep red, not a blaze
   front_gain: 0.0          # no burning front on metal
   front_time: 0.2          # s
   ember_coverage: 1.0      # (burning regions only)

@@ -235,14 +235,6 @@ def _unit_cube(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
     return cube
 
 
-def _unit_sphere(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
-    """A Sphere of radius 0.5 (diameter 1) at the origin: an instance's scales are diameters."""
-    sphere = UsdGeom.Sphere.Define(stage, path)
-    sphere.CreateRadiusAttr(0.5)
-    sphere.CreateExtentAttr(Vt.Vec3fArray([(-0.5, -0.5, -0.5), (0.5, 0.5, 0.5)]))  # not radius 1's
-    return sphere
-
-
 # per-instance primvar types → (VtArray type, per-instance shape)
 _PRIMVAR_LAYOUTS = {
     Sdf.ValueTypeNames.FloatArray: (Vt.FloatArray, ()),

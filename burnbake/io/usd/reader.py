@@ -434,7 +434,9 @@ class CacheReader:
         return out
 
     def _prototype_bounds(self, inst, t) -> np.ndarray:
-        cache = UsdGeom.BBoxCache(t, [UsdGeom.Tokens.default_, UsdGeom.Tokens.render])
+        # proxy too: prototypes inherit the instancer's purpose, proxy beside Points (both)
+        cache = UsdGeom.BBoxCache(t, [UsdGeom.Tokens.default_, UsdGeom.Tokens.render,
+                                      UsdGeom.Tokens.proxy])
         boxes = []
         for path in inst.GetPrototypesRel().GetForwardedTargets():
             box = cache.ComputeRelativeBound(self.stage.GetPrimAtPath(path),
