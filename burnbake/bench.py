@@ -298,12 +298,12 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
 
 @numba.njit(parallel=True, cache=True, nogil=True)
 def _inside_kernel(n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel, voxel_block,
-                   removed_step, mats):
+                   removed_step, mats, lookup, dims, to_grid):
     # the particles' inside test alone, over the live slots (as move_slot runs it)
     for i in prange(pos.shape[0]):
         if alive[i]:
             keep_outside(i, n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel,
-                         voxel_block, removed_step, mats)
+                         voxel_block, removed_step, mats, lookup, dims, to_grid)
 
 
 def _look_costs(model, sim, backend, repeats) -> dict:
@@ -325,7 +325,8 @@ def _look_costs(model, sim, backend, repeats) -> dict:
     def inside():
         for pos, vel, alive, death, params in pools:
             _inside_kernel(state.step, pos, vel, alive, death, params, model.up, sdf, sdims,
-                           to_voxel, voxel_block, state.removed_step, state.mats)
+                           to_voxel, voxel_block, state.removed_step, state.mats, g.lookup,
+                           g.dims, g.to_grid)
 
     out["inside_ms"] = _best(inside, repeats) * 1e3
     fire_w = np.empty(g.count, np.int64)

@@ -84,37 +84,48 @@ def reference_weights(n, vertex_block, block_count, weight, heat_step, L, L0, de
             np.bincount(vertex_block[smol], w[smol], block_count).astype(np.int64))
 
 
-def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up):
+def _voxel_block(interior, x):
+    """The block carrying the interior voxel that holds rest point x, −1 for none or outside."""
+    g = interior.to_voxel[:, :3] @ x + interior.to_voxel[:, 3]
+    dims = interior.dims.astype(np.int64)
+    if not (np.all(g >= 0) and np.all(g < dims)):
+        return -1
+    return int(interior.voxel_block[(int(g[0]) * dims[1] + int(g[1])) * dims[2] + int(g[2])])
+
+
+def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, grid):
     """Push the slots in `live` out of the object, or cull them, and keep them above the floor
-    (in place): physics.particles.keep_outside's rule, by its own arithmetic."""
+    (in place): physics.particles.keep_outside's rule, by its own arithmetic (the skinning's
+    first-order inverse from reference_surface's blend; grid the block grid's lookup, dims,
+    to_grid)."""
     if interior is None and not p[P.USE_FLOOR]:
         return
+    lookup, dims, to_grid = grid
     idx = np.flatnonzero(live)
     for i in idx:
         x = pool.pos[i].astype(np.float64)
-        if interior is not None:
-            g = interior.to_voxel[:, :3] @ x + interior.to_voxel[:, 3]
-            dims = interior.dims.astype(np.int64)
-            if np.all(g >= 0) and np.all(g < dims):
-                cell = (int(g[0]) * dims[1] + int(g[1])) * dims[2] + int(g[2])
-                b = interior.voxel_block[cell]
-                if b >= 0 and removed_step[b] > n:
-                    R, t = mats[b][:, :3], mats[b][:, 3]
-                    r = R.T @ (x - t)
-                    d, grad = _distance(interior, r)
-                    if d < p[P.MARGIN]:
-                        if d < -p[P.DEEP]:
-                            pool.alive[i] = 0
-                            pool.death_step[i] = n - 1
-                            continue
-                        w = R @ grad
-                        if np.linalg.norm(w) > 0:
-                            w /= np.linalg.norm(w)
-                            x = x + (p[P.MARGIN] - d) * w
-                            v = pool.vel[i].astype(np.float64)
-                            inward = v @ w
-                            if inward < 0:
-                                pool.vel[i] = v - inward * w
+        b0 = -1 if interior is None else _voxel_block(interior, x)
+        if b0 >= 0:
+            one = x[None, :]
+            moved, _ = reference_surface(one, one, np.zeros((0, 3), np.int64),
+                                         np.array([b0]), lookup, np.asarray(dims, np.int64),
+                                         to_grid, mats, bool(p[P.RIGID]), up)
+            r = 2.0 * x - moved[0]
+            b = _voxel_block(interior, r)
+            d, grad = _distance(interior, r) if b >= 0 and removed_step[b] > n else (1e30, 0)
+            if d < p[P.MARGIN]:
+                if d < -p[P.DEEP]:
+                    pool.alive[i] = 0
+                    pool.death_step[i] = n - 1
+                    continue
+                w = mats[b][:, :3] @ grad
+                if np.linalg.norm(w) > 0:
+                    w /= np.linalg.norm(w)
+                    x = x + (p[P.MARGIN] - d) * w
+                    v = pool.vel[i].astype(np.float64)
+                    inward = v @ w
+                    if inward < 0:
+                        pool.vel[i] = v - inward * w
         if p[P.USE_FLOOR] and x[up] < p[P.FLOOR] + p[P.MARGIN]:
             x[up] = p[P.FLOOR] + p[P.MARGIN]
             pool.vel[i, up] = max(pool.vel[i, up], 0.0)
@@ -293,7 +304,9 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
     smoke_chance = chance(sp[P.SMOLDER_RATE] * smoke_w.sum() * sp[P.AREA_UNIT],
                           (smoke.alive == 0).sum())
     _move(fire, ~fire_dead, n, fp, seed, up, burn)
-    reference_inside(fire, (fire.alive == 1) & ~fire_dead, n, fp, interior, removed_step, mats, up)
+    grid = (lookup, dims, to_grid)
+    reference_inside(fire, (fire.alive == 1) & ~fire_dead, n, fp, interior, removed_step, mats, up,
+                     grid)
     # a culled slot is dead since "the step before", so it may respawn now
     fire_dead |= (fire.alive == 0) & (fire.death_step == n - 1)
     if fire_w.sum() > 0:
@@ -308,7 +321,7 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
     smoke_dead = smoke.alive == 0
     _move(smoke, ~smoke_dead, n, sp, seed, up, burn)
     reference_inside(smoke, (smoke.alive == 1) & ~smoke_dead, n, sp, interior, removed_step, mats,
-                     up)
+                     up, grid)
     smoke_dead |= (smoke.alive == 0) & (smoke.death_step == n - 1)
     S, F = smoke.count, fire.count
     for q in np.flatnonzero(smoke_dead):

@@ -92,7 +92,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   spot_frequency: 12.0     # per D
   roughness: 0.8
   glow_kelvin: [900, 1500] # blackbody hue from cooling embers (deep red) to a fresh burn (orange)
-  glow_intensity: 2.5      # emission luminance at temperature 1
+  glow_intensity: 3.0      # emission luminance at temperature 1
   front_gain: 6.0          # the thin band where the wood has just caught glows 7x
   front_time: 0.12         # s the band lasts
   ember_coverage: 0.25     # share of the char glowing, in cracks

@@ -46,7 +46,8 @@ def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids
     # move_slot then fire_slot per slot: both read and write slot i alone
     for i in prange(pos.shape[0]):
         move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0)
+                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
+                  to_grid)
         fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                   member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
                   lookup, dims, to_grid, mats, site, weight, chance)
@@ -54,15 +55,16 @@ def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids
 
 @numba.njit(**_JIT)
 def smoke_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                 to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, ids, fire_pos,
-                 fire_vel, fire_death, fire_params):
+                 to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
+                 to_grid, ids, fire_pos, fire_vel, fire_death, fire_params):
     # move_slot then handoff_slot per slot (handoff reads the fire pool, complete by now)
     for q in prange(pos.shape[0]):
         move_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0)
+                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
+                  to_grid)
         handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                     to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, ids,
-                     fire_pos, fire_vel, fire_death, fire_params)
+                     to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup,
+                     dims, to_grid, ids, fire_pos, fire_vel, fire_death, fire_params)
 
 
 @numba.njit(**_JIT)
@@ -122,8 +124,8 @@ def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_al
     # after the whole fire pool: smoke reads which flames died in this step
     smoke_kernel(n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death,
                  smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block, removed_step, mats,
-                 smoke_site, L, heat_step, L0, smoke_ids, fire_pos, fire_vel, fire_death,
-                 fire_params)
+                 smoke_site, L, heat_step, L0, lookup, dims, to_grid, smoke_ids, fire_pos,
+                 fire_vel, fire_death, fire_params)
     smolder_kernel(n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death,
                    smoke_params, seed, up, smoke_ids, smoke_prefix, member_ptr, members, rest,
                    pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats,

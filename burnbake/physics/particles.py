@@ -339,29 +339,31 @@ def interior_distance(x, y, z, sdf, sdims, to_voxel):
 
 @device
 def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
-                 voxel_block, removed_step, mats):
-    """Keep live slot i (after its move through step n) out of the object: where its voxel's
-    block is still there, its point taken back to that block's rest frame (T_b⁻¹) has signed
-    distance d < MARGIN to the rest surface, it is pushed out along the distance's gradient to
-    MARGIN and its velocity's inward part removed; deeper than DEEP it is culled, dying "the
-    step before" (so no smoke takes over). Then it is
-    kept above the floor. sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64,
-    voxel_block (X·Y·Z,) int32 from burnbake.interior; removed_step (B,) int32; mats (B, 3, 4)
-    float64 the block transforms."""
+                 voxel_block, removed_step, mats, lookup, dims, to_grid):
+    """Keep live slot i (after its move through step n) out of the object: near material
+    (its voxel has a block), its point p is taken back to the rest frame by the skinning's
+    inverse to first order, r = p − (T(p) − p) with T the blend of block transforms the
+    surface itself moves by (physics.blocks.skin_point: lookup, dims, to_grid, mats; rigid
+    skinning as params[RIGID] says); where r's voxel's block is still there and r's signed
+    distance d to the rest surface is under MARGIN, it is pushed out along the distance's
+    gradient to MARGIN and its velocity's inward part removed; deeper than DEEP it is culled,
+    dying "the step before" (so no smoke takes over). Then it is kept above the floor.
+    sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64, voxel_block (X·Y·Z,)
+    int32 from burnbake.interior; removed_step (B,) int32; mats (B, 3, 4) float64."""
     x = pos[i, 0]
     y = pos[i, 1]
     z = pos[i, 2]
     cell = voxel_index(x, y, z, sdims, to_voxel)
-    if cell >= 0:
-        b = voxel_block[cell]
+    b = voxel_block[cell] if cell >= 0 else -1
+    if b >= 0:
+        sx, sy, sz, _, _, _ = skin_point(b, params[RIGID] > 0.0, x, y, z, x, y, z, 0.0, 0.0,
+                                         0.0, lookup, dims, to_grid, mats)
+        rx = 2.0 * x - sx
+        ry = 2.0 * y - sy
+        rz = 2.0 * z - sz
+        cell = voxel_index(rx, ry, rz, sdims, to_voxel)
+        b = voxel_block[cell] if cell >= 0 else -1
         if b >= 0 and removed_step[b] > n:
-            # T_b(x) = R x + t, so the rest point is Rᵀ (p − t)
-            px = x - mats[b, 0, 3]
-            py = y - mats[b, 1, 3]
-            pz = z - mats[b, 2, 3]
-            rx = mats[b, 0, 0] * px + mats[b, 1, 0] * py + mats[b, 2, 0] * pz
-            ry = mats[b, 0, 1] * px + mats[b, 1, 1] * py + mats[b, 2, 1] * pz
-            rz = mats[b, 0, 2] * px + mats[b, 1, 2] * py + mats[b, 2, 2] * pz
             d, gx, gy, gz = interior_distance(rx, ry, rz, sdf, sdims, to_voxel)
             margin = params[MARGIN]
             if d < margin:
@@ -369,7 +371,7 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
                     alive[i] = 0
                     death_step[i] = n - 1
                     return
-                # the gradient (voxel units, rest frame) turned into the world
+                # the gradient (voxel units, rest frame) turned into the world by r's block
                 wx = mats[b, 0, 0] * gx + mats[b, 0, 1] * gy + mats[b, 0, 2] * gz
                 wy = mats[b, 1, 0] * gx + mats[b, 1, 1] * gy + mats[b, 1, 2] * gz
                 wz = mats[b, 2, 0] * gx + mats[b, 2, 1] * gy + mats[b, 2, 2] * gz
@@ -405,7 +407,8 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
 
 @device(inline=True)
 def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-              to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0):
+              to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
+              to_grid):
     """Age a live slot i by dt and move it through step n (MODEL §8):
 
         v' = v + (buoyancy·up + turbulence·curl_noise(x·frequency + drift·up) − drag·(v − wind))·dt
@@ -422,7 +425,8 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
     pos, vel (N, 3) float32 (world units, units/s); age, life (N,) float32 s; alive (N,) uint8;
     death_step (N,) int32; params (PARAM_COUNT,) float64; seed; up (axis index); the interior
     and the blocks as keep_outside takes them; site (N,) int32 each slot's vertex (−1: none);
-    L, heat_step, L0 (V,) int32 the vertices after step n.
+    L, heat_step, L0 (V,) int32 the vertices after step n; lookup, dims, to_grid the block
+    grid's (physics.blocks.skin_point).
     """
     if not alive[i]:
         return
@@ -473,7 +477,7 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
         death_step[i] = n
         return
     keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
-                 voxel_block, removed_step, mats)
+                 voxel_block, removed_step, mats, lookup, dims, to_grid)
 
 
 @device
@@ -509,8 +513,8 @@ def fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, id
 
 @device(inline=True)
 def handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
-                 to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, ids, fire_pos,
-                 fire_vel, fire_death, fire_params):
+                 to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
+                 to_grid, ids, fire_pos, fire_vel, fire_death, fire_params):
     """After the fire pool's passes and smoke slot q's move_slot: smoke slot q, dead since
     before step n, takes over from the first fire slot f ∈ {q, q+S, q+2S, …} that died in step
     n and whose hand-off draw is below smoke_handoff (each flame maps to one smoke slot, so no

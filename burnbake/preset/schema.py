@@ -403,7 +403,7 @@ class Look(_Base):
     spot_frequency: Positive = 12.0  # per D: size of the char spots
     roughness: Unit = 0.8
     glow_kelvin: KelvinPair = (900.0, 1500.0)  # blackbody hue at temperature 0+ and 1
-    glow_intensity: NonNeg = 2.5  # emission luminance at temperature 1
+    glow_intensity: NonNeg = 3.0  # emission luminance at temperature 1
     front_gain: NonNeg = 6.0  # extra glow where the surface has just caught, × the ramp
     front_time: Positive = 0.12  # s: the bright band fades over this
     ember_coverage: Unit = 0.25  # share of the char that glows (in cracks)
