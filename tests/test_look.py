@@ -270,3 +270,22 @@ def test_spearman_and_winding_helpers():
     w = winding_numbers(s.vertices, s.faces, [[0, 0, 0], [0, 0, 2], [0.5, 0.2, 0.1]])
     np.testing.assert_allclose(w, [1, 0, 1], atol=1e-6)
     assert math.isclose(luminance([1, 1, 1]), 1.0)
+
+
+@pytest.mark.parametrize("setting,message", [
+    ("look.glow_kelvin=[1500,900]", "expected [cold, hot] with cold <= hot, got [1500, 900]"),
+    ("look.glow_kelvin=900", "expected a list of 2 temperatures [cold, hot] in kelvin, got 900"),
+    ("look.glow_kelvin=[100,900]", "look.glow_kelvin[0]: expected a number in [500, 10000]"),
+    ("look.crease_angle=200", "expected a number in [0, 180], got 200"),
+    ("look.ember_coverage=1.5", "expected a number in [0, 1], got 1.5"),
+    ("particles.fire.density=-1", "expected a number >= 0, got -1"),
+    ("particles.fire.respawn=4", "unknown key"),
+])
+def test_the_look_keys_refuse_bad_values(setting, message):
+    from burnbake.errors import InputError
+    from burnbake.preset import load_preset
+
+    with pytest.raises(InputError) as e:
+        load_preset("wood", [setting])
+    text = str(e.value)
+    assert message in text and setting.split("=")[0] in text and "\n" not in text

@@ -377,11 +377,12 @@ Kelvin = _bounded(float, 500.0, 10000.0)
 def _kelvin_pair(v):
     if isinstance(v, (list, tuple)) and len(v) == 2 and all(
             isinstance(x, (int, float)) and not isinstance(x, bool) for x in v) and v[0] > v[1]:
+        # (kinds the loader passes through as they are: their messages say the value)
         raise PydanticCustomError(
-            "kelvin_order", "expected [cold, hot] with cold <= hot, got {got}", {"got": _fmt(v)})
+            "range_order", "expected [cold, hot] with cold <= hot, got {got}", {"got": _fmt(v)})
     if not isinstance(v, (list, tuple)) or len(v) != 2:
         raise PydanticCustomError(
-            "pair", "expected a list of 2 temperatures [cold, hot] in kelvin, got {got}",
+            "triple", "expected a list of 2 temperatures [cold, hot] in kelvin, got {got}",
             {"got": _fmt(v)})
     return v
 
