@@ -12,7 +12,10 @@ Cases (full / --quick):
   each of its stages (vertices, blocks, particles) timed on its own;
 - `burnbake preview` of that scene at 512x512: per frame the read through pxr, the render and
   the EXR encode, and whole previews to EXR and PNG (frames per second);
-- a warm 1-frame bake as a subprocess of the installed command (wall time).
+- support (pieces resting, breaking, falling) late in a wood bake of the bunny, on and off;
+- a warm 1-frame bake as a subprocess of the installed command (wall time);
+- threads: the paper's scene and a mid-size bake on 1..N threads, alone and beside a busy
+  process (a CPU-bound subprocess, bounded in time and killed after each column).
 """
 
 from __future__ import annotations
@@ -176,7 +179,8 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
     # one step a call, the reset before it untimed
     t_step = _kernel_time(lambda: backend.step(model, state), reset, repeats)
     state.step = n
-    t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n),
+    t_ref = _best(lambda: reference_step(model, state.pos, state.L, state.heat_step, n,
+                                         state.drop),
                   1 if V > 200_000 else repeats, min_seconds=0.0)
     read, write = _step_bytes(model)
     ratio = max(1, int(round(read / write)))
@@ -215,8 +219,7 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
         state = sim.state
         _mid_bake(model, state)
         n = state.step
-        saved = {k: getattr(state, k).copy() for k in
-                 ("L", "orient", "own", "own_next", "weight", "removed_step", "flags")}
+        saved = _state_arrays(state)
 
         def reset():
             state.step = n
@@ -238,8 +241,9 @@ def bench_blocks(name, rest_mesh, *, repeats=3, log=print) -> dict:
     return out
 
 
-_STATE_ARRAYS = ("pos", "pos_next", "L", "orient", "own", "own_next", "weight", "burning",
-                 "smolder", "lost", "alive", "removed_step", "mats", "flags")
+def _state_arrays(state) -> dict:
+    """Copies of every array a State holds (what a timed step changes and a restore puts back)."""
+    return {k: v.copy() for k, v in vars(state).items() if isinstance(v, np.ndarray)}
 
 
 def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -> dict:
@@ -258,7 +262,7 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
                          fps=24.0, substeps=2, seed=0)
     sim.advance(steps_in)
     state = sim.state
-    saved = {k: getattr(state, k).copy() for k in _STATE_ARRAYS}
+    saved = _state_arrays(state)
     pools = state.pools.copy()
     n = state.step
 
@@ -345,6 +349,46 @@ def _look_costs(model, sim, backend, repeats) -> dict:
     out["flames_frame_ms"] = _best(
         lambda: particle_frame(state.pools, model.particles, state.step, model.flame_ramp,
                                model.up), repeats) * 1e3
+    return out
+
+
+def bench_support(name, rest_mesh, *, frames_in: int = 110, repeats=5, log=print) -> dict:
+    """What support (MODEL §5.6) costs late in a default wood bake, when the object has broken
+    into pieces and some are falling: one whole step (particles off) with support on and, on
+    the same state, off (the paper's blocks), each from the same saved state."""
+    import dataclasses
+
+    from .backends.cpu import CpuBackend
+    from .baking import prepare
+    from .preset import load_preset
+
+    backend = CpuBackend()
+    preset = load_preset("wood", ["particles.fire.count=0", "particles.smoke.count=0"])
+    model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=preset.substeps, seed=0)
+    sim.advance(frames_in * model.substeps)
+    state = sim.state
+    saved = _state_arrays(state)
+    n = state.step
+
+    def restore():
+        for k, a in saved.items():
+            np.copyto(getattr(state, k), a)
+        state.step = n
+
+    out = {"case": name, "frames_in": frames_in, "vertices": model.vertex_count,
+           "blocks": model.block_count, "pieces": int(state.piece.max()) + 1,
+           "removed": int(state.removed().sum()), "broken": int((state.link == 0).sum() // 2)}
+    centre = np.einsum("bij,bj->bi", state.mats[:, :, :3], model.blocks.midpoint)
+    centre += state.mats[:, :, 3]
+    speed = np.linalg.norm(state.body[:, 7:10] + np.cross(state.body[:, 10:13], centre), axis=1)
+    out["moving"] = len(np.unique(state.piece[(speed > 1e-3 * model.diagonal)
+                                              & (state.piece >= 0)]))
+    for label, m in (("on", model), ("off", dataclasses.replace(model, support=False))):
+        out[f"step_ms_{label}"] = _kernel_time(lambda m=m: backend.step(m, state), restore,
+                                               repeats) * 1e3
+    restore()
+    out["overhead"] = out["step_ms_on"] / out["step_ms_off"] - 1.0
+    log(f"bench support {name}: {out['step_ms_on']:.3f} ms on, {out['step_ms_off']:.3f} off")
     return out
 
 
@@ -472,11 +516,100 @@ def bench_preview(mesh_path: pathlib.Path, workdir: pathlib.Path, *, frames: int
     return out
 
 
+# A busy neighbour for the threads table: one CPU-bound process that ends by itself
+_BUSY = "import time\nend = time.time() + {seconds}\nwhile time.time() < end:\n    pass\n"
+
+
+class _Busy:
+    """A CPU-burning subprocess for the duration of a ``with`` block (at most ``seconds``)."""
+
+    def __init__(self, on: bool, seconds: float = 300.0):
+        self.on, self.seconds, self.process = on, seconds, None
+
+    def __enter__(self):
+        if self.on:
+            self.process = subprocess.Popen([sys.executable, "-c",
+                                             _BUSY.format(seconds=self.seconds)])
+            time.sleep(0.2)  # running before the timing starts
+        return self
+
+    def __exit__(self, *exc):
+        if self.process is not None:
+            self.process.kill()
+            self.process.wait()
+
+
+def bench_threads(rest_mesh, workdir: pathlib.Path, *, quick=False, log=print) -> dict:
+    """Steps/s of the paper's scene (``rest_mesh``, particles on, 120 steps in) and the seconds
+    of a whole mid-size bake (a ~40 K-vertex sphere, 48 frames; 10 K and 12 with --quick) on
+    1..N threads (N: numba's pool), alone and beside one CPU-bound process."""
+    import trimesh
+
+    from .backends.cpu import CpuBackend
+    from .baking import bake, prepare
+    from .preset import load_preset
+
+    backend = CpuBackend()
+    model, sim = prepare(rest_mesh, load_preset("wood", ["refine.max_edge=null"]), backend,
+                         fps=24.0, substeps=2, seed=0)
+    sim.advance(120)
+    state = sim.state
+    saved = _state_arrays(state)
+    pools = state.pools.copy()
+    n = state.step
+
+    def scene(steps=48):
+        for k, a in saved.items():
+            np.copyto(getattr(state, k), a)
+        for a, b in zip(state.pools.arrays(), pools.arrays()):
+            np.copyto(a, b)
+        state.step = n
+        t0 = time.perf_counter()
+        for _ in range(steps // 2):
+            backend.step(model, state, 2)  # a frame's call, as in a bake
+        return steps / (time.perf_counter() - t0)
+
+    v, f = geodesic_sphere(32 if quick else 63)
+    mesh = workdir / "mid.ply"
+    trimesh.Trimesh(v, f, process=False).export(mesh)
+    frames = "1:12" if quick else "1:48"
+
+    def whole(threads):
+        t0 = time.perf_counter()
+        bake(mesh, output=workdir / "mid.usdc", preset="wood", frames=frames, device="cpu",
+             overrides=["refine.max_edge=null"], threads=threads)
+        return time.perf_counter() - t0
+
+    top = numba.config.NUMBA_NUM_THREADS
+    previous = numba.get_num_threads()
+    rows = []
+    try:
+        for busy in (False, True):
+            with _Busy(busy):
+                for k in range(1, top + 1):
+                    numba.set_num_threads(k)
+                    scene(8)
+                    rate = float(np.median([scene() for _ in range(3 if quick else 5)]))
+                    whole(k)  # warm: the variants for k threads compiled and loaded
+                    seconds = min(whole(k) for _ in range(1 if quick else 2))
+                    rows.append({"threads": k, "busy": busy, "scene_steps_per_s": rate,
+                                 "bake_s": seconds})
+                    log(f"bench threads {k}{' beside a busy process' if busy else ''}: "
+                        f"{rate:,.0f} steps/s, bake {seconds:.2f} s")
+    finally:
+        numba.set_num_threads(previous)
+    return {"scene": f"{rest_mesh.source} ({model.vertex_count:,} vertices, "
+                     f"{model.particles.fire_count} + {model.particles.smoke_count} particles)",
+            "bake": f"{len(v) // 1000}K-vertex sphere, frames {frames}", "rows": rows,
+            "layer": numba.threading_layer(), "wait_policy": os.environ.get("OMP_WAIT_POLICY")}
+
+
 def run_bench(quick: bool = False, models=None, log=print) -> dict:
     """Run every case; returns a JSON-able dict with the results, the goals and the machine."""
     import trimesh
 
     from .mesh import from_arrays, load_mesh
+    from .threads import available_cpus
 
     models = pathlib.Path(models) if models else (
         pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "models")
@@ -499,9 +632,11 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
                                 mid_bake=True))
     blocks = []
     scene = None
+    support = None
     if bunny.exists():
         blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
         scene = bench_scene("bunny", mesh, log=log)
+        support = bench_support("bunny", mesh, log=log)
     blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3, log=log))
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
         tmp = pathlib.Path(tmp)
@@ -509,14 +644,31 @@ def run_bench(quick: bool = False, models=None, log=print) -> dict:
         warm = bench_warm(tmp, log=log)
         view = bench_preview(bunny, tmp, frames=24 if quick else 60, log=log) \
             if bunny.exists() else None
+        threads = bench_threads(mesh if bunny.exists() else sphere, tmp, quick=quick, log=log)
     return {
         "quick": quick,
-        "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads(),
+        "machine": {"cpus": os.cpu_count(), "cpus_available": available_cpus(),
+                    "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
-        "kernels": kernels, "blocks": blocks, "scene": scene, "bake": whole, "warm": warm, "goals": GOALS,
-        "preview": view,
+        "kernels": kernels, "blocks": blocks, "scene": scene, "support": support, "bake": whole,
+        "warm": warm, "threads": threads, "goals": GOALS, "preview": view,
     }
+
+
+def _threads_table(t: dict | None) -> list[str]:
+    if not t:
+        return []
+    by = {(row["threads"], row["busy"]): row for row in t["rows"]}
+    lines = ["", f"threads ({t['layer']} layer, OMP_WAIT_POLICY {t['wait_policy']}): the "
+             f"paper's scene, {t['scene']}, steps/s; a bake of a {t['bake']}, seconds",
+             f"{'threads':>7}{'scene alone':>13}{'scene busy':>12}{'bake s alone':>14}"
+             f"{'bake s busy':>13}"]
+    for k in sorted({k for k, _ in by}):
+        a, b = by.get((k, False)), by.get((k, True))
+        lines.append(f"{k:>7}{a['scene_steps_per_s']:>13,.0f}{b['scene_steps_per_s']:>12,.0f}"
+                     f"{a['bake_s']:>14.2f}{b['bake_s']:>13.2f}")
+    return lines
 
 
 def format_table(r: dict) -> str:
@@ -566,6 +718,13 @@ def format_table(r: dict) -> str:
                   f"{sc['normals_frame_ms'] / sc['frame_ms']:>8.0%}",
                   f"{'  flame shapes, glow':<28}{sc['flames_frame_ms']:>9.3f}"
                   f"{sc['flames_frame_ms'] / sc['frame_ms']:>8.0%}"]
+    su = r.get("support")
+    if su:
+        lines += ["", f"support (MODEL 5.6): {su['case']} {su['frames_in']} frames into a wood "
+                  f"bake, {su['pieces']} pieces ({su['moving']} moving), {su['broken']} links "
+                  f"broken, {su['removed']} of {su['blocks']} blocks removed: a whole step "
+                  f"{su['step_ms_on']:.3f} ms with support, {su['step_ms_off']:.3f} ms without "
+                  f"({su['overhead']:+.0%})"]
     b = r["bake"]
     lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
               f"{'cache MB':>10}",
@@ -581,7 +740,7 @@ def format_table(r: dict) -> str:
                   f"{'stage':<32}{'wall ms':>9}{'cpu ms':>9}",
                   f"{'read the frame through pxr':<32}{pv['read_ms']:>9.1f}{pv['read_cpu_ms']:>9.1f}",
                   f"{'render (all kernels)':<32}{pv['render_ms']:>9.1f}{pv['render_cpu_ms']:>9.1f}",
-                  f"{'EXR encode + write (OIIO)':<32}{pv['encode_ms']:>9.1f}{pv['encode_cpu_ms']:>9.1f}",
+                  f"{'EXR encode + write (OpenEXR)':<32}{pv['encode_ms']:>9.1f}{pv['encode_cpu_ms']:>9.1f}",
                   f"read + render alone: {pv['read_render_fps']:.1f} fps; whole previews of "
                   f"{pv['frames']} frames (encoding on the writer thread): {pv['exr_fps']:.1f} fps "
                   f"to EXR, {pv['png_fps']:.1f} fps to PNG"]

@@ -17,6 +17,8 @@ MAX_REFINED_FACES = 6_000_000
 DEGENERATE_AREA = 1e-14
 # Preset files larger than this are refused before parsing.
 MAX_PRESET_BYTES = 1 << 20
+# Batch manifests larger than this are refused before parsing (thousands of jobs fit).
+MAX_MANIFEST_BYTES = 4 << 20
 # A real preset has a few hundred YAML nodes; these bound what a hostile file can make the loader
 # build (after alias expansion) and how deep the validator recurses.
 MAX_PRESET_NODES = 100_000
@@ -41,6 +43,21 @@ MAX_BLOCK_CELLS = 64
 OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
+# Support (MODEL §5.6): a support point this close (fraction of D) to what is below it touches
+# it; a piece sunk into what holds it rises out at most this fast (D/s); a point deeper than
+# this (D) inside another piece's block did not land on it (blocks side by side that tilted into
+# each other): it is not pushed up out of it.
+CONTACT_SLOP = 0.002
+CONTACT_LIFT = 0.2
+CONTACT_DEPTH = 0.006
+# Contact solver passes per step (sequential impulses).
+CONTACT_ITERATIONS = 8
+# More damping (1/s) of a piece's turning while it touches something: rolling resistance.
+ROLLING_DAMPING = 6.0
+# How fast a charred block with nothing joined above compacts (share of its height per second).
+CRUSH_RATE = 1.0
+# The share of its fresh weight a burnt-out block keeps (charcoal and ash).
+ASH_WEIGHT = 0.3
 
 # --- preview (burnbake preview): the renderer's look and launch sizes ---
 # Square screen tiles the rasteriser and the sprite pass are binned into (one thread a tile).
@@ -86,3 +103,10 @@ PREVIEW_SHEET_THUMB = 256
 # Smoke fainter than this opacity does not count towards the auto camera's extent (a dying
 # puff drifting far would otherwise shrink everything else in the frame).
 PREVIEW_EXTENT_OPACITY = 0.1
+# A CPU kernel region of fewer elements (vertices, blocks, particle slots) than this runs on the
+# calling thread (backends/twins.py). Measured on 2 cores with sleeping (passive) OpenMP
+# threads: a region costs ~14 µs more than the same loop run serially, which 4096 elements of
+# 5-140 ns each repay; the blocks' few hundred and the default pools' few thousand stay serial.
+PARALLEL_MIN_ITEMS = 4096
+# How long `burnbake batch --scheduler` waits to reach the Dask scheduler.
+DASK_CONNECT_TIMEOUT_S = 30.0

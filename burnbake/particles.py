@@ -221,6 +221,7 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, u
     hold them). The looks depend on age, life and velocity only, so n is not read; it names the
     step the outputs belong to. up: the axis a still flame stands along.
     """
+    from .backends import twins
     from .backends.cpu_particles import fire_frame_kernel, smoke_frame_kernel
 
     fire = smoke = None
@@ -231,10 +232,10 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, u
                     orientations=np.empty((F, 4), np.float32),
                     temperature=np.empty(F, np.float32), colors=np.empty((F, 3), np.float32),
                     emission=np.empty((F, 3), np.float32))
-        fire_frame_kernel(pool.vel, pool.age, pool.life, pool.alive, p,
-                          np.ascontiguousarray(ramp, np.float32), int(up), fire["velocities"],
-                          fire["scales"], fire["orientations"], fire["temperature"],
-                          fire["colors"], fire["emission"])
+        kernel = twins.pick(fire_frame_kernel, F)  # a few thousand slots: one thread (twins)
+        kernel(pool.vel, pool.age, pool.life, pool.alive, p, np.ascontiguousarray(ramp, np.float32),
+               int(up), fire["velocities"], fire["scales"], fire["orientations"],
+               fire["temperature"], fire["colors"], fire["emission"])
         fire.update(positions=pool.pos.copy(), ids=pool.ids.copy(),
                     invisible_ids=pool.ids[pool.alive == 0].copy())
     pool, p = pools.smoke, params.smoke
@@ -242,8 +243,9 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, u
     if S:
         smoke = dict(velocities=np.empty((S, 3), np.float32), scales=np.empty(S, np.float32),
                      opacity=np.empty(S, np.float32), colors=np.empty((S, 3), np.float32))
-        smoke_frame_kernel(pool.vel, pool.age, pool.life, pool.alive, p, smoke["velocities"],
-                           smoke["scales"], smoke["opacity"], smoke["colors"])
+        kernel = twins.pick(smoke_frame_kernel, S)
+        kernel(pool.vel, pool.age, pool.life, pool.alive, p, smoke["velocities"], smoke["scales"],
+               smoke["opacity"], smoke["colors"])
         smoke.update(positions=pool.pos.copy(), ids=pool.ids.copy(),
                      invisible_ids=pool.ids[pool.alive == 0].copy())
     return fire, smoke

@@ -47,6 +47,22 @@ def _primvar_list(text: str) -> list[str]:
     return names
 
 
+_THREADS_OPTION = click.option(
+    "--threads", type=int, default=None, metavar="N",
+    help="Threads for the kernels [default: BURNBAKE_THREADS, else the CPUs this process may "
+         "use (affinity and cgroup quota)].")
+
+
+def _threads(threads):
+    """Resolve --threads / BURNBAKE_THREADS and size numba's pool before numba is imported
+    (burnbake.threads); the count for the API call."""
+    from burnbake.threads import prepare_environment, resolve_threads
+
+    n = resolve_threads(threads)
+    prepare_environment(n)
+    return n
+
+
 class BurnbakeGroup(click.Group):
     """The click group whose main() maps every failure to one stderr line and an exit code."""
 
@@ -103,9 +119,11 @@ def cli():
                    "fail at once (exit 1) naming it.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
+@_THREADS_OPTION
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, primvars, particle_schema, crease_angle, wait, quiet, as_json):
+         meters_per_unit, primvars, particle_schema, crease_angle, wait, quiet, as_json, threads):
     """Burn MESH with a preset and write a USD cache."""
+    threads = _threads(threads)
     from burnbake.baking import bake as run_bake
     from burnbake.cli.progress import BakeProgress
 
@@ -121,6 +139,7 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
             seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
             meters_per_unit=meters_per_unit, progress=display, quiet=quiet, wait=wait,
             crease_angle=crease_angle,
+            threads=threads,
         )
     for w in report.warnings:
         _err(f"warning: {w}")
@@ -279,18 +298,21 @@ class _FrameProgress:
               help="Also write one PNG grid of the frames, each labelled with its number.")
 @click.option("--device", default="auto", show_default=True, type=click.Choice(["auto", "cpu"]),
               help="Where the renderer runs.")
+@_THREADS_OPTION
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the preview report as JSON on stdout.")
 def preview(cache, output, frames, size, turns, elevation, camera, layers, ground, fmt,
-            contact_sheet, device, quiet, as_json):
+            contact_sheet, device, threads, quiet, as_json):
     """Render CACHE (a burnbake .usdc) to turntable EXR or PNG frames and a contact sheet."""
     from burnbake.preview import preview as run_preview
 
+    threads = _threads(threads)
     try:
         report = run_preview(cache, output=output, frames=frames, size=size, turns=turns,
                              elevation=elevation, camera=camera, layers=layers, ground=ground,
                              format=fmt, contact_sheet=contact_sheet, device=device,
-                             progress=None if quiet else _FrameProgress(), quiet=quiet)
+                             progress=None if quiet else _FrameProgress(), quiet=quiet,
+                             threads=threads)
     except InputError:
         raise
     except BurnbakeError as e:
@@ -350,6 +372,7 @@ def presets_show(name):
               help="Folder with bunny.ply [default: ../shared/models if present].")
 def bench(quick, as_json, models):
     """Measure the kernels and a whole bake (steps/s, vertex-updates/s, ratios)."""
+    _threads(None)  # numba's pool: the threads table runs 1..N
     from burnbake.bench import format_table, run_bench
 
     results = run_bench(quick=quick, models=models,
@@ -358,6 +381,47 @@ def bench(quick, as_json, models):
         click.echo(json.dumps(results, indent=2))
     else:
         click.echo(format_table(results))
+
+
+@cli.command()
+@click.argument("manifest", type=click.Path(dir_okay=False))
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Jobs baked at once, each in its own worker process [default: the CPUs "
+                   "divided by --threads, at most one a job].")
+@click.option("--threads", type=int, default=None, metavar="N",
+              help="Threads per job [default: BURNBAKE_THREADS, else the CPUs this process may "
+                   "use divided by --jobs].")
+@click.option("--output-root", type=click.Path(file_okay=False), default=None,
+              help="Refuse outputs outside this folder [default: the manifest's folder].")
+@click.option("--force", is_flag=True, help="Bake every job, up to date or not.")
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Write the JSON report (per job: status, seconds, frames, output, key, "
+                   "error) here.")
+@click.option("--junit", type=click.Path(dir_okay=False), default=None,
+              help="Write a JUnit XML file here: one testcase per job.")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Send the jobs to this Dask scheduler instead of local worker processes "
+                   "(pip install 'burnbake[farm]').")
+@click.option("--quiet", "-q", is_flag=True, help="Only the summary line on stderr.")
+def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler, quiet):
+    """Bake every job of MANIFEST (YAML) whose cache is not up to date.
+
+    Exit 0: every job baked or up to date; 1: a job failed (the others still ran); 2: the
+    manifest is bad (nothing baked).
+    """
+    from burnbake.batch import run_batch
+
+    try:
+        result = run_batch(manifest, jobs=jobs, threads=threads, output_root=output_root,
+                           force=force, scheduler=scheduler, report=report, junit=junit,
+                           log=None if quiet else lambda line: _err(line))
+    except (KeyboardInterrupt, interrupt.Interrupted):
+        interrupt.mute()  # the outcome is reported here: no second line from run()
+        _err(f"batch {manifest} interrupted: finished caches are in place, unfinished jobs left "
+             "no files" + (" (see the report)" if report or junit else ""))
+        return EXIT_FAILED
+    _err(result.summary())
+    return result.exit_code
 
 
 def run(invoke) -> int:

@@ -14,13 +14,16 @@ import numpy as np
 from numba import prange
 
 from ..jit import FASTMATH
-from ..physics.blocks import (block_matrix, remove_blocks, skin_vertex, tally_block,
-                              turn_block)
+from . import twins
 from ..particles import interior_arrays
+from ..physics.blocks import (forget_removed, remove_blocks, remove_burnt, skin_vertex,
+                              tally_block, turn_block)
 from ..physics.look import NOISE_FIELDS, look_noise_vertex
+from ..physics.support import label_pieces, support_step, world_block
 from ..physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
                               theta_vertex)
-from .cpu_particles import fire_frame_kernel, particles_step, smoke_frame_kernel
+from .cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
+                            smoke_kernel, smolder_kernel)
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
@@ -37,44 +40,53 @@ def tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown
 
 @numba.njit(**_JIT)
 def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, removed_step,
-                orient):
+                orient, max_tilt, link):
     for b in prange(orient.shape[0]):
         turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                   removed_step, orient)
+                   removed_step, orient, max_tilt, link)
 
 
 @numba.njit(**_JIT)
-def matrix_kernel(orient, midpoint, mats):
+def world_kernel(orient, midpoint, body, crush, support_ptr, support, pos, up, frames, mats,
+                 nmats, squash, centre):
     for b in prange(orient.shape[0]):
-        block_matrix(b, orient, midpoint, mats)
+        world_block(b, orient, midpoint, body, crush, support_ptr, support, pos, up, frames,
+                    mats, nmats, squash, centre)
 
 
 @numba.njit(**_JIT)
 def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_block, beta, rho,
                  phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max, min_edge, gravity,
-                 dt, up, floor, use_floor, blocks_on, member_ptr, members, rest, cooldown,
+                 dt, up, floor, use_floor, drop_a, drop_b, outward, below, melt, blocks_on,
+                 member_ptr, members, rest, cooldown,
                  midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, mode, seed,
                  weight, burning, smolder, lost, alive, own_a, own_b, propagation, removal,
+                 max_tilt,
                  stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
                  fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
                  smoke_death, smoke_site, fire_params, smoke_params, area_weight, sdf, sdims,
-                 to_voxel, voxel_block):
-    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions and the
-    # blocks' own rotations ping-pong between their a and b buffers, so after an odd count the
-    # results are in the b buffers
+                 to_voxel, voxel_block, support_on, link, piece, order, start, anchored, radius,
+                 support_ptr, support, frames, nmats, squash, box, body, crush, contacts, dist,
+                 load, live, flat_cell, support_params, centroid, spread, centre):
+    # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
+    # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
+    # odd count the results are in the b buffers
     for s in range(count):
         n = n0 + s + 1
         if s % 2 == 0:
             src, dst = pos_a, pos_b
             own_prev, own = own_a, own_b
+            drop_in, drop_out = drop_a, drop_b
         else:
             src, dst = pos_b, pos_a
             own_prev, own = own_b, own_a
+            drop_in, drop_out = drop_b, drop_a
         for v in prange(pos_a.shape[0]):
             step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
                         beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                        min_edge, gravity, dt, up, floor, use_floor)
+                        min_edge, up, floor, use_floor, drop_in, drop_out, rest, outward,
+                        below, melt)
         if blocks_on or particles_on:
             # after the vertex pass: the blocks' counts (flames are drawn by them too)
             tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
@@ -83,31 +95,46 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         if blocks_on:
             # own rotations, then turns (MODEL §5), removal (§6)
             turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
-                        removed_step, orient)
+                        removed_step, orient, max_tilt, link)
             if removal:
-                remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
-                              target, queue, flags)
+                if support_on:
+                    remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors,
+                                 anchored, dist)
+                else:
+                    remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
+                                  target, queue, flags)
+                forget_removed(n, removed_step, flat_cell, live)
+            # pieces rest, break, fall and tip (MODEL §5.6); then every block's transform
+            if support_on:
+                support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link,
+                             piece, order, start, anchored, midpoint, radius, support_ptr,
+                             support, dst, frames, mats, squash, to_grid, box, body, crush,
+                             contacts, dist, queue, load, up, floor, use_floor, dt,
+                             support_params, centroid, spread, centre)
+            else:
+                label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
+            world_kernel(orient, midpoint, body, crush, support_ptr, support, dst, up, frames,
+                         mats, nmats, squash, centre)
         if particles_on:
             # flames start on the surface where this step leaves it (MODEL §8)
-            if blocks_on:
-                matrix_kernel(orient, midpoint, mats)
             particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
                            fire_death, fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life,
                            smoke_ids, smoke_alive, smoke_death, smoke_site, fire_params,
                            smoke_params, member_ptr, members, rest, dst, L, heat_step, L0,
-                           fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats, delay, cooldown,
+                           fan_ptr, fan_a, fan_c, live, dims, to_grid, mats, delay, cooldown,
                            seed, up, area_weight, sdf, sdims, to_voxel, voxel_block,
                            removed_step)
 
 
 @numba.njit(**_JIT)
 def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in, temp_in,
-                char_in, state_in, removed_step, midpoint, lookup, dims, to_grid, mats, up, floor,
-                use_floor, points, normals, colors, temp, char, state):
+                char_in, state_in, piece, midpoint, lookup, dims, to_grid, mats, up, floor,
+                use_floor, points, normals, colors, temp, char, state, nmats):
     for o in prange(src.shape[0]):
         skin_vertex(o, n, src, block, collapse, rigid, rest, pos, normals_in, colors_in,
-                    temp_in, char_in, state_in, removed_step, midpoint, lookup, dims, to_grid,
-                    mats, up, floor, use_floor, points, normals, colors, temp, char, state)
+                    temp_in, char_in, state_in, piece, midpoint, lookup, dims, to_grid,
+                    mats, up, floor, use_floor, points, normals, colors, temp, char, state,
+                    nmats)
 
 
 @numba.njit(**_JIT)
@@ -148,6 +175,24 @@ def theta_kernel(out, rest, seed, frequency):
         theta_vertex(v, out, rest, seed, frequency)
 
 
+def steps_variant(vertices: bool, blocks: bool, fire: bool, smoke: bool):
+    """steps_kernel with the per-step regions not worth threads (backends.twins) on serial
+    twins: the blocks' tally (V elements), their turns and transforms (B), the fire pool and
+    the smoke pool. The vertex pass itself stays a prange, whose threads the caller sets (its
+    serial compilation runs a third slower). All four parallel: steps_kernel itself."""
+    if vertices and blocks and fire and smoke:
+        return steps_kernel
+    serial = "".join(c for c, on in zip("tbfs", (vertices, blocks, fire, smoke)) if not on)
+    keep = lambda kernel, on: kernel if on else twins.serial(kernel)  # noqa: E731
+    particles = particles_step if fire and smoke else twins.variant(
+        particles_step, "s_" + serial.replace("t", "").replace("b", ""), parallel=False, swaps={
+            "fire_kernel": keep(fire_kernel, fire), "smoke_kernel": keep(smoke_kernel, smoke),
+            "smolder_kernel": keep(smolder_kernel, smoke)})
+    return twins.variant(steps_kernel, "s_" + serial, parallel=True, swaps={
+        "tally_kernel": keep(tally_kernel, vertices), "turn_kernel": keep(turn_kernel, blocks),
+        "world_kernel": keep(world_kernel, blocks), "particles_step": particles})
+
+
 _NO_SURFACE = np.zeros(1, dtype=np.float64)
 
 
@@ -158,14 +203,16 @@ class CpuBackend:
 
     def theta(self, rest, seed: int, frequency: float) -> np.ndarray:
         out = np.empty(len(rest), dtype=np.float32)
-        theta_kernel(out, np.ascontiguousarray(rest, np.float32), np.int64(seed), float(frequency))
+        theta_launch = twins.pick(theta_kernel, len(rest))
+        theta_launch(out, np.ascontiguousarray(rest, np.float32), np.int64(seed), float(frequency))
         return out
 
     def look_noise(self, rest, seed: int, spot_frequency: float, ember_frequency: float
                    ) -> np.ndarray:
         """(V, NOISE_FIELDS) float32: the look's noise fields per vertex (physics.look)."""
         out = np.empty((len(rest), NOISE_FIELDS), dtype=np.float32)
-        look_noise_kernel(out, np.ascontiguousarray(rest, np.float32), np.int64(seed),
+        look_noise_launch = twins.pick(look_noise_kernel, len(rest))
+        look_noise_launch(out, np.ascontiguousarray(rest, np.float32), np.int64(seed),
                           float(spot_frequency), float(ember_frequency))
         return out
 
@@ -173,7 +220,8 @@ class CpuBackend:
         """Fold a heat source at rest vertex ``vertex`` starting at ``start_step`` into heat_step."""
         use_surface = surface_dist is not None
         dist = np.ascontiguousarray(surface_dist, np.float64) if use_surface else _NO_SURFACE
-        arrival_kernel(state.heat_step, model.rest, model.theta, int(vertex), model.amplitude,
+        arrival_launch = twins.pick(arrival_kernel, model.vertex_count)
+        arrival_launch(state.heat_step, model.rest, model.theta, int(vertex), model.amplitude,
                        model.delta_r, model.psi, int(start_step), dist, use_surface)
 
     def step(self, model, state, count: int = 1) -> None:
@@ -188,19 +236,30 @@ class CpuBackend:
 
     def _launch(self, model, state, count: int, blocks_on: bool, particles_on: bool) -> None:
         g = model.blocks
-        steps_kernel(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
+        sizes = (model.vertex_count, g.count, model.particles.fire_count,
+                 model.particles.smoke_count)
+        worth = [twins.worth_parallel(n) for n in sizes]
+        # one thread for the whole call unless the vertices or a pool are worth more
+        steps_launch = twins.threads_for(steps_variant(*worth), worth[0] or worth[2] or worth[3])
+        steps_launch(count, state.step, state.pos, state.pos_next, state.L, state.heat_step,
                      model.L0, model.meltability, g.vertex_block, model.beta,
                      model.rho, model.phi, model.fan_ptr, model.fan_a, model.fan_c, model.delay,
                      model.relative, model.k_scale, model.t_max, model.min_edge, model.gravity,
-                     model.dt, model.up, model.floor, model.use_floor, blocks_on,
+                     model.dt, model.up, model.floor, model.use_floor, state.drop,
+                     state.drop_next, model.outward, model.below, model.melt, blocks_on,
                      g.member_ptr, g.members, model.rest, model.cooldown, g.midpoint,
                      state.orient, state.removed_step, g.neighbor_ptr, g.neighbors, model.gamma,
                      model.rotation_mode, model.seed, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own, state.own_next, model.propagation,
-                     model.removal, state.stamp, state.target, state.queue, state.flags,
-                     particles_on, state.mats, g.lookup, g.dims, g.to_grid, model.rigid,
-                     *state.pools.arrays(), model.particles.fire, model.particles.smoke,
-                     model.weight, *interior_arrays(model.interior))
+                     model.removal, model.max_tilt, state.stamp, state.target, state.queue,
+                     state.flags, particles_on, state.mats, g.lookup, g.dims, g.to_grid,
+                     model.rigid, *state.pools.arrays(), model.particles.fire,
+                     model.particles.smoke, model.weight, *interior_arrays(model.interior),
+                     model.support, state.link, state.piece, state.order,
+                     state.start, state.anchored, g.radius, g.support_ptr, g.support,
+                     state.frames, state.nmats, state.squash, g.box, state.body, state.crush,
+                     state.contacts, state.dist, state.load, state.live, g.flat_cell,
+                     model.support_params, g.centroid, g.spread, state.centre)
 
     # -- one step's stages on their own, as the fused loop runs them for its first step
     # (burnbake bench times each directly). Step n = state.step + 1 is left half taken: the new
@@ -211,7 +270,8 @@ class CpuBackend:
         self._launch(model, state, 1, False, False)
 
     def blocks_stage(self, model, state) -> None:
-        """Step n's blocks after its vertex pass: the tally, the turns, the removal test."""
+        """Step n's blocks after its vertex pass: the tally, the turns, the removal, support
+        (MODEL §5.6) and the block transforms."""
         g, n = model.blocks, state.step + 1
         tally_kernel(n, g.member_ptr, g.members, model.rest, state.L, state.heat_step, model.L0,
                      model.delay, model.cooldown, g.midpoint, state.orient, state.removed_step,
@@ -219,20 +279,39 @@ class CpuBackend:
                      model.seed, model.up, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own_next)
         turn_kernel(n, state.own_next, state.own, g.neighbor_ptr, g.neighbors, state.alive,
-                    model.propagation, state.removed_step, state.orient)
+                    model.propagation, state.removed_step, state.orient, model.max_tilt,
+                    state.link)
         if model.removal:
-            remove_blocks(n, state.weight, state.lost, state.removed_step, g.neighbor_ptr,
-                          g.neighbors, state.stamp, state.target, state.queue, state.flags)
+            if model.support:
+                remove_burnt(n, state.weight, state.removed_step, state.piece, g.neighbor_ptr,
+                             g.neighbors, state.anchored, state.dist)
+            else:
+                remove_blocks(n, state.weight, state.lost, state.removed_step, g.neighbor_ptr,
+                              g.neighbors, state.stamp, state.target, state.queue, state.flags)
+            forget_removed(n, state.removed_step, g.flat_cell, state.live)
+        if model.support:
+            support_step(n, state.removed_step, state.weight, g.member_ptr, g.neighbor_ptr,
+                         g.neighbors, state.link, state.piece, state.order, state.start,
+                         state.anchored, g.midpoint, g.radius, g.support_ptr, g.support,
+                         state.pos_next, state.frames, state.mats, state.squash, g.to_grid,
+                         g.box, state.body, state.crush, state.contacts, state.dist, state.queue,
+                         state.load, model.up, model.floor, model.use_floor, model.dt,
+                         model.support_params, g.centroid, g.spread, state.centre)
+        else:
+            label_pieces(n, state.removed_step, g.neighbor_ptr, g.neighbors, state.link,
+                         state.piece, state.order, state.start)
+        world_kernel(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
+                     g.support, state.pos_next, model.up, state.frames, state.mats, state.nmats,
+                     state.squash, state.centre)
 
     def particles_stage(self, model, state) -> None:
-        """Step n's fire and smoke after its blocks: the block transforms, both pools."""
+        """Step n's fire and smoke after its blocks (whose transforms blocks_stage left in
+        state.mats): both pools."""
         g, n = model.blocks, state.step + 1
-        if model.structure:
-            matrix_kernel(state.orient, g.midpoint, state.mats)
         particles_step(n, *state.pools.arrays(), model.particles.fire, model.particles.smoke,
                        g.member_ptr, g.members, model.rest, state.pos_next, state.L,
                        state.heat_step, model.L0, model.fan_ptr, model.fan_a, model.fan_c,
-                       g.lookup, g.dims, g.to_grid, state.mats, model.delay, model.cooldown,
+                       state.live, g.dims, g.to_grid, state.mats, model.delay, model.cooldown,
                        model.seed, model.up, model.weight, *interior_arrays(model.interior),
                        state.removed_step)
 
@@ -259,7 +338,8 @@ class CpuBackend:
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's smooth normals, albedo, emission, temperature,
         char and states per welded vertex (rest frame)."""
-        frame_kernel(state.step, state.pos, model.noise, state.L, state.heat_step, model.L0,
+        frame_launch = twins.pick(frame_kernel, model.vertex_count)
+        frame_launch(state.step, state.pos, model.noise, state.L, state.heat_step, model.L0,
                      model.delay, float(model.cooldown), model.ember, model.fan_ptr, model.fan_a,
                      model.fan_c, model.base_color, model.palette, model.glow_ramp, model.look,
                      model.up, out.normals, out.colors, out.emission, out.temperature, out.char,
@@ -269,25 +349,32 @@ class CpuBackend:
         """The output vertices' creased normals (from out.points, final) and emission (from
         welded's); out.normals holds the smooth ones on entry, kept where faces collapsed."""
         topo = model.topology
-        output_kernel(topo.src, topo.group, topo.group_ptr, topo.group_corner, topo.faces,
+        output_launch = twins.pick(output_kernel, topo.vertex_count)
+        output_launch(topo.src, topo.group, topo.group_ptr, topo.group_corner, topo.faces,
                       out.points, welded.emission, out.normals, out.normals, out.emission)
 
     def block_matrices(self, model, state) -> None:
-        """state.mats (B, 3, 4) from the blocks' orientations."""
-        matrix_kernel(state.orient, model.blocks.midpoint, state.mats)
+        """state.mats (B, 3, 4) and nmats, frames, squash from the blocks' tilts, their pieces'
+        motion and compaction (physics.support.world_block)."""
+        g = model.blocks
+        world_launch = twins.pick(world_kernel, g.count)
+        world_launch(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
+                     g.support, state.pos, model.up, state.frames, state.mats, state.nmats,
+                     state.squash, state.centre)
 
     def skin(self, model, state, welded, out) -> None:
         """Output vertices in world space (MODEL §5.5): ``welded`` per welded vertex (from
         frame()) in, ``out`` per output vertex; needs block_matrices() first."""
         g, topo = model.blocks, model.topology
-        skin_kernel(state.step, topo.src, topo.block, topo.mode == "constant", model.rigid,
+        skin_launch = twins.pick(skin_kernel, topo.vertex_count)
+        skin_launch(state.step, topo.src, topo.block, topo.mode == "constant", model.rigid,
                     model.rest, state.pos, welded.normals, welded.colors, welded.temperature,
-                    welded.char, welded.state, state.removed_step, g.midpoint, g.lookup, g.dims,
+                    welded.char, welded.state, state.piece, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
-                    out.normals, out.colors, out.temperature, out.char, out.state)
+                    out.normals, out.colors, out.temperature, out.char, out.state, state.nmats)
 
 
 # what a bake launches from the host (the step kernel's callees compile into it)
-_BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, matrix_kernel, arrival_kernel,
+_BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, world_kernel, arrival_kernel,
                  theta_kernel, fire_frame_kernel, smoke_frame_kernel, output_kernel,
                  look_noise_kernel)

@@ -7,6 +7,7 @@ backend and get the same values: CPU and CUDA bakes agree, and a bake is reprodu
 import numpy as np
 
 from ..jit import device
+from ..seeds import reduce_seed  # noqa: F401  (plain Python; here beside the hash it feeds)
 
 # Streams: one per use, so draws for different purposes never collide.
 STREAM_THETA = 1
@@ -51,10 +52,3 @@ def hash4(seed, stream, index, step):
 def uniform(seed, stream, index, step):
     """A float64 uniform in [0, 1) from the 53 high bits of hash4."""
     return float(hash4(seed, stream, index, step) >> _S11) * _INV53
-
-
-def reduce_seed(seed) -> int:
-    """Any integer as the seed the hash takes: modulo 2**64, as the signed 64-bit integer
-    with those bits (0 .. 2**63 - 1 and negative seeds are kept; 2**63 -> -2**63, 2**64 -> 0).
-    Plain Python: bake() reduces a --seed once, so every seed is accepted."""
-    return (int(seed) + 2**63) % 2**64 - 2**63

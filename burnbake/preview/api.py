@@ -114,7 +114,8 @@ def make_ground(loader, box, up_axis: str):
 def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
             elevation: float = 20.0, camera: str = "auto", layers="mesh,fire,smoke",
             ground: bool = True, format: str | None = None, contact_sheet=None,
-            device: str = "auto", progress=None, quiet: bool = True) -> PreviewReport:
+            device: str = "auto", progress=None, quiet: bool = True,
+            threads: int | None = None) -> PreviewReport:
     """Render ``cache`` (a burnbake .usdc) to images named by ``output`` (a ``#`` run becomes
     the frame number: 'preview/turntable.####.exr').
 
@@ -123,7 +124,8 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     height in degrees; camera: 'auto' or the path of a UsdGeom.Camera in the cache; layers:
     any of mesh, fire, smoke; ground: draw the ground disc; format: 'exr' or 'png' (default:
     the output's suffix); contact_sheet: a .png to write the grid of frames to; progress:
-    called as progress(done_frames, total_frames, seconds) after each frame.
+    called as progress(done_frames, total_frames, seconds) after each frame; threads: the
+    renderer's threads (default: BURNBAKE_THREADS, else the CPUs this process may use).
     Raises InputError for bad input (before any file is written) and BurnbakeError when
     writing fails.
     """
@@ -131,9 +133,11 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     from .camera import UP_VECTORS, key_light, orbit_cameras, prim_camera, turn_angles
     from .exr import write_exr, write_png
     from .frames import FrameLoader, MeshFrame
+    from ..threads import apply_threads
     from .spec import OutputPattern, parse_frame_spec, parse_layers, parse_size
 
     t_start = time.perf_counter()
+    apply_threads(threads)
     width, height = parse_size(size)
     layers = parse_layers(layers)
     if not math.isfinite(float(turns)):
