@@ -159,7 +159,7 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     if before_kernels is not None:
         before_kernels()
     model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
-                        up_axis=up_axis, theta_fn=backend.theta)
+                        up_axis=up_axis, theta_fn=backend.theta, noise_fn=backend.look_noise)
     if ignite:
         points = [np.asarray(p, np.float64) for p in ignite]
     else:
@@ -184,7 +184,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
          substeps: int | None = None, seed: int = 0, ignite=(), overrides=(),
          device: str = "auto", up_axis: str = "Y", meters_per_unit: float = 1.0,
          progress=None, quiet: bool = True, wait: bool = False,
-         threads: int | None = None) -> BakeReport:
+         crease_angle: float | None = None, threads: int | None = None) -> BakeReport:
     """Burn ``mesh`` (a path trimesh reads) with ``preset`` (a built-in name or a YAML path) and
     write a USD cache to ``output`` (.usdc).
 
@@ -195,8 +195,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     progress(done_frames, total_frames, steps, seconds) after each frame; if it also has a
     phase(name, **info) method, that is called as each phase starts (see _phase). seed: any
     integer (rng.reduce_seed). wait: when another bake holds the target's lock, wait for it
-    (else TargetBusy, a BurnbakeError naming it). threads: numba threads for the kernels
-    (default: BURNBAKE_THREADS, else the CPUs this process may use; see burnbake.threads).
+    (else TargetBusy, a BurnbakeError naming it). crease_angle: degrees, the preset's
+    look.crease_angle when None (edges sharper keep hard normals). threads: numba threads for
+    the kernels (default: BURNBAKE_THREADS, else the CPUs this process may use; see
+    burnbake.threads).
     Raises InputError for bad input (nothing is written), including a cache estimated larger
     than the free space of its file system, and BurnbakeError if the bake fails.
     """
@@ -227,6 +229,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         peek.release()
         _say_removed(peek.removed, quiet)
     backend = select_backend(device, quiet=True)
+    if crease_angle is not None:
+        if not (isinstance(crease_angle, (int, float)) and 0.0 <= crease_angle <= 180.0):
+            raise InputError("--crease-angle", f"expected degrees in [0, 180], got {crease_angle}")
+        overrides = list(overrides) + [f"look.crease_angle={float(crease_angle)!r}"]
     _phase(progress, "load", mesh=str(mesh_path))
     the_preset = load_preset(preset, overrides)
     substeps = int(substeps if substeps is not None else the_preset.substeps)
@@ -346,7 +352,8 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             t_sim += t1 - t0
             t_frames += time.perf_counter() - t1
             thread.put(start + i, dict(points=out.points, normals=out.normals,
-                                       colors=out.colors, temperature=out.temperature,
+                                       colors=out.colors, emission=out.emission,
+                                       temperature=out.temperature,
                                        char=out.char, state=out.state, faces=data.faces,
                                        face_ids=data.face_ids, blocks=data.blocks,
                                        fire=data.fire, smoke=data.smoke))

@@ -139,7 +139,8 @@ class Simulation:
         """What the cache stores for the current step, in fresh arrays (a writer may hold them).
 
         With blocks on, the mesh is skinned by the block transforms onto the output topology;
-        removed faces collapse (constant) or are left out (varying).
+        removed faces collapse (constant) or are left out (varying). Either way the output
+        vertices are split along creases and their normals come from the final surface.
         """
         return self.request_outputs()()
 

@@ -463,6 +463,7 @@ def test_emission_primvar_is_used_when_present(cache, tmp_path):
     n = len(mesh.GetPointsAttr().Get(1))
     pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("burn:emission", Sdf.ValueTypeNames.Color3fArray,
                                                  UsdGeom.Tokens.vertex)
+    pv.GetAttr().Clear()  # the bake's own samples (caches have burn:emission now)
     pv.Set(Vt.Vec3fArray.FromNumpy(np.tile(np.float32([10.0, 0, 0]), (n, 1))))
     stage.Save()
     report = preview(path, output=tmp_path / "e.exr", frames="1", size=(48, 48),

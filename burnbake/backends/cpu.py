@@ -15,12 +15,14 @@ from numba import prange
 
 from ..jit import FASTMATH
 from ..model import FrameArrays, FrameOutputs
-from ..particles import particle_frame
+from ..particles import interior_arrays, particle_frame
 from . import twins
 from ..physics.blocks import (forget_removed, remove_blocks, remove_burnt, skin_vertex,
                               tally_block, turn_block)
+from ..physics.look import NOISE_FIELDS, look_noise_vertex
 from ..physics.support import label_pieces, support_step, world_block
-from ..physics.vertex import arrival_vertex, frame_vertex, step_vertex, theta_vertex
+from ..physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
+                              theta_vertex)
 from .cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
                             smoke_kernel, smolder_kernel)
 
@@ -63,11 +65,11 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  max_tilt,
                  stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
-                 smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
-                 smoke_death, fire_params, smoke_params, support_on, link, piece, order, start,
-                 anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
-                 contacts, dist, load, live, flat_cell, support_params, centroid, spread,
-                 centre):
+                 fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
+                 smoke_death, smoke_site, fire_params, smoke_params, area_weight, sdf, sdims,
+                 to_voxel, voxel_block, support_on, link, piece, order, start, anchored, radius,
+                 support_ptr, support, frames, nmats, squash, box, body, crush, contacts, dist,
+                 load, live, flat_cell, support_params, centroid, spread, centre):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
     # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
     # odd count the results are in the b buffers
@@ -117,11 +119,12 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         if particles_on:
             # flames start on the surface where this step leaves it (MODEL §8)
             particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive,
-                           fire_death, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids,
-                           smoke_alive, smoke_death, fire_params, smoke_params, burning,
-                           smolder, member_ptr, members, rest, dst, L, heat_step, L0, fan_ptr,
-                           fan_a, fan_c, live, dims, to_grid, mats, delay, cooldown, rigid,
-                           seed, up)
+                           fire_death, fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life,
+                           smoke_ids, smoke_alive, smoke_death, smoke_site, fire_params,
+                           smoke_params, member_ptr, members, rest, dst, L, heat_step, L0,
+                           fan_ptr, fan_a, fan_c, live, dims, to_grid, mats, delay, cooldown,
+                           seed, up, area_weight, sdf, sdims, to_voxel, voxel_block,
+                           removed_step)
 
 
 @numba.njit(**_JIT)
@@ -136,13 +139,27 @@ def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in
 
 
 @numba.njit(**_JIT)
-def frame_kernel(n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                 base_color, char_color, ember_color, up, normals, colors, temp_out, char_out,
-                 state_out):
+def frame_kernel(n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
+                 base_color, palette, ramp, look, up, normals, colors, emission, temp_out,
+                 char_out, state_out):
     for v in prange(pos.shape[0]):
-        frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                     base_color, char_color, ember_color, up, normals, colors, temp_out,
-                     char_out, state_out)
+        frame_vertex(v, n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
+                     fan_c, base_color, palette, ramp, look, up, normals, colors, emission,
+                     temp_out, char_out, state_out)
+
+
+@numba.njit(**_JIT)
+def output_kernel(src, group, group_ptr, group_corner, faces, points, emission_in, fallback,
+                  normals, emission):
+    for o in prange(src.shape[0]):
+        output_vertex(o, src, group, group_ptr, group_corner, faces, points, emission_in,
+                      fallback, normals, emission)
+
+
+@numba.njit(**_JIT)
+def look_noise_kernel(noise, rest, seed, spot_frequency, ember_frequency):
+    for v in prange(rest.shape[0]):
+        look_noise_vertex(v, noise, rest, seed, spot_frequency, ember_frequency)
 
 
 @numba.njit(**_JIT)
@@ -201,6 +218,15 @@ class CpuBackend:
         theta_launch(out, np.ascontiguousarray(rest, np.float32), np.int64(seed), float(frequency))
         return out
 
+    def look_noise(self, rest, seed: int, spot_frequency: float, ember_frequency: float
+                   ) -> np.ndarray:
+        """(V, NOISE_FIELDS) float32: the look's noise fields per vertex (physics.look)."""
+        out = np.empty((len(rest), NOISE_FIELDS), dtype=np.float32)
+        look_noise_launch = twins.pick(look_noise_kernel, len(rest))
+        look_noise_launch(out, np.ascontiguousarray(rest, np.float32), np.int64(seed),
+                          float(spot_frequency), float(ember_frequency))
+        return out
+
     def arrival(self, model, state, vertex: int, start_step: int, surface_dist=None) -> None:
         """Fold a heat source at rest vertex ``vertex`` starting at ``start_step`` into heat_step."""
         use_surface = surface_dist is not None
@@ -239,7 +265,8 @@ class CpuBackend:
                      model.removal, model.max_tilt, state.stamp, state.target, state.queue,
                      state.flags, particles_on, state.mats, g.lookup, g.dims, g.to_grid,
                      model.rigid, *state.pools.arrays(), model.particles.fire,
-                     model.particles.smoke, model.support, state.link, state.piece, state.order,
+                     model.particles.smoke, model.weight, *interior_arrays(model.interior),
+                     model.support, state.link, state.piece, state.order,
                      state.start, state.anchored, g.radius, g.support_ptr, g.support,
                      state.frames, state.nmats, state.squash, g.box, state.body, state.crush,
                      state.contacts, state.dist, state.load, state.live, g.flat_cell,
@@ -293,10 +320,11 @@ class CpuBackend:
         state.mats): both pools."""
         g, n = model.blocks, state.step + 1
         particles_step(n, *state.pools.arrays(), model.particles.fire, model.particles.smoke,
-                       state.burning, state.smolder, g.member_ptr, g.members, model.rest,
-                       state.pos_next, state.L, state.heat_step, model.L0, model.fan_ptr,
-                       model.fan_a, model.fan_c, state.live, g.dims, g.to_grid, state.mats,
-                       model.delay, model.cooldown, model.rigid, model.seed, model.up)
+                       g.member_ptr, g.members, model.rest, state.pos_next, state.L,
+                       state.heat_step, model.L0, model.fan_ptr, model.fan_a, model.fan_c,
+                       state.live, g.dims, g.to_grid, state.mats, model.delay, model.cooldown,
+                       model.seed, model.up, model.weight, *interior_arrays(model.interior),
+                       state.removed_step)
 
     def warm(self, model, state) -> None:
         """Compile (or load from numba's disk cache) the step kernel for this model's arrays
@@ -319,14 +347,23 @@ class CpuBackend:
         return sum(sum(k.stats.cache_misses.values()) for k in _BAKE_KERNELS)
 
     def frame(self, model, state, out) -> None:
-        """Fill a FrameOutputs with the state's points, normals, colours, temperature, char and
-        states per welded vertex (rest frame)."""
+        """Fill a FrameOutputs with the state's smooth normals, albedo, emission, temperature,
+        char and states per welded vertex (rest frame)."""
         frame_launch = twins.pick(frame_kernel, model.vertex_count)
-        frame_launch(state.step, state.pos, state.L, state.heat_step, model.L0, model.delay,
-                     float(model.cooldown), model.ember, model.fan_ptr, model.fan_a, model.fan_c,
-                     model.base_color, model.char_color, model.ember_color, model.up,
-                     out.normals, out.colors, out.temperature, out.char, out.state)
+        frame_launch(state.step, state.pos, model.noise, state.L, state.heat_step, model.L0,
+                     model.delay, float(model.cooldown), model.ember, model.fan_ptr, model.fan_a,
+                     model.fan_c, model.base_color, model.palette, model.glow_ramp, model.look,
+                     model.up, out.normals, out.colors, out.emission, out.temperature, out.char,
+                     out.state)
         out.points[...] = state.pos
+
+    def output(self, model, welded, out) -> None:
+        """The output vertices' creased normals (from out.points, final) and emission (from
+        welded's); out.normals holds the smooth ones on entry, kept where faces collapsed."""
+        topo = model.topology
+        output_launch = twins.pick(output_kernel, topo.vertex_count)
+        output_launch(topo.src, topo.group, topo.group_ptr, topo.group_corner, topo.faces,
+                      out.points, welded.emission, out.normals, out.normals, out.emission)
 
     def block_matrices(self, model, state) -> None:
         """state.mats (B, 3, 4) and nmats, frames, squash from the blocks' tilts, their pieces'
@@ -352,22 +389,27 @@ class CpuBackend:
         """This step's frame outputs (model.FrameArrays in fresh arrays), computed now; returns
         the function that returns them (CudaBackend's waits for its copies there).
 
-        With blocks on, the mesh is skinned by the block transforms onto the output topology.
+        With blocks on, the mesh is skinned by the block transforms onto the output topology;
+        either way the output vertices are split along creases and their normals come from the
+        final surface.
         """
-        fire, smoke = particle_frame(state.pools, model.particles, state.step)
+        fire, smoke = particle_frame(state.pools, model.particles, state.step, model.flame_ramp,
+                                     model.up)
         orient = removed_step = centre = piece_turn = None
+        if self._welded is None or len(self._welded.state) != model.vertex_count:
+            self._welded = FrameOutputs.empty(model.vertex_count)
+        welded, topo = self._welded, model.topology
+        self.frame(model, state, welded)
+        mesh = FrameOutputs.empty(topo.vertex_count)
         if not model.structure:
-            mesh = FrameOutputs.empty(model.vertex_count)
-            self.frame(model, state, mesh)
+            for name in ("points", "normals", "colors", "temperature", "char", "state"):
+                np.take(getattr(welded, name), topo.src, axis=0, out=getattr(mesh, name))
         else:
-            if self._welded is None or len(self._welded.state) != model.vertex_count:
-                self._welded = FrameOutputs.empty(model.vertex_count)
-            self.frame(model, state, self._welded)
             self.block_matrices(model, state)
-            mesh = FrameOutputs.empty(model.topology.vertex_count)
-            self.skin(model, state, self._welded, mesh)
+            self.skin(model, state, welded, mesh)
             orient, removed_step = state.orient.copy(), state.removed_step.copy()
             centre, piece_turn = state.centre.copy(), state.body[:, 0:4].copy()
+        self.output(model, welded, mesh)
         arrays = FrameArrays(mesh=mesh, orient=orient, removed_step=removed_step, centre=centre,
                              piece_turn=piece_turn, fire=fire, smoke=smoke, step=state.step)
         return lambda: arrays
@@ -375,4 +417,5 @@ class CpuBackend:
 
 # what a bake launches from the host (the step kernel's callees compile into it)
 _BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, world_kernel, arrival_kernel,
-                 theta_kernel, fire_frame_kernel, smoke_frame_kernel)
+                 theta_kernel, fire_frame_kernel, smoke_frame_kernel, output_kernel,
+                 look_noise_kernel)

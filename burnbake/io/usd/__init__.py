@@ -1,16 +1,18 @@
 """The USD cache: a streaming writer for a bake and a reader for `burnbake info` (MODEL §10).
 
     /Burn          Xform, the default prim; customData = the bake's metadata
-      Mesh         Mesh: per frame points, normals, extent, displayColor, primvars
-                   burn:temperature, burn:char, burn:state; topology and st once (`constant`),
-                   or faceVertexCounts/Indices and the st indices per frame (`varying`)
+      Mesh         Mesh: per frame points, normals, extent, displayColor (albedo), primvars
+                   burn:emission (glow), burn:temperature, burn:char, burn:state; topology and
+                   st once (`constant`), or faceVertexCounts/Indices and the st indices per
+                   frame (`varying`)
       Blocks       PointInstancer, purpose guide, prototype Prototypes/Cube (size 1): ids, scales,
                    protoIndices once; positions, orientations, invisibleIds, extent per frame
-      Fire         PointInstancer, prototype Prototypes/Flame (sphere, diameter 1): positions,
-                   velocities, scales, ids, protoIndices, invisibleIds, extent and primvars
-                   displayColor, burn:temperature (one value per instance) per frame
-      Smoke        the same with Prototypes/Puff, and primvars displayColor, burn:opacity,
-                   displayOpacity
+      Fire         PointInstancer, prototype Prototypes/Flame (a low-poly Mesh 1 tall along +Y):
+                   positions, velocities, orientations, scales, ids, protoIndices,
+                   invisibleIds, extent and primvars displayColor, burn:temperature,
+                   burn:emission (one value per instance) per frame
+      Smoke        the same with Prototypes/Puff (a Mesh sphere), no orientations, and
+                   primvars displayColor, burn:opacity, displayOpacity
       FirePoints   Points (particles.schema points or both): the live flames only, per frame
                    points, widths, velocities, ids, extent and Fire's primvars per point;
                    purpose render beside a proxy Fire instancer (both), else default
@@ -30,7 +32,8 @@ It takes numpy arrays and plain values; it knows nothing of numba, presets or cl
 """
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from .names import (BLOCKS_PATH, CHAR_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH, INSTANCERS,
+from .names import (BLOCKS_PATH, CHAR_PRIMVAR, EMISSION_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH,
+                    INSTANCERS,
                     LOOKS_PATH, MESH_PATH, MESH_PRIMVARS, OPACITY_PRIMVAR, PARTICLE_SCHEMAS,
                     POINTS, ROOT_PATH,
                     SMOKE_PATH, SMOKE_POINTS_PATH, STATE_NAMES, STATE_PRIMVAR,
@@ -43,7 +46,7 @@ from .scene import BlocksSpec, ParticleSpec
 from .writer import CacheWriter, check_target
 
 __all__ = [
-    "BLOCKS_PATH", "CHAR_PRIMVAR", "FIRE_PATH", "FIRE_POINTS_PATH", "INSTANCERS", "LOOKS_PATH",
+    "BLOCKS_PATH", "CHAR_PRIMVAR", "EMISSION_PRIMVAR", "FIRE_PATH", "FIRE_POINTS_PATH", "INSTANCERS", "LOOKS_PATH",
     "MESH_PATH", "MESH_PRIMVARS", "OPACITY_PRIMVAR", "PARTICLE_SCHEMAS", "POINTS", "ROOT_PATH",
     "SMOKE_PATH", "SMOKE_POINTS_PATH", "STATE_NAMES", "STATE_PRIMVAR", "TEMPERATURE_PRIMVAR",
     "TOPOLOGIES", "BlocksSpec", "CacheInfo", "CacheReader", "CacheWriter", "InstancerPart", "MeshPart",

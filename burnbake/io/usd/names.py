@@ -27,11 +27,13 @@ TEMPERATURE_PRIMVAR = "burn:temperature"
 CHAR_PRIMVAR = "burn:char"
 STATE_PRIMVAR = "burn:state"
 OPACITY_PRIMVAR = "burn:opacity"
+EMISSION_PRIMVAR = "burn:emission"
 
 TOPOLOGIES = ("constant", "varying")
 
 # The mesh's per-vertex primvars, all written by default (cache.primvars chooses).
-MESH_PRIMVARS = ("displayColor", TEMPERATURE_PRIMVAR, CHAR_PRIMVAR, STATE_PRIMVAR)
+MESH_PRIMVARS = ("displayColor", EMISSION_PRIMVAR, TEMPERATURE_PRIMVAR, CHAR_PRIMVAR,
+                 STATE_PRIMVAR)
 
 _SUFFIXES = (".usdc", ".usd", ".usda")  # .usda: written as a crate, exported to text at close
 

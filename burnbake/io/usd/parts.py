@@ -12,8 +12,8 @@ from collections.abc import Callable
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
-from .names import (CHAR_PRIMVAR, MESH_PRIMVARS, STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR,
-                    TOPOLOGIES)
+from .names import (CHAR_PRIMVAR, EMISSION_PRIMVAR, MESH_PRIMVARS, STATE_NAMES, STATE_PRIMVAR,
+                    TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from .vt import (_checked, _checked_ints, _extent, _floats, _instancer_extent, _to_vt, _uchars,
                  _vec3f)
 
@@ -122,6 +122,10 @@ class MeshPart:
                 TEMPERATURE_PRIMVAR, floats, "Vertex temperature in [0, 1]; 1 at ignition."),
             CHAR_PRIMVAR: lambda: vertex_primvar(
                 CHAR_PRIMVAR, floats, "Char = 1 - L/L0: 0 fresh, 1 burnt out (0 for INERT)."),
+            EMISSION_PRIMVAR: lambda: vertex_primvar(
+                EMISSION_PRIMVAR, Sdf.ValueTypeNames.Color3fArray,
+                "Light the surface gives off, linear RGB, HDR (0 where cold); displayColor is "
+                "the albedo alone."),
             # uchar: the smallest integer type Blender (an INT8 attribute) and Houdini read
             STATE_PRIMVAR: lambda: vertex_primvar(
                 STATE_PRIMVAR, Sdf.ValueTypeNames.UCharArray, f"Vertex state: {states}."),
@@ -132,7 +136,7 @@ class MeshPart:
                 "states", {str(i): n for i, n in enumerate(STATE_NAMES)})
 
     def prepare(self, *, points, normals, colors, temperature, char, state, faces=None,
-                face_ids=None) -> Commit:
+                face_ids=None, emission=None) -> Commit:
         """Check and convert one frame (as in write()); returns the commit that writes it."""
         pts = _checked(points, np.float32, (self.n_vertices, 3), "points")
         n = len(pts)
@@ -147,8 +151,11 @@ class MeshPart:
         convert = {"displayColor": lambda: _vec3f(colors, n, "colors"),
                    TEMPERATURE_PRIMVAR: lambda: _floats(temperature, n, "temperature"),
                    CHAR_PRIMVAR: lambda: _floats(char, n, "char"),
-                   STATE_PRIMVAR: lambda: _uchars(state, n, "state")}
-        values += [(attr, convert[name]()) for name, attr in self._attrs.items()]
+                   STATE_PRIMVAR: lambda: _uchars(state, n, "state"),
+                   EMISSION_PRIMVAR: lambda: _vec3f(emission, n, "emission")}
+        # (a frame without emission has no burn:emission sample)
+        values += [(attr, convert[name]()) for name, attr in self._attrs.items()
+                   if name != EMISSION_PRIMVAR or emission is not None]
         if self.varying:
             values += self._topology(faces, face_ids, n)
         elif faces is not None or face_ids is not None:
@@ -204,18 +211,20 @@ class MeshPart:
         return values
 
     def write(self, time: Usd.TimeCode, *, points, normals, colors, temperature, char, state,
-              faces=None, face_ids=None) -> None:
+              faces=None, face_ids=None, emission=None) -> None:
         """Sample every per-vertex array at ``time``; all are (V,) or (V, 3), V fixed by frame 1.
 
         points (V, 3) float32, normals (V, 3) float32 unit, colors (V, 3) float32 linear RGB,
         temperature (V,) float32 in [0, 1], char (V,) float32 in [0, 1], state (V,) int
-        (index into STATE_NAMES; any integer dtype).
+        (index into STATE_NAMES; any integer dtype); emission (V, 3) float32 linear HDR, or
+        None (the frame has no burn:emission sample).
         Varying topology only (refused for constant): faces (F', 3) int32, this frame's
         triangles, indexing the V points (some points may go unused), and face_ids (F',) int32,
         the row of each in the constructor's faces, which keeps st right (needed with face_uv).
         """
         self.prepare(points=points, normals=normals, colors=colors, temperature=temperature,
-                     char=char, state=state, faces=faces, face_ids=face_ids)(time)
+                     char=char, state=state, faces=faces, face_ids=face_ids,
+                     emission=emission)(time)
 
 
 def _unit_cube(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
@@ -224,14 +233,6 @@ def _unit_cube(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
     cube.CreateSizeAttr(1.0)
     cube.CreateExtentAttr(Vt.Vec3fArray([(-0.5, -0.5, -0.5), (0.5, 0.5, 0.5)]))  # not size 2's
     return cube
-
-
-def _unit_sphere(stage: Usd.Stage, path: Sdf.Path) -> UsdGeom.Boundable:
-    """A Sphere of radius 0.5 (diameter 1) at the origin: an instance's scales are diameters."""
-    sphere = UsdGeom.Sphere.Define(stage, path)
-    sphere.CreateRadiusAttr(0.5)
-    sphere.CreateExtentAttr(Vt.Vec3fArray([(-0.5, -0.5, -0.5), (0.5, 0.5, 0.5)]))  # not radius 1's
-    return sphere
 
 
 # per-instance primvar types → (VtArray type, per-instance shape)

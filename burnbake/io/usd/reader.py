@@ -10,8 +10,8 @@ from pxr import Sdf, Tf, Usd, UsdGeom
 
 from burnbake.errors import InputError
 
-from .names import (BLOCKS_PATH, CHAR_PRIMVAR, INSTANCERS, MESH_PATH, POINTS, ROOT_PATH,
-                    STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
+from .names import (BLOCKS_PATH, CHAR_PRIMVAR, EMISSION_PRIMVAR, INSTANCERS, MESH_PATH, POINTS,
+                    ROOT_PATH, STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
 from .target import parse_temp, pid_alive
 
 _INCOMPLETE = "not a complete burnbake cache"
@@ -180,8 +180,9 @@ def _frame_bytes(stage: Usd.Stage, frame: int) -> dict[str, int]:
 
 def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
     """The mesh arrays at ``frame``: points, normals (V, 3) float32; the primvars written (all
-    by default): colors (V, 3) float32, temperature, char (V,) float32, state (V,) int32;
-    velocities (V, 3) float32 where authored. Also faces (F, 3) int32 and, when present,
+    by default): colors (V, 3) float32 (the albedo), emission (V, 3) float32 (linear HDR),
+    temperature, char (V,) float32, state (V,) int32; velocities (V, 3) float32 where
+    authored. Also faces (F, 3) int32 and, when present,
     face_uv (F, 3, 2) float32, both that frame's (varying topology) or the fixed ones."""
     stage = _as_stage(path_or_stage)
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath(MESH_PATH))
@@ -201,6 +202,7 @@ def read_mesh_frame(path_or_stage, frame: int) -> dict[str, np.ndarray]:
     }
     # the primvars cache.primvars wrote (all by default), and velocities where authored
     for key, name, dtype, shape in (("colors", "displayColor", np.float32, (-1, 3)),
+                                    ("emission", EMISSION_PRIMVAR, np.float32, (-1, 3)),
                                     ("temperature", TEMPERATURE_PRIMVAR, np.float32, (-1,)),
                                     ("char", CHAR_PRIMVAR, np.float32, (-1,)),
                                     ("state", STATE_PRIMVAR, np.int32, (-1,))):
@@ -432,7 +434,9 @@ class CacheReader:
         return out
 
     def _prototype_bounds(self, inst, t) -> np.ndarray:
-        cache = UsdGeom.BBoxCache(t, [UsdGeom.Tokens.default_, UsdGeom.Tokens.render])
+        # proxy too: prototypes inherit the instancer's purpose, proxy beside Points (both)
+        cache = UsdGeom.BBoxCache(t, [UsdGeom.Tokens.default_, UsdGeom.Tokens.render,
+                                      UsdGeom.Tokens.proxy])
         boxes = []
         for path in inst.GetPrototypesRel().GetForwardedTargets():
             box = cache.ComputeRelativeBound(self.stage.GetPrimAtPath(path),

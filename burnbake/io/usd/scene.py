@@ -9,8 +9,10 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from .looks import bind_material
-from .names import BLOCKS_PATH, MESH_PRIMVARS, OPACITY_PRIMVAR, TEMPERATURE_PRIMVAR
-from .parts import InstancerPart, _unit_cube, _unit_sphere
+from .names import (BLOCKS_PATH, EMISSION_PRIMVAR, MESH_PRIMVARS, OPACITY_PRIMVAR,
+                    TEMPERATURE_PRIMVAR)
+from .parts import InstancerPart, _unit_cube
+from .prototypes import flame_mesh, puff_mesh
 from .vt import _checked
 
 
@@ -36,8 +38,9 @@ class ParticleSpec:
     count : the pool length N, the same every frame; 0 writes no instancer at all (write_frame
             then takes None, or a dict of empty arrays)
     size  : the nominal particle diameter in scene units, recorded on the instancer as
-            customData burnbake:particleSize. The prototype is a sphere of diameter 1, so a
-            particle's scales are its diameters in scene units (not multiples of ``size``).
+            customData burnbake:particleSize. The prototypes are 1 across (a flame 1 tall
+            standing along +Y, a puff of diameter 1: io.usd.prototypes), so a particle's scales
+            are its sizes in scene units (not multiples of ``size``).
     """
 
     count: int
@@ -65,12 +68,13 @@ def cache_bytes(*, frames: int, vertices: int, faces: int, uv: bool = False,
     frame += blocks * (12 + 8 + 8)  # positions, quath orientations, an invisible id
     if particle_schema != "points":
         # per instance: positions, velocities, scales, orientations, colours (12 each, quath
-        # 8), id and invisible id (8 each), protoIndex (4), one float per float primvar
-        frame += fire * (4 * 12 + 3 * 8 + 4 + 4) + smoke * (4 * 12 + 3 * 8 + 4 + 8)
+        # 8), id and invisible id (8 each), protoIndex (4), one float per float primvar and
+        # fire's emission (12)
+        frame += fire * (4 * 12 + 3 * 8 + 4 + 4 + 12) + smoke * (4 * 12 + 3 * 8 + 4 + 8)
     if particle_schema != "instancer":
         # per live point at most: positions, velocities (12 each), a width (4), an id (8), a
-        # colour (12), the float primvars
-        frame += fire * (48 + 4) + smoke * (48 + 8)
+        # colour (12), the float primvars, fire's emission (12)
+        frame += fire * (48 + 4 + 12) + smoke * (48 + 8)
     static = topo + (faces * 3 * 8 if uv else 0) + blocks * 40 + (64 << 10)  # + prims, looks
     return frame, static + frames * frame
 
@@ -103,12 +107,15 @@ def _pool_count(spec: ParticleSpec, name: str) -> int:
     return count
 
 
+_PROTOTYPES = {"Flame": flame_mesh, "Puff": puff_mesh}
+
+
 def _particles_part(stage: Usd.Stage, path: Sdf.Path, spec: ParticleSpec, *, proto: str,
                     material: UsdShade.Material, primvars: dict) -> InstancerPart:
     count = _pool_count(spec, path.name.lower())
     primvars = {"displayColor": (Sdf.ValueTypeNames.Color3fArray,
                                  "Linear RGB per particle."), **primvars}
-    part = InstancerPart(stage, path, prototypes={proto: _unit_sphere}, count=count,
+    part = InstancerPart(stage, path, prototypes={proto: _PROTOTYPES[proto]}, count=count,
                          primvars=primvars)
     part.prim.SetCustomDataByKey("burnbake:particleSize", float(spec.size))
     bind_material(part.prototypes[0].GetPrim(), material)
@@ -117,10 +124,13 @@ def _particles_part(stage: Usd.Stage, path: Sdf.Path, spec: ParticleSpec, *, pro
 
 _BLOCK_KEYS = ("positions", "orientations", "invisible_ids")
 _PARTICLE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "colors")
-# pool → (its frame dict's keys, the key of its own value, the primvars that value goes to)
+# pool → (its frame dict's keys, the key of its own value, the float primvars that value goes
+# to, {colour primvar: the key of its value}); fire's orientations go to the instancer's own
+# attribute
 _POOLS = {
-    "fire": (_PARTICLE_KEYS + ("temperature",), "temperature", (TEMPERATURE_PRIMVAR,)),
-    "smoke": (_PARTICLE_KEYS + ("opacity",), "opacity", (OPACITY_PRIMVAR, "displayOpacity")),
+    "fire": (_PARTICLE_KEYS + ("temperature", "orientations", "emission"), "temperature",
+             (TEMPERATURE_PRIMVAR,), {EMISSION_PRIMVAR: "emission"}),
+    "smoke": (_PARTICLE_KEYS + ("opacity",), "opacity", (OPACITY_PRIMVAR, "displayOpacity"), {}),
 }
 
 

@@ -13,9 +13,9 @@ from burnbake import config, interrupt
 from burnbake.errors import BurnbakeError, InputError
 
 from .looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from .names import (FIRE_PATH, FIRE_POINTS_PATH, LOOKS_PATH, MESH_PATH, MESH_PRIMVARS,
-                    OPACITY_PRIMVAR, PARTICLE_SCHEMAS, ROOT_PATH, SMOKE_PATH, SMOKE_POINTS_PATH,
-                    TEMPERATURE_PRIMVAR, _SUFFIXES)
+from .names import (EMISSION_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH, LOOKS_PATH, MESH_PATH,
+                    MESH_PRIMVARS, OPACITY_PRIMVAR, PARTICLE_SCHEMAS, ROOT_PATH, SMOKE_PATH,
+                    SMOKE_POINTS_PATH, TEMPERATURE_PRIMVAR, _SUFFIXES)
 from .parts import MeshPart
 from .points import PointsPart, pair_proxy, pool_points
 from .scene import (_BLOCK_KEYS, _POOLS, BlocksSpec, ParticleSpec, _blocks_part, _frame_dict,
@@ -89,6 +89,8 @@ _POINT_DOCS = {  # the Points' float primvars, one value per live particle
     OPACITY_PRIMVAR: "Particle opacity in [0, 1]; fades as it ages.",
     "displayOpacity": "= burn:opacity, for renderers and materials.",
 }
+# fire's colour primvars beside displayColor, one value per particle
+_COLOR_DOCS = {EMISSION_PRIMVAR: "Flame emission, linear RGB, HDR (displayColor is its hue)."}
 
 
 class CacheWriter:
@@ -189,9 +191,13 @@ class CacheWriter:
                 self.fire = _particles_part(
                     stage, FIRE_PATH, fire, proto="Flame",
                     material=define_flame_material(stage, LOOKS_PATH),
-                    primvars={TEMPERATURE_PRIMVAR: (
-                        Sdf.ValueTypeNames.FloatArray,
-                        "Particle temperature in [0, 1]: 1 at spawn, 0 at death.")},
+                    primvars={
+                        TEMPERATURE_PRIMVAR: (
+                            Sdf.ValueTypeNames.FloatArray,
+                            "Particle temperature in [0, 1]: 1 at spawn, 0 at death."),
+                        EMISSION_PRIMVAR: (Sdf.ValueTypeNames.Color3fArray,
+                                           _COLOR_DOCS[EMISSION_PRIMVAR]),
+                    },
                 )
             if smoke is not None and _pool_count(smoke, "smoke") and instancers:
                 self.smoke = _particles_part(
@@ -239,6 +245,8 @@ class CacheWriter:
             if spec is None or not _pool_count(spec, name):
                 continue
             primvars = {p: (Sdf.ValueTypeNames.FloatArray, _POINT_DOCS[p]) for p in _POOLS[name][2]}
+            primvars.update({p: (Sdf.ValueTypeNames.Color3fArray, _COLOR_DOCS[p])
+                             for p in _POOLS[name][3]})
             part = PointsPart(stage, path, primvars={
                 "displayColor": (Sdf.ValueTypeNames.Color3fArray, "Linear RGB per particle."),
                 **primvars})
@@ -257,7 +265,8 @@ class CacheWriter:
     # -- frames -----------------------------------------------------------------------------
 
     def write_frame(self, frame: int, *, points, normals, colors, temperature, char, state,
-                    faces=None, face_ids=None, blocks=None, fire=None, smoke=None) -> None:
+                    faces=None, face_ids=None, blocks=None, fire=None, smoke=None,
+                    emission=None) -> None:
         """Sample every part at time code ``frame``. All arrays are checked before any is
         written: a bad frame raises ValueError and writes nothing.
 
@@ -266,10 +275,13 @@ class CacheWriter:
             orientations (B, 4) float32 unit quaternions (i, j, k, real), invisible_ids (K,)
             int64 the removed blocks' ids; K may be 0).
         fire (when the cache has a fire pool, else None): dict(positions (N, 3) float32,
-            velocities (N, 3) float32 units per second, scales (N, 3) float32 diameters or (N,)
-            uniform ones, ids (N,) int64 unique (a new id per spawn), invisible_ids (K,) int64
-            the dead slots' ids, temperature (N,) float32 in [0, 1], colors (N, 3) float32).
-        smoke: the same with opacity (N,) float32 in [0, 1] in place of temperature.
+            velocities (N, 3) float32 units per second, scales (N, 3) float32 (width, height,
+            width of the flame prototype) or (N,) uniform ones, orientations (N, 4) float32 unit
+            quaternions (i, j, k, real), ids (N,) int64 unique (a new id per spawn),
+            invisible_ids (K,) int64 the dead slots' ids, temperature (N,) float32 in [0, 1],
+            colors (N, 3) float32 hue, emission (N, 3) float32 linear HDR).
+        smoke: positions, velocities, scales, ids, invisible_ids, colors and opacity (N,)
+            float32 in [0, 1].
         N is the pool's count, every frame.
         """
         if self._stage is None:
@@ -281,7 +293,7 @@ class CacheWriter:
             raise ValueError(f"frame {frame} does not follow frame {self._last_frame}")
         commits = [self.mesh.prepare(
             points=points, normals=normals, colors=colors, temperature=temperature, char=char,
-            state=state, faces=faces, face_ids=face_ids,
+            state=state, faces=faces, face_ids=face_ids, emission=emission,
         )]
         if self.blocks is None:
             if blocks is not None:
@@ -312,7 +324,7 @@ class CacheWriter:
         """The commit for one particle pool's frame, or None where the pool writes nothing."""
         part = getattr(self, name)
         points = self.points.get(name)
-        keys, value_key, value_primvars = _POOLS[name]
+        keys, value_key, value_primvars, colors = _POOLS[name]
         if d is None:
             if part is not None or points is not None:
                 raise ValueError(f"{name}: this cache has a {name} pool; every frame needs it")
@@ -321,7 +333,7 @@ class CacheWriter:
         if points is not None:  # the live particles as Points, checked before anything is written
             instanced = None if part is None else self._prepare_instancer(name, part, d)
             live = points.prepare(**pool_points(d, {"displayColor": d["colors"], **{
-                p: d[value_key] for p in value_primvars}}))
+                p: d[value_key] for p in value_primvars}, **{p: d[k] for p, k in colors.items()}}))
             return live if instanced is None else lambda time: (instanced(time), live(time))
         if part is None:
             if not self._pools[name]:
@@ -334,11 +346,13 @@ class CacheWriter:
 
     def _prepare_instancer(self, name: str, part, d):
         """The commit for one pool's PointInstancer frame (``d`` checked by _frame_dict)."""
-        _, value_key, value_primvars = _POOLS[name]
+        _, value_key, value_primvars, colors = _POOLS[name]
         n = part.count
-        primvars = {"displayColor": d["colors"], **{p: d[value_key] for p in value_primvars}}
+        primvars = {"displayColor": d["colors"], **{p: d[value_key] for p in value_primvars},
+                    **{p: d[k] for p, k in colors.items()}}
         return part.prepare(
             positions=d["positions"], velocities=d["velocities"],
+            orientations=d.get("orientations"),
             scales=_particle_scales(d["scales"], n, f"{name}.scales"), ids=d["ids"],
             # protoIndices every frame alongside ids: some importers read them as a pair
             proto_indices=np.zeros(n, np.int32), invisible_ids=d["invisible_ids"],
