@@ -51,6 +51,9 @@ CUDA_MAX_BLOCKS = 4096
 # The step loop in one cooperative launch per call (passes separated by grid syncs), or one
 # launch per pass per step (what `burnbake bench` times stage by stage).
 CUDA_FUSED_STEPS = True
+# Slots per thread when the CUDA step counts a pool's dead slots (its birth chance): partial
+# counts a thread each, summed by one thread.
+CUDA_DEAD_CHUNK = 64
 # Support (MODEL §5.6): a support point this close (fraction of D) to what is below it touches
 # it; a piece sunk into what holds it rises out at most this fast (D/s); a point deeper than
 # this (D) inside another piece's block did not land on it (blocks side by side that tilted into

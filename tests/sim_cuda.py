@@ -24,7 +24,7 @@ FAST = ["burn.burn_time=0.15", "heat.spread_speed=3", "burn.ignition_delay=0",
         "refine.max_edge=null", "particles.fire.count=300", "particles.smoke.count=200",
         "particles.fire.lifetime=0.1", "particles.smoke.lifetime=0.15",
         "particles.smoke.smolder_rate=20"]
-TPB, BLOCKS = 4, 3
+TPB, BLOCKS, CHUNK = 4, 3, 16
 
 
 @pytest.fixture(autouse=True)
@@ -33,15 +33,18 @@ def tiny_launches(monkeypatch):
 
     monkeypatch.setattr(config, "CUDA_THREADS_PER_BLOCK", TPB)
     monkeypatch.setattr(config, "CUDA_MAX_BLOCKS", BLOCKS)
+    monkeypatch.setattr(config, "CUDA_DEAD_CHUNK", CHUNK)  # pools of several chunks
 
 
-def _sphere(overrides=(), backend=None, preset="wood"):
+def _sphere(overrides=(), backend=None, preset="wood", box=False):
     from burnbake.backends.cpu import CpuBackend
     from burnbake.baking import prepare
     from burnbake.preset import load_preset
     from conftest import rest_mesh
 
-    s = trimesh.creation.icosphere(2)
+    # box: a cube of 386 vertices, whose edges are creases (the output splits its vertices)
+    s = trimesh.creation.box().subdivide().subdivide().subdivide() if box else \
+        trimesh.creation.icosphere(2)
     p = load_preset(preset, FAST + ["structure.blocks=[2,2,2]"] + list(overrides))
     return prepare(rest_mesh(s.vertices, s.faces), p, backend or CpuBackend(), fps=24.0,
                    substeps=2, seed=3)
@@ -70,9 +73,13 @@ def _changed(before: dict, after: dict) -> bool:
 # pure outputs of the recorded launchers, overwritten in full by each call
 POISONED = {"world_kernel": ("frames", "mats", "nmats", "squash", "centre"),
             "theta_kernel": ("out",),
-            "frame_kernel": ("normals", "colors", "temp_out", "char_out", "state_out"),
+            "frame_kernel": ("normals", "colors", "emission", "temp_out", "char_out",
+                             "state_out"),
             "skin_kernel": ("points", "normals", "colors", "temp", "char", "state"),
-            "fire_frame_kernel": ("velocities", "scales", "temperature", "colors"),
+            "output_kernel": ("emission",),  # its normals are its fallback too
+            "look_noise_kernel": ("noise",),
+            "fire_frame_kernel": ("velocities", "scales", "orientations", "temperature",
+                                  "colors", "emission"),
             "smoke_frame_kernel": ("velocities", "scales", "opacity", "colors")}
 
 
@@ -84,13 +91,13 @@ def cases():
     of a sphere (the last call of each). Then the last recorded step taken apart pass by pass
     on the CPU, each pass's inputs being the previous pass's results, for the passes the CPU
     runs inside its fused loop (and the CUDA-only ones: a vertex pass, the serial block work,
-    the prefix sums).
+    the dead slots' chunk counts, the births' prefix sums and chances).
     """
     import burnbake.backends.cpu as cpu
     import burnbake.backends.cpu_particles as cpu_particles
     import burnbake.backends.cuda as K
     from burnbake.physics.blocks import forget_removed, remove_blocks, remove_burnt
-    from burnbake.physics.particles import block_prefix
+    from burnbake.physics.particles import birth_chances, block_prefix
     from burnbake.physics.support import label_pieces, support_step
 
     import burnbake.backends.twins as twins
@@ -138,7 +145,7 @@ def cases():
 
     fire = dict(pos="fire_pos", vel="fire_vel", age="fire_age", life="fire_life",
                 alive="fire_alive", death_step="fire_death", params="fire_params",
-                ids="fire_ids")
+                ids="fire_ids", site="fire_site")
     smoke = {k: v.replace("fire", "smoke") for k, v in fire.items()}
     # the vertex pass: the CPU's steps_kernel with blocks and particles off
     vertex_names = _argnames(K.vertex_kernel)
@@ -180,26 +187,59 @@ def cases():
 
     run("pieces_kernel", pieces, _argnames(pieces), dict(pos="pos_b"))
     run("world_kernel_step", cpu.world_kernel, _argnames(cpu.world_kernel), dict(pos="pos_b"))
-    nb1 = len(s["weight"]) + 1
-    s["fire_prefix"], s["smoke_prefix"] = np.zeros(nb1, np.int64), np.zeros(nb1, np.int64)
+    s.update(_scratch(s))
     particles = copy.deepcopy(s)
+    scene = dict(lookup="live", weight="area_weight", vpos="pos_b")
+    run("weights_kernel", cpu_particles.weights_kernel, _argnames(cpu_particles.weights_kernel),
+        dict(scene, fire_weight="fire_emitting", smoke_weight="smoke_emitting"))
 
-    def prefixes(burning, smolder, fire_prefix, smoke_prefix):  # cpu particles_step's start
-        if block_prefix(burning, fire_prefix) == 0:
+    def dead_chunks(fire_alive, smoke_alive, fire_dead, smoke_dead):  # chunks of CHUNK slots
+        for alive, dead in ((fire_alive, fire_dead), (smoke_alive, smoke_dead)):
+            for c in range(len(dead)):
+                dead[c] = np.sum(alive[c * CHUNK:(c + 1) * CHUNK] == 0)
+
+    run("dead_kernel", dead_chunks, ["fire_alive", "smoke_alive", "fire_dead", "smoke_dead"])
+
+    def births(fire_emitting, smoke_emitting, fire_prefix, smoke_prefix, fire_dead, smoke_dead,
+               fire_params, smoke_params, fire_chance, smoke_chance):  # cpu particles_step's
+        fire_total = block_prefix(fire_emitting, fire_prefix)
+        if fire_total == 0:
             raise AssertionError("the recorded step burns nothing")
-        block_prefix(smolder, smoke_prefix)
+        fire_chance[0], smoke_chance[0] = birth_chances(
+            fire_total, block_prefix(smoke_emitting, smoke_prefix), fire_dead.sum(),
+            smoke_dead.sum(), fire_params, smoke_params)
 
-    run("prefix_kernel", prefixes, ["burning", "smolder", "fire_prefix", "smoke_prefix"])
-    run("fire_kernel", cpu_particles.fire_kernel, _argnames(cpu_particles.fire_kernel),
-        dict(fire, prefix="fire_prefix", vpos="pos_b", lookup="live"))
+    run("prefix_kernel", births, _argnames(births))
+
+    def with_chance(kernel):  # the CPU kernels take the chance the CUDA ones read from (1,)
+        at = _argnames(kernel).index("chance")
+        return lambda *a: kernel(*a[:at], a[at][0], *a[at + 1:])
+
+    run("fire_kernel", with_chance(cpu_particles.fire_kernel),
+        _argnames(cpu_particles.fire_kernel),
+        dict(scene, **fire, prefix="fire_prefix", chance="fire_chance"))
     run("smoke_kernel", cpu_particles.smoke_kernel, _argnames(cpu_particles.smoke_kernel),
-        smoke)
-    run("smolder_kernel", cpu_particles.smolder_kernel, _argnames(cpu_particles.smolder_kernel),
-        dict(smoke, prefix="smoke_prefix", vpos="pos_b", lookup="live"))
+        dict(scene, **smoke))
+    run("smolder_kernel", with_chance(cpu_particles.smolder_kernel),
+        _argnames(cpu_particles.smolder_kernel),
+        dict(scene, **smoke, prefix="smoke_prefix", chance="smoke_chance"))
     s = particles  # the whole particle step again, from the same inputs
     run("particles_step", cpu_particles.particles_step, _argnames(cpu_particles.particles_step),
-        dict(pos="pos_b", lookup="live"))
+        dict(scene, pos="pos_b"))
     return out, model
+
+
+def _scratch(scope) -> dict:
+    """The CUDA launchers' particle scratch (cuda_state.DeviceState's) for a recorded scope."""
+    nb = len(scope["member_ptr"]) - 1
+    out = {}
+    for pool in ("fire", "smoke"):
+        chunks = max(1, -(-len(scope[f"{pool}_alive"]) // CHUNK))
+        out.update({f"{pool}_emitting": np.zeros(nb, np.int64),
+                    f"{pool}_prefix": np.zeros(nb + 1, np.int64),
+                    f"{pool}_dead": np.zeros(chunks, np.int32),
+                    f"{pool}_chance": np.zeros(1, np.float64)})
+    return out
 
 
 def _cuda_launcher(name):
@@ -209,9 +249,10 @@ def _cuda_launcher(name):
     return getattr(K, name, None) or getattr(KP, name)
 
 
-LAUNCHERS = ["steps_kernel", "frame_kernel", "skin_kernel", "world_kernel", "arrival_kernel",
-             "theta_kernel", "fire_frame_kernel", "smoke_frame_kernel", "vertex_kernel",
-             "tally_kernel", "turn_kernel", "pieces_kernel", "world_kernel_step",
+LAUNCHERS = ["steps_kernel", "frame_kernel", "output_kernel", "skin_kernel", "world_kernel",
+             "arrival_kernel", "theta_kernel", "look_noise_kernel", "fire_frame_kernel",
+             "smoke_frame_kernel", "vertex_kernel", "tally_kernel", "turn_kernel",
+             "pieces_kernel", "world_kernel_step", "weights_kernel", "dead_kernel",
              "prefix_kernel", "fire_kernel", "smoke_kernel", "smolder_kernel", "particles_step"]
 
 
@@ -225,10 +266,19 @@ def test_each_cuda_launcher_matches_its_cpu_twin(cases, name):
     launcher = _cuda_launcher(name.replace("_step", "") if name != "particles_step" else name)
     names = [a for a in _argnames(launcher) if a != "launch"]
     inputs = dict(before)
-    for a in set(names) - set(inputs):  # the GPU's scratch for the prefix sums
-        assert a in ("fire_prefix", "smoke_prefix"), a
-        inputs[a] = np.zeros(len(before["burning"]) + 1, np.int64)
-    dev = {a: cuda.to_device(v) if isinstance(v, np.ndarray) else v
+    missing = set(names) - set(inputs)  # the GPU's scratch for the particles
+    if missing:
+        scratch = _scratch(before)
+        assert missing <= set(scratch), missing
+        inputs.update({a: scratch[a] for a in missing})
+    on_device = {}  # an array passed twice (output_kernel's normals, its fallback) stays one
+
+    def to_device(v):
+        if id(v) not in on_device:
+            on_device[id(v)] = cuda.to_device(v)
+        return on_device[id(v)]
+
+    dev = {a: to_device(v) if isinstance(v, np.ndarray) else v
            for a, v in copy.deepcopy(inputs).items()}
     args = [dev[a] for a in names]
     if name == "particles_step":
@@ -244,7 +294,7 @@ def test_each_cuda_launcher_matches_its_cpu_twin(cases, name):
 # -- the backend: its methods, the frame pipeline, whole bakes ------------------------------------
 
 def _assert_same_frames(a, b, diagonal):
-    for f in ("points", "normals", "colors", "temperature", "char", "state"):
+    for f in ("points", "normals", "colors", "emission", "temperature", "char", "state"):
         _assert_same(getattr(a.mesh, f), getattr(b.mesh, f), f"mesh.{f}", diagonal)
     for part in ("faces", "face_ids"):
         assert (getattr(a, part) is None) == (getattr(b, part) is None), part
@@ -252,6 +302,9 @@ def _assert_same_frames(a, b, diagonal):
             _assert_same(getattr(a, part), getattr(b, part), part)
     for part in ("blocks", "fire", "smoke"):
         x, y = getattr(a, part), getattr(b, part)
+        assert (x is None) == (y is None), part
+        if x is None:
+            continue
         assert x.keys() == y.keys(), part
         for k in x:
             _assert_same(x[k], y[k], f"{part}.{k}", diagonal)
@@ -259,7 +312,8 @@ def _assert_same_frames(a, b, diagonal):
 
 @pytest.mark.parametrize("fused,topology,support", [(True, "constant", True),
                                                     (False, "constant", True),
-                                                    (True, "varying", False)])
+                                                    (True, "varying", False),
+                                                    (True, "off", False)])
 def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology, support):
     from burnbake import config
     from burnbake.backends.cuda_backend import CudaBackend
@@ -269,15 +323,24 @@ def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology, 
     # new sources spawn (their arrivals along the surface), so the host's spawn checks read
     # the device's state
     extra = ["heat.spread=multi", "heat.spawn.interval=0.05", "heat.spawn.min_spacing=0.05",
-             "heat.metric=surface", f"structure.topology={topology}",
-             f"structure.support={'true' if support else 'false'}"]
-    cpu_model, cpu = _sphere(extra)
-    gpu_model, gpu = _sphere(extra, backend=CudaBackend())
+             "heat.metric=surface", f"structure.support={'true' if support else 'false'}"]
+    blocks = topology != "off"  # off: the welded mesh, split along the box's creases
+    extra += [f"structure.topology={topology}"] if blocks else ["structure.enabled=false"]
+    cpu_model, cpu = _sphere(extra, box=not blocks)
+    gpu_model, gpu = _sphere(extra, backend=CudaBackend(), box=not blocks)
     _assert_same(cpu_model.theta, gpu_model.theta, "theta")
+    _assert_same(cpu_model.noise, gpu_model.noise, "noise")
+    glowing = flames = 0
     for count in (1, 2, 3, 5, 9, 10):  # odd and even counts: the ping-pong buffers
         cpu.advance(count)
         gpu.advance(count)
-        _assert_same_frames(cpu.outputs(), gpu.outputs(), cpu_model.diagonal)
+        frame = cpu.outputs()
+        _assert_same_frames(frame, gpu.outputs(), cpu_model.diagonal)
+        glowing += np.count_nonzero(frame.mesh.emission.max(axis=1) > 0)
+        flames += np.count_nonzero(frame.fire["scales"][:, 1] > 0)
+    # the look's outputs were compared with something in them
+    assert glowing and flames
+    assert blocks or cpu_model.topology.vertex_count > cpu_model.vertex_count
     for stage in ("vertex_stage", "blocks_stage", "particles_stage"):  # what bench times
         for sim in (cpu, gpu):
             getattr(sim.backend, stage)(sim.model, sim.state)
@@ -287,7 +350,7 @@ def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology, 
     for a, b in zip(cpu.state.pools.arrays(), gpu.state.pools.arrays()):
         _assert_same(a, b, "pools", cpu_model.diagonal)
     assert cpu.state.sources == gpu.state.sources and len(cpu.state.sources) > 1
-    assert cpu.state.removed().any() and cpu.state.pools.smoke.alive.any()
+    assert cpu.state.pools.smoke.alive.any() and (cpu.state.removed().any() or not blocks)
 
 
 def _sphere_file(tmp_path):
@@ -308,8 +371,9 @@ def test_a_cuda_bake_waits_for_the_gpu_once_a_frame(tmp_path, monkeypatch):
     report = bake(_sphere_file(tmp_path), output=tmp_path / "x.usdc", frames=f"1:{frames}",
                   device="cuda", overrides=FAST + ["heat.spread=single"])
     assert report.device == "cuda" and report.fire_live_max > 0
-    # one wait a frame for its copies; one for Θ before the bake, two for its summary
-    assert len(waits) <= frames + 3, waits
+    # one wait a frame for its copies; one each for Θ and the look's noise before the bake,
+    # two for its summary
+    assert len(waits) <= frames + 4, waits
 
 
 RABBIT = FAST + ["structure.blocks=[3,3,3]"]

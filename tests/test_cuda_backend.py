@@ -21,8 +21,9 @@ HAS_CUDA = importlib.util.find_spec("numba_cuda") is not None
 needs_cuda = pytest.mark.skipif(not HAS_CUDA, reason="the cuda extra (numba-cuda) is not installed")
 
 # arguments a CUDA twin takes that its CPU launcher does not: its launch helper (a host driver)
-# and the prefix sums' scratch (device code allocates nothing)
-CUDA_ONLY_ARGS = {"launch", "fire_prefix", "smoke_prefix"}
+# and the particles' scratch, which the CPU allocates (device code allocates nothing)
+CUDA_ONLY_ARGS = {"launch", "fire_emitting", "smoke_emitting", "fire_prefix", "smoke_prefix",
+                  "fire_dead", "smoke_dead", "fire_chance", "smoke_chance"}
 # backends/cpu*.py modules that are not a bake's step loop, and why they have no CUDA twin
 CPU_ONLY = {"cpu_preview": "the preview renderer (burnbake preview) runs on the CPU"}
 

@@ -282,13 +282,18 @@ class CpuBackend:
 
     def blocks_stage(self, model, state) -> None:
         """Step n's blocks after its vertex pass: the tally, the turns, the removal, support
-        (MODEL §5.6) and the block transforms."""
+        (MODEL §5.6) and the block transforms; as the fused loop, with blocks off the tally
+        alone (particles on) or nothing."""
         g, n = model.blocks, state.step + 1
+        if not (model.structure or model.particles_on):
+            return
         tally_kernel(n, g.member_ptr, g.members, model.rest, state.L, state.heat_step, model.L0,
                      model.delay, model.cooldown, g.midpoint, state.orient, state.removed_step,
                      g.neighbor_ptr, g.neighbors, model.gamma, model.rho, model.rotation_mode,
                      model.seed, model.up, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own_next)
+        if not model.structure:
+            return
         turn_kernel(n, state.own_next, state.own, g.neighbor_ptr, g.neighbors, state.alive,
                     model.propagation, state.removed_step, state.orient, model.max_tilt,
                     state.link)

@@ -16,9 +16,8 @@ import numpy as np
 from numba import prange
 
 from ..jit import FASTMATH
-from ..physics.particles import (AREA_UNIT, DENSITY, DT, LIFETIME, SMOLDER_RATE, birth_chance,
-                                 block_prefix, emission_weights, fire_look, fire_slot,
-                                 handoff_slot, move_slot, smoke_look, smolder_slot)
+from ..physics.particles import (birth_chances, block_prefix, emission_weights, fire_look,
+                                 fire_slot, handoff_slot, move_slot, smoke_look, smolder_slot)
 
 # No NRT in the kernels: they and the physics they call allocate nothing (CUDA device code
 # can't), and with NRT every call that passes arrays (a respawn's spawn_particle passes 23)
@@ -105,18 +104,16 @@ def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_al
                    fire_weight, smoke_weight)
     fire_prefix = np.empty(nb + 1, np.int64)
     smoke_prefix = np.empty(nb + 1, np.int64)
-    fire_area = block_prefix(fire_weight, fire_prefix) * fire_params[AREA_UNIT]
-    smoke_area = block_prefix(smoke_weight, smoke_prefix) * smoke_params[AREA_UNIT]
+    fire_total = block_prefix(fire_weight, fire_prefix)
+    smoke_total = block_prefix(smoke_weight, smoke_prefix)
     fire_dead = 0
     for i in range(fire_alive.shape[0]):
         fire_dead += fire_alive[i] == 0
     smoke_dead = 0
     for q in range(smoke_alive.shape[0]):
         smoke_dead += smoke_alive[q] == 0
-    fire_chance = birth_chance(fire_params[DENSITY] * fire_area / fire_params[LIFETIME],
-                               fire_params[DT], fire_dead)
-    smoke_chance = birth_chance(smoke_params[SMOLDER_RATE] * smoke_area, smoke_params[DT],
-                                smoke_dead)
+    fire_chance, smoke_chance = birth_chances(fire_total, smoke_total, fire_dead, smoke_dead,
+                                              fire_params, smoke_params)
     fire_kernel(n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death, fire_params,
                 seed, up, fire_ids, fire_prefix, member_ptr, members, rest, pos, L, heat_step, L0,
                 fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats, fire_site, weight,

@@ -7,7 +7,7 @@ grid size covers any input; ``CudaBackend`` (cuda_backend.py) moves the memory a
 launch sizes. ``steps_kernel`` runs all of a call's steps in one cooperative launch, its passes
 separated by grid syncs: one launch a frame, where a launch per pass would cost ~10 µs of
 host-side dispatch ten times a step. Small serial work (removal, the piece labels and support,
-the emission prefix sums) runs on one thread between syncs, never on the host.
+the births' prefix sums) runs on one thread between syncs, never on the host.
 Nothing that decides a state uses an atomic: each thread writes only its own elements.
 """
 
@@ -17,13 +17,17 @@ from numba import cuda
 
 from ..jit import cuda_device
 from ..physics import blocks as _blocks
+from ..physics import look as _look
 from ..physics import support as _support
 from ..physics import vertex as _vertex
-from .cuda_particles import emission_prefix, fire_slot, handoff_slot, move_slot, smolder_slot
+from .cuda_particles import (birth_pass, dead_chunk, emission_weights, fire_slot, handoff_slot,
+                             move_slot, smolder_slot)
 
 # the physics, for the GPU, under the names the CPU launchers call them by
 step_vertex = cuda_device(_vertex.step_vertex)
 frame_vertex = cuda_device(_vertex.frame_vertex)
+output_vertex = cuda_device(_vertex.output_vertex)
+look_noise_vertex = cuda_device(_look.look_noise_vertex)
 arrival_vertex = cuda_device(_vertex.arrival_vertex)
 theta_vertex = cuda_device(_vertex.theta_vertex)
 tally_block = cuda_device(_blocks.tally_block)
@@ -125,18 +129,21 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  max_tilt,
                  stamp, target, queue, flags, particles_on, mats, lookup, dims, to_grid, rigid,
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
-                 smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
-                 smoke_death, fire_params, smoke_params, support_on, link, piece, order, start,
-                 anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
-                 contacts, dist, load, live, flat_cell, support_params, centroid, spread,
-                 centre, fire_prefix, smoke_prefix):
-    # the CPU steps_kernel's arguments, then the emission prefix sums' scratch (B+1,) int64
-    # each (device code allocates nothing). Launched cooperatively: every grid.sync() is a
-    # barrier across the whole grid, where the CPU twin ends a prange loop.
+                 fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
+                 smoke_death, smoke_site, fire_params, smoke_params, area_weight, sdf, sdims,
+                 to_voxel, voxel_block, support_on, link, piece, order, start, anchored, radius,
+                 support_ptr, support, frames, nmats, squash, box, body, crush, contacts, dist,
+                 load, live, flat_cell, support_params, centroid, spread, centre, fire_emitting,
+                 smoke_emitting, fire_prefix, smoke_prefix, fire_dead, smoke_dead, fire_chance,
+                 smoke_chance):
+    # the CPU steps_kernel's arguments, then the particles' scratch (cuda_particles.
+    # particles_step's; device code allocates nothing). Launched cooperatively: every
+    # grid.sync() is a barrier across the whole grid, where the CPU twin ends a prange loop.
     grid = cuda.cg.this_grid()
     first = cuda.grid(1)
     stride = cuda.gridsize(1)
     nb = weight.shape[0]
+    chunks = max(fire_dead.shape[0], smoke_dead.shape[0])
     for s in range(count):
         n = n0 + s + 1
         if s % 2 == 0:
@@ -157,13 +164,24 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                 tally_block(b, n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
                             midpoint, orient, removed_step, neighbor_ptr, neighbors, gamma, rho,
                             mode, seed, up, weight, burning, smolder, lost, alive, own)
+            # the emitting areas read the vertices alone and the dead counts the pools, which
+            # no block pass writes: the same phase (the CPU works them out after the blocks)
+            if particles_on:
+                for b in range(first, nb, stride):
+                    emission_weights(b, n, member_ptr, members, heat_step, L, L0, delay,
+                                     cooldown, area_weight, fire_emitting, smoke_emitting)
+                for c in range(first, chunks, stride):
+                    if c < fire_dead.shape[0]:
+                        dead_chunk(c, fire_alive, fire_dead)
+                    if c < smoke_dead.shape[0]:
+                        dead_chunk(c, smoke_alive, smoke_dead)
             grid.sync()
         if blocks_on:
             for b in range(first, nb, stride):
                 turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
                            removed_step, orient, max_tilt, link)
             grid.sync()
-        # the serial block work and the emission prefix sums read and write disjoint arrays:
+        # the serial block work and the births' prefix sums read and write disjoint arrays:
         # one phase, on threads of different warps so that they overlap
         if blocks_on and first == 0:
             pieces_pass(n, removal, support_on, weight, lost, removed_step, member_ptr,
@@ -173,7 +191,8 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                         dist, load, up, floor, use_floor, dt, support_params, centroid, spread,
                         centre)
         if particles_on and first == min(32, stride - 1):
-            emission_prefix(burning, smolder, fire_prefix, smoke_prefix)
+            birth_pass(fire_emitting, smoke_emitting, fire_prefix, smoke_prefix, fire_dead,
+                       smoke_dead, fire_params, smoke_params, fire_chance, smoke_chance)
         if blocks_on or particles_on:
             grid.sync()
         if blocks_on:  # every block's transform, from its tilt and its piece's motion
@@ -183,26 +202,31 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
             grid.sync()
         if not particles_on:
             continue
+        chance = fire_chance[0]
         for i in range(first, fire_pos.shape[0], stride):
             move_slot(i, n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death,
-                      fire_params, seed, up)
+                      fire_params, seed, up, sdf, sdims, to_voxel, voxel_block, removed_step,
+                      mats, fire_site, L, heat_step, L0, live, dims, to_grid)
             fire_slot(i, n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death,
                       fire_params, seed, up, fire_ids, fire_prefix, member_ptr, members, rest,
                       dst, L, heat_step, L0, fan_ptr, fan_a, fan_c, live, dims, to_grid, mats,
-                      delay, rigid)
+                      fire_site, area_weight, chance)
         grid.sync()
         # smoke after the whole fire pool; smoulder reads only its own slot after the hand-off,
         # so it shares the pass (the CPU twin's separate smolder_kernel is for typing, not order)
+        chance = smoke_chance[0]
         for q in range(first, smoke_pos.shape[0], stride):
             move_slot(q, n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive,
-                      smoke_death, smoke_params, seed, up)
+                      smoke_death, smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block,
+                      removed_step, mats, smoke_site, L, heat_step, L0, live, dims, to_grid)
             handoff_slot(q, n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive,
-                         smoke_death, smoke_params, seed, smoke_ids, fire_pos, fire_vel,
-                         fire_death, fire_params)
+                         smoke_death, smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block,
+                         removed_step, mats, smoke_site, L, heat_step, L0, live, dims, to_grid,
+                         smoke_ids, fire_pos, fire_vel, fire_death, fire_params)
             smolder_slot(q, n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive,
                          smoke_death, smoke_params, seed, up, smoke_ids, smoke_prefix,
                          member_ptr, members, rest, dst, L, heat_step, L0, fan_ptr, fan_a,
-                         fan_c, live, dims, to_grid, mats, delay, cooldown, rigid)
+                         fan_c, live, dims, to_grid, mats, smoke_site, area_weight, chance)
         grid.sync()  # the next step's vertex pass writes L, which the spawns just read
 
 
@@ -218,13 +242,42 @@ def skin_kernel(n, src, block, collapse, rigid, rest, pos, normals_in, colors_in
 
 
 @cuda.jit(**_JIT)
-def frame_kernel(n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                 base_color, char_color, ember_color, up, normals, colors, temp_out, char_out,
-                 state_out):
+def frame_kernel(n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
+                 base_color, palette, ramp, look, up, normals, colors, emission, temp_out,
+                 char_out, state_out):
     for v in range(cuda.grid(1), pos.shape[0], cuda.gridsize(1)):
-        frame_vertex(v, n, pos, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a, fan_c,
-                     base_color, char_color, ember_color, up, normals, colors, temp_out,
-                     char_out, state_out)
+        frame_vertex(v, n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_ptr, fan_a,
+                     fan_c, base_color, palette, ramp, look, up, normals, colors, emission,
+                     temp_out, char_out, state_out)
+
+
+@cuda.jit(**_JIT)
+def gather_kernel(src, points_in, normals_in, colors_in, temp_in, char_in, state_in, points,
+                  normals, colors, temp, char, state):
+    # blocks off: output vertex o copies welded vertex src[o] (the CPU's np.take), on the device
+    for o in range(cuda.grid(1), src.shape[0], cuda.gridsize(1)):
+        v = src[o]
+        for c in range(3):
+            points[o, c] = points_in[v, c]
+            normals[o, c] = normals_in[v, c]
+            colors[o, c] = colors_in[v, c]
+        temp[o] = temp_in[v]
+        char[o] = char_in[v]
+        state[o] = state_in[v]
+
+
+@cuda.jit(**_JIT)
+def output_kernel(src, group, group_ptr, group_corner, faces, points, emission_in, fallback,
+                  normals, emission):
+    for o in range(cuda.grid(1), src.shape[0], cuda.gridsize(1)):
+        output_vertex(o, src, group, group_ptr, group_corner, faces, points, emission_in,
+                      fallback, normals, emission)
+
+
+@cuda.jit(**_JIT)
+def look_noise_kernel(noise, rest, seed, spot_frequency, ember_frequency):
+    for v in range(cuda.grid(1), rest.shape[0], cuda.gridsize(1)):
+        look_noise_vertex(v, noise, rest, seed, spot_frequency, ember_frequency)
 
 
 @cuda.jit(**_JIT)

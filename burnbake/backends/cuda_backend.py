@@ -19,6 +19,7 @@ from numba import cuda
 from .. import config
 from ..model import FrameArrays, FrameOutputs
 from ..particles import pool_frame
+from ..physics.look import NOISE_FIELDS
 from . import cuda as K
 from . import cuda_particles as KP
 from .cuda_state import STATE_ARRAYS, DeviceModel, DeviceState, FrameBuffers
@@ -145,6 +146,19 @@ class CudaBackend:
         self.bytes_to_host += host.nbytes
         return host
 
+    def look_noise(self, rest, seed: int, spot_frequency: float, ember_frequency: float
+                   ) -> np.ndarray:
+        """(V, NOISE_FIELDS) float32: the look's noise fields per vertex (physics.look)."""
+        rest_d = cuda.to_device(np.ascontiguousarray(rest, np.float32), stream=self.stream)
+        out = cuda.device_array((len(rest), NOISE_FIELDS), np.float32, stream=self.stream)
+        self._launch(K.look_noise_kernel, len(rest))(out, rest_d, np.int64(seed),
+                                                     float(spot_frequency), float(ember_frequency))
+        host = out.copy_to_host(stream=self.stream)
+        self.stream.synchronize()
+        self.bytes_to_device += rest_d.nbytes
+        self.bytes_to_host += host.nbytes
+        return host
+
     def arrival(self, model, state, vertex: int, start_step: int, surface_dist=None) -> None:
         """Fold a heat source at rest vertex ``vertex`` from ``start_step`` into heat_step."""
         dm, ds = self._bind(model, state)
@@ -187,7 +201,7 @@ class CudaBackend:
 
     def _step_args(self, model, dm, ds) -> tuple:
         """steps_kernel's arguments after count, n0, pos_a, pos_b (CpuBackend._launch's order,
-        the prefix sums' scratch last)."""
+        the particles' scratch last)."""
         return (ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block, dm.beta, dm.rho,
                 dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay, model.relative,
                 model.k_scale, model.t_max, model.min_edge, model.gravity, model.dt, model.up,
@@ -198,11 +212,12 @@ class CudaBackend:
                 ds.lost, ds.alive, ds.own, ds.own_next, model.propagation, model.removal,
                 model.max_tilt, ds.stamp, ds.target, ds.queue, ds.flags, model.particles_on,
                 ds.mats, dm.lookup, dm.dims, dm.to_grid, model.rigid, *ds.pool_arrays(),
-                dm.fire_params, dm.smoke_params, model.support, ds.link, ds.piece, ds.order,
-                ds.start, ds.anchored, dm.radius, dm.support_ptr, dm.support, ds.frames,
-                ds.nmats, ds.squash, dm.box, ds.body, ds.crush, ds.contacts, ds.dist, ds.load,
-                ds.live, dm.flat_cell, model.support_params, dm.centroid, dm.spread, ds.centre,
-                ds.fire_prefix, ds.smoke_prefix)
+                dm.fire_params, dm.smoke_params, dm.area_weight, dm.sdf, dm.sdims, dm.to_voxel,
+                dm.voxel_block, model.support, ds.link, ds.piece, ds.order, ds.start,
+                ds.anchored, dm.radius, dm.support_ptr, dm.support, ds.frames, ds.nmats,
+                ds.squash, dm.box, ds.body, ds.crush, ds.contacts, ds.dist, ds.load, ds.live,
+                dm.flat_cell, model.support_params, dm.centroid, dm.spread, ds.centre,
+                *ds.scratch())
 
     def _step_staged(self, model, dm, ds, n: int, odd: bool) -> None:
         """Step n as one launch per pass (the fused kernel's passes, in its order)."""
@@ -244,11 +259,11 @@ class CudaBackend:
             self._world(model, dm, ds, dst)
         if "particles" in stages and model.particles_on:
             KP.particles_step(
-                self._launch, n, *ds.pool_arrays(), dm.fire_params, dm.smoke_params, ds.burning,
-                ds.smolder, dm.member_ptr, dm.members, dm.rest, dst, ds.L, ds.heat_step, dm.L0,
-                dm.fan_ptr, dm.fan_a, dm.fan_c, ds.live, dm.dims, dm.to_grid, ds.mats,
-                model.delay, model.cooldown, model.rigid, model.seed, model.up, ds.fire_prefix,
-                ds.smoke_prefix)
+                self._launch, n, *ds.pool_arrays(), dm.fire_params, dm.smoke_params,
+                dm.member_ptr, dm.members, dm.rest, dst, ds.L, ds.heat_step, dm.L0, dm.fan_ptr,
+                dm.fan_a, dm.fan_c, ds.live, dm.dims, dm.to_grid, ds.mats, model.delay,
+                model.cooldown, model.seed, model.up, dm.area_weight, dm.sdf, dm.sdims,
+                dm.to_voxel, dm.voxel_block, ds.removed_step, *ds.scratch())
 
     def _world(self, model, dm, ds, pos) -> None:
         """Enqueue world_kernel: every block's transforms from the positions ``pos``."""
@@ -278,23 +293,41 @@ class CudaBackend:
                      ds.drop, ds.drop_next, (stage,))
 
     def frame(self, model, state, out) -> None:
-        """Fill a host FrameOutputs with the state's points, normals, colours, temperature, char
-        and states per welded vertex (rest frame); waits for the copies."""
+        """Fill a host FrameOutputs with the state's points, smooth normals, albedo, emission,
+        temperature, char and states per welded vertex (rest frame); waits for the copies."""
         dm, ds = self._bind(model, state)
         w = self._fb.welded
         self._enqueue_frame(model, state, dm, ds, w)
         ds.pos.copy_to_host(out.points, stream=self.stream)
-        for f in ("normals", "colors", "temperature", "char", "state"):
+        for f in _LOOKS:
             getattr(w, f).copy_to_host(getattr(out, f), stream=self.stream)
         self.stream.synchronize()
-        self.bytes_to_host += sum(a.nbytes for a in (out.points, out.normals, out.colors,
-                                                     out.temperature, out.char, out.state))
+        self.bytes_to_host += sum(getattr(out, f).nbytes for f in ("points",) + _LOOKS)
 
     def _enqueue_frame(self, model, state, dm, ds, w) -> None:
         self._launch(K.frame_kernel, model.vertex_count)(
-            state.step, ds.pos, ds.L, ds.heat_step, dm.L0, model.delay, float(model.cooldown),
-            model.ember, dm.fan_ptr, dm.fan_a, dm.fan_c, dm.base_color, dm.char_color,
-            dm.ember_color, model.up, w.normals, w.colors, w.temperature, w.char, w.state)
+            state.step, ds.pos, dm.noise, ds.L, ds.heat_step, dm.L0, model.delay,
+            float(model.cooldown), model.ember, dm.fan_ptr, dm.fan_a, dm.fan_c, dm.base_color,
+            dm.palette, dm.glow_ramp, dm.look, model.up, w.normals, w.colors, w.emission,
+            w.temperature, w.char, w.state)
+
+    def output(self, model, welded, out) -> None:
+        """The output vertices' creased normals (from out.points, final) and emission (from
+        welded's), host arrays in and out as CpuBackend's; out.normals holds the smooth ones on
+        entry. (outputs() runs this pass on the device without the round trip.)"""
+        o, w = self._fb.mesh, self._fb.welded
+        w.emission.copy_to_device(welded.emission, stream=self.stream)
+        o.points.copy_to_device(out.points, stream=self.stream)
+        o.normals.copy_to_device(out.normals, stream=self.stream)
+        self._enqueue_output(model, self._dm, w, o)
+        o.normals.copy_to_host(out.normals, stream=self.stream)
+        o.emission.copy_to_host(out.emission, stream=self.stream)
+        self.stream.synchronize()
+
+    def _enqueue_output(self, model, dm, w, o) -> None:
+        self._launch(K.output_kernel, model.topology.vertex_count)(
+            dm.src, dm.group, dm.group_ptr, dm.group_corner, dm.out_faces, o.points, w.emission,
+            o.normals, o.normals, o.emission)
 
     def block_matrices(self, model, state) -> None:
         """The device state's mats, nmats, frames, squash and centre (physics.support.
@@ -308,10 +341,10 @@ class CudaBackend:
         round trip.)"""
         dm, ds = self._bind(model, state)
         w = self._fb.welded
-        for f in ("normals", "colors", "temperature", "char", "state"):
+        for f in _SKINNED:
             getattr(w, f).copy_to_device(getattr(welded, f), stream=self.stream)
         self._enqueue_skin(model, state, dm, ds, w, self._fb.mesh)
-        for f in ("points", "normals", "colors", "temperature", "char", "state"):
+        for f in ("points",) + _SKINNED:
             getattr(self._fb.mesh, f).copy_to_host(getattr(out, f), stream=self.stream)
         self.stream.synchronize()
 
@@ -330,22 +363,33 @@ class CudaBackend:
         launched before it is called run while the copies do."""
         dm, ds = self._bind(model, state)
         fb, s = self._fb, self.stream
-        self._enqueue_frame(model, state, dm, ds, fb.welded)
+        w, o = fb.welded, fb.mesh
+        self._enqueue_frame(model, state, dm, ds, w)
         if model.structure:
             self._world(model, dm, ds, ds.pos)
-            self._enqueue_skin(model, state, dm, ds, fb.welded, fb.mesh)
+            self._enqueue_skin(model, state, dm, ds, w, o)
             for name in ("orient", "removed_step", "centre", "body"):
                 fb.back[name].copy_to_device(getattr(ds, name), stream=s)
-        else:
-            fb.mesh.points.copy_to_device(ds.pos, stream=s)
-        pools = (("fire", ds.fire, dm.fire_params, KP.fire_frame_kernel),
-                 ("smoke", ds.smoke, dm.smoke_params, KP.smoke_frame_kernel))
-        for name, (pos, vel, age, life, ids, alive, _), params, kernel in pools:
+        else:  # the output vertices copy their welded ones
+            self._launch(K.gather_kernel, model.topology.vertex_count)(
+                dm.src, ds.pos, w.normals, w.colors, w.temperature, w.char, w.state, o.points,
+                o.normals, o.colors, o.temperature, o.char, o.state)
+        self._enqueue_output(model, dm, w, o)
+        for name, pool, params in (("fire", ds.fire, dm.fire_params),
+                                   ("smoke", ds.smoke, dm.smoke_params)):
             if f"{name}.ids" not in fb.back:
                 continue
+            pos, vel, age, life, ids, alive = pool[:6]
             b = {k.split(".", 1)[1]: d for k, d in fb.back.items() if k.startswith(name + ".")}
-            self._launch(kernel, len(ids))(vel, age, life, alive, params, b["velocities"],
-                                           b["scales"], b["values"], b["colors"])
+            if name == "fire":
+                self._launch(KP.fire_frame_kernel, len(ids))(
+                    vel, age, life, alive, params, dm.flame_ramp, model.up, b["velocities"],
+                    b["scales"], b["orientations"], b["temperature"], b["colors"],
+                    b["emission"])
+            else:
+                self._launch(KP.smoke_frame_kernel, len(ids))(
+                    vel, age, life, alive, params, b["velocities"], b["scales"], b["opacity"],
+                    b["colors"])
             b["positions"].copy_to_device(pos, stream=s)
             b["ids"].copy_to_device(ids, stream=s)
             b["alive"].copy_to_device(alive, stream=s)
@@ -365,11 +409,12 @@ class CudaBackend:
             mesh = FrameOutputs(**{k.split(".", 1)[1]: a for k, a in got.items()
                                    if k.startswith("mesh.")})
             fire, smoke = (
-                pool_frame(got[f"{p}.positions"], got[f"{p}.ids"], got[f"{p}.alive"],
-                           got[f"{p}.velocities"], got[f"{p}.scales"], got[f"{p}.values"],
-                           got[f"{p}.colors"], extra)
+                pool_frame(got.pop(f"{p}.positions"), got.pop(f"{p}.ids"),
+                           got.pop(f"{p}.alive"),
+                           {k.split(".", 1)[1]: a for k, a in got.items()
+                            if k.startswith(p + ".")})
                 if f"{p}.ids" in got else None
-                for p, extra in (("fire", "temperature"), ("smoke", "opacity")))
+                for p in ("fire", "smoke"))
             body = got.get("body")
             return FrameArrays(mesh=mesh, orient=got.get("orient"),
                                removed_step=got.get("removed_step"), centre=got.get("centre"),
@@ -377,3 +422,8 @@ class CudaBackend:
                                fire=fire, smoke=smoke, step=step)
 
         return collect
+
+
+# a welded vertex's frame outputs the skinning carries over, and those with the emission
+_SKINNED = ("normals", "colors", "temperature", "char", "state")
+_LOOKS = _SKINNED + ("emission",)

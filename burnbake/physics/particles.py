@@ -192,6 +192,18 @@ def birth_chance(rate, dt, dead):
 
 
 @device
+def birth_chances(fire_total, smoke_total, fire_dead, smoke_dead, fire_params, smoke_params):
+    """(fire, smoke) birth_chance of a step from the blocks' total emitting weights (block_prefix
+    of emission_weights) and each pool's dead slots: density · burning area flames over a
+    lifetime, smolder_rate · cooling area puffs a second."""
+    fire_area = fire_total * fire_params[AREA_UNIT]
+    smoke_area = smoke_total * smoke_params[AREA_UNIT]
+    return (birth_chance(fire_params[DENSITY] * fire_area / fire_params[LIFETIME],
+                         fire_params[DT], fire_dead),
+            birth_chance(smoke_params[SMOLDER_RATE] * smoke_area, smoke_params[DT], smoke_dead))
+
+
+@device
 def nth_emitter(b, j, n1, member_ptr, members, heat_step, L, L0, delay, cooldown, smoke,
                 weight):
     """The emitting member of block b (in CSR order) whose span of the running sum of the
