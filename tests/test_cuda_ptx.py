@@ -254,11 +254,13 @@ def _record_kernel_signatures(mesh_path, out_dir):
                 key = f"{module.__name__}:{name}"
                 signatures[key] = set()
                 setattr(module, name, Recorder(key, obj))
-    for fused in (True, False):
+    # both step loops with blocks, and the fused one without (the output vertices gathered)
+    for fused, blocks in ((True, "structure.blocks=[2,2,2]"), (False, "structure.blocks=[2,2,2]"),
+                          (True, "structure.enabled=false")):
         config.CUDA_FUSED_STEPS = fused
-        bake(mesh_path, output=f"{out_dir}/sig{fused}.usdc", frames="1:3", device="cuda",
-             overrides=["refine.max_edge=null", "heat.metric=surface", "structure.blocks=[2,2,2]",
-                        "particles.fire.count=20", "particles.smoke.count=10"])
+        bake(mesh_path, output=f"{out_dir}/sig{fused}{len(blocks)}.usdc", frames="1:3",
+             device="cuda", overrides=["refine.max_edge=null", "heat.metric=surface", blocks,
+                                       "particles.fire.count=20", "particles.smoke.count=10"])
     return {k: [json.loads(s) for s in sorted(v)] for k, v in signatures.items()}
 
 
@@ -313,7 +315,7 @@ def test_every_cuda_kernel_compiles_to_ptx(cuda_mod, tmp_path):
     signatures = json.loads(run.stdout.strip().splitlines()[-1])
     never = [k for k, sigs in signatures.items() if not sigs]
     assert not never, f"kernels no bake launched, so not compiled: {never}"
-    assert len(signatures) >= 16
+    assert len(signatures) >= 21
     (tmp_path / "signatures.json").write_text(json.dumps(signatures))
     compile_ = ("import json, sys; sys.path.insert(0, %r); import test_cuda_ptx as t; "
                 "print(json.dumps(t._compile_kernels_to_ptx(json.load(open(%r)))))"
