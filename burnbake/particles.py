@@ -64,6 +64,7 @@ def _pool_params(pool, wind, length: float, dt: float) -> np.ndarray:
     p[P.OPACITY] = getattr(pool, "opacity", 0.0)
     p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0)
     p[P.DT] = dt
+    p[P.COLOR_R:P.COLOR_R + 3] = getattr(pool, "color", (0.0, 0.0, 0.0))
     # per D² → per unit²
     p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0) / (length * length)
     p[P.DENSITY] = getattr(pool, "density", 0.0) / (length * length)

@@ -286,7 +286,7 @@ def reference_look(model, n, heat_step, L, state, temp, char):
     noise = reference_look_noise(model)
     L0 = model.L0.astype(np.float64)
     hs = heat_step.astype(np.float64)
-    delay, cool = model.delay, float(model.cooldown)
+    delay = model.delay
     base = model.base_color.astype(np.float64)
     # char progress: ch^(2^(spots·(4u − 2))) strictly between 0 and 1
     c = np.clip(char.astype(np.float64), 0.0, 1.0)
@@ -304,7 +304,7 @@ def reference_look(model, n, heat_step, L, state, temp, char):
         a = _smoothstep(0.0, look[LK.ASH_STEPS], n - (hs[bt] + delay + L0[bt]))[:, None]
         albedo[bt] += a * (pal[LK.ASH] - albedo[bt])
     it = state == INERT
-    s = np.clip((n - hs[it] - delay) / (cool + 1.0), 0.0, 1.0)[:, None]
+    s = np.clip((n - hs[it] + 1.0) / (delay + 1.0), 0.0, 1.0)[:, None]
     albedo[it] = base[it] + s * (pal[LK.SCORCH] - base[it])
 
     ramp = model.glow_ramp.astype(np.float64)

@@ -387,7 +387,7 @@ def reference_looks(pools: ParticlePools, params, ramp, up=1):
         else:
             d["scales"] = np.where(live, p[P.SIZE] * (1 + p[P.GROWTH] * x), 0.0)
             d["opacity"] = np.where(live, p[P.OPACITY] * (1 - x), 0.0)
-            d["colors"] = np.full((pool.count, 3), P.SMOKE_GREY)
+            d["colors"] = np.tile(p[P.COLOR_R:P.COLOR_R + 3], (pool.count, 1))
         out.append({k: np.asarray(val, np.float32) if k not in ("ids", "invisible_ids") else val
                     for k, val in d.items()})
     return out[0], out[1]

@@ -86,6 +86,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.2       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.5           # grey, translucent
+    color: [0.35, 0.35, 0.35]          # light grey
     smolder_rate: 800.0    # high: the smouldering embers keep feeding smoke
 
 refine:
@@ -100,7 +101,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   char_spots: 0.5
   spot_frequency: 15.0     # per D
   roughness: 0.95
-  glow_kelvin: [900, 1400] # deep orange glow
+  glow_kelvin: [800, 1250] # deep red to orange: coals glow, they do not blaze yellow
   glow_intensity: 3.0
   front_gain: 1.0          # a soft front: the glow creeps
   front_time: 0.6          # s

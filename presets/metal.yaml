@@ -86,6 +86,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.3           # thin heat haze
+    color: [0.3, 0.3, 0.3]
     smolder_rate: 0.0      # inert metal leaves nothing to smoulder
 
 refine:
@@ -93,7 +94,7 @@ refine:
 
 look:                      # albedo (displayColor) and glow (burn:emission), kept apart
   base_color: [0.56, 0.57, 0.58]     # steel grey
-  scorch_color: [0.30, 0.28, 0.33]   # heat tint: the oxide left as it cools (never chars)
+  scorch_color: [0.13, 0.13, 0.15]   # black oxide scale, formed while red hot (never chars)
   char_color: [0.22, 0.20, 0.19]     # (burning regions only)
   ash_color: [0.22, 0.20, 0.19]
   ash_time: 0.0            # s: no ash

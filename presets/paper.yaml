@@ -86,6 +86,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.4       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.3           # pale wisps
+    color: [0.5, 0.5, 0.5]             # pale grey
     smolder_rate: 100.0    # the ash cools fast and barely smokes
 
 refine:

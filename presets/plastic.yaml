@@ -86,6 +86,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.9           # dense, dark soot
+    color: [0.03, 0.03, 0.03]          # black: burning plastic smokes soot
     smolder_rate: 500.0    # hot melt keeps fuming after the flames
 
 refine:

@@ -87,6 +87,7 @@ particles:                 # procedural fire and smoke (MODEL §8): lengths in D
     noise_speed: 0.3       # 1/s
     drag: 1.0              # 1/s
     opacity: 0.6           # at birth, fading to 0 at death
+    color: [0.3, 0.3, 0.3]             # linear: wood smoke's grey
     smolder_rate: 300.0    # puffs/s per D² of cooling char, after the flames
   schema: both             # in the cache: instancer | points (live particles) | both
 

@@ -217,9 +217,11 @@ def test_each_preset_burns_its_own_way(ball, tmp_path, preset):
                   overrides=["refine.max_edge=null", "heat.spread_speed=0.5"])
     m = read_mesh_frame(out, 120)
     lum = luminance(m["colors"])
-    if preset == "metal":  # never chars: heated steel keeps its grey, glowing dull red
-        assert np.all(m["state"][m["state"] != COLD] == INERT)
-        assert lum.min() > 0.2
+    if preset == "metal":  # never chars: heated steel takes a dark oxide scale, glowing dull red
+        heated = m["state"] != COLD
+        assert heated.any() and np.all(m["state"][heated] == INERT)
+        scale = luminance(np.array([[0.13, 0.13, 0.15]]))[0]  # metal.yaml's scorch_color
+        assert lum[heated].min() >= scale - 1e-3 and np.median(lum[heated]) < 0.3
         mid = read_mesh_frame(out, 40)
         glow = mid["emission"][mid["state"] == INERT]
         assert glow.max() > 0 and np.all(glow[:, 0] >= glow[:, 1])  # red before anything
@@ -289,3 +291,16 @@ def test_the_look_keys_refuse_bad_values(setting, message):
         load_preset("wood", [setting])
     text = str(e.value)
     assert message in text and setting.split("=")[0] in text and "\n" not in text
+
+
+def test_smoke_takes_the_presets_colour(ball, tmp_path):
+    # plastic's soot is black, wood's smoke grey: particles.smoke.color reaches every puff
+    out = tmp_path / "c.usdc"
+    bake(ball, output=out, preset="wood", frames="1:60",
+         overrides=["refine.max_edge=null", "heat.spread_speed=0.5",
+                    "particles.smoke.color=[0.05, 0.1, 0.2]"])
+    smoke = read_instancer_frame(out, "Smoke", 60)
+    live = ~np.isin(smoke["ids"], smoke["invisible_ids"])
+    assert live.any()
+    np.testing.assert_allclose(smoke["displayColor"][live], [[0.05, 0.1, 0.2]] * live.sum(),
+                               atol=1e-6)

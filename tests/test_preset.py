@@ -169,7 +169,7 @@ def test_structure_and_particles_defaults(tmp_path):
     assert smoke.model_dump() == dict(
         count=1800, lifetime=3.0, lifetime_jitter=0.3, size=0.04, offset=0.01, speed=0.02, buoyancy=0.3,
         turbulence=0.12, noise_frequency=2.0, noise_speed=0.3, drag=1.0, growth=2.0, opacity=0.6,
-        smolder_rate=300.0,
+        smolder_rate=300.0, color=(0.3, 0.3, 0.3),
     )
     # one set of shared keys, typed alike in both pools, in the same order
     shared = list(ParticlePool.model_fields)

@@ -146,14 +146,15 @@ def char_progress(spot, ch, look):
 
 
 @device
-def surface_albedo(state, n, hs, delay, l0, cooldown, c, base_r, base_g, base_b, palette,
+def surface_albedo(state, n, hs, delay, l0, c, base_r, base_g, base_b, palette,
                    look):
     """Albedo (r, g, b) for char progress c ∈ [0, 1] (char_progress): base → scorch (c = ½) →
     char (c = 1), then toward ash over ASH_STEPS after burning out; READY browns as it heats
-    (READY_SCORCH of the way to scorch at ignition); INERT: base → scorch as it cools after the
-    front passed (an oxide tint, never char). palette (3, 3) float32."""
+    (READY_SCORCH of the way to scorch at ignition); INERT: base → scorch over the delay after
+    the front reaches it (the oxide scale forms while it is red hot, so the glow shows over a
+    dark surface, not as pink over grey; it never chars). palette (3, 3) float32."""
     if state == INERT:
-        s = min(max((n - hs - delay) / (cooldown + 1.0), 0.0), 1.0)
+        s = min(max((n - hs + 1.0) / (delay + 1.0), 0.0), 1.0)
         return (base_r + s * (palette[SCORCH, 0] - base_r),
                 base_g + s * (palette[SCORCH, 1] - base_g),
                 base_b + s * (palette[SCORCH, 2] - base_b))

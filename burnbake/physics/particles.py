@@ -92,7 +92,8 @@ DEEP = 23  # units: a particle deeper inside than this is culled rather than pus
 DELAY = 24  # steps a heated vertex is READY (the model's; for the emitters' states)
 COOLDOWN = 25  # steps a BURNT vertex cools, so smoulders for (the model's)
 RIGID = 26  # 1: rigid skinning (the model's), where spawn sites are on the surface
-PARAM_COUNT = 27
+COLOR_R = 27  # smoke: linear colour; COLOR_R + 1, COLOR_R + 2 for g and b
+PARAM_COUNT = 30
 
 # A slot's hash draws at step n use step index n·DRAWS + one of these.
 DRAW_SITE = 0  # where it spawns
@@ -104,7 +105,6 @@ DRAWS = 4
 # death_step of a slot that has not died since it last spawned (or never spawned)
 ALIVE_OR_NEW = -1
 
-SMOKE_GREY = 0.3  # smoke colour, all channels (linear)
 # fire diameter = size · BUMP · x (1 − x)²: 0 at birth and death, the peak `size` at x = 1/3
 BUMP = 6.75
 # A flame is FLAME_ASPECT times as tall as wide at rest, FLAME_STRETCH more per multiple of
@@ -646,7 +646,7 @@ def fire_look(i, vel, age, life, alive, params, ramp, up, velocities, scales, or
 def smoke_look(i, vel, age, life, alive, params, velocities, scales, opacity, colors):
     """Smoke slot i's per-frame outputs: velocities (S, 3) float32, scales (S,) float32
     diameters size·(1 + growth·x), opacity (S,) float32 opacity·(1 − x), colors (S, 3) float32
-    SMOKE_GREY. A dead slot: zero velocity, scale and opacity."""
+    the pool's colour (params[COLOR_R:COLOR_R + 3]). A dead slot: zero velocity, scale and opacity."""
     if alive[i]:
         x = life_fraction(age[i], life[i])
         scales[i] = params[SIZE] * (1.0 + params[GROWTH] * x)
@@ -659,4 +659,4 @@ def smoke_look(i, vel, age, life, alive, params, velocities, scales, opacity, co
         for c in range(3):
             velocities[i, c] = 0.0
     for c in range(3):
-        colors[i, c] = SMOKE_GREY
+        colors[i, c] = params[COLOR_R + c]

@@ -206,7 +206,7 @@ def frame_vertex(v, n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan
     temp_out[v] = t
     char_out[v] = ch
     c = char_progress(noise[v, NOISE_SPOT], ch, look)
-    r, g, b = surface_albedo(state, n, hs, delay, l0, cooldown, c, base_color[v, 0],
+    r, g, b = surface_albedo(state, n, hs, delay, l0, c, base_color[v, 0],
                              base_color[v, 1], base_color[v, 2], palette, look)
     colors[v, 0] = r
     colors[v, 1] = g

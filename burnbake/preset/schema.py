@@ -346,6 +346,7 @@ class Smoke(ParticlePool):
     growth: NonNeg = 2.0  # diameter at death = size·(1 + growth)
     opacity: Unit = 0.6  # at birth, fading to 0 at death
     smolder_rate: NonNeg = 300.0  # puffs a second per D² of cooling BURNT surface
+    color: Color = (0.3, 0.3, 0.3)  # linear albedo: wood smoke's grey; plastic's soot is darker
 
 
 # `schema` shadows BaseModel.schema (pydantic v1's deprecated method, not used here): the key

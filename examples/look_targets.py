@@ -1,6 +1,6 @@
 """Issue 9's targets, measured on caches from the command line (a script, not a test).
 
-    python tests/look_targets.py CACHE.usdc [CACHE.usdc ...] [--json] [--first N]
+    python examples/look_targets.py CACHE.usdc [CACHE.usdc ...] [--json] [--every N] [--inside-every N] [--span A:B]
 
 prints, per cache: the median albedo luminance of BURNT vertices at the frame where 30% are
 BURNT; the mean burn:emission luminance over BURNING vertices at the busiest frame; the largest
