@@ -105,12 +105,15 @@ def cli():
               help="The stage's metersPerUnit.")
 @click.option("--primvars", default=None, metavar="NAME,...",
               help="The mesh's per-vertex primvars to write: some of displayColor, "
-                   "burn:temperature, burn:char, burn:state, or none "
+                   "burn:emission, burn:temperature, burn:char, burn:state, or none "
                    "[default: the preset's cache.primvars, all].")
 @click.option("--particles", "particle_schema", default=None,
               type=click.Choice(["instancer", "points", "both"]),
               help="Write fire and smoke as PointInstancers, as Points of the live particles, "
                    "or both [default: the preset's particles.schema, both].")
+@click.option("--crease-angle", default=None, type=float, metavar="DEGREES",
+              help="Edges sharper than this keep hard normals [default: the preset's "
+                   "look.crease_angle, 40].")
 @click.option("--wait/--no-wait", default=False, show_default=True,
               help="When another bake is writing the same output: wait for it to finish, or "
                    "fail at once (exit 1) naming it.")
@@ -118,7 +121,7 @@ def cli():
 @click.option("--json", "as_json", is_flag=True, help="Print the bake report as JSON on stdout.")
 @_THREADS_OPTION
 def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, device, up_axis,
-         meters_per_unit, primvars, particle_schema, wait, quiet, as_json, threads):
+         meters_per_unit, primvars, particle_schema, crease_angle, wait, quiet, as_json, threads):
     """Burn MESH with a preset and write a USD cache."""
     threads = _threads(threads)
     from burnbake.baking import bake as run_bake
@@ -135,6 +138,7 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
             mesh, output=output, preset=preset, frames=frames, fps=fps, substeps=substeps,
             seed=seed, ignite=points, overrides=overrides, device=device, up_axis=up_axis,
             meters_per_unit=meters_per_unit, progress=display, quiet=quiet, wait=wait,
+            crease_angle=crease_angle,
             threads=threads,
         )
     for w in report.warnings:

@@ -215,8 +215,8 @@ def test_primvars_and_particles_flags(mesh, tmp_path):
     r = invoke("bake", mesh, "--output", tmp_path / "q.usdc", "--primvars", "burn:heat")
     assert r.exit_code == 2 and not (tmp_path / "q.usdc").exists()
     assert r.stderr.strip() == ("burnbake: --primvars: expected some of displayColor, "
-                                "burn:temperature, burn:char, burn:state (comma-separated) or "
-                                "none, got 'burn:heat'")
+                                "burn:emission, burn:temperature, burn:char, burn:state "
+                                "(comma-separated) or none, got 'burn:heat'")
 
 
 def test_bake_and_info_agree_on_vertex_counts(mesh, tmp_path):
