@@ -450,6 +450,29 @@ def test_other_caches_preview(mesh_path, tmp_path, overrides):
         assert px[24, 24, 3] == 1.0  # the mesh is drawn in the middle
 
 
+def test_points_only_caches_draw_their_particles(mesh_path, tmp_path):
+    # particles.schema: points leaves no instancers: the preview reads the Points prims, and
+    # draws the same live flames the instancers of a `both` cache hold
+    from burnbake.io.usd import CacheReader
+
+    frames = {}
+    for schema in ("points", "both"):
+        out = tmp_path / f"{schema}.usdc"
+        bake(mesh_path, output=out, frames="1:24", overrides=FAST + [f"particles.schema={schema}"])
+        reader = CacheReader(out)
+        assert reader.pools == ["Fire", "Smoke"]
+        frames[schema] = {name: reader.pool_frame(name, 24) for name in reader.pools}
+        report = preview(out, output=tmp_path / f"{schema}.####.exr", frames="24",
+                         size=(48, 48), layers="fire", ground=False)
+        _, px = read_exr(report.files[0])
+        assert px[..., 5].max() > 1.0  # flames glow, HDR
+    both, points = frames["both"]["Fire"], frames["points"]["Fire"]
+    live = ~np.isin(both["ids"], both["invisible_ids"])
+    assert live.sum() == len(points["positions"]) > 0
+    np.testing.assert_allclose(np.sort(points["positions"], axis=0),
+                               np.sort(both["positions"][live], axis=0), atol=1e-6)
+
+
 def test_emission_primvar_is_used_when_present(cache, tmp_path):
     # the look issue adds burn:emission (colour3f per vertex, HDR linear): used as is
     import shutil

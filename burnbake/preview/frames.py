@@ -235,8 +235,8 @@ class FrameLoader:
         """The live flames and puffs at ``frame`` (of the pools the layers show)."""
         pools = []
         for name, layer in (("Fire", "fire"), ("Smoke", "smoke")):
-            if layer in self.layers and name in self.reader.instancers:
-                pools.append((name, _live_instances(self.reader.instancer_frame(name, frame))))
+            if layer in self.layers and name in self.reader.pools:
+                pools.append((name, _live_instances(self.reader.pool_frame(name, frame))))
             else:
                 pools.append((name, None))
         parts = {k: [] for k in ("positions", "orientations", "scales", "velocities", "proto",
@@ -300,9 +300,9 @@ class FrameLoader:
             box = self.reader.mesh_extent(frame)
             lo, hi = np.minimum(lo, box[0]), np.maximum(hi, box[1])
         for name, layer in (("Fire", "fire"), ("Smoke", "smoke")):
-            if layer not in self.layers or name not in self.reader.instancers:
+            if layer not in self.layers or name not in self.reader.pools:
                 continue
-            live = _live_instances(self.reader.instancer_frame(name, frame))
+            live = _live_instances(self.reader.pool_frame(name, frame))
             alpha = live.get("burn:opacity", live.get("displayOpacity"))
             if alpha is not None:  # nearly transparent smoke does not count
                 keep = alpha >= config.PREVIEW_EXTENT_OPACITY
@@ -337,7 +337,7 @@ def _per_instance(value, interpolation, n, mask, width):
 
 
 def _live_instances(d: dict) -> dict:
-    """The instances of instancer frame ``d`` (CacheReader.instancer_frame) that are drawn:
+    """The instances of pool frame ``d`` (CacheReader.pool_frame) that are drawn:
     ids not in invisibleIds, a valid protoIndex; each array filled in where not authored
     (identity orientation, unit scale, zero velocity)."""
     positions = d.get("positions", np.zeros((0, 3), np.float32))

@@ -348,6 +348,13 @@ class CacheReader:
             if inst:
                 self._instancers[name] = inst
         self._instancer_attrs = {}  # name -> (attributes, primvars, prototype bounds)
+        # particles.schema: points leaves only the Points prims; a pool is read from them
+        # where it has no instancer
+        self._points = {}
+        for name in ("Fire", "Smoke"):
+            pts = UsdGeom.Points(self.stage.GetPrimAtPath(POINTS[name + "Points"]))
+            if pts and name not in self._instancers:
+                self._points[name] = pts
 
     def mesh_frame(self, frame: int) -> dict:
         """/Burn/Mesh at ``frame``: points (V, 3) float32; counts (F,) and indices (sum counts,)
@@ -398,6 +405,39 @@ class CacheReader:
     def instancers(self) -> list[str]:
         """The particle instancers the cache has, of "Fire" and "Smoke"."""
         return list(self._instancers)
+
+    @property
+    def pools(self) -> list[str]:
+        """The particle pools the cache has, of "Fire" and "Smoke", as instancers or Points."""
+        return [name for name in ("Fire", "Smoke")
+                if name in self._instancers or name in self._points]
+
+    def pool_frame(self, name: str, frame: int) -> dict:
+        """Pool ``name`` at ``frame`` as instancer_frame gives it. From a Points prim (a cache
+        written with particles.schema: points): its live particles, each a unit sphere
+        prototype (bounds ±0.5) scaled by its width (a diameter), unturned."""
+        if name in self._instancers:
+            return self.instancer_frame(name, frame)
+        pts, t = self._points[name], Usd.TimeCode(frame)
+        positions = np.array(pts.GetPointsAttr().Get(t) or (), np.float32).reshape(-1, 3)
+        n = len(positions)
+        out = {"positions": positions, "proto_indices": np.zeros(n, np.int32),
+               "invisible_ids": np.zeros(0, np.int64)}
+        widths = pts.GetWidthsAttr().Get(t)
+        if widths is not None and len(widths) == n:
+            out["scales"] = np.repeat(np.array(widths, np.float32)[:, None], 3, axis=1)
+        for key, attr in (("velocities", pts.GetVelocitiesAttr()), ("ids", pts.GetIdsAttr())):
+            v = attr.Get(t)
+            if v is not None and len(v) == n:
+                out[key] = np.array(v, np.int64 if key == "ids" else np.float32).reshape(
+                    (n,) if key == "ids" else (n, 3))
+        for pv in UsdGeom.PrimvarsAPI(pts).GetPrimvars():
+            value = _primvar_value(pv, t)
+            if value is not None:
+                out[str(pv.GetPrimvarName())] = value
+        out["xform"] = _world_matrix(pts.GetPrim(), t)
+        out["bounds"] = np.array([[[-0.5] * 3, [0.5] * 3]], np.float64)
+        return out
 
     def instancer_frame(self, name: str, frame: int) -> dict:
         """PointInstancer ``name`` at ``frame``: the arrays read_instancer_frame documents
