@@ -94,16 +94,16 @@ refine:
 
 look:                      # albedo (displayColor) and glow (burn:emission), kept apart
   base_color: [0.62, 0.63, 0.65]     # grey plastic
-  scorch_color: [0.36, 0.24, 0.11]   # browns as it softens
+  scorch_color: [0.16, 0.10, 0.05]   # browns fast as it softens and burns, then soots black
   char_color: [0.04, 0.04, 0.045]    # sooty black
   ash_color: [0.04, 0.04, 0.045]     # no ash: plastic leaves soot
   ash_time: 0.0            # never ashes
-  char_spots: 0.9          # blisters: the browning runs ahead in bubbles
+  char_spots: 0.6          # blisters: the browning runs ahead in bubbles
   spot_frequency: 35.0     # per D: small blisters
   roughness: 0.4           # smooth, a little glossy
   glow_kelvin: [850, 1300] # a dull, smoky glow
-  glow_intensity: 1.5
-  front_gain: 1.5
+  glow_intensity: 0.5      # molten plastic barely glows: its flames give the light
+  front_gain: 1.0
   front_time: 0.3          # s
   ember_coverage: 0.2      # little glows in the melt
   ember_frequency: 20.0    # per D
