@@ -39,12 +39,16 @@ class Interior:
     (i, j, k) at index (i·Y + j)·Z + k; dims (3,) int32 = (X, Y, Z); to_voxel (3, 4) float64:
     rest → voxel coordinates (voxel (i, j, k) spans [i, i+1) …, its centre at + ½);
     voxel_block (X·Y·Z,) int32: the block whose transform carries the voxel, −1 where no
-    material is near (more than BAND voxels outside); h: the voxel size."""
+    material is near (more than BAND voxels outside); voxel_vertex (X·Y·Z,) int32: the rest
+    vertex nearest the voxel's centre within the band (−1 farther off), whose internal
+    displacement stands for the surface's there (the melt moves it off its rest place); h: the
+    voxel size."""
 
     sdf: np.ndarray
     dims: np.ndarray
     to_voxel: np.ndarray
     voxel_block: np.ndarray
+    voxel_vertex: np.ndarray
     h: float
 
 
@@ -210,10 +214,14 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
 
     voxel_block = np.full(len(centres), -1, np.int64)
     voxel_block[close] = np.asarray(face_block, np.int64)[owner[near[close]]]
+    voxel_vertex = np.full(len(centres), -1, np.int64)
+    if close.any():
+        _, voxel_vertex[close] = cKDTree(rest).query(centres[close])
     deep = solid & ~close
     if deep.any() and grid.count:
         _, nb = cKDTree(grid.midpoint).query(centres[deep])
         voxel_block[deep] = nb
     return Interior(sdf=np.ascontiguousarray(sdf, np.float32),
                     dims=np.asarray(dims, np.int32), to_voxel=to_voxel,
-                    voxel_block=voxel_block.astype(np.int32), h=h)
+                    voxel_block=voxel_block.astype(np.int32),
+                    voxel_vertex=voxel_vertex.astype(np.int32), h=h)

@@ -193,20 +193,20 @@ def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, memb
 
     if n < 1:
         raise ValueError(f"particle steps are numbered from 1, got {n}")
-    sdf, sdims, to_voxel, voxel_block = interior_arrays(interior)
     particles_step(int(n), *pools.arrays(), params.fire, params.smoke, member_ptr, members,
                    rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid,
-                   mats, int(delay), int(cooldown), int(seed), int(up), weight, sdf, sdims,
-                   to_voxel, voxel_block, removed_step)
+                   mats, int(delay), int(cooldown), int(seed), int(up), weight,
+                   *interior_arrays(interior), removed_step)
 
 
 def interior_arrays(interior):
-    """(sdf, dims, to_voxel, voxel_block) of a burnbake.interior.Interior as the kernels take
-    them; for None, a one-voxel grid with no block, so nothing is ever inside."""
+    """(sdf, dims, to_voxel, voxel_block, voxel_vertex) of a burnbake.interior.Interior as the
+    kernels take them; for None, a one-voxel grid with no block, so nothing is ever inside."""
     if interior is None:
         return (np.zeros(8, np.float32), np.full(3, 2, np.int32), np.zeros((3, 4)),
-                np.full(8, -1, np.int32))
-    return interior.sdf, interior.dims, interior.to_voxel, interior.voxel_block
+                np.full(8, -1, np.int32), np.full(8, -1, np.int32))
+    return (interior.sdf, interior.dims, interior.to_voxel, interior.voxel_block,
+            interior.voxel_vertex)
 
 
 def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, up: int = 1):

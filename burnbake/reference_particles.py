@@ -84,20 +84,22 @@ def reference_weights(n, vertex_block, block_count, weight, heat_step, L, L0, de
             np.bincount(vertex_block[smol], w[smol], block_count).astype(np.int64))
 
 
-def _voxel_block(interior, x):
+def _voxel_block(interior, x, table=None):
     """The block carrying the interior voxel that holds rest point x, −1 for none or outside."""
     g = interior.to_voxel[:, :3] @ x + interior.to_voxel[:, 3]
     dims = interior.dims.astype(np.int64)
     if not (np.all(g >= 0) and np.all(g < dims)):
         return -1
-    return int(interior.voxel_block[(int(g[0]) * dims[1] + int(g[1])) * dims[2] + int(g[2])])
+    table = interior.voxel_block if table is None else table
+    return int(table[(int(g[0]) * dims[1] + int(g[1])) * dims[2] + int(g[2])])
 
 
-def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, grid):
+def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, grid, moved_by):
     """Push the slots in `live` out of the object, or cull them, and keep them above the floor
     (in place): physics.particles.keep_outside's rule, by its own arithmetic (the skinning's
     first-order inverse from reference_surface's blend; grid the block grid's lookup, dims,
-    to_grid)."""
+    to_grid; moved_by (V, 3) each vertex's internal displacement from rest: the voxel's nearest
+    vertex's is taken off too)."""
     if interior is None and not p[P.USE_FLOOR]:
         return
     lookup, dims, to_grid = grid
@@ -111,6 +113,9 @@ def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, g
                                          np.array([b0]), lookup, np.asarray(dims, np.int64),
                                          to_grid, mats, bool(p[P.RIGID]), up)
             r = 2.0 * x - moved[0]
+            w = _voxel_block(interior, r, interior.voxel_vertex)
+            if w >= 0:
+                r = r - moved_by[w]
             b = _voxel_block(interior, r)
             d, grad = _distance(interior, r) if b >= 0 and removed_step[b] > n else (1e30, 0)
             if d < p[P.MARGIN]:
@@ -305,8 +310,9 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
                           (smoke.alive == 0).sum())
     _move(fire, ~fire_dead, n, fp, seed, up, burn)
     grid = (lookup, dims, to_grid)
+    moved_by = pos.astype(np.float64) - rest.astype(np.float64)
     reference_inside(fire, (fire.alive == 1) & ~fire_dead, n, fp, interior, removed_step, mats, up,
-                     grid)
+                     grid, moved_by)
     # a culled slot is dead since "the step before", so it may respawn now
     fire_dead |= (fire.alive == 0) & (fire.death_step == n - 1)
     if fire_w.sum() > 0:
@@ -321,7 +327,7 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
     smoke_dead = smoke.alive == 0
     _move(smoke, ~smoke_dead, n, sp, seed, up, burn)
     reference_inside(smoke, (smoke.alive == 1) & ~smoke_dead, n, sp, interior, removed_step, mats,
-                     up, grid)
+                     up, grid, moved_by)
     smoke_dead |= (smoke.alive == 0) & (smoke.death_step == n - 1)
     S, F = smoke.count, fire.count
     for q in np.flatnonzero(smoke_dead):

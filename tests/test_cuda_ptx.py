@@ -101,7 +101,7 @@ LAUNCHERS = {
     "burnbake.physics.vertex.output_vertex": ("output_kernel", 0),
     "burnbake.physics.look.look_noise_vertex": ("look_noise_kernel", 0),
     "burnbake.physics.particles.emission_weights": ("cpu_particles:weights_kernel", 0),
-    "burnbake.physics.particles.move_slot": ("cpu_particles:smoke_kernel", 0),
+    "burnbake.physics.particles.move_slot": ("cpu_particles:smoke_kernel", None, {}),
     "burnbake.physics.particles.fire_slot": ("cpu_particles:fire_kernel", 0),
     "burnbake.physics.particles.handoff_slot": ("cpu_particles:smoke_kernel", 0),
     "burnbake.physics.particles.smolder_slot": ("cpu_particles:smolder_kernel", 0),

@@ -66,9 +66,9 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
                  fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
                  smoke_death, smoke_site, fire_params, smoke_params, area_weight, sdf, sdims,
-                 to_voxel, voxel_block, support_on, link, piece, order, start, anchored, radius,
-                 support_ptr, support, frames, nmats, squash, box, body, crush, contacts, dist,
-                 load, live, flat_cell, support_params, centroid, spread, centre):
+                 to_voxel, voxel_block, voxel_vertex, support_on, link, piece, order, start,
+                 anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
+                 contacts, dist, load, live, flat_cell, support_params, centroid, spread, centre):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
     # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
     # odd count the results are in the b buffers
@@ -123,7 +123,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                            smoke_params, member_ptr, members, rest, dst, L, heat_step, L0,
                            fan_ptr, fan_a, fan_c, live, dims, to_grid, mats, delay, cooldown,
                            seed, up, area_weight, sdf, sdims, to_voxel, voxel_block,
-                           removed_step)
+                           voxel_vertex, removed_step)
 
 
 @numba.njit(**_JIT)

@@ -339,7 +339,8 @@ def interior_distance(x, y, z, sdf, sdims, to_voxel):
 
 @device
 def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
-                 voxel_block, removed_step, mats, lookup, dims, to_grid):
+                 voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
+                 voxel_vertex):
     """Keep live slot i (after its move through step n) out of the object: near material
     (its voxel has a block), its point p is taken back to the rest frame by the skinning's
     inverse to first order, r = p − (T(p) − p) with T the blend of block transforms the
@@ -347,7 +348,11 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
     skinning as params[RIGID] says); where r's voxel's block is still there and r's signed
     distance d to the rest surface is under MARGIN, it is pushed out along the distance's
     gradient to MARGIN and its velocity's inward part removed; deeper than DEEP it is culled,
-    dying "the step before" (so no smoke takes over). Then it is kept above the floor.
+    dying "the step before" (so no smoke takes over). r is also taken back by the internal
+    displacement (the melt, the contraction: vpos − rest, (V, 3) float32) of the vertex
+    nearest it (voxel_vertex (X·Y·Z,) int32), so the test follows a surface that sagged over
+    the flame (without it a melting plastic bunny kept up to 24% of its flames inside). Then
+    it is kept above the floor.
     sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64, voxel_block (X·Y·Z,)
     int32 from burnbake.interior; removed_step (B,) int32; mats (B, 3, 4) float64."""
     x = pos[i, 0]
@@ -362,6 +367,12 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
         ry = 2.0 * y - sy
         rz = 2.0 * z - sz
         cell = voxel_index(rx, ry, rz, sdims, to_voxel)
+        w = voxel_vertex[cell] if cell >= 0 else -1
+        if w >= 0:
+            rx -= vpos[w, 0] - rest[w, 0]
+            ry -= vpos[w, 1] - rest[w, 1]
+            rz -= vpos[w, 2] - rest[w, 2]
+            cell = voxel_index(rx, ry, rz, sdims, to_voxel)
         b = voxel_block[cell] if cell >= 0 else -1
         if b >= 0 and removed_step[b] > n:
             d, gx, gy, gz = interior_distance(rx, ry, rz, sdf, sdims, to_voxel)
@@ -408,7 +419,7 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
 @device(inline=True)
 def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
               to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-              to_grid):
+              to_grid, rest, vpos, voxel_vertex):
     """Age a live slot i by dt and move it through step n (MODEL §8):
 
         v' = v + (buoyancy·up + turbulence·curl_noise(x·frequency + drift·up) − drag·(v − wind))·dt
@@ -426,7 +437,8 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
     death_step (N,) int32; params (PARAM_COUNT,) float64; seed; up (axis index); the interior
     and the blocks as keep_outside takes them; site (N,) int32 each slot's vertex (−1: none);
     L, heat_step, L0 (V,) int32 the vertices after step n; lookup, dims, to_grid the block
-    grid's (physics.blocks.skin_point).
+    grid's (physics.blocks.skin_point); rest, vpos (V, 3) float32 the rest and internally
+    deformed positions after step n and voxel_vertex (X·Y·Z,) int32, for keep_outside.
     """
     if not alive[i]:
         return
@@ -477,7 +489,8 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
         death_step[i] = n
         return
     keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
-                 voxel_block, removed_step, mats, lookup, dims, to_grid)
+                 voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
+                 voxel_vertex)
 
 
 @device
