@@ -131,7 +131,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_alive, fire_death,
                  fire_site, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_ids, smoke_alive,
                  smoke_death, smoke_site, fire_params, smoke_params, area_weight, sdf, sdims,
-                 to_voxel, voxel_block, support_on, link, piece, order, start, anchored, radius,
+                 to_voxel, voxel_block, voxel_vertex, support_on, link, piece, order, start, anchored, radius,
                  support_ptr, support, frames, nmats, squash, box, body, crush, contacts, dist,
                  load, live, flat_cell, support_params, centroid, spread, centre, fire_emitting,
                  smoke_emitting, fire_prefix, smoke_prefix, fire_dead, smoke_dead, fire_chance,
@@ -206,7 +206,8 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         for i in range(first, fire_pos.shape[0], stride):
             move_slot(i, n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death,
                       fire_params, seed, up, sdf, sdims, to_voxel, voxel_block, removed_step,
-                      mats, fire_site, L, heat_step, L0, live, dims, to_grid)
+                      mats, fire_site, L, heat_step, L0, live, dims, to_grid, rest, dst,
+                      voxel_vertex)
             fire_slot(i, n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death,
                       fire_params, seed, up, fire_ids, fire_prefix, member_ptr, members, rest,
                       dst, L, heat_step, L0, fan_ptr, fan_a, fan_c, live, dims, to_grid, mats,
@@ -218,7 +219,8 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
         for q in range(first, smoke_pos.shape[0], stride):
             move_slot(q, n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive,
                       smoke_death, smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block,
-                      removed_step, mats, smoke_site, L, heat_step, L0, live, dims, to_grid)
+                      removed_step, mats, smoke_site, L, heat_step, L0, live, dims, to_grid,
+                      rest, dst, voxel_vertex)
             handoff_slot(q, n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive,
                          smoke_death, smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block,
                          removed_step, mats, smoke_site, L, heat_step, L0, live, dims, to_grid,

@@ -213,7 +213,7 @@ class CudaBackend:
                 model.max_tilt, ds.stamp, ds.target, ds.queue, ds.flags, model.particles_on,
                 ds.mats, dm.lookup, dm.dims, dm.to_grid, model.rigid, *ds.pool_arrays(),
                 dm.fire_params, dm.smoke_params, dm.area_weight, dm.sdf, dm.sdims, dm.to_voxel,
-                dm.voxel_block, model.support, ds.link, ds.piece, ds.order, ds.start,
+                dm.voxel_block, dm.voxel_vertex, model.support, ds.link, ds.piece, ds.order, ds.start,
                 ds.anchored, dm.radius, dm.support_ptr, dm.support, ds.frames, ds.nmats,
                 ds.squash, dm.box, ds.body, ds.crush, ds.contacts, ds.dist, ds.load, ds.live,
                 dm.flat_cell, model.support_params, dm.centroid, dm.spread, ds.centre,
@@ -263,7 +263,7 @@ class CudaBackend:
                 dm.member_ptr, dm.members, dm.rest, dst, ds.L, ds.heat_step, dm.L0, dm.fan_ptr,
                 dm.fan_a, dm.fan_c, ds.live, dm.dims, dm.to_grid, ds.mats, model.delay,
                 model.cooldown, model.seed, model.up, dm.area_weight, dm.sdf, dm.sdims,
-                dm.to_voxel, dm.voxel_block, ds.removed_step, *ds.scratch())
+                dm.to_voxel, dm.voxel_block, dm.voxel_vertex, ds.removed_step, *ds.scratch())
 
     def _world(self, model, dm, ds, pos) -> None:
         """Enqueue world_kernel: every block's transforms from the positions ``pos``."""

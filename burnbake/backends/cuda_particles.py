@@ -92,12 +92,12 @@ def prefix_kernel(fire_emitting, smoke_emitting, fire_prefix, smoke_prefix, fire
 def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                 member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
                 dims, to_grid, mats, site, weight, chance, sdf, sdims, to_voxel, voxel_block,
-                removed_step):
+                voxel_vertex, removed_step):
     c = chance[0]  # (1,) on the device (birth_pass)
     for i in range(cuda.grid(1), pos.shape[0], cuda.gridsize(1)):
         move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                   to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-                  to_grid)
+                  to_grid, rest, vpos, voxel_vertex)
         fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                   member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
                   lookup, dims, to_grid, mats, site, weight, c)
@@ -106,11 +106,12 @@ def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids
 @cuda.jit(**_JIT)
 def smoke_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-                 to_grid, ids, fire_pos, fire_vel, fire_death, fire_params):
+                 to_grid, ids, fire_pos, fire_vel, fire_death, fire_params, rest, vpos,
+                 voxel_vertex):
     for q in range(cuda.grid(1), pos.shape[0], cuda.gridsize(1)):
         move_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                   to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-                  to_grid)
+                  to_grid, rest, vpos, voxel_vertex)
         handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                      to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup,
                      dims, to_grid, ids, fire_pos, fire_vel, fire_death, fire_params)
@@ -132,7 +133,7 @@ def particles_step(launch, n, fire_pos, fire_vel, fire_age, fire_life, fire_ids,
                    smoke_alive, smoke_death, smoke_site, fire_params, smoke_params, member_ptr,
                    members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
                    to_grid, mats, delay, cooldown, seed, up, weight, sdf, sdims, to_voxel,
-                   voxel_block, removed_step, fire_emitting, smoke_emitting, fire_prefix,
+                   voxel_block, voxel_vertex, removed_step, fire_emitting, smoke_emitting, fire_prefix,
                    smoke_prefix, fire_dead, smoke_dead, fire_chance, smoke_chance):
     """Step n of both pools: the CPU particles_step's arguments (device arrays) after
     ``launch(kernel, elements)`` (cuda_backend's: a configured kernel on the bake's stream),
@@ -151,12 +152,12 @@ def particles_step(launch, n, fire_pos, fire_vel, fire_age, fire_life, fire_ids,
         n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death, fire_params, seed,
         up, fire_ids, fire_prefix, member_ptr, members, rest, pos, L, heat_step, L0, fan_ptr,
         fan_a, fan_c, lookup, dims, to_grid, mats, fire_site, weight, fire_chance, sdf, sdims,
-        to_voxel, voxel_block, removed_step)
+        to_voxel, voxel_block, voxel_vertex, removed_step)
     launch(smoke_kernel, smoke_pos.shape[0])(
         n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death, smoke_params,
         seed, up, sdf, sdims, to_voxel, voxel_block, removed_step, mats, smoke_site, L,
         heat_step, L0, lookup, dims, to_grid, smoke_ids, fire_pos, fire_vel, fire_death,
-        fire_params)
+        fire_params, rest, pos, voxel_vertex)
     launch(smolder_kernel, smoke_pos.shape[0])(
         n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death, smoke_params,
         seed, up, smoke_ids, smoke_prefix, member_ptr, members, rest, pos, L, heat_step, L0,

@@ -39,7 +39,8 @@ def _up(array, stream):
 class DeviceModel:
     """The Model's arrays on the device (attributes of the same names; the grid's and the
     output topology's too, the topology's faces as out_faces), model.weight as area_weight,
-    the interior's (sdf, sdims, to_voxel, voxel_block: particles.interior_arrays) and the two
+    the interior's (sdf, sdims, to_voxel, voxel_block, voxel_vertex: particles.
+    interior_arrays) and the two
     pools' parameter vectors."""
 
     def __init__(self, model, stream):
@@ -48,8 +49,8 @@ class DeviceModel:
         arrays = [(k, getattr(model, k)) for k in _MODEL]
         arrays += [(k, getattr(model.blocks, k)) for k in _GRID]
         arrays += [(k, getattr(topo, k)) for k in _TOPOLOGY]
-        arrays += list(zip(("sdf", "sdims", "to_voxel", "voxel_block"),
-                           interior_arrays(model.interior)))
+        arrays += list(zip(("sdf", "sdims", "to_voxel", "voxel_block", "voxel_vertex"),
+                           interior_arrays(model.interior), strict=True))
         arrays += [("out_faces", topo.faces), ("area_weight", model.weight),
                    ("fire_params", model.particles.fire), ("smoke_params", model.particles.smoke),
                    ("no_surface", np.zeros(1, np.float64))]
