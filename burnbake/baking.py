@@ -65,11 +65,14 @@ class BakeReport:
     compile_seconds: float = 0.0  # the model built, the kernels compiled or loaded, frame 1 out
     compiled: bool = False  # kernels were compiled (a cold numba cache), not loaded
     simulate_seconds: float = 0.0  # the simulation steps alone
-    frame_seconds: float = 0.0  # the frames' outputs (normals, colours, skinning, particles)
+    frame_seconds: float = 0.0  # the frames' outputs (normals, colours, skinning, particles);
+    # 0 on CUDA, where they overlap the steps and count in simulate_seconds
     steps_per_second: float = 0.0  # steps / simulate_seconds: compile and load excluded
     burnt_fraction: float = 0.0
     state_fractions: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    bytes_to_device: int = 0  # host → device traffic (CUDA), model and state included
+    bytes_to_host: int = 0  # device → host: the frames and the summary (CUDA)
     threads: int = 0
 
     def to_json(self) -> dict:
@@ -129,6 +132,11 @@ class _WriterThread:
         self.cancelled = True
         self.queue.put(None)
         self.thread.join()
+
+
+def _live(pool: dict | None) -> int:
+    """Live particles in a pool's frame dict (0 for no pool)."""
+    return 0 if pool is None else len(pool["ids"]) - len(pool["invisible_ids"])
 
 
 def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: int, ignite=(),
@@ -301,7 +309,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
               f"({total:,} frames) to {output}", file=sys.stderr)
 
     if device == "auto" and not quiet:
-        print(f"burnbake: device auto: using the {backend.name.upper()} backend", file=sys.stderr)
+        print(f"burnbake: device auto: using {backend.summary}", file=sys.stderr)
     blocks = None
     if model.structure:
         g = model.blocks
@@ -327,14 +335,19 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     _phase(progress, "bake", total=total, steps_per_frame=substeps)
     thread = _WriterThread(writer)
     try:
+        # fresh arrays each frame (the writer thread still holds the previous ones); frame
+        # i + 1's steps are launched before frame i is collected, so on a GPU they run while
+        # frame i's outputs come back (frame START's came out before the loop)
+        collect = lambda: first  # noqa: E731
         for i in range(total):
             interrupt.checkpoint()
             t0 = time.perf_counter()
-            if i > 0:
+            if i + 1 < total:
                 sim.advance(substeps)
             t1 = time.perf_counter()
-            # fresh arrays each frame: the writer thread still holds the previous ones
-            data = sim.outputs() if i > 0 else first
+            data = collect()
+            if i + 1 < total:
+                collect = sim.request_outputs()
             out = data.mesh
             t_sim += t1 - t0
             t_frames += time.perf_counter() - t1
@@ -344,11 +357,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
                                        char=out.char, state=out.state, faces=data.faces,
                                        face_ids=data.face_ids, blocks=data.blocks,
                                        fire=data.fire, smoke=data.smoke))
-            s = sim.state.pools
-            report.fire_live_max = max(report.fire_live_max, int(s.fire.alive.sum()))
-            report.smoke_live_max = max(report.smoke_live_max, int(s.smoke.alive.sum()))
+            report.fire_live_max = max(report.fire_live_max, _live(data.fire))
+            report.smoke_live_max = max(report.smoke_live_max, _live(data.smoke))
             if progress is not None:
-                progress(i + 1, total, sim.state.step, time.perf_counter() - t_start)
+                progress(i + 1, total, substeps * i, time.perf_counter() - t_start)
         _phase(progress, "finish", output=str(output))
         thread.finish()
         writer.close()
@@ -358,6 +370,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         writer.abort()  # nothing is left behind
         raise
 
+    backend.to_host(sim.state)  # the device's state, for the summary below
     # states over the welded vertices (output copies would count split vertices twice)
     welded_state = sim.frame(FrameOutputs.empty(model.vertex_count)).state
     counts = np.bincount(welded_state, minlength=len(STATE_NAMES)) / max(1, model.vertex_count)
@@ -365,9 +378,17 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     report.steps = sim.state.step
     report.sources = [list(s) for s in sim.state.sources]
     report.seconds = time.perf_counter() - t_start
+    if getattr(backend, "asynchronous", False):
+        # the host launches a GPU's steps and waits for them with the frames: one figure
+        t_sim, t_frames = t_sim + t_frames, 0.0
     report.simulate_seconds = t_sim
     report.frame_seconds = t_frames
     report.steps_per_second = sim.state.step / t_sim if t_sim > 0 else 0.0
+    if getattr(backend, "fused_problem", None):
+        report.warnings.append(f"the fused CUDA step kernel is unavailable here "
+                               f"({backend.fused_problem}); each step ran as one launch per pass")
+    report.bytes_to_device = int(getattr(backend, "bytes_to_device", 0))
+    report.bytes_to_host = int(getattr(backend, "bytes_to_host", 0))
     report.burnt_fraction = float(counts[BURNT])
     report.state_fractions = {name: float(c) for name, c in zip(STATE_NAMES, counts)}
     return report

@@ -43,6 +43,17 @@ MAX_BLOCK_CELLS = 64
 OBB_SAMPLE = 500
 # Tries to place a spawned heat source at least min_spacing from the others (MODEL §2, multi).
 SPAWN_TRIES = 16
+# CUDA launch sizes (backends/cuda*.py; tests patch tiny values so small inputs cross block
+# boundaries): threads per block of every kernel, and at most this many blocks per grid-stride
+# launch (each thread then loops over elements a grid apart).
+CUDA_THREADS_PER_BLOCK = 256
+CUDA_MAX_BLOCKS = 4096
+# The step loop in one cooperative launch per call (passes separated by grid syncs), or one
+# launch per pass per step (what `burnbake bench` times stage by stage).
+CUDA_FUSED_STEPS = True
+# Slots per thread when the CUDA step counts a pool's dead slots (its birth chance): partial
+# counts a thread each, summed by one thread.
+CUDA_DEAD_CHUNK = 64
 # Support (MODEL §5.6): a support point this close (fraction of D) to what is below it touches
 # it; a piece sunk into what holds it rises out at most this fast (D/s); a point deeper than
 # this (D) inside another piece's block did not land on it (blocks side by side that tilted into

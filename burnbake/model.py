@@ -309,6 +309,27 @@ class FrameOutputs:
         )
 
 
+@dataclass
+class FrameArrays:
+    """What a backend hands back for one frame, in fresh host arrays (a writer may hold them).
+
+    mesh: FrameOutputs over the output vertices (the welded ones with blocks off). The blocks'
+    (None with blocks off): orient (B, 4) float32, removed_step (B,) int32, centre (B, 3)
+    float64 (where their transforms take their midpoints) and piece_turn (B, 4) float64 (their
+    pieces' rotations, State.body[:, 0:4]). fire, smoke: particles.particle_frame's dicts (None
+    for a pool of 0). step: the step they are of.
+    """
+
+    mesh: FrameOutputs
+    orient: np.ndarray | None
+    removed_step: np.ndarray | None
+    centre: np.ndarray | None
+    piece_turn: np.ndarray | None
+    fire: dict | None
+    smoke: dict | None
+    step: int
+
+
 def look_constants(look, dt: float, length: float) -> np.ndarray:
     """(LOOK_COUNT,) float64 physics.look constants from a preset's Look: times in steps,
     frequencies per rest unit (length = D with relative units, else 1)."""

@@ -229,24 +229,28 @@ def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, u
     pool, p = pools.fire, params.fire
     F = pool.count
     if F:
-        fire = dict(velocities=np.empty((F, 3), np.float32), scales=np.empty((F, 3), np.float32),
-                    orientations=np.empty((F, 4), np.float32),
-                    temperature=np.empty(F, np.float32), colors=np.empty((F, 3), np.float32),
-                    emission=np.empty((F, 3), np.float32))
+        looks = dict(velocities=np.empty((F, 3), np.float32), scales=np.empty((F, 3), np.float32),
+                     orientations=np.empty((F, 4), np.float32),
+                     temperature=np.empty(F, np.float32), colors=np.empty((F, 3), np.float32),
+                     emission=np.empty((F, 3), np.float32))
         kernel = twins.pick(fire_frame_kernel, F)  # a few thousand slots: one thread (twins)
         kernel(pool.vel, pool.age, pool.life, pool.alive, p, np.ascontiguousarray(ramp, np.float32),
-               int(up), fire["velocities"], fire["scales"], fire["orientations"],
-               fire["temperature"], fire["colors"], fire["emission"])
-        fire.update(positions=pool.pos.copy(), ids=pool.ids.copy(),
-                    invisible_ids=pool.ids[pool.alive == 0].copy())
+               int(up), looks["velocities"], looks["scales"], looks["orientations"],
+               looks["temperature"], looks["colors"], looks["emission"])
+        fire = pool_frame(pool.pos.copy(), pool.ids.copy(), pool.alive, looks)
     pool, p = pools.smoke, params.smoke
     S = pool.count
     if S:
-        smoke = dict(velocities=np.empty((S, 3), np.float32), scales=np.empty(S, np.float32),
+        looks = dict(velocities=np.empty((S, 3), np.float32), scales=np.empty(S, np.float32),
                      opacity=np.empty(S, np.float32), colors=np.empty((S, 3), np.float32))
         kernel = twins.pick(smoke_frame_kernel, S)
-        kernel(pool.vel, pool.age, pool.life, pool.alive, p, smoke["velocities"], smoke["scales"],
-               smoke["opacity"], smoke["colors"])
-        smoke.update(positions=pool.pos.copy(), ids=pool.ids.copy(),
-                     invisible_ids=pool.ids[pool.alive == 0].copy())
+        kernel(pool.vel, pool.age, pool.life, pool.alive, p, looks["velocities"],
+               looks["scales"], looks["opacity"], looks["colors"])
+        smoke = pool_frame(pool.pos.copy(), pool.ids.copy(), pool.alive, looks)
     return fire, smoke
+
+
+def pool_frame(positions, ids, alive, looks: dict) -> dict:
+    """One pool's particle_frame dict: its positions and ids (held, not copied), the ids of
+    its dead slots (alive (N,) uint8) and its look arrays (FIRE_KEYS', SMOKE_KEYS' others)."""
+    return dict(looks, positions=positions, ids=ids, invisible_ids=ids[alive == 0].copy())

@@ -14,8 +14,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 
 from . import config
-from .model import FrameOutputs, Model, State
-from .particles import particle_frame
+from .model import FrameArrays, FrameOutputs, Model, State
 from .physics.rng import STREAM_SPAWN, uniform
 
 
@@ -55,7 +54,6 @@ class Simulation:
         self.min_spacing = float(min_spacing)
         self.max_sources = int(max_sources)
         self._graph = None
-        self._welded = None  # scratch for the welded outputs the skinning reads
         if metric == "surface":
             e = model.edges
             w = np.linalg.norm(
@@ -78,6 +76,7 @@ class Simulation:
     def burning_mask(self) -> np.ndarray:
         """(V,) bool: vertices BURNING at the current step."""
         s, m = self.state, self.model
+        self.backend.to_host(s, ("heat_step", "L"))  # on a GPU the device copy is the live one
         n = s.step
         return (m.L0 > 0) & (s.heat_step <= n - m.delay) & (s.L > 0)
 
@@ -134,7 +133,6 @@ class Simulation:
     def frame(self, out: FrameOutputs) -> FrameOutputs:
         """The welded mesh's outputs at the current step, rest frame (no block transforms)."""
         self.backend.frame(self.model, self.state, out)
-        out.points[...] = self.state.pos
         return out
 
     def outputs(self) -> "FrameData":
@@ -144,26 +142,24 @@ class Simulation:
         removed faces collapse (constant) or are left out (varying). Either way the output
         vertices are split along creases and their normals come from the final surface.
         """
-        m, s = self.model, self.state
-        fire, smoke = particle_frame(s.pools, m.particles, s.step, m.flame_ramp, m.up)
-        if self._welded is None:
-            self._welded = FrameOutputs.empty(m.vertex_count)
-        welded = self.frame(self._welded)
-        topo = m.topology
-        out = FrameOutputs.empty(topo.vertex_count)
+        return self.request_outputs()()
+
+    def request_outputs(self):
+        """Start the current step's outputs; returns the function that waits for them and
+        returns the FrameData. On a GPU the output kernels and copies are only enqueued here,
+        so steps advanced before that function is called overlap the copies."""
+        collect = self.backend.outputs(self.model, self.state)
+        return lambda: self._frame_data(collect())
+
+    def _frame_data(self, f: FrameArrays) -> "FrameData":
+        m = self.model
         if not m.structure:
-            for name in ("points", "normals", "colors", "temperature", "char", "state"):
-                np.take(getattr(welded, name), topo.src, axis=0, out=getattr(out, name))
-            self.backend.output(m, welded, out)
-            return FrameData(mesh=out, fire=fire, smoke=smoke)
-        self.backend.block_matrices(m, s)
-        self.backend.skin(m, s, welded, out)
-        self.backend.output(m, welded, out)
-        removed = s.removed()
+            return FrameData(mesh=f.mesh, fire=f.fire, smoke=f.smoke)
+        removed = f.removed_step <= f.step
         # a block sits where its transform takes its midpoint, turned by its piece and its tilt
-        turn = quat_multiply(s.body[:, 0:4], s.orient)
-        data = FrameData(mesh=out, fire=fire, smoke=smoke, blocks=dict(
-            positions=s.centre.astype(np.float32),
+        turn = quat_multiply(f.piece_turn, f.orient)
+        data = FrameData(mesh=f.mesh, fire=f.fire, smoke=f.smoke, blocks=dict(
+            positions=f.centre.astype(np.float32),
             orientations=quat_multiply(turn, m.blocks.axes).astype(np.float32),
             invisible_ids=np.nonzero(removed)[0].astype(np.int64),
         ))

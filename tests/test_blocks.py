@@ -226,7 +226,8 @@ def test_skinning_matches_the_reference(extra):
         mats, nmats = reference_world(model, s.pos, s.orient, s.body, s.crush)
         np.testing.assert_allclose(s.mats, mats, rtol=0, atol=1e-6)
         np.testing.assert_allclose(s.nmats, nmats, rtol=0, atol=1e-6)
-        pts, nrm = reference_skin(model, s.pos, sim._welded.normals, s.mats, s.nmats, s.piece)
+        pts, nrm = reference_skin(model, s.pos, sim.backend._welded.normals, s.mats, s.nmats,
+                                  s.piece)
         np.testing.assert_allclose(data.mesh.points, pts, rtol=0, atol=2e-6)
         # the output's normals come from the skinned surface itself (creases kept), the
         # skinned smooth ones only where a block collapsed

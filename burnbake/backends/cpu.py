@@ -14,8 +14,9 @@ import numpy as np
 from numba import prange
 
 from ..jit import FASTMATH
+from ..model import FrameArrays, FrameOutputs
+from ..particles import interior_arrays, particle_frame
 from . import twins
-from ..particles import interior_arrays
 from ..physics.blocks import (forget_removed, remove_blocks, remove_burnt, skin_vertex,
                               tally_block, turn_block)
 from ..physics.look import NOISE_FIELDS, look_noise_vertex
@@ -200,6 +201,16 @@ class CpuBackend:
     """Runs the physics on the CPU; arrays stay in host memory (no copies)."""
 
     name = "cpu"
+    summary = "the CPU backend"
+
+    def __init__(self):
+        self._welded = None  # scratch for the welded outputs the skinning reads
+
+    def to_host(self, state, names=None) -> None:
+        """Nothing to copy: the host State is the state (CudaBackend copies it back)."""
+
+    def to_device(self, model, state) -> None:
+        """Nothing to copy: the host State is the state."""
 
     def theta(self, rest, seed: int, frequency: float) -> np.ndarray:
         out = np.empty(len(rest), dtype=np.float32)
@@ -271,13 +282,18 @@ class CpuBackend:
 
     def blocks_stage(self, model, state) -> None:
         """Step n's blocks after its vertex pass: the tally, the turns, the removal, support
-        (MODEL §5.6) and the block transforms."""
+        (MODEL §5.6) and the block transforms; as the fused loop, with blocks off the tally
+        alone (particles on) or nothing."""
         g, n = model.blocks, state.step + 1
+        if not (model.structure or model.particles_on):
+            return
         tally_kernel(n, g.member_ptr, g.members, model.rest, state.L, state.heat_step, model.L0,
                      model.delay, model.cooldown, g.midpoint, state.orient, state.removed_step,
                      g.neighbor_ptr, g.neighbors, model.gamma, model.rho, model.rotation_mode,
                      model.seed, model.up, state.weight, state.burning, state.smolder,
                      state.lost, state.alive, state.own_next)
+        if not model.structure:
+            return
         turn_kernel(n, state.own_next, state.own, g.neighbor_ptr, g.neighbors, state.alive,
                     model.propagation, state.removed_step, state.orient, model.max_tilt,
                     state.link)
@@ -344,6 +360,7 @@ class CpuBackend:
                      model.fan_c, model.base_color, model.palette, model.glow_ramp, model.look,
                      model.up, out.normals, out.colors, out.emission, out.temperature, out.char,
                      out.state)
+        out.points[...] = state.pos
 
     def output(self, model, welded, out) -> None:
         """The output vertices' creased normals (from out.points, final) and emission (from
@@ -372,6 +389,35 @@ class CpuBackend:
                     welded.char, welded.state, state.piece, g.midpoint, g.lookup, g.dims,
                     g.to_grid, state.mats, model.up, model.floor, model.use_floor, out.points,
                     out.normals, out.colors, out.temperature, out.char, out.state, state.nmats)
+
+    def outputs(self, model, state):
+        """This step's frame outputs (model.FrameArrays in fresh arrays), computed now; returns
+        the function that returns them (CudaBackend's waits for its copies there).
+
+        With blocks on, the mesh is skinned by the block transforms onto the output topology;
+        either way the output vertices are split along creases and their normals come from the
+        final surface.
+        """
+        fire, smoke = particle_frame(state.pools, model.particles, state.step, model.flame_ramp,
+                                     model.up)
+        orient = removed_step = centre = piece_turn = None
+        if self._welded is None or len(self._welded.state) != model.vertex_count:
+            self._welded = FrameOutputs.empty(model.vertex_count)
+        welded, topo = self._welded, model.topology
+        self.frame(model, state, welded)
+        mesh = FrameOutputs.empty(topo.vertex_count)
+        if not model.structure:
+            for name in ("points", "normals", "colors", "temperature", "char", "state"):
+                np.take(getattr(welded, name), topo.src, axis=0, out=getattr(mesh, name))
+        else:
+            self.block_matrices(model, state)
+            self.skin(model, state, welded, mesh)
+            orient, removed_step = state.orient.copy(), state.removed_step.copy()
+            centre, piece_turn = state.centre.copy(), state.body[:, 0:4].copy()
+        self.output(model, welded, mesh)
+        arrays = FrameArrays(mesh=mesh, orient=orient, removed_step=removed_step, centre=centre,
+                             piece_turn=piece_turn, fire=fire, smoke=smoke, step=state.step)
+        return lambda: arrays
 
 
 # what a bake launches from the host (the step kernel's callees compile into it)
