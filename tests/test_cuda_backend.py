@@ -104,7 +104,7 @@ def test_the_cuda_backend_matches_the_cpu_under_the_simulator(tmp_path):
     env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", NUMBA_NUM_THREADS="1")
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                           str(TESTS / "sim_cuda.py")], env=env, capture_output=True, text=True,
-                         timeout=900, cwd=TESTS.parent)
+                         timeout=900, cwd=tmp_path)  # not the checkout: see test_package
     assert run.returncode == 0, run.stdout[-4000:] + run.stderr[-2000:]
     assert " passed" in run.stdout and "skipped" not in run.stdout, run.stdout[-2000:]
 
