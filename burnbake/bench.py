@@ -302,13 +302,13 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
 
 @numba.njit(parallel=True, cache=True, nogil=True)
 def _inside_kernel(n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel, voxel_block,
-                   removed_step, mats, lookup, dims, to_grid, rest, vpos, voxel_vertex):
+                   removed_step, mats, lookup, dims, to_grid, rest, vpos, voxel_vertex, site):
     # the particles' inside test alone, over the live slots (as move_slot runs it)
     for i in prange(pos.shape[0]):
         if alive[i]:
             keep_outside(i, n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel,
                          voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
-                         voxel_vertex)
+                         voxel_vertex, site[i])
 
 
 def _look_costs(model, sim, backend, repeats) -> dict:
@@ -323,15 +323,15 @@ def _look_costs(model, sim, backend, repeats) -> dict:
     state, g = sim.state, model.blocks
     out = {}
     sdf, sdims, to_voxel, voxel_block, voxel_vertex = interior_arrays(model.interior)
-    pools = [(p.pos.copy(), p.vel.copy(), p.alive.copy(), p.death_step.copy(), params)
+    pools = [(p.pos.copy(), p.vel.copy(), p.alive.copy(), p.death_step.copy(), p.site, params)
              for p, params in ((state.pools.fire, model.particles.fire),
                                (state.pools.smoke, model.particles.smoke))]
 
     def inside():
-        for pos, vel, alive, death, params in pools:
+        for pos, vel, alive, death, site, params in pools:
             _inside_kernel(state.step, pos, vel, alive, death, params, model.up, sdf, sdims,
                            to_voxel, voxel_block, state.removed_step, state.mats, g.lookup,
-                           g.dims, g.to_grid, model.rest, state.pos, voxel_vertex)
+                           g.dims, g.to_grid, model.rest, state.pos, voxel_vertex, site)
 
     out["inside_ms"] = _best(inside, repeats) * 1e3
     fire_w = np.empty(g.count, np.int64)

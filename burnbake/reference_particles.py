@@ -94,43 +94,73 @@ def _voxel_block(interior, x, table=None):
     return int(table[(int(g[0]) * dims[1] + int(g[1])) * dims[2] + int(g[2])])
 
 
-def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, grid, moved_by):
+def _site_block(rest, v, lookup, dims, to_grid):
+    """The block in (live) lookup whose cell holds vertex v's rest position, −1 for none."""
+    g = np.floor(to_grid[:, :3] @ rest[v].astype(np.float64) + to_grid[:, 3]).astype(np.int64)
+    dims = np.asarray(dims, np.int64)
+    if np.any(g < 0) or np.any(g >= dims):
+        return -1
+    return int(lookup[(g[0] * dims[1] + g[1]) * dims[2] + g[2]])
+
+
+def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, grid, rest,
+                     moved_by):
     """Push the slots in `live` out of the object, or cull them, and keep them above the floor
-    (in place): physics.particles.keep_outside's rule, by its own arithmetic (the skinning's
-    first-order inverse from reference_surface's blend; grid the block grid's lookup, dims,
-    to_grid; moved_by (V, 3) each vertex's internal displacement from rest: the voxel's nearest
-    vertex's is taken off too)."""
+    (in place): physics.particles.keep_outside's rule, by its own arithmetic (from the exact
+    inverse of the site's block and one Newton step on reference_surface's blend, else the
+    skinning's first-order inverse; grid the block grid's lookup, dims, to_grid; moved_by
+    (V, 3) each vertex's internal displacement from rest: the voxel's nearest vertex's is
+    taken off too)."""
     if interior is None and not p[P.USE_FLOOR]:
         return
     lookup, dims, to_grid = grid
+    rigid = bool(p[P.RIGID])
     idx = np.flatnonzero(live)
+
+    def blend(point, b):
+        one = point[None, :]
+        moved, _ = reference_surface(one, one, np.zeros((0, 3), np.int64), np.array([b]),
+                                     lookup, np.asarray(dims, np.int64), to_grid, mats, rigid,
+                                     up)
+        return moved[0]
+
     for i in idx:
         x = pool.pos[i].astype(np.float64)
-        b0 = -1 if interior is None else _voxel_block(interior, x)
-        if b0 >= 0:
-            one = x[None, :]
-            moved, _ = reference_surface(one, one, np.zeros((0, 3), np.int64),
-                                         np.array([b0]), lookup, np.asarray(dims, np.int64),
-                                         to_grid, mats, bool(p[P.RIGID]), up)
-            r = 2.0 * x - moved[0]
+        site = int(pool.site[i])
+        b = -1
+        if interior is not None and site >= 0:
+            b = _site_block(rest, site, lookup, dims, to_grid)
+        if b >= 0:
+            m = mats[b][:, :3]
+            r = np.linalg.solve(m, x - mats[b][:, 3])
+            r = r - np.linalg.solve(m, blend(r, b) - x)
+        else:
+            b = -1 if interior is None else _voxel_block(interior, x)
+            r = x
+            if b >= 0:
+                r = 2.0 * x - blend(x, b)
+                b = _voxel_block(interior, r)
+        d = 1e30
+        if b >= 0:
             w = _voxel_block(interior, r, interior.voxel_vertex)
             if w >= 0:
                 r = r - moved_by[w]
-            b = _voxel_block(interior, r)
-            d, grad = _distance(interior, r) if b >= 0 and removed_step[b] > n else (1e30, 0)
-            if d < p[P.MARGIN]:
-                if d < -p[P.DEEP]:
-                    pool.alive[i] = 0
-                    pool.death_step[i] = n - 1
-                    continue
-                w = mats[b][:, :3] @ grad
-                if np.linalg.norm(w) > 0:
-                    w /= np.linalg.norm(w)
-                    x = x + (p[P.MARGIN] - d) * w
-                    v = pool.vel[i].astype(np.float64)
-                    inward = v @ w
-                    if inward < 0:
-                        pool.vel[i] = v - inward * w
+            near = _voxel_block(interior, r)
+            if near >= 0 and removed_step[near] > n:
+                d, grad = _distance(interior, r)
+        if d < p[P.MARGIN]:
+            if d < -p[P.DEEP]:
+                pool.alive[i] = 0
+                pool.death_step[i] = n - 1
+                continue
+            w = mats[b][:, :3] @ grad
+            if np.linalg.norm(w) > 0:
+                w /= np.linalg.norm(w)
+                x = x + (p[P.MARGIN] - d) * w
+                v = pool.vel[i].astype(np.float64)
+                inward = v @ w
+                if inward < 0:
+                    pool.vel[i] = v - inward * w
         if p[P.USE_FLOOR] and x[up] < p[P.FLOOR] + p[P.MARGIN]:
             x[up] = p[P.FLOOR] + p[P.MARGIN]
             pool.vel[i, up] = max(pool.vel[i, up], 0.0)
@@ -312,7 +342,7 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
     grid = (lookup, dims, to_grid)
     moved_by = pos.astype(np.float64) - rest.astype(np.float64)
     reference_inside(fire, (fire.alive == 1) & ~fire_dead, n, fp, interior, removed_step, mats, up,
-                     grid, moved_by)
+                     grid, rest, moved_by)
     # a culled slot is dead since "the step before", so it may respawn now
     fire_dead |= (fire.alive == 0) & (fire.death_step == n - 1)
     if fire_w.sum() > 0:
@@ -327,7 +357,7 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
     smoke_dead = smoke.alive == 0
     _move(smoke, ~smoke_dead, n, sp, seed, up, burn)
     reference_inside(smoke, (smoke.alive == 1) & ~smoke_dead, n, sp, interior, removed_step, mats,
-                     up, grid, moved_by)
+                     up, grid, rest, moved_by)
     smoke_dead |= (smoke.alive == 0) & (smoke.death_step == n - 1)
     S, F = smoke.count, fire.count
     for q in np.flatnonzero(smoke_dead):

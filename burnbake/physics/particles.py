@@ -39,8 +39,9 @@ weights: a site is drawn with probability ∝ its area, so flames cover the burn
 evenly however it is triangulated.
 
 Outside the object: after moving, a particle inside the rest surface (the voxel signed
-distance of burnbake.interior, read in the rest frame of the block that carries the voxel, so
-it follows blocks as they tilt, and empty where a block was removed) is pushed back out along
+distance of burnbake.interior, read in the rest frame of the particle's site's block, so it
+follows blocks as they tilt and pieces as they fall, moved back by the melt there, and empty
+where a block was removed: keep_outside) is pushed back out along
 the distance's gradient to MARGIN off the surface, its inward velocity removed; one deeper than
 DEEP is culled (recorded as dead since the step before, so no smoke takes over
 from inside the body). Particles stay above the floor too. No flame starts on a surface facing
@@ -350,43 +351,108 @@ def interior_distance(x, y, z, sdf, sdims, to_voxel):
 
 
 @device
+def site_block(v, rest, lookup, dims, to_grid):
+    """The block whose cell holds vertex v's rest position (rest (V, 3) float32), from the
+    (live) cell lookup: −1 for an empty cell, a removed block or a point off the grid."""
+    i = math.floor(to_grid[0, 0] * rest[v, 0] + to_grid[0, 1] * rest[v, 1]
+                   + to_grid[0, 2] * rest[v, 2] + to_grid[0, 3])
+    j = math.floor(to_grid[1, 0] * rest[v, 0] + to_grid[1, 1] * rest[v, 1]
+                   + to_grid[1, 2] * rest[v, 2] + to_grid[1, 3])
+    k = math.floor(to_grid[2, 0] * rest[v, 0] + to_grid[2, 1] * rest[v, 1]
+                   + to_grid[2, 2] * rest[v, 2] + to_grid[2, 3])
+    if i < 0 or j < 0 or k < 0 or i >= dims[0] or j >= dims[1] or k >= dims[2]:
+        return -1
+    return lookup[(int(i) * dims[1] + int(j)) * dims[2] + int(k)]
+
+
+@device
+def inverse_linear(mats, b, x, y, z):
+    """The 3×3 part of block b's transform (mats (B, 3, 4) float64) inverted, applied to the
+    vector (x, y, z) (by cofactors; the vector itself where the part is singular)."""
+    a00 = mats[b, 0, 0]
+    a01 = mats[b, 0, 1]
+    a02 = mats[b, 0, 2]
+    a10 = mats[b, 1, 0]
+    a11 = mats[b, 1, 1]
+    a12 = mats[b, 1, 2]
+    a20 = mats[b, 2, 0]
+    a21 = mats[b, 2, 1]
+    a22 = mats[b, 2, 2]
+    c00 = a11 * a22 - a12 * a21
+    c01 = a02 * a21 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c10 = a12 * a20 - a10 * a22
+    c11 = a00 * a22 - a02 * a20
+    c12 = a02 * a10 - a00 * a12
+    c20 = a10 * a21 - a11 * a20
+    c21 = a01 * a20 - a00 * a21
+    c22 = a00 * a11 - a01 * a10
+    det = a00 * c00 + a01 * c10 + a02 * c20
+    if det == 0.0:
+        return x, y, z
+    inv = 1.0 / det
+    return ((c00 * x + c01 * y + c02 * z) * inv, (c10 * x + c11 * y + c12 * z) * inv,
+            (c20 * x + c21 * y + c22 * z) * inv)
+
+
+@device
 def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
                  voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
-                 voxel_vertex):
-    """Keep live slot i (after its move through step n) out of the object: near material
-    (its voxel has a block), its point p is taken back to the rest frame by the skinning's
-    inverse to first order, r = p − (T(p) − p) with T the blend of block transforms the
-    surface itself moves by (physics.blocks.skin_point: lookup, dims, to_grid, mats; rigid
-    skinning as params[RIGID] says); where r's voxel's block is still there and r's signed
-    distance d to the rest surface is under MARGIN, it is pushed out along the distance's
-    gradient to MARGIN and its velocity's inward part removed; deeper than DEEP it is culled,
-    dying "the step before" (so no smoke takes over). r is also taken back by the internal
-    displacement (the melt, the contraction: vpos − rest, (V, 3) float32) of the vertex
-    nearest it (voxel_vertex (X·Y·Z,) int32), so the test follows a surface that sagged over
-    the flame (without it a melting plastic bunny kept up to 24% of its flames inside). Then
-    it is kept above the floor.
+                 voxel_vertex, site):
+    """Keep live slot i (after its move through step n) out of the object. Its point p is taken
+    back to the rest frame, r with T(r) ≈ p, T the blend of block transforms the surface itself
+    moves by (physics.blocks.skin_point: lookup, dims, to_grid, mats; rigid skinning as
+    params[RIGID] says): from the exact inverse of its site's block (site: the slot's vertex,
+    −1 for none), one Newton step on the blend, so a piece that has fallen or tipped far from
+    its rest place still finds its flames (looking p up in the rest grid would miss it); a
+    slot without a live site block uses p's own voxel's block and the skinning's first-order
+    inverse, r = p − (T(p) − p). r is also taken back by the internal displacement (the melt,
+    the contraction: vpos − rest, (V, 3) float32) of the vertex nearest it (voxel_vertex
+    (X·Y·Z,) int32), so the test follows a surface that sagged over the flame. Where r's
+    voxel's block is still there and r's signed distance d to the rest surface is under
+    MARGIN, it is pushed out along the distance's gradient to MARGIN and its velocity's inward
+    part removed; deeper than DEEP it is culled, dying "the step before" (so no smoke takes
+    over). Then it is kept above the floor.
     sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64, voxel_block (X·Y·Z,)
     int32 from burnbake.interior; removed_step (B,) int32; mats (B, 3, 4) float64."""
     x = pos[i, 0]
     y = pos[i, 1]
     z = pos[i, 2]
-    cell = voxel_index(x, y, z, sdims, to_voxel)
-    b = voxel_block[cell] if cell >= 0 else -1
+    rigid = params[RIGID] > 0.0
+    b = site_block(site, rest, lookup, dims, to_grid) if site >= 0 else -1
     if b >= 0:
-        sx, sy, sz, _, _, _ = skin_point(b, params[RIGID] > 0.0, x, y, z, x, y, z, 0.0, 0.0,
-                                         0.0, lookup, dims, to_grid, mats)
-        rx = 2.0 * x - sx
-        ry = 2.0 * y - sy
-        rz = 2.0 * z - sz
+        rx, ry, rz = inverse_linear(mats, b, x - mats[b, 0, 3], y - mats[b, 1, 3],
+                                    z - mats[b, 2, 3])
+        sx, sy, sz, _, _, _ = skin_point(b, rigid, rx, ry, rz, rx, ry, rz, 0.0, 0.0, 0.0,
+                                         lookup, dims, to_grid, mats)
+        ex, ey, ez = inverse_linear(mats, b, sx - x, sy - y, sz - z)
+        rx -= ex
+        ry -= ey
+        rz -= ez
         cell = voxel_index(rx, ry, rz, sdims, to_voxel)
+    else:
+        cell = voxel_index(x, y, z, sdims, to_voxel)
+        b = voxel_block[cell] if cell >= 0 else -1
+        rx = x
+        ry = y
+        rz = z
+        if b >= 0:
+            sx, sy, sz, _, _, _ = skin_point(b, rigid, x, y, z, x, y, z, 0.0, 0.0, 0.0,
+                                             lookup, dims, to_grid, mats)
+            rx = 2.0 * x - sx
+            ry = 2.0 * y - sy
+            rz = 2.0 * z - sz
+            cell = voxel_index(rx, ry, rz, sdims, to_voxel)
+            b = voxel_block[cell] if cell >= 0 else -1
+    if b >= 0:
         w = voxel_vertex[cell] if cell >= 0 else -1
         if w >= 0:
             rx -= vpos[w, 0] - rest[w, 0]
             ry -= vpos[w, 1] - rest[w, 1]
             rz -= vpos[w, 2] - rest[w, 2]
             cell = voxel_index(rx, ry, rz, sdims, to_voxel)
-        b = voxel_block[cell] if cell >= 0 else -1
-        if b >= 0 and removed_step[b] > n:
+        near = voxel_block[cell] if cell >= 0 else -1
+        if near >= 0 and removed_step[near] > n:
             d, gx, gy, gz = interior_distance(rx, ry, rz, sdf, sdims, to_voxel)
             margin = params[MARGIN]
             if d < margin:
@@ -394,7 +460,8 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
                     alive[i] = 0
                     death_step[i] = n - 1
                     return
-                # the gradient (voxel units, rest frame) turned into the world by r's block
+                # the gradient (voxel units, rest frame) turned into the world by the block
+                # r was taken back through
                 wx = mats[b, 0, 0] * gx + mats[b, 0, 1] * gy + mats[b, 0, 2] * gz
                 wy = mats[b, 1, 0] * gx + mats[b, 1, 1] * gy + mats[b, 1, 2] * gz
                 wz = mats[b, 2, 0] * gx + mats[b, 2, 1] * gy + mats[b, 2, 2] * gz
@@ -502,7 +569,7 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
         return
     keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
                  voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
-                 voxel_vertex)
+                 voxel_vertex, v)
 
 
 @device
