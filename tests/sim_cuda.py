@@ -96,9 +96,8 @@ def cases():
     import burnbake.backends.cpu as cpu
     import burnbake.backends.cpu_particles as cpu_particles
     import burnbake.backends.cuda as K
-    from burnbake.physics.blocks import forget_removed, remove_blocks, remove_burnt
     from burnbake.physics.particles import birth_chances, block_prefix
-    from burnbake.physics.support import label_pieces, support_step
+    from burnbake.physics.support import pieces_step
 
     import burnbake.backends.twins as twins
 
@@ -163,29 +162,7 @@ def cases():
     s["weight"][standing[:2]] = 0
     s["lost"][standing[:2]] = 1
 
-    def pieces(n, removal, support_on, weight, lost, removed_step, member_ptr, neighbor_ptr,
-               neighbors, stamp, target, queue, flags, flat_cell, live, link, piece, order,
-               start, anchored, midpoint, radius, support_ptr, support, pos, frames, mats,
-               squash, to_grid, box, body, crush, contacts, dist, load, up, floor, use_floor,
-               dt, support_params, centroid, spread, centre):  # the CPU steps_kernel's
-        if removal:
-            if support_on:
-                remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors, anchored,
-                             dist)
-            else:
-                remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
-                              target, queue, flags)
-            forget_removed(n, removed_step, flat_cell, live)
-        if support_on:
-            support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link,
-                         piece, order, start, anchored, midpoint, radius, support_ptr, support,
-                         pos, frames, mats, squash, to_grid, box, body, crush, contacts, dist,
-                         queue, load, up, floor, use_floor, dt, support_params, centroid,
-                         spread, centre)
-        else:
-            label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
-
-    run("pieces_kernel", pieces, _argnames(pieces), dict(pos="pos_b"))
+    run("pieces_kernel", pieces_step, _argnames(pieces_step), dict(pos="pos_b"))
     run("world_kernel_step", cpu.world_kernel, _argnames(cpu.world_kernel), dict(pos="pos_b"))
     s.update(_scratch(s))
     particles = copy.deepcopy(s)

@@ -17,10 +17,9 @@ from ..jit import FASTMATH
 from ..model import FrameArrays, FrameOutputs
 from ..particles import interior_arrays, particle_frame
 from . import twins
-from ..physics.blocks import (forget_removed, remove_blocks, remove_burnt, skin_vertex,
-                              tally_block, turn_block)
+from ..physics.blocks import skin_vertex, tally_block, turn_block
 from ..physics.look import NOISE_FIELDS, look_noise_vertex
-from ..physics.support import label_pieces, support_step, world_block
+from ..physics.support import pieces_step, world_block
 from ..physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
                               theta_vertex)
 from .cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
@@ -97,23 +96,13 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
             # own rotations, then turns (MODEL §5), removal (§6)
             turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
                         removed_step, orient, max_tilt, link)
-            if removal:
-                if support_on:
-                    remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors,
-                                 anchored, dist)
-                else:
-                    remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp,
-                                  target, queue, flags)
-                forget_removed(n, removed_step, flat_cell, live)
-            # pieces rest, break, fall and tip (MODEL §5.6); then every block's transform
-            if support_on:
-                support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link,
-                             piece, order, start, anchored, midpoint, radius, support_ptr,
-                             support, dst, frames, mats, squash, to_grid, box, body, crush,
-                             contacts, dist, queue, load, up, floor, use_floor, dt,
-                             support_params, centroid, spread, centre)
-            else:
-                label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
+            # removal; pieces rest, break, fall and tip (MODEL §5.6); then every block's transform
+            pieces_step(n, removal, support_on, weight, lost, removed_step, member_ptr,
+                        neighbor_ptr, neighbors, stamp, target, queue, flags, flat_cell, live,
+                        link, piece, order, start, anchored, midpoint, radius, support_ptr,
+                        support, dst, frames, mats, squash, to_grid, box, body, crush, contacts,
+                        dist, load, up, floor, use_floor, dt, support_params, centroid, spread,
+                        centre)
             world_kernel(orient, midpoint, body, crush, support_ptr, support, dst, up, frames,
                          mats, nmats, squash, centre)
         if particles_on:
@@ -297,25 +286,14 @@ class CpuBackend:
         turn_kernel(n, state.own_next, state.own, g.neighbor_ptr, g.neighbors, state.alive,
                     model.propagation, state.removed_step, state.orient, model.max_tilt,
                     state.link)
-        if model.removal:
-            if model.support:
-                remove_burnt(n, state.weight, state.removed_step, state.piece, g.neighbor_ptr,
-                             g.neighbors, state.anchored, state.dist)
-            else:
-                remove_blocks(n, state.weight, state.lost, state.removed_step, g.neighbor_ptr,
-                              g.neighbors, state.stamp, state.target, state.queue, state.flags)
-            forget_removed(n, state.removed_step, g.flat_cell, state.live)
-        if model.support:
-            support_step(n, state.removed_step, state.weight, g.member_ptr, g.neighbor_ptr,
-                         g.neighbors, state.link, state.piece, state.order, state.start,
-                         state.anchored, g.midpoint, g.radius, g.support_ptr, g.support,
-                         state.pos_next, state.frames, state.mats, state.squash, g.to_grid,
-                         g.box, state.body, state.crush, state.contacts, state.dist, state.queue,
-                         state.load, model.up, model.floor, model.use_floor, model.dt,
-                         model.support_params, g.centroid, g.spread, state.centre)
-        else:
-            label_pieces(n, state.removed_step, g.neighbor_ptr, g.neighbors, state.link,
-                         state.piece, state.order, state.start)
+        pieces_step(n, model.removal, model.support, state.weight, state.lost,
+                    state.removed_step, g.member_ptr, g.neighbor_ptr, g.neighbors, state.stamp,
+                    state.target, state.queue, state.flags, g.flat_cell, state.live, state.link,
+                    state.piece, state.order, state.start, state.anchored, g.midpoint, g.radius,
+                    g.support_ptr, g.support, state.pos_next, state.frames, state.mats,
+                    state.squash, g.to_grid, g.box, state.body, state.crush, state.contacts,
+                    state.dist, state.load, model.up, model.floor, model.use_floor, model.dt,
+                    model.support_params, g.centroid, g.spread, state.centre)
         world_kernel(state.orient, g.midpoint, state.body, state.crush, g.support_ptr,
                      g.support, state.pos_next, model.up, state.frames, state.mats, state.nmats,
                      state.squash, state.centre)

@@ -32,13 +32,10 @@ arrival_vertex = cuda_device(_vertex.arrival_vertex)
 theta_vertex = cuda_device(_vertex.theta_vertex)
 tally_block = cuda_device(_blocks.tally_block)
 turn_block = cuda_device(_blocks.turn_block)
-remove_blocks = cuda_device(_blocks.remove_blocks)
-remove_burnt = cuda_device(_blocks.remove_burnt)
-forget_removed = cuda_device(_blocks.forget_removed)
 skin_vertex = cuda_device(_blocks.skin_vertex)
 world_block = cuda_device(_support.world_block)
-label_pieces = cuda_device(_support.label_pieces)
-support_step = cuda_device(_support.support_step)
+# removal, then support or the piece labels: one thread (the order decides what is removed)
+pieces_pass = cuda_device(_support.pieces_step)
 
 _JIT = dict(cache=True)
 
@@ -70,31 +67,6 @@ def turn_kernel(n, own, own_prev, neighbor_ptr, neighbors, alive, propagation, r
     for b in range(cuda.grid(1), orient.shape[0], cuda.gridsize(1)):
         turn_block(b, n, own, own_prev, neighbor_ptr, neighbors, alive, propagation,
                    removed_step, orient, max_tilt, link)
-
-
-@cuda.jit(device=True)
-def pieces_pass(n, removal, support_on, weight, lost, removed_step, member_ptr, neighbor_ptr,
-                neighbors, stamp, target, queue, flags, flat_cell, live, link, piece, order,
-                start, anchored, midpoint, radius, support_ptr, support, pos, frames, mats,
-                squash, to_grid, box, body, crush, contacts, dist, load, up, floor, use_floor,
-                dt, support_params, centroid, spread, centre):
-    """Step n's serial block work after the turns, as the CPU steps_kernel runs it: removal
-    (MODEL §6; with support, §5.6's), the live lookup, then support or the piece labels. One
-    thread: the order of the blocks decides what is removed."""
-    if removal:
-        if support_on:
-            remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors, anchored, dist)
-        else:
-            remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp, target,
-                          queue, flags)
-        forget_removed(n, removed_step, flat_cell, live)
-    if support_on:
-        support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link, piece,
-                     order, start, anchored, midpoint, radius, support_ptr, support, pos, frames,
-                     mats, squash, to_grid, box, body, crush, contacts, dist, queue, load, up,
-                     floor, use_floor, dt, support_params, centroid, spread, centre)
-    else:
-        label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
 
 
 @cuda.jit(**_JIT)

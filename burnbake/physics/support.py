@@ -20,7 +20,8 @@ a form that a piece splitting in two passes to both halves unchanged.
 import math
 
 from ..jit import device
-from .blocks import block_matrix, quat_exp_mul, quat_rotate
+from .blocks import (block_matrix, forget_removed, quat_exp_mul, quat_rotate, remove_blocks,
+                     remove_burnt)
 
 # body columns
 Q = 0
@@ -696,3 +697,29 @@ def support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, l
     compact_blocks(count, start, order, weight, member_ptr, neighbor_ptr, neighbors, link,
                    centre, crush, up, dt, params)
     return count
+
+
+@device
+def pieces_step(n, removal, support_on, weight, lost, removed_step, member_ptr, neighbor_ptr,
+                neighbors, stamp, target, queue, flags, flat_cell, live, link, piece, order,
+                start, anchored, midpoint, radius, support_ptr, support, pos, frames, mats,
+                squash, to_grid, box, body, crush, contacts, dist, load, up, floor, use_floor,
+                dt, support_params, centroid, spread, centre):
+    """Step n's serial block work after the turns (the fused step, the stages and the CUDA
+    kernel all run it): removal (MODEL §6; with support, §5.6's), the live lookup, then
+    support (pieces rest, break, fall and tip; pos the positions after the step) or the piece
+    labels alone. Sequential: the order of the blocks decides what is removed."""
+    if removal:
+        if support_on:
+            remove_burnt(n, weight, removed_step, piece, neighbor_ptr, neighbors, anchored, dist)
+        else:
+            remove_blocks(n, weight, lost, removed_step, neighbor_ptr, neighbors, stamp, target,
+                          queue, flags)
+        forget_removed(n, removed_step, flat_cell, live)
+    if support_on:
+        support_step(n, removed_step, weight, member_ptr, neighbor_ptr, neighbors, link, piece,
+                     order, start, anchored, midpoint, radius, support_ptr, support, pos, frames,
+                     mats, squash, to_grid, box, body, crush, contacts, dist, queue, load, up,
+                     floor, use_floor, dt, support_params, centroid, spread, centre)
+    else:
+        label_pieces(n, removed_step, neighbor_ptr, neighbors, link, piece, order, start)
