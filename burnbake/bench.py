@@ -117,6 +117,26 @@ def _best(fn, repeats: int, min_seconds: float = 0.2) -> float:
     return best
 
 
+def stage_times(backend, model, state, restore, time_ms) -> dict:
+    """Milliseconds of one step's stages, each on its own from the state the earlier ones leave
+    (vertices_ms, blocks_ms, particles_ms, their sum stages_ms), and of the whole step
+    (step_ms), each timed by time_ms(fn, before) from restore()'s state: the CPU's and the CUDA
+    bench's split of the paper's scene."""
+    stages = [("vertices", backend.vertex_stage), ("blocks", backend.blocks_stage),
+              ("particles", backend.particles_stage)]
+    out = {}
+    for i, (label, stage) in enumerate(stages):
+        def before(earlier=stages[:i]):
+            restore()
+            for _, run in earlier:
+                run(model, state)
+
+        out[f"{label}_ms"] = time_ms(lambda: stage(model, state), before)
+    out["stages_ms"] = sum(out[f"{label}_ms"] for label, _ in stages)
+    out["step_ms"] = time_ms(lambda: backend.step(model, state), restore)
+    return out
+
+
 def _kernel_time(fn, before, repeats: int, min_seconds: float = 0.2) -> float:
     """Best-of-`repeats` seconds per call of ``fn`` alone: ``before()`` (the state it starts
     from) runs before every call and is not timed, so nothing is measured by subtraction."""
@@ -273,18 +293,9 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
             np.copyto(a, b)
         state.step = n
 
-    stages = [("vertices", backend.vertex_stage), ("blocks", backend.blocks_stage),
-              ("particles", backend.particles_stage)]
     out = {"case": name, "steps_in": steps_in}
-    for i, (label, stage) in enumerate(stages):
-        def before(earlier=stages[:i]):
-            restore()
-            for _, run in earlier:
-                run(model, state)
-
-        out[f"{label}_ms"] = _kernel_time(lambda: stage(model, state), before, repeats) * 1e3
-    out["stages_ms"] = sum(out[f"{label}_ms"] for label, _ in stages)
-    out["step_ms"] = _kernel_time(lambda: backend.step(model, state), restore, repeats) * 1e3
+    out.update(stage_times(backend, model, state, restore,
+                           lambda fn, before: _kernel_time(fn, before, repeats) * 1e3))
     restore()
     out["fire_live"] = int(pools.fire.alive.sum())
     out["smoke_live"] = int(pools.smoke.alive.sum())

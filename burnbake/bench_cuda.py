@@ -100,23 +100,15 @@ def bench_cuda_scene(name, mesh, *, steps_in=120, repeats=5, overrides=(), log=p
     launch per pass, by the host's clock (what Python's launches cost). overrides: preset
     overrides (tests shrink the pools)."""
     from . import config
+    from .bench import stage_times
 
     backend = _backend()
     model, sim = _prepare(mesh, backend, overrides, steps_in)
     state = sim.state
     restore = backend.saved(model, state)
-    stages = [("vertices", backend.vertex_stage), ("blocks", backend.blocks_stage),
-              ("particles", backend.particles_stage)]
     out = {"case": name, "steps_in": steps_in}
-    for i, (label, stage) in enumerate(stages):
-        def before(earlier=stages[:i]):
-            restore()
-            for _, run in earlier:
-                run(model, state)
-
-        out[f"{label}_ms"] = _gpu_time(backend, lambda: stage(model, state), before, repeats)
-    out["stages_ms"] = sum(out[f"{label}_ms"] for label, _ in stages)
-    out["step_ms"] = _gpu_time(backend, lambda: backend.step(model, state), restore, repeats)
+    out.update(stage_times(backend, model, state, restore,
+                           lambda fn, before: _gpu_time(backend, fn, before, repeats)))
     substeps = model.substeps
     out["frame_step_ms"] = _wall_time(
         backend, lambda: backend.step(model, state, substeps), restore, repeats) / substeps
