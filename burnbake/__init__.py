@@ -9,20 +9,31 @@ Objects in Video Games" (FDG 2011), as made precise in docs/model.md.
 The public names import lazily: `import burnbake` and `burnbake --help` stay cheap.
 """
 
-from .version import __version__
+import os as _os
+
+from burnbake.base.version import __version__
+
+# cli/ and presets/ sit at the repository's top (the design card's layout) and the wheel
+# installs them inside the package (pyproject's package-dir). Run from a checkout that was not
+# installed, the package finds them beside itself, so `python -m burnbake` and `pytest` work
+# there as they are.
+_CHECKOUT = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if (not _os.path.isdir(_os.path.join(__path__[0], "cli"))
+        and _os.path.isfile(_os.path.join(_CHECKOUT, "cli", "__init__.py"))):
+    __path__.append(_CHECKOUT)
 
 _PUBLIC = {
-    "bake": ("baking", "bake"),
-    "BakeReport": ("baking", "BakeReport"),
-    "load_mesh": ("mesh", "load_mesh"),
-    "load_preset": ("preset", "load_preset"),
-    "Preset": ("preset", "Preset"),
-    "read_cache_info": ("io.usd", "read_cache_info"),
-    "CacheInfo": ("io.usd", "CacheInfo"),
+    "bake": ("run.bake", "bake"),
+    "BakeReport": ("run.bake", "BakeReport"),
+    "load_mesh": ("inputs.mesh", "load_mesh"),
+    "load_preset": ("inputs.preset", "load_preset"),
+    "Preset": ("inputs.preset", "Preset"),
+    "read_cache_info": ("outputs.usd", "read_cache_info"),
+    "CacheInfo": ("outputs.usd", "CacheInfo"),
     "preview": ("preview", "preview"),
     "PreviewReport": ("preview", "PreviewReport"),
-    "InputError": ("errors", "InputError"),
-    "BurnbakeError": ("errors", "BurnbakeError"),
+    "InputError": ("base.errors", "InputError"),
+    "BurnbakeError": ("base.errors", "BurnbakeError"),
 }
 
 __all__ = [*_PUBLIC, "__version__"]

@@ -1,14 +1,14 @@
 """The ``burnbake`` console script: the signal handlers first, then the command line.
 
 Only the standard library is imported before the handlers are in place, so a SIGINT or
-SIGTERM at any moment of a run ends it with exit 1 and one line (burnbake.interrupt).
+SIGTERM at any moment of a run ends it with exit 1 and one line (burnbake.base.interrupt).
 """
 
 import os
 import sys
 import warnings
 
-from burnbake import interrupt
+from burnbake.base import interrupt
 
 
 def main(argv=None):

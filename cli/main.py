@@ -1,6 +1,6 @@
 """The burnbake command line: parse, call one API function, turn its report into output.
 
-Exit codes: 0 done, 1 the bake failed, 2 bad input or usage (burnbake.errors). Chatter and
+Exit codes: 0 done, 1 the bake failed, 2 bad input or usage (burnbake.base.errors). Chatter and
 progress go to stderr, data (--json, tables) to stdout. Every failure is one line on stderr.
 """
 
@@ -13,8 +13,9 @@ import sys
 
 import click
 
-from burnbake import __version__, interrupt
-from burnbake.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, BurnbakeError, InputError
+from burnbake import __version__
+from burnbake.base import interrupt
+from burnbake.base.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, BurnbakeError, InputError
 
 
 def _err(message: str) -> None:
@@ -34,7 +35,7 @@ def _point(text: str):
 
 def _primvar_list(text: str) -> list[str]:
     """--primvars NAME,...|none → the names, each one the cache can hold."""
-    from burnbake.preset.schema import MESH_PRIMVARS
+    from burnbake.inputs.preset.schema import MESH_PRIMVARS
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     if names == ["none"]:
@@ -55,8 +56,8 @@ _THREADS_OPTION = click.option(
 
 def _threads(threads):
     """Resolve --threads / BURNBAKE_THREADS and size numba's pool before numba is imported
-    (burnbake.threads); the count for the API call."""
-    from burnbake.threads import prepare_environment, resolve_threads
+    (burnbake.base.threads); the count for the API call."""
+    from burnbake.base.threads import prepare_environment, resolve_threads
 
     n = resolve_threads(threads)
     prepare_environment(n)
@@ -125,7 +126,7 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
          meters_per_unit, primvars, particle_schema, crease_angle, wait, quiet, as_json, threads):
     """Burn MESH with a preset and write a USD cache."""
     threads = _threads(threads)
-    from burnbake.baking import bake as run_bake
+    from burnbake.run.bake import bake as run_bake
     from burnbake.cli.progress import BakeProgress
 
     points = [_point(p) for p in ignite]
@@ -178,7 +179,7 @@ def _megabytes(n: int) -> str:
 def info(cache, as_json, every):
     """Summarise a cache: frames, vertex counts, size a frame, burn progress over time,
     metadata."""
-    from burnbake.io.usd import read_cache_info
+    from burnbake.outputs.usd import read_cache_info
 
     ci = read_cache_info(cache)
     if as_json:
@@ -235,7 +236,7 @@ def clean(path, dry_run):
     """
     import pathlib
 
-    from burnbake.io.usd.target import clean_tree, size_text
+    from burnbake.outputs.usd.target import clean_tree, size_text
 
     if not pathlib.Path(path).exists():
         raise InputError(path, "no such file or folder")
@@ -340,7 +341,7 @@ def presets_list(as_json):
 
     The folders of BURNBAKE_PRESET_PATH are searched first, in order, then the built-ins; a
     preset hidden by an earlier one of the same name says so."""
-    from burnbake.preset.loading import preset_catalog, preset_folders
+    from burnbake.inputs.preset.loading import preset_catalog, preset_folders
 
     for folder in preset_folders():
         if not folder.is_dir():
@@ -361,7 +362,7 @@ def presets_list(as_json):
 @click.argument("name")
 def presets_show(name):
     """The full resolved YAML of a preset (a built-in name or a file), defaults included."""
-    from burnbake.preset import load_preset, preset_yaml
+    from burnbake.inputs.preset import load_preset, preset_yaml
 
     click.echo(preset_yaml(load_preset(name)), nl=False)
 
@@ -377,7 +378,7 @@ def presets_show(name):
 def bench(quick, as_json, models, device):
     """Measure the kernels and a whole bake (steps/s, vertex-updates/s, ratios)."""
     _threads(None)  # numba's pool: the threads table runs 1..N
-    from burnbake.bench import format_table, run_bench
+    from burnbake.tools.bench import format_table, run_bench
 
     results = run_bench(quick=quick, models=models, device=device,
                         log=lambda m: click.echo(f"burnbake: {m}", err=True))
@@ -395,7 +396,7 @@ def bench(quick, as_json, models, device):
                    "rest; integers, states and ids must be equal.")
 def compare(first, second, tolerance):
     """Compare two caches sample by sample (a CPU and a CUDA bake); exit 1 if they differ."""
-    from burnbake.io.usd.compare import compare_caches
+    from burnbake.outputs.usd.compare import compare_caches
 
     result = compare_caches(first, second, tolerance)
     worst = max(result.worst.values(), default=0.0)
@@ -435,7 +436,7 @@ def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler,
     Exit 0: every job baked or up to date; 1: a job failed (the others still ran); 2: the
     manifest is bad (nothing baked).
     """
-    from burnbake.batch import run_batch
+    from burnbake.run.batch import run_batch
 
     try:
         result = run_batch(manifest, jobs=jobs, threads=threads, output_root=output_root,

@@ -1,6 +1,6 @@
 """A bake's progress on stderr: a live display on a terminal, plain lines a CI log can read.
 
-BakeProgress listens to burnbake.baking.bake(): its phases (load; compile, the first run's
+BakeProgress listens to burnbake.run.bake.bake(): its phases (load; compile, the first run's
 kernel compilation, or prepare, when numba's cache already holds them; bake, the frames;
 finish, the file committed) and its frames. Rates and the ETA count from the first frame on,
 so neither loading nor compiling distorts them.

@@ -9,7 +9,7 @@ face's at frame 1 (and the worst sampled frame); the largest share of visible fl
 the surface (generalised winding number > 0.5) over the sampled frames; Spearman(live flames,
 BURNING vertices) over the bake; the largest share of the fire pool alive while under 2% of
 the vertices burn; with --span A:B, those two over frames A to B as well. The figures come from
-burnbake.lookstats, which reads the cache as a renderer would.
+burnbake.tools.lookstats, which reads the cache as a renderer would.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def _ok(value, test, bound):
 
 
 def main(argv=None) -> int:
-    from burnbake.lookstats import look_stats
+    from burnbake.tools.lookstats import look_stats
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("caches", nargs="+")

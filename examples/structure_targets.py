@@ -17,7 +17,7 @@ point along up, "the surface" the faces that still have area):
   relative turn changes by 5° or more from one frame to the next: what two pieces that parted
   soon show.
 
-Reads through burnbake.io.usd.reader; bakes with the installed `burnbake` command.
+Reads through burnbake.outputs.usd.reader; bakes with the installed `burnbake` command.
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ import sys
 
 import numpy as np
 
-from burnbake.io.usd.reader import read_cache_info, read_instancer_frame, read_mesh_frame
-from burnbake.reference_support import rotations
+from burnbake.outputs.usd.reader import read_cache_info, read_instancer_frame, read_mesh_frame
+from burnbake.tools.oracles.support import rotations
 
 MODELS = pathlib.Path(__file__).resolve().parents[2] / "shared" / "models"
 EXAMPLES = pathlib.Path(__file__).resolve().parent

@@ -19,7 +19,7 @@ def models_dir():
 
 def rest_mesh(vertices, faces, name="test", face_uv=None):
     """A RestMesh made from arrays (no file)."""
-    from burnbake.mesh import RestMesh
+    from burnbake.inputs.mesh import RestMesh
 
     faces = np.ascontiguousarray(faces, np.int32)
     return RestMesh(
@@ -33,8 +33,8 @@ def make_sim(mesh, overrides=(), *, preset="wood", seed=0, fps=24.0, substeps=2,
              up_axis="Y"):
     """(model, simulation) for a RestMesh on the CPU backend."""
     from burnbake.backends.cpu import CpuBackend
-    from burnbake.baking import prepare
-    from burnbake.preset import load_preset
+    from burnbake.run.bake import prepare
+    from burnbake.inputs.preset import load_preset
 
     p = load_preset(preset, list(overrides))
     return prepare(mesh, p, CpuBackend(), fps=fps, substeps=substeps, seed=seed, ignite=ignite,

@@ -29,7 +29,7 @@ TPB, BLOCKS, CHUNK = 4, 3, 16
 
 @pytest.fixture(autouse=True)
 def tiny_launches(monkeypatch):
-    from burnbake import config
+    from burnbake.base import config
 
     monkeypatch.setattr(config, "CUDA_THREADS_PER_BLOCK", TPB)
     monkeypatch.setattr(config, "CUDA_MAX_BLOCKS", BLOCKS)
@@ -38,8 +38,8 @@ def tiny_launches(monkeypatch):
 
 def _sphere(overrides=(), backend=None, preset="wood", box=False):
     from burnbake.backends.cpu import CpuBackend
-    from burnbake.baking import prepare
-    from burnbake.preset import load_preset
+    from burnbake.run.bake import prepare
+    from burnbake.inputs.preset import load_preset
     from conftest import rest_mesh
 
     # box: a cube of 386 vertices, whose edges are creases (the output splits its vertices)
@@ -292,7 +292,7 @@ def _assert_same_frames(a, b, diagonal):
                                                     (True, "varying", False),
                                                     (True, "off", False)])
 def test_the_cuda_backend_bakes_what_the_cpu_does(monkeypatch, fused, topology, support):
-    from burnbake import config
+    from burnbake.base import config
     from burnbake.backends.cuda_backend import CudaBackend
     from burnbake.backends.cuda_state import STATE_ARRAYS
 
@@ -339,7 +339,7 @@ def _sphere_file(tmp_path):
 def test_a_cuda_bake_waits_for_the_gpu_once_a_frame(tmp_path, monkeypatch):
     from numba import cuda
 
-    from burnbake.baking import bake
+    from burnbake.run.bake import bake
 
     waits = []
     for cls in (type(cuda.stream()), type(cuda.event())):
@@ -358,7 +358,7 @@ RABBIT = FAST + ["structure.blocks=[3,3,3]"]
 
 @pytest.fixture(scope="module")
 def rabbit_cpu(tmp_path_factory):
-    from burnbake.baking import bake
+    from burnbake.run.bake import bake
     from conftest import MODELS
 
     if not MODELS.is_dir():
@@ -372,8 +372,8 @@ def rabbit_cpu(tmp_path_factory):
 
 def test_a_rabbit_bake_on_cuda_writes_the_cpu_cache(rabbit_cpu, tmp_path):
     # the fused step loop (the staged one is checked pass by pass and by the backend test)
-    from burnbake.baking import bake
-    from burnbake.io.usd.compare import compare_caches
+    from burnbake.run.bake import bake
+    from burnbake.outputs.usd.compare import compare_caches
     from conftest import MODELS
 
     out = tmp_path / "gpu.usdc"
@@ -385,8 +385,8 @@ def test_a_rabbit_bake_on_cuda_writes_the_cpu_cache(rabbit_cpu, tmp_path):
 
 def test_the_cuda_bench_runs(tmp_path):
     # what a session with a GPU will run, on tiny inputs (the simulator's times mean nothing)
-    from burnbake import bench, bench_cuda
-    from burnbake.mesh import from_arrays
+    from burnbake.tools import bench, bench_cuda
+    from burnbake.inputs.mesh import from_arrays
 
     v, f = bench.geodesic_sphere(4)
     mesh = from_arrays(v, f, source="sphere")
@@ -405,8 +405,8 @@ def test_the_cuda_bench_runs(tmp_path):
 
 def test_without_a_cooperative_launch_the_steps_run_one_pass_at_a_time(tmp_path, monkeypatch):
     from burnbake.backends.cuda_backend import CudaBackend
-    from burnbake.baking import bake
-    from burnbake.io.usd.compare import compare_caches
+    from burnbake.run.bake import bake
+    from burnbake.outputs.usd.compare import compare_caches
 
     def refuse(self, args, elements):
         raise RuntimeError("cooperative launch not supported")

@@ -9,8 +9,8 @@ import pytest
 import trimesh
 from pxr import Usd, UsdGeom, UsdValidation
 
-from burnbake.baking import bake
-from burnbake.io.usd import read_cache_info, read_mesh_frame
+from burnbake.run.bake import bake
+from burnbake.outputs.usd import read_cache_info, read_mesh_frame
 from burnbake.physics import BURNING, BURNT, COLD, READY
 
 SHARED = ["bunny.ply", "chair_model.obj", "Duck.glb", "CesiumMilkTruck.glb", "rabbit.obj",
@@ -50,7 +50,7 @@ def test_every_shared_mesh_bakes(models_dir, tmp_path, name):
 
 
 def test_chair_burns_as_one_welded_piece(models_dir, tmp_path):
-    from burnbake.mesh import load_mesh
+    from burnbake.inputs.mesh import load_mesh
 
     mesh = load_mesh(models_dir / "chair_model.obj")
     assert mesh.pieces_before_weld > 1000 and mesh.pieces <= 3
@@ -70,7 +70,7 @@ def test_every_preset_bakes(sphere_path, tmp_path, preset):
 
 
 def test_bunny_burn_spreads_outward_and_deforms(models_dir, tmp_path):
-    from burnbake.mesh import load_mesh
+    from burnbake.inputs.mesh import load_mesh
 
     rest = load_mesh(models_dir / "bunny.ply").vertices
     point = rest[1234]
@@ -133,7 +133,7 @@ def test_uvs_survive_as_face_varying_st(models_dir, tmp_path):
 
 def test_a_cpu_bake_does_not_import_numba_cuda(sphere_path, tmp_path):
     code = (
-        "import sys; from burnbake.baking import bake; "
+        "import sys; from burnbake.run.bake import bake; "
         f"bake({str(sphere_path)!r}, output={str(tmp_path / 'x.usdc')!r}, frames='1:2', "
         "device='auto'); "
         "bad = [m for m in sys.modules if m.startswith(('numba.cuda', 'numba_cuda'))]; "
@@ -159,7 +159,7 @@ def test_regions_set_constants_where_they_select(sphere_path, tmp_path):
 
 def test_the_iron_braces_example(tmp_path):
     # examples/crate_iron_braces.yaml: the crate's braces are INERT, the rest of it burns
-    from burnbake.mesh import load_mesh
+    from burnbake.inputs.mesh import load_mesh
 
     examples = Path(__file__).resolve().parent.parent / "examples"
     out = tmp_path / "crate.usdc"
@@ -174,7 +174,7 @@ def test_a_failing_bake_leaves_nothing_behind(sphere_path, tmp_path, monkeypatch
     # the simulation fails half way: no cache, no temporary file, the writer thread stopped
     import threading
 
-    from burnbake import sim as sim_module
+    from burnbake.run import sim as sim_module
 
     calls = {"n": 0}
     real_advance = sim_module.Simulation.advance
@@ -197,7 +197,7 @@ def test_a_failing_bake_leaves_nothing_behind(sphere_path, tmp_path, monkeypatch
 
 
 def _block_components(model, removed_ids):
-    from burnbake.reference import reference_components
+    from burnbake.tools.oracles.steps import reference_components
 
     g = model.blocks
     left = np.ones(g.count, bool)
@@ -207,16 +207,16 @@ def _block_components(model, removed_ids):
 
 def _model_for(path, overrides=()):
     from burnbake.backends.cpu import CpuBackend
-    from burnbake.baking import prepare
-    from burnbake.mesh import load_mesh
-    from burnbake.preset import load_preset
+    from burnbake.run.bake import prepare
+    from burnbake.inputs.mesh import load_mesh
+    from burnbake.inputs.preset import load_preset
 
     return prepare(load_mesh(path), load_preset("wood", list(overrides)), CpuBackend(), fps=24.0,
                    substeps=2, seed=0)[0]
 
 
 def test_chair_blocks_tilt_and_fall_away_in_one_piece(models_dir, tmp_path):
-    from burnbake.io.usd import read_instancer_frame
+    from burnbake.outputs.usd import read_instancer_frame
 
     path = models_dir / "chair_model.obj"
     out = tmp_path / "chair.usdc"
@@ -256,7 +256,7 @@ def test_chair_blocks_tilt_and_fall_away_in_one_piece(models_dir, tmp_path):
 
 
 def test_bunny_varying_topology_drops_removed_faces(models_dir, tmp_path):
-    from burnbake.io.usd import read_instancer_frame
+    from burnbake.outputs.usd import read_instancer_frame
 
     path = models_dir / "bunny.ply"
     out = tmp_path / "bunny.usdc"
@@ -284,7 +284,7 @@ def test_bunny_varying_topology_drops_removed_faces(models_dir, tmp_path):
 
 
 def test_the_same_block_bake_twice_gives_identical_instancers(sphere_path, tmp_path):
-    from burnbake.io.usd import read_instancer_frame
+    from burnbake.outputs.usd import read_instancer_frame
 
     a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
     for out in (a, b):
@@ -318,7 +318,7 @@ def _live(inst):
 
 
 def test_flames_climb_with_the_front_and_smoke_rises_above(bunny_fire):
-    from burnbake.io.usd import read_instancer_frame
+    from burnbake.outputs.usd import read_instancer_frame
 
     out, report = bunny_fire
     assert report.fire_live_max > 1000 and report.smoke_live_max > 100
@@ -347,7 +347,7 @@ def test_flames_climb_with_the_front_and_smoke_rises_above(bunny_fire):
 
 
 def test_particle_arrays_are_pool_length_with_unique_ids_and_true_velocities(bunny_fire):
-    from burnbake.io.usd import read_instancer_frame
+    from burnbake.outputs.usd import read_instancer_frame
 
     out, report = bunny_fire
     stage = Usd.Stage.Open(str(out))
@@ -378,7 +378,7 @@ def test_particle_arrays_are_pool_length_with_unique_ids_and_true_velocities(bun
 
 
 def test_instancers_evaluate_at_and_between_frames(bunny_fire):
-    from burnbake.io.usd import read_instancer_frame
+    from burnbake.outputs.usd import read_instancer_frame
 
     out, _ = bunny_fire
     stage = Usd.Stage.Open(str(out))
@@ -421,7 +421,7 @@ def test_a_pool_of_zero_writes_no_instancer(sphere_path, tmp_path):
 
 
 def test_the_same_fire_bake_twice_gives_identical_particles(sphere_path, tmp_path):
-    from burnbake.io.usd import read_instancer_frame
+    from burnbake.outputs.usd import read_instancer_frame
 
     a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
     for out in (a, b):

@@ -16,11 +16,11 @@ import pytest
 import trimesh
 from click.testing import CliRunner
 
-from burnbake.batch import load_manifest, plan, run_batch, share_cpus
+from burnbake.run.batch import load_manifest, plan, run_batch, share_cpus
 from burnbake.cli.main import cli
-from burnbake.errors import InputError
-from burnbake.io.usd import read_cache_info
-from burnbake.io.usd.reader import read_inputs_key
+from burnbake.base.errors import InputError
+from burnbake.outputs.usd import read_cache_info
+from burnbake.outputs.usd.reader import read_inputs_key
 
 FAST = "{heat.spread_speed: 1.0}"
 
@@ -235,7 +235,7 @@ def test_dask_gives_the_same_report_as_local_processes(assets):
 
 def test_an_unreachable_scheduler_is_bad_usage(assets, monkeypatch):
     pytest.importorskip("distributed")
-    from burnbake import config
+    from burnbake.base import config
 
     monkeypatch.setattr(config, "DASK_CONNECT_TIMEOUT_S", 2.0)
     m = _manifest(assets, "jobs: [{mesh: ball.obj, output: b.usdc}]")

@@ -7,9 +7,9 @@ import trimesh
 from burnbake.backends.cpu import tally_kernel, turn_kernel
 from burnbake.physics import NEVER
 from burnbake.physics.blocks import ROTATION_WEIGHTED, remove_blocks
-from burnbake.reference import (reference_blocks, reference_components,
+from burnbake.tools.oracles.steps import (reference_blocks, reference_components,
                                 reference_output_normals, reference_removal, reference_skin)
-from burnbake.reference_support import reference_world
+from burnbake.tools.oracles.support import reference_world
 from conftest import make_sim, rest_mesh
 
 FAST = ["refine.max_edge=null", "burn.burn_time=0.25", "heat.spread_speed=0.6",

@@ -50,7 +50,7 @@ def _cpu_launchers():
 def _physics_reached(fn, seen=None) -> set[str]:
     """Qualified names of the registered physics functions ``fn`` calls, through the other
     launchers, host drivers and device helpers of burnbake.backends it calls."""
-    from burnbake.jit import PHYSICS
+    from burnbake.physics.jit import PHYSICS
 
     seen = set() if seen is None else seen
     py = getattr(fn, "py_func", fn)
@@ -137,7 +137,7 @@ def test_a_cpu_bake_never_imports_numba_cuda(sphere_path, tmp_path, device):
 
 def test_device_cuda_without_a_gpu_is_one_line(monkeypatch, capsys):
     import burnbake.backends as backends
-    from burnbake.errors import InputError
+    from burnbake.base.errors import InputError
 
     monkeypatch.setattr(backends, "cuda_problem", lambda simulator: "no CUDA driver found")
     with pytest.raises(InputError) as e:
@@ -165,7 +165,7 @@ FAST = ["burn.burn_time=0.2", "heat.spread_speed=2", "refine.max_edge=null",
 
 @pytest.fixture(scope="module")
 def two_bakes(sphere_path, tmp_path_factory):
-    from burnbake.baking import bake
+    from burnbake.run.bake import bake
 
     d = tmp_path_factory.mktemp("compare")
     for name, seed in (("a", 1), ("b", 1), ("c", 2)):
@@ -175,7 +175,7 @@ def two_bakes(sphere_path, tmp_path_factory):
 
 
 def test_compare_finds_the_same_bake_the_same(two_bakes):
-    from burnbake.io.usd.compare import compare_caches
+    from burnbake.outputs.usd.compare import compare_caches
 
     r = compare_caches(two_bakes / "a.usdc", two_bakes / "b.usdc")
     assert r.same and r.samples > 100
@@ -185,7 +185,7 @@ def test_compare_finds_the_same_bake_the_same(two_bakes):
 def test_compare_names_what_differs(two_bakes, tmp_path):
     from pxr import Usd, UsdGeom
 
-    from burnbake.io.usd.compare import compare_caches
+    from burnbake.outputs.usd.compare import compare_caches
 
     r = compare_caches(two_bakes / "a.usdc", two_bakes / "c.usdc")  # another seed
     assert not r.same

@@ -1,6 +1,6 @@
 """The GPU code is GPU code: every physics function and every CUDA kernel compiles to PTX.
 
-Each registered function (burnbake.jit.PHYSICS) is recompiled with cuda.jit(device=True) and
+Each registered function (burnbake.physics.jit.PHYSICS) is recompiled with cuda.jit(device=True) and
 called from a small kernel, which compile_ptx turns into PTX for sm_80, with the argument types
 the CPU kernels actually used. Every kernel of backends/cuda*.py is compiled for sm_80 and
 sm_90 with the argument types a short simulated bake launched it with. Needs the `cuda` extra
@@ -39,7 +39,7 @@ def _exercise_cpu_kernels():
     """Run a tiny bake step so every physics function has its CPU signature."""
     import trimesh
 
-    from burnbake.model import FrameOutputs
+    from burnbake.model.build import FrameOutputs
     from burnbake.physics.noise import value_noise
     from burnbake.physics.rng import uniform
     from conftest import make_sim, rest_mesh
@@ -126,7 +126,7 @@ def _compile_all_to_ptx():
     import numba.cuda.dispatcher
     from numba import cuda
 
-    from burnbake.jit import PHYSICS, cuda_device
+    from burnbake.physics.jit import PHYSICS, cuda_device
 
     _exercise_cpu_kernels()
     # compile_ptx of a kernel that calls a device function asks for the current device
@@ -170,7 +170,7 @@ def _compile_all_to_ptx():
             compiled[name] = compiled.get(name, 0) + len(ptx)
     # inlined helpers (the renderer's per-pixel ones) have no launcher and no signature of
     # their own: they were compiled to PTX inside the callers above
-    from burnbake.jit import _CUDA_CACHE
+    from burnbake.physics.jit import _CUDA_CACHE
 
     for name in compiled:
         if not compiled[name] and name in _CUDA_CACHE:
@@ -195,7 +195,7 @@ def test_every_physics_function_compiles_to_ptx(cuda_mod, tmp_path):
                          timeout=900, cwd=tmp_path)
     assert run.returncode == 0, run.stderr[-3000:]
     compiled = json.loads(run.stdout.strip().splitlines()[-1])
-    from burnbake.jit import PHYSICS
+    from burnbake.physics.jit import PHYSICS
 
     import burnbake.backends.cpu  # noqa: F401  (registers every physics module)
     import burnbake.backends.cpu_preview  # noqa: F401  (and the renderer's)
@@ -224,8 +224,8 @@ def _record_kernel_signatures(mesh_path, out_dir):
 
     import burnbake.backends.cuda as K
     import burnbake.backends.cuda_particles as KP
-    from burnbake import config
-    from burnbake.baking import bake
+    from burnbake.base import config
+    from burnbake.run.bake import bake
 
     config.CUDA_THREADS_PER_BLOCK, config.CUDA_MAX_BLOCKS = 4, 2
     signatures = {}

@@ -119,7 +119,7 @@ def test_melt_never_sinks_more_than_stretch_below_its_least_sunk_neighbour():
 def test_the_vertex_below_each_top_is_straight_under_it():
     import trimesh
 
-    from burnbake.melt import vertex_below, vertex_normals
+    from burnbake.model.melt import vertex_below, vertex_normals
 
     # a box's top is held by its bottom, straight under it across the material
     box = trimesh.creation.box(extents=(1.0, 0.5, 1.0))

@@ -23,9 +23,9 @@ import trimesh
 from click.testing import CliRunner
 
 import burnbake
-from burnbake import interrupt
+from burnbake.base import interrupt
 from burnbake.cli.main import cli
-from burnbake.io.usd import read_cache_info
+from burnbake.outputs.usd import read_cache_info
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/status").exists(),
                                 reason="reads signal masks from /proc")
@@ -209,7 +209,7 @@ def test_two_writers_of_one_target(ball, tmp_path):
 
 
 def test_a_signal_at_the_rename_says_the_cache_was_written(ball, tmp_path, monkeypatch):
-    from burnbake.io.usd import writer as usd_writer
+    from burnbake.outputs.usd import writer as usd_writer
 
     real = os.replace
 
@@ -229,7 +229,7 @@ def test_a_signal_at_the_rename_says_the_cache_was_written(ball, tmp_path, monke
 def test_sigterm_while_loading_is_not_bad_input(ball, tmp_path, monkeypatch, swallowed):
     """trimesh parsing when SIGTERM comes; with ``swallowed`` it turns the signal into its own
     error (as its ``except BaseException`` blocks do): still exit 1, not 2."""
-    from burnbake import mesh as mesh_module
+    from burnbake.inputs import mesh as mesh_module
 
     real = mesh_module.trimesh.load
 
@@ -252,7 +252,7 @@ def test_sigterm_while_loading_is_not_bad_input(ball, tmp_path, monkeypatch, swa
 
 def test_a_second_signal_during_the_cleanup(ball, tmp_path, monkeypatch):
     """SIGTERM mid-bake, then SIGINT while the temporary is being removed: the clean-up ends."""
-    from burnbake.io.usd.writer import CacheWriter
+    from burnbake.outputs.usd.writer import CacheWriter
 
     write, abort = CacheWriter.write_frame, CacheWriter.abort
 
@@ -333,8 +333,8 @@ def small_disk(tmp_path):
 
 
 def test_a_full_disk_says_why(ball, small_disk):
-    from burnbake.errors import BurnbakeError
-    from burnbake.io.usd import CacheWriter
+    from burnbake.base.errors import BurnbakeError
+    from burnbake.outputs.usd import CacheWriter
 
     mesh = trimesh.creation.icosphere(2)
     faces = mesh.faces.astype("int32")

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from burnbake.model import FrameOutputs
+from burnbake.model.build import FrameOutputs
 from burnbake.physics import BURNT, COLD, NEVER
-from burnbake.reference import (reference_arrival, reference_frame, reference_look_noise,
+from burnbake.tools.oracles.steps import (reference_arrival, reference_frame, reference_look_noise,
                                 reference_step)
 from conftest import make_sim, rest_mesh
 

@@ -10,17 +10,17 @@ import trimesh
 from click.testing import CliRunner
 from pxr import Usd, UsdGeom, UsdShade
 
-from burnbake.baking import bake
+from burnbake.run.bake import bake
 from burnbake.cli.main import cli
-from burnbake.glow import blackbody_rgb, glow_ramp
-from burnbake.interior import build_interior
-from burnbake.io.usd import read_instancer_frame, read_mesh_frame
-from burnbake.lookstats import (corner_normal_share, look_stats, luminance, spearman,
+from burnbake.model.glow import blackbody_rgb, glow_ramp
+from burnbake.model.interior import build_interior
+from burnbake.outputs.usd import read_instancer_frame, read_mesh_frame
+from burnbake.tools.lookstats import (corner_normal_share, look_stats, luminance, spearman,
                                 winding_numbers)
-from burnbake.mesh import from_arrays, load_mesh
+from burnbake.inputs.mesh import from_arrays, load_mesh
 from burnbake.physics import BURNT, COLD, INERT
-from burnbake import topology
-from burnbake.topology import smoothing_groups
+from burnbake.model import topology
+from burnbake.model.topology import smoothing_groups
 
 
 @pytest.fixture(scope="module")
@@ -174,8 +174,8 @@ def test_winding_is_made_consistent_and_outward():
 
 
 def test_the_inside_test_agrees_with_winding_numbers(models_dir):
-    from burnbake.blockgrid import build_block_grid
-    from burnbake.topology import face_blocks
+    from burnbake.model.blockgrid import build_block_grid
+    from burnbake.model.topology import face_blocks
 
     box = trimesh.creation.box((1, 0.3, 0.6))
     for mesh in (load_mesh(models_dir / "torus.STL"), from_arrays(box.vertices, box.faces)):
@@ -284,8 +284,8 @@ def test_spearman_and_winding_helpers():
     ("particles.fire.respawn=4", "unknown key"),
 ])
 def test_the_look_keys_refuse_bad_values(setting, message):
-    from burnbake.errors import InputError
-    from burnbake.preset import load_preset
+    from burnbake.base.errors import InputError
+    from burnbake.inputs.preset import load_preset
 
     with pytest.raises(InputError) as e:
         load_preset("wood", [setting])

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from burnbake import config
-from burnbake.errors import InputError
-from burnbake.mesh import (
+from burnbake.base import config
+from burnbake.base.errors import InputError
+from burnbake.inputs.mesh import (
     RestMesh,
     bbox_diagonal,
     count_pieces,

@@ -12,21 +12,21 @@ import scipy.spatial
 import scipy.stats
 import trimesh
 
-from burnbake.blockgrid import build_block_grid
-from burnbake.glow import glow_ramp
-from burnbake.interior import build_interior
-from burnbake.model import vertex_fans
-from burnbake.particles import (FIRE_KEYS, SMOKE_KEYS, ParticleParams, ParticlePools,
+from burnbake.model.blockgrid import build_block_grid
+from burnbake.model.glow import glow_ramp
+from burnbake.model.interior import build_interior
+from burnbake.model.build import vertex_fans
+from burnbake.model.particles import (FIRE_KEYS, SMOKE_KEYS, ParticleParams, ParticlePools,
                                 area_weights, particle_frame, step_particles)
 from burnbake.physics import NEVER
 from burnbake.physics import particles as P
 from burnbake.physics.blocks import block_matrix
 from burnbake.physics.noise import curl_noise, lattice3, potential_grad
-from burnbake.preset import load_preset
-from burnbake.reference_particles import (reference_curl, reference_emitters, reference_looks,
+from burnbake.inputs.preset import load_preset
+from burnbake.tools.oracles.particles import (reference_curl, reference_emitters, reference_looks,
                                           reference_particles_step, reference_surface,
                                           reference_weights)
-from burnbake.topology import face_blocks
+from burnbake.model.topology import face_blocks
 
 DT = 1.0 / 48.0
 RAMP = glow_ramp((1100.0, 1900.0), 6.0)  # wood's flames
@@ -373,7 +373,7 @@ def test_live_flames_settle_on_density_times_burning_area():
 def test_particles_are_kept_outside_the_object():
     # flames started on the sphere's lower side rise straight into it; the interior test
     # pushes them back out (to the margin) and culls those too deep, blocks turned or removed
-    from burnbake.lookstats import winding_numbers
+    from burnbake.tools.lookstats import winding_numbers
 
     def inside_share(sc, pool):
         world, _ = sc.surface()

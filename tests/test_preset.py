@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from burnbake import config
-from burnbake.errors import InputError
-from burnbake.preset import (
+from burnbake.base import config
+from burnbake.base.errors import InputError
+from burnbake.inputs.preset import (
     Fire,
     ParticlePool,
     Particles,
@@ -36,7 +36,7 @@ BUILTINS = ["charcoal", "metal", "paper", "plastic", "wood"]
 
 @dataclass
 class StandInMesh:
-    """The fields of burnbake.mesh.RestMesh that presets use."""
+    """The fields of burnbake.inputs.mesh.RestMesh that presets use."""
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -838,7 +838,7 @@ def test_preset_path_searched_before_builtins(tmp_path, monkeypatch):
     chair = load_preset("chair")  # in the second folder; its wood is the first folder's
     assert (chair.burn.burn_time, chair.heat.spread_speed, chair.name) == (6.0, 0.05, "chair")
 
-    from burnbake.preset.loading import preset_catalog
+    from burnbake.inputs.preset.loading import preset_catalog
 
     rows = [(e["name"], e["source"], e["hidden_by"]) for e in preset_catalog()]
     assert rows[:3] == [("wood", str(studio / "wood.yaml"), None),
@@ -851,7 +851,7 @@ def test_preset_path_searched_before_builtins(tmp_path, monkeypatch):
 def test_preset_catalog_survives_a_broken_file(tmp_path, monkeypatch):
     (tmp_path / "bad.yaml").write_text("heat: {spread_speed: -1}\n")
     monkeypatch.setenv("BURNBAKE_PRESET_PATH", str(tmp_path))
-    from burnbake.preset.loading import preset_catalog
+    from burnbake.inputs.preset.loading import preset_catalog
 
     bad = preset_catalog()[0]
     assert bad["name"] == "bad" and bad["description"].startswith("error: ")

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from burnbake import config
-from burnbake.baking import bake
-from burnbake.errors import InputError
+from burnbake.base import config
+from burnbake.run.bake import bake
+from burnbake.base.errors import InputError
 from burnbake.preview import preview
 from burnbake.preview.camera import (box_corners, key_light, look_camera, orbit_cameras,
                                      turn_angles)
@@ -453,7 +453,7 @@ def test_other_caches_preview(mesh_path, tmp_path, overrides):
 def test_points_only_caches_draw_their_particles(mesh_path, tmp_path):
     # particles.schema: points leaves no instancers: the preview reads the Points prims, and
     # draws the same live flames the instancers of a `both` cache hold
-    from burnbake.io.usd import CacheReader
+    from burnbake.outputs.usd import CacheReader
 
     frames = {}
     for schema in ("points", "both"):

@@ -11,7 +11,7 @@ from burnbake.physics import NEVER
 from burnbake.physics.blocks import remove_burnt
 from burnbake.physics.support import (break_overloaded, depth_in_block, gather_contacts,
                                       label_pieces)
-from burnbake.reference_support import (reference_breaks, reference_floor_depth,
+from burnbake.tools.oracles.support import (reference_breaks, reference_floor_depth,
                                         reference_pieces, reference_removal_burnt,
                                         reference_world)
 from conftest import make_sim, rest_mesh

@@ -1,4 +1,4 @@
-"""Thread counts (burnbake.threads) and the serial twins of small kernel regions (backends.twins).
+"""Thread counts (burnbake.base.threads) and the serial twins of small kernel regions (backends.twins).
 
 The default follows what this process may use (affinity, cgroup quota), not the host; small
 regions run serially and give the same arrays as the parallel launchers.
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from burnbake.errors import InputError
-from burnbake.threads import available_cpus, cgroup_cpus, resolve_threads
+from burnbake.base.errors import InputError
+from burnbake.base.threads import available_cpus, cgroup_cpus, resolve_threads
 
 
 def test_the_flag_wins_then_burnbake_threads_then_numba_num_threads():
@@ -73,7 +73,7 @@ def test_the_default_follows_a_restricted_affinity(tmp_path):
     trimesh.creation.icosphere(1).export(mesh)
     env = {k: v for k, v in os.environ.items() if k not in ("BURNBAKE_THREADS", "NUMBA_NUM_THREADS")}
     one_cpu = lambda: os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # noqa: E731
-    code = ("import json, os, sys; from burnbake.threads import resolve_threads; "
+    code = ("import json, os, sys; from burnbake.base.threads import resolve_threads; "
             "from burnbake.cli.main import main; print(resolve_threads()); sys.argv[1:] = "
             "['bake', sys.argv[1], '-o', sys.argv[2], '--frames', '1:2', '--json', '-q']; main()")
     run = subprocess.run([sys.executable, "-c", code, str(mesh), str(tmp_path / "b.usdc")],
@@ -88,8 +88,8 @@ def test_the_default_follows_a_restricted_affinity(tmp_path):
 
 def _bake_arrays(mesh_path, tmp_path, tag, monkeypatch, parallel):
     from burnbake.backends import twins
-    from burnbake.baking import bake
-    from burnbake.io.usd import read_instancer_frame, read_mesh_frame
+    from burnbake.run.bake import bake
+    from burnbake.outputs.usd import read_instancer_frame, read_mesh_frame
 
     monkeypatch.setattr(twins, "worth_parallel", lambda n: parallel)
     out = tmp_path / f"{tag}.usdc"
@@ -114,7 +114,7 @@ def test_parallel_launchers_and_their_serial_twins_give_the_same_cache(tmp_path,
 def test_small_regions_run_on_one_thread_or_a_serial_twin():
     import numba
 
-    from burnbake import config
+    from burnbake.base import config
     from burnbake.backends import twins
     from burnbake.backends.cpu import (frame_kernel, steps_kernel, steps_variant, tally_kernel,
                                        turn_kernel)

@@ -1,4 +1,4 @@
-"""The USD cache writer and reader (burnbake.io.usd, MODEL §10): round trips, metadata, the
+"""The USD cache writer and reader (burnbake.outputs.usd, MODEL §10): round trips, metadata, the
 temp-file lifecycle, input errors, periodic saves and USD validation."""
 
 import json
@@ -9,11 +9,11 @@ import pytest
 import trimesh
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdValidation, Vt
 
-from burnbake.errors import InputError
-from burnbake.io import usd
-from burnbake.io.usd import vt as usd_vt
-from burnbake.io.usd import writer as usd_writer
-from burnbake.io.usd import CacheWriter, read_cache_info, read_mesh_frame
+from burnbake.base.errors import InputError
+from burnbake.outputs import usd
+from burnbake.outputs.usd import vt as usd_vt
+from burnbake.outputs.usd import writer as usd_writer
+from burnbake.outputs.usd import CacheWriter, read_cache_info, read_mesh_frame
 
 FRAMES = range(1, 6)
 
@@ -360,7 +360,7 @@ def test_direct_copy_matches_from_numpy(tmp_path, sphere, monkeypatch):
 
 
 def test_failed_save_is_a_bake_failure(tmp_path, sphere):
-    from burnbake.errors import BurnbakeError
+    from burnbake.base.errors import BurnbakeError
 
     vertices, faces = sphere
     w = CacheWriter(tmp_path / "out.usdc", faces=faces, fps=24, start_frame=1, end_frame=3,
@@ -1098,7 +1098,7 @@ def test_preset_knows_the_writers_names():
     """cache.primvars and particles.schema accept exactly what the writer writes."""
     from typing import get_args
 
-    from burnbake.preset import schema
+    from burnbake.inputs.preset import schema
 
     assert schema.MESH_PRIMVARS == usd.MESH_PRIMVARS
     assert get_args(schema.Particles.model_fields["schema"].annotation) == usd.PARTICLE_SCHEMAS

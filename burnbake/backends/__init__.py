@@ -11,7 +11,7 @@ import importlib.util
 import os
 import sys
 
-from ..errors import InputError
+from burnbake.base.errors import InputError
 
 DEVICES = ("auto", "cpu", "cuda")
 
@@ -64,7 +64,7 @@ def select_backend(device: str = "auto", *, quiet: bool = False):
     if device != "cpu":
         problem = cuda_problem(simulator=device == "cuda")
         if problem is None:
-            from .cuda_backend import CudaBackend
+            from burnbake.backends.cuda_backend import CudaBackend
 
             backend = CudaBackend()
             if device == "auto" and not quiet:
@@ -72,7 +72,7 @@ def select_backend(device: str = "auto", *, quiet: bool = False):
             return backend
         if device == "cuda":
             raise InputError("--device cuda", f"no usable GPU: {problem}; use --device cpu")
-    from .cpu import CpuBackend
+    from burnbake.backends.cpu import CpuBackend
 
     backend = CpuBackend()
     if problem is not None:

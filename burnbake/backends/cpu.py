@@ -13,16 +13,16 @@ import numba
 import numpy as np
 from numba import prange
 
-from ..jit import FASTMATH
-from ..model import FrameArrays, FrameOutputs
-from ..particles import interior_arrays, particle_frame
-from . import twins
-from ..physics.blocks import skin_vertex, tally_block, turn_block
-from ..physics.look import NOISE_FIELDS, look_noise_vertex
-from ..physics.support import pieces_step, world_block
-from ..physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
+from burnbake.physics.jit import FASTMATH
+from burnbake.model.build import FrameArrays, FrameOutputs
+from burnbake.model.particles import interior_arrays, particle_frame
+from burnbake.backends import twins
+from burnbake.physics.blocks import skin_vertex, tally_block, turn_block
+from burnbake.physics.look import NOISE_FIELDS, look_noise_vertex
+from burnbake.physics.support import pieces_step, world_block
+from burnbake.physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
                               theta_vertex)
-from .cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
+from burnbake.backends.cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
                             smoke_kernel, smolder_kernel)
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)

@@ -15,8 +15,8 @@ import numba
 import numpy as np
 from numba import prange
 
-from ..jit import FASTMATH
-from ..physics.particles import (birth_chances, block_prefix, emission_weights, fire_look,
+from burnbake.physics.jit import FASTMATH
+from burnbake.physics.particles import (birth_chances, block_prefix, emission_weights, fire_look,
                                  fire_slot, handoff_slot, move_slot, smoke_look, smolder_slot)
 
 # No NRT in the kernels: they and the physics they call allocate nothing (CUDA device code
@@ -92,7 +92,7 @@ def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_al
 
     pos (V, 3) float32 and L the vertices after step n; mats (B, 3, 4) float64 the current
     block transforms; weight (V,) int32 area weights; sdf, sdims, to_voxel, voxel_block,
-    voxel_vertex the interior (burnbake.interior); removed_step (B,) int32. Pool and scene arrays as
+    voxel_vertex the interior (burnbake.model.interior); removed_step (B,) int32. Pool and scene arrays as
     physics.particles.fire_slot documents them; dt, the densities, the area unit, the skinning
     and the delay and cooldown (the same as `delay`, `cooldown` here) are in the params. The
     births: density · burning area flames over a lifetime (a second's worth times dt),

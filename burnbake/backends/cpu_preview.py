@@ -13,11 +13,11 @@ import numba
 import numpy as np
 from numba import prange
 
-from ..jit import FASTMATH
-from ..preview.raster import project_vertex, raster_tile, triangle_rect
-from ..preview.shade import shade_pixel
-from ..preview.sprites import flame_look, instance_axes, project_sprite, puff_look, splat_tile
-from ..preview.tonemap import tonemap_pixel
+from burnbake.physics.jit import FASTMATH
+from burnbake.preview.raster import project_vertex, raster_tile, triangle_rect
+from burnbake.preview.shade import shade_pixel
+from burnbake.preview.sprites import flame_look, instance_axes, project_sprite, puff_look, splat_tile
+from burnbake.preview.tonemap import tonemap_pixel
 
 # No NRT: the kernels and the functions they call allocate nothing (as on a GPU)
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH,

@@ -15,12 +15,12 @@ from __future__ import annotations
 
 from numba import cuda
 
-from ..jit import cuda_device
-from ..physics import blocks as _blocks
-from ..physics import look as _look
-from ..physics import support as _support
-from ..physics import vertex as _vertex
-from .cuda_particles import (birth_pass, dead_chunk, emission_weights, fire_slot, handoff_slot,
+from burnbake.physics.jit import cuda_device
+from burnbake.physics import blocks as _blocks
+from burnbake.physics import look as _look
+from burnbake.physics import support as _support
+from burnbake.physics import vertex as _vertex
+from burnbake.backends.cuda_particles import (birth_pass, dead_chunk, emission_weights, fire_slot, handoff_slot,
                              move_slot, smolder_slot)
 
 # the physics, for the GPU, under the names the CPU launchers call them by

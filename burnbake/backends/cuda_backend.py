@@ -16,13 +16,13 @@ import numpy as np
 from numba import config as numba_config
 from numba import cuda
 
-from .. import config
-from ..model import FrameArrays, FrameOutputs
-from ..particles import pool_frame
-from ..physics.look import NOISE_FIELDS
-from . import cuda as K
-from . import cuda_particles as KP
-from .cuda_state import STATE_ARRAYS, DeviceModel, DeviceState, FrameBuffers
+from burnbake.base import config
+from burnbake.model.build import FrameArrays, FrameOutputs
+from burnbake.model.particles import pool_frame
+from burnbake.physics.look import NOISE_FIELDS
+from burnbake.backends import cuda as K
+from burnbake.backends import cuda_particles as KP
+from burnbake.backends.cuda_state import STATE_ARRAYS, DeviceModel, DeviceState, FrameBuffers
 
 STAGES = ("vertices", "blocks", "particles")
 

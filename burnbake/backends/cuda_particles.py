@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from numba import cuda
 
-from ..jit import cuda_device
-from ..physics import particles as _particles
+from burnbake.physics.jit import cuda_device
+from burnbake.physics import particles as _particles
 
 block_prefix = cuda_device(_particles.block_prefix)
 birth_chances = cuda_device(_particles.birth_chances)

@@ -13,9 +13,9 @@ from dataclasses import fields
 import numpy as np
 from numba import cuda
 
-from .. import config
-from ..model import FrameOutputs, State
-from ..particles import interior_arrays
+from burnbake.base import config
+from burnbake.model.build import FrameOutputs, State
+from burnbake.model.particles import interior_arrays
 
 # Model arrays the kernels read, and the block grid's
 _MODEL = ("rest", "L0", "meltability", "theta", "base_color", "palette", "glow_ramp",

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import numba
 
-from .. import config
-from ..jit import clone_function
+from burnbake.base import config
+from burnbake.physics.jit import clone_function
 
 # (original qualname, variant key) -> dispatcher; every twin made of a launcher, by launcher
 _MADE: dict[tuple[str, str], object] = {}

@@ -7,10 +7,10 @@ Block transforms are T_b(x) = m_b + R_b (x − m_b): a block turns about its res
 
 import math
 
-from ..jit import device
-from . import BURNING, BURNT
-from .burn import vertex_state
-from .rng import STREAM_ROTATE, uniform
+from burnbake.physics.jit import device
+from burnbake.physics import BURNING, BURNT
+from burnbake.physics.burn import vertex_state
+from burnbake.physics.rng import STREAM_ROTATE, uniform
 
 ROTATION_WEIGHTED = 0
 ROTATION_RANDOM = 1

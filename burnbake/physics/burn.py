@@ -4,8 +4,8 @@ A vertex's state is a function of the step, its heating step and its flammabilit
 backend derives it the same way and nothing but L and the heating step has to be stored.
 """
 
-from ..jit import device
-from . import BURNING, BURNT, COLD, INERT, READY
+from burnbake.physics.jit import device
+from burnbake.physics import BURNING, BURNT, COLD, INERT, READY
 
 
 @device

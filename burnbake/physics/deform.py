@@ -2,7 +2,7 @@
 
 import math
 
-from ..jit import device
+from burnbake.physics.jit import device
 
 
 @device

@@ -7,10 +7,10 @@ each source's boundary is reduced once to an arrival step per vertex instead of 
 
 import math
 
-from ..jit import device
-from . import NEVER
-from .noise import value_noise
-from .rng import STREAM_THETA, uniform
+from burnbake.physics.jit import device
+from burnbake.physics import NEVER
+from burnbake.physics.noise import value_noise
+from burnbake.physics.rng import STREAM_THETA, uniform
 
 
 @device

@@ -4,7 +4,7 @@ Albedo is what the surface reflects: the base colour browns through `scorch` to 
 fuel goes (patchily: coherent noise bends each spot's progress), then greys to `ash` long after
 burning out; INERT material never chars but takes the scorch colour as an oxide tint while it
 cools. Emission is light the surface gives off, linear and HDR, exactly 0 when COLD: a
-blackbody-like ramp of temperature (a table built from the preset, burnbake.glow), brightest in
+blackbody-like ramp of temperature (a table built from the preset, burnbake.model.glow), brightest in
 a thin band where the surface has just caught, then glowing embers in the char behind it: a
 network of cracks (the ridges of value noise) that pulse, each patch at its own phase (a second,
 smoother noise field), fading as the char cools. So the pattern is coherent in space and time.
@@ -17,9 +17,9 @@ from the preset (times in steps, frequencies per rest unit).
 
 import math
 
-from ..jit import device
-from . import BURNING, BURNT, COLD, INERT, READY
-from .noise import value_noise
+from burnbake.physics.jit import device
+from burnbake.physics import BURNING, BURNT, COLD, INERT, READY
+from burnbake.physics.noise import value_noise
 
 # look layout
 ASH_STEPS = 0  # steps after burning out to full ash (0: no ash)

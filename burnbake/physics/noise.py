@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from ..jit import device
-from .rng import STREAM_CURL, STREAM_NOISE, hash4, uniform
+from burnbake.physics.jit import device
+from burnbake.physics.rng import STREAM_CURL, STREAM_NOISE, hash4, uniform
 
 # Lattice coordinates are offset to stay non-negative before hashing.
 _OFFSET = 1 << 20

@@ -1,6 +1,6 @@
 """Procedural fire and smoke: per-particle emission, motion and looks (MODEL §8).
 
-Two fixed pools, each a struct of arrays indexed by slot (see burnbake.particles.Pool). A step
+Two fixed pools, each a struct of arrays indexed by slot (see burnbake.model.particles.Pool). A step
 is a sequence of per-slot functions, each writing only its own slot and reading the other pool
 only after that pool's passes are done (a gather: order-free, no atomics):
 
@@ -39,7 +39,7 @@ weights: a site is drawn with probability ∝ its area, so flames cover the burn
 evenly however it is triangulated.
 
 Outside the object: after moving, a particle inside the rest surface (the voxel signed
-distance of burnbake.interior, read in the rest frame of the particle's site's block, so it
+distance of burnbake.model.interior, read in the rest frame of the particle's site's block, so it
 follows blocks as they tilt and pieces as they fall, moved back by the melt there, and empty
 where a block was removed: keep_outside) is pushed back out along
 the distance's gradient to MARGIN off the surface, its inward velocity removed; one deeper than
@@ -48,7 +48,7 @@ from inside the body). Particles stay above the floor too. No flame starts on a 
 down (FACING_DOWN): there is no air under it for a flame, and buoyancy would drive it in.
 
 A pool's parameters are one (PARAM_COUNT,) float64 array in absolute units, indexed by the
-constants below (burnbake.particles.ParticleParams builds it from the preset). Per-slot
+constants below (burnbake.model.particles.ParticleParams builds it from the preset). Per-slot
 compositions (inline) pass only scalars to the functions they call on every slot: under numba's
 reference counting a call with array arguments costs atomic counts per array, contended across
 threads (the CPU launchers run without it, but the calls still marshal every array).
@@ -58,14 +58,14 @@ import math
 
 import numpy as np
 
-from ..jit import device
-from . import BURNING, BURNT
-from .blocks import skin_point
-from .burn import vertex_state
-from .look import glow_color
-from .noise import curl_noise
-from .rng import STREAM_FIRE, STREAM_SMOKE, uniform
-from .vertex import fan_normal
+from burnbake.physics.jit import device
+from burnbake.physics import BURNING, BURNT
+from burnbake.physics.blocks import skin_point
+from burnbake.physics.burn import vertex_state
+from burnbake.physics.look import glow_color
+from burnbake.physics.noise import curl_noise
+from burnbake.physics.rng import STREAM_FIRE, STREAM_SMOKE, uniform
+from burnbake.physics.vertex import fan_normal
 
 # params layout, shared by both pools
 LIFETIME = 0  # s, the mean life
@@ -295,7 +295,7 @@ def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, pa
 
 @device
 def voxel_index(x, y, z, sdims, to_voxel):
-    """The flat index of the voxel holding rest point (x, y, z) (burnbake.interior's layout),
+    """The flat index of the voxel holding rest point (x, y, z) (burnbake.model.interior's layout),
     or −1 outside the grid."""
     gx = to_voxel[0, 0] * x + to_voxel[0, 1] * y + to_voxel[0, 2] * z + to_voxel[0, 3]
     gy = to_voxel[1, 0] * x + to_voxel[1, 1] * y + to_voxel[1, 2] * z + to_voxel[1, 3]
@@ -414,7 +414,7 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
     part removed; deeper than DEEP it is culled, dying "the step before" (so no smoke takes
     over). Then it is kept above the floor.
     sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64, voxel_block (X·Y·Z,)
-    int32 from burnbake.interior; removed_step (B,) int32; mats (B, 3, 4) float64."""
+    int32 from burnbake.model.interior; removed_step (B,) int32; mats (B, 3, 4) float64."""
     x = pos[i, 0]
     y = pos[i, 1]
     z = pos[i, 2]

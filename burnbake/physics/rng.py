@@ -6,8 +6,8 @@ backend and get the same values: CPU and CUDA bakes agree, and a bake is reprodu
 
 import numpy as np
 
-from ..jit import device
-from ..seeds import reduce_seed  # noqa: F401  (plain Python; here beside the hash it feeds)
+from burnbake.physics.jit import device
+from burnbake.physics.seeds import reduce_seed  # noqa: F401  (plain Python; here beside the hash it feeds)
 
 # Streams: one per use, so draws for different purposes never collide.
 STREAM_THETA = 1

@@ -19,8 +19,8 @@ a form that a piece splitting in two passes to both halves unchanged.
 
 import math
 
-from ..jit import device
-from .blocks import (block_matrix, forget_removed, quat_exp_mul, quat_rotate, remove_blocks,
+from burnbake.physics.jit import device
+from burnbake.physics.blocks import (block_matrix, forget_removed, quat_exp_mul, quat_rotate, remove_blocks,
                      remove_burnt)
 
 # body columns

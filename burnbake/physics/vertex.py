@@ -7,12 +7,12 @@ no order dependence).
 
 import math
 
-from ..jit import device
-from . import BURNING, COLD
-from .burn import char_level, temperature, vertex_state
-from .deform import cevian_point, flow_share, melt_drop
-from .heat import arrival_step, boundary_value, theta
-from .look import (NOISE_CRACK, NOISE_PHASE, NOISE_SPOT, char_progress, surface_albedo,
+from burnbake.physics.jit import device
+from burnbake.physics import BURNING, COLD
+from burnbake.physics.burn import char_level, temperature, vertex_state
+from burnbake.physics.deform import cevian_point, flow_share, melt_drop
+from burnbake.physics.heat import arrival_step, boundary_value, theta
+from burnbake.physics.look import (NOISE_CRACK, NOISE_PHASE, NOISE_SPOT, char_progress, surface_albedo,
                    surface_emission)
 
 

@@ -1,7 +1,7 @@
 """Preview turntables: render a baked cache to EXR (or PNG) frames and a contact sheet.
 
 A software renderer in the project's one-formula-two-targets style: per-element functions
-(decorated with burnbake.jit.device, so each compiles for the CPU and to PTX) and CPU prange
+(decorated with burnbake.physics.jit.device, so each compiles for the CPU and to PTX) and CPU prange
 launchers in burnbake/backends/cpu_preview.py. By what the modules hold:
 
     spec      frames (usdrecord FrameSpecs), output names with '#' placeholders, size, layers
@@ -21,7 +21,7 @@ scalars.
 
 import sys
 
-from .api import PreviewReport, preview
+from burnbake.preview.api import PreviewReport, preview
 
 __all__ = ["PreviewReport", "preview"]
 

@@ -17,8 +17,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .. import config
-from ..errors import InputError
+from burnbake.base import config
+from burnbake.base.errors import InputError
 
 DEVICES = ("auto", "cpu")
 WRITE_AHEAD = 2  # rendered frames that may wait for the writer thread
@@ -92,8 +92,8 @@ def scene_boxes(loader, frames) -> np.ndarray:
 def make_ground(loader, box, up_axis: str):
     """The ground disc at the rest floor (the lowest point of the first frame along up), under
     the middle of ``box``; its checker cell a fraction of the bake's diagonal."""
-    from .camera import FRONTS, UP_VECTORS
-    from .render import Ground
+    from burnbake.preview.camera import FRONTS, UP_VECTORS
+    from burnbake.preview.render import Ground
 
     up = UP_VECTORS[up_axis]
     reader = loader.reader
@@ -129,12 +129,12 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     Raises InputError for bad input (before any file is written) and BurnbakeError when
     writing fails.
     """
-    from ..io.usd import CacheReader
-    from .camera import UP_VECTORS, key_light, orbit_cameras, prim_camera, turn_angles
-    from .exr import write_exr, write_png
-    from .frames import FrameLoader, MeshFrame
-    from ..threads import apply_threads
-    from .spec import OutputPattern, parse_frame_spec, parse_layers, parse_size
+    from burnbake.outputs.usd import CacheReader
+    from burnbake.preview.camera import UP_VECTORS, key_light, orbit_cameras, prim_camera, turn_angles
+    from burnbake.preview.exr import write_exr, write_png
+    from burnbake.preview.frames import FrameLoader, MeshFrame
+    from burnbake.base.threads import apply_threads
+    from burnbake.preview.spec import OutputPattern, parse_frame_spec, parse_layers, parse_size
 
     t_start = time.perf_counter()
     apply_threads(threads)
@@ -165,8 +165,8 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     if device == "auto" and not quiet:
         print("burnbake: device auto: using the CPU renderer", file=sys.stderr)
 
-    from .render import Renderer
-    from .sheet import ContactSheet
+    from burnbake.preview.render import Renderer
+    from burnbake.preview.sheet import ContactSheet
 
     loader = FrameLoader(reader, layers)
     boxes = scene_boxes(loader, reader.frames)

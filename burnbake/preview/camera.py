@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import config
+from burnbake.base import config
 
 UP_VECTORS = {"Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
 # the direction from the object to the camera at azimuth 0, and the one a quarter turn on:

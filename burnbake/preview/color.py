@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..jit import device
+from burnbake.physics.jit import device
 
 # second radiation constant hc/k (m·K) and the wavelengths (m) standing in for R, G, B
 C2 = 1.4388e-2

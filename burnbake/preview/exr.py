@@ -18,7 +18,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from ..errors import BurnbakeError
+from burnbake.base.errors import BurnbakeError
 
 EXR_CHANNELS = ("R", "G", "B", "A", "Z", "heat")
 

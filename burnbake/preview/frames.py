@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import config
-from ..physics import BURNING, BURNT, INERT
+from burnbake.base import config
+from burnbake.physics import BURNING, BURNT, INERT
 
 EMISSION_PRIMVAR = "burn:emission"  # HDR linear colour3f, authored by newer caches
 # states whose temperature shows as glow when the cache has no emission primvar (READY is

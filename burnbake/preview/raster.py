@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from ..jit import device
+from burnbake.physics.jit import device
 
 SUBPIXEL = 256.0
 # beyond this many pixels off screen a projected corner is a near-plane artefact, not geometry

@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import config
-from ..backends import cpu_preview as k
-from .camera import Camera, KeyLight
-from .frames import MeshFrame, SpriteFrame
-from .tonemap import srgb_lut
-from .shade import (AXIS_U, AXIS_V, BOUNCE, EMBER_INTENSITY, EMBER_KELVIN_HI, EMBER_KELVIN_LO,
+from burnbake.base import config
+from burnbake.backends import cpu_preview as k
+from burnbake.preview.camera import Camera, KeyLight
+from burnbake.preview.frames import MeshFrame, SpriteFrame
+from burnbake.preview.tonemap import srgb_lut
+from burnbake.preview.shade import (AXIS_U, AXIS_V, BOUNCE, EMBER_INTENSITY, EMBER_KELVIN_HI, EMBER_KELVIN_LO,
                     EYE, FLOOR, GROUND_ALBEDO, GROUND_CELL, GROUND_CENTER, GROUND_CONTRAST,
                     GROUND_ON, GROUND_RADIUS, HAS_EMISSION, KEY, KEY_DIR, N_SCENE, SHADOW_BIAS,
                     SHADOW_OFFSET, SKY, UP)

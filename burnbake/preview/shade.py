@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 
-from ..jit import device
-from .color import ember_glow, luminance
+from burnbake.physics.jit import device
+from burnbake.preview.color import ember_glow, luminance
 
 # scene (N_SCENE,) float32: where each constant lives
 EYE = 0  # camera position (3); for an orthographic camera, a point on its view axis

@@ -8,8 +8,8 @@ import pathlib
 
 import numpy as np
 
-from .. import config
-from .exr import temporary_beside
+from burnbake.base import config
+from burnbake.preview.exr import temporary_beside
 
 LABEL_PX = 14  # label text height at a 256-pixel-wide thumbnail (scaled with it)
 GAP = 4  # pixels between thumbnails

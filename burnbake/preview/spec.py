@@ -10,8 +10,8 @@ from __future__ import annotations
 import pathlib
 import re
 
-from ..errors import InputError
-from .frames import LAYERS
+from burnbake.base.errors import InputError
+from burnbake.preview.frames import LAYERS
 
 FORMATS = {".exr": "exr", ".png": "png"}
 MAX_SIZE = 8192

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 
-from ..jit import device
-from .color import blackbody, luminance
+from burnbake.physics.jit import device
+from burnbake.preview.color import blackbody, luminance
 
 
 @device(inline=True)

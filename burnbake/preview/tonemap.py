@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import device
+from burnbake.physics.jit import device
 
 LUT_SIZE = 4096  # sRGB encoding table entries over [0, 1] (finer than 8 bits can show)
 

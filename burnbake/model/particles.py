@@ -1,0 +1,256 @@
+"""Host side of the fire and smoke pools (MODEL §8): parameters, pool arrays, frame outputs.
+
+Public API::
+
+    ParticleParams.from_preset(preset, diagonal, dt, **scene) -> ParticleParams   # absolute
+    ParticlePools.empty(fire_count, smoke_count) -> ParticlePools
+    ParticlePools.arrays() -> the 16 pool arrays in particles_step's order
+    area_weights(vertices, faces) -> (weights (V,) int32, area unit)
+    step_particles(pools, params, n, **scene)        # one step on the CPU (outside a fused loop)
+    particle_frame(pools, params, n, ramp, up) -> (fire dict or None, smoke dict or None)
+
+The physics is in burnbake.physics.particles, its CPU launchers in
+burnbake.backends.cpu_particles. No pxr here: the dicts are what the USD writer takes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from burnbake.physics import particles as P
+
+# What particle_frame's dicts hold; both have positions, velocities, scales, ids, invisible_ids
+# and colors, fire adds temperature, orientations and emission, smoke opacity.
+FIRE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "temperature", "colors",
+             "orientations", "emission")
+SMOKE_KEYS = ("positions", "velocities", "scales", "ids", "invisible_ids", "opacity", "colors")
+# Total area weight of a mesh: per-vertex weights are its share of the surface in units of
+# area / AREA_QUANTA (at least 1), so sums over a million vertices stay well inside int64
+AREA_QUANTA = 1 << 24
+
+
+def area_weights(vertices, faces) -> tuple[np.ndarray, float]:
+    """(weights (V,) int32, unit): each vertex's share of the rest surface (a third of each
+    incident triangle's area) in units of total area / AREA_QUANTA, rounded, at least 1; unit
+    in units² per weight. What flames are drawn by (∝ area, however the mesh is cut)."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]),
+                                axis=1)
+    share = np.bincount(f.reshape(-1), np.repeat(area / 3.0, 3), len(v))
+    total = float(area.sum())
+    unit = total / AREA_QUANTA if total > 0 else 1.0
+    return np.maximum(1, np.rint(share / unit)).astype(np.int32), unit
+
+
+def _pool_params(pool, wind, length: float, dt: float) -> np.ndarray:
+    """(PARAM_COUNT,) float64 for one preset pool (Fire or Smoke) in absolute units."""
+    p = np.zeros(P.PARAM_COUNT, np.float64)
+    p[P.LIFETIME] = pool.lifetime
+    p[P.JITTER] = pool.lifetime_jitter
+    p[P.SIZE] = pool.size * length
+    p[P.OFFSET] = pool.offset * length
+    p[P.SPEED] = pool.speed * length
+    p[P.BUOYANCY] = pool.buoyancy * length
+    p[P.TURBULENCE] = pool.turbulence * length
+    p[P.FREQUENCY] = pool.noise_frequency / length  # per D → per unit
+    p[P.NOISE_SPEED] = pool.noise_speed
+    p[P.DRAG] = pool.drag
+    p[P.WIND_X:P.WIND_X + 3] = np.asarray(wind, np.float64) * length
+    p[P.HANDOFF] = getattr(pool, "smoke_handoff", 0.0)
+    p[P.GROWTH] = getattr(pool, "growth", 0.0)
+    p[P.OPACITY] = getattr(pool, "opacity", 0.0)
+    p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0)
+    p[P.DT] = dt
+    p[P.COLOR_R:P.COLOR_R + 3] = getattr(pool, "color", (0.0, 0.0, 0.0))
+    # per D² → per unit²
+    p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0) / (length * length)
+    p[P.DENSITY] = getattr(pool, "density", 0.0) / (length * length)
+    return p
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: compared and hashed by identity
+class ParticleParams:
+    """Resolved pool parameters. fire, smoke: (PARAM_COUNT,) float64 laid out as
+    physics.particles' LIFETIME … DT, lengths in rest units; fire_count, smoke_count pool
+    sizes; dt (s) the step (also params[DT])."""
+
+    fire: np.ndarray
+    smoke: np.ndarray
+    fire_count: int
+    smoke_count: int
+    dt: float
+
+    @classmethod
+    def from_preset(cls, preset, diagonal: float, dt: float, *, area_unit: float = 1.0,
+                    margin: float = 0.0, deep: float = 0.0, floor: float = 0.0,
+                    use_floor: bool = False, delay: int = 0, cooldown: int = 1,
+                    rigid: bool = False) -> "ParticleParams":
+        """preset.particles with lengths, speeds and accelerations × D when preset.units is
+        "relative" (noise frequencies, per D, ÷ D; densities and rates per D², ÷ D²), as given
+        when "absolute". The scene's: area_unit (units² per area weight, area_weights), margin
+        and deep (units: how far outside the interior test keeps particles, and how deep one is
+        culled), floor (units along up) and use_floor; the model's delay and cooldown (steps:
+        the emitters' states) and rigid (its skinning: where spawn sites are)."""
+        length = float(diagonal) if preset.units == "relative" else 1.0
+        cfg = preset.particles
+        pools = [_pool_params(cfg.fire, cfg.wind, length, dt),
+                 _pool_params(cfg.smoke, cfg.wind, length, dt)]
+        for p in pools:
+            p[P.AREA_UNIT] = area_unit
+            p[P.MARGIN] = margin
+            p[P.DEEP] = deep
+            p[P.FLOOR] = floor
+            p[P.USE_FLOOR] = 1.0 if use_floor else 0.0
+            p[P.DELAY] = delay
+            p[P.COOLDOWN] = cooldown
+            p[P.RIGID] = 1.0 if rigid else 0.0
+        return cls(
+            fire=pools[0],
+            smoke=pools[1],
+            fire_count=int(cfg.fire.count),
+            smoke_count=int(cfg.smoke.count),
+            dt=float(dt),
+        )
+
+
+@dataclass
+class Pool:
+    """One pool, a struct of arrays over N slots (world units, seconds).
+
+    pos, vel (N, 3) float32: position, velocity (units/s). age, life (N,) float32 s.
+    ids (N,) int64: spawn_step·N + slot for a spawned particle (unique per spawn: a respawned
+    slot gets a new id); a slot that never spawned has id = slot, which no spawn can take
+    (spawn steps are ≥ 1). A dead slot keeps the id of its last particle. alive (N,) uint8.
+    death_step (N,) int32: the step its last particle died in, −1 while alive or never spawned.
+    site (N,) int32: the vertex a flame burns from (−1: smoke, or never spawned).
+    A dead slot's arrays stay finite (its last particle's position, zeros if never spawned).
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    age: np.ndarray
+    life: np.ndarray
+    ids: np.ndarray
+    alive: np.ndarray
+    death_step: np.ndarray
+    site: np.ndarray
+
+    @classmethod
+    def empty(cls, count: int) -> "Pool":
+        return cls(
+            pos=np.zeros((count, 3), np.float32),
+            vel=np.zeros((count, 3), np.float32),
+            age=np.zeros(count, np.float32),
+            life=np.ones(count, np.float32),
+            ids=np.arange(count, dtype=np.int64),
+            alive=np.zeros(count, np.uint8),
+            death_step=np.full(count, P.ALIVE_OR_NEW, np.int32),
+            site=np.full(count, -1, np.int32),
+        )
+
+    @property
+    def count(self) -> int:
+        return len(self.ids)
+
+    def arrays(self) -> tuple:
+        return (self.pos, self.vel, self.age, self.life, self.ids, self.alive, self.death_step,
+                self.site)
+
+    def copy(self) -> "Pool":
+        return Pool(*(a.copy() for a in self.arrays()))
+
+
+@dataclass
+class ParticlePools:
+    """The fire and smoke pools (MODEL §8), part of the moving State."""
+
+    fire: Pool
+    smoke: Pool
+
+    @classmethod
+    def empty(cls, fire_count: int, smoke_count: int) -> "ParticlePools":
+        return cls(fire=Pool.empty(int(fire_count)), smoke=Pool.empty(int(smoke_count)))
+
+    def arrays(self) -> tuple:
+        """fire's then smoke's (pos, vel, age, life, ids, alive, death_step, site):
+        particles_step's arguments after n."""
+        return self.fire.arrays() + self.smoke.arrays()
+
+    def copy(self) -> "ParticlePools":
+        return ParticlePools(self.fire.copy(), self.smoke.copy())
+
+
+def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, member_ptr,
+                   members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
+                   to_grid, mats, delay, cooldown, seed, up, weight, interior,
+                   removed_step) -> None:
+    """Step n (≥ 1) of both pools on the CPU, in place; the arguments as particles_step's
+    (interior: a burnbake.model.interior.Interior, or None for no interior test)."""
+    from burnbake.backends.cpu_particles import particles_step
+
+    if n < 1:
+        raise ValueError(f"particle steps are numbered from 1, got {n}")
+    particles_step(int(n), *pools.arrays(), params.fire, params.smoke, member_ptr, members,
+                   rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid,
+                   mats, int(delay), int(cooldown), int(seed), int(up), weight,
+                   *interior_arrays(interior), removed_step)
+
+
+def interior_arrays(interior):
+    """(sdf, dims, to_voxel, voxel_block, voxel_vertex) of a burnbake.model.interior.Interior as the
+    kernels take them; for None, a one-voxel grid with no block, so nothing is ever inside."""
+    if interior is None:
+        return (np.zeros(8, np.float32), np.full(3, 2, np.int32), np.zeros((3, 4)),
+                np.full(8, -1, np.int32), np.full(8, -1, np.int32))
+    return (interior.sdf, interior.dims, interior.to_voxel, interior.voxel_block,
+            interior.voxel_vertex)
+
+
+def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, up: int = 1):
+    """(fire, smoke) outputs of the pools at step n, each None when its pool has no slots.
+
+    fire: positions (F, 3) float32, velocities (F, 3) float32 units/s, scales (F, 3) float32
+    (width, height, width of the flame prototype, which stands along +Y), orientations (F, 4)
+    float32 unit quaternions (i, j, k, real) turning it onto the velocity, ids (F,) int64,
+    invisible_ids (K,) int64 (the dead slots' ids), temperature (F,) float32, emission (F, 3)
+    float32 linear HDR (ramp (R, 3) float32, the flame ramp, at the temperature), colors (F, 3)
+    float32 its hue. smoke: positions, velocities, scales (S,) float32 diameters, ids,
+    invisible_ids, opacity (S,) float32 and colors. Arrays are fresh copies (a writer thread may
+    hold them). The looks depend on age, life and velocity only, so n is not read; it names the
+    step the outputs belong to. up: the axis a still flame stands along.
+    """
+    from burnbake.backends import twins
+    from burnbake.backends.cpu_particles import fire_frame_kernel, smoke_frame_kernel
+
+    fire = smoke = None
+    pool, p = pools.fire, params.fire
+    F = pool.count
+    if F:
+        looks = dict(velocities=np.empty((F, 3), np.float32), scales=np.empty((F, 3), np.float32),
+                     orientations=np.empty((F, 4), np.float32),
+                     temperature=np.empty(F, np.float32), colors=np.empty((F, 3), np.float32),
+                     emission=np.empty((F, 3), np.float32))
+        kernel = twins.pick(fire_frame_kernel, F)  # a few thousand slots: one thread (twins)
+        kernel(pool.vel, pool.age, pool.life, pool.alive, p, np.ascontiguousarray(ramp, np.float32),
+               int(up), looks["velocities"], looks["scales"], looks["orientations"],
+               looks["temperature"], looks["colors"], looks["emission"])
+        fire = pool_frame(pool.pos.copy(), pool.ids.copy(), pool.alive, looks)
+    pool, p = pools.smoke, params.smoke
+    S = pool.count
+    if S:
+        looks = dict(velocities=np.empty((S, 3), np.float32), scales=np.empty(S, np.float32),
+                     opacity=np.empty(S, np.float32), colors=np.empty((S, 3), np.float32))
+        kernel = twins.pick(smoke_frame_kernel, S)
+        kernel(pool.vel, pool.age, pool.life, pool.alive, p, looks["velocities"],
+               looks["scales"], looks["opacity"], looks["colors"])
+        smoke = pool_frame(pool.pos.copy(), pool.ids.copy(), pool.alive, looks)
+    return fire, smoke
+
+
+def pool_frame(positions, ids, alive, looks: dict) -> dict:
+    """One pool's particle_frame dict: its positions and ids (held, not copied), the ids of
+    its dead slots (alive (N,) uint8) and its look arrays (FIRE_KEYS', SMOKE_KEYS' others)."""
+    return dict(looks, positions=positions, ids=ids, invisible_ids=ids[alive == 0].copy())

@@ -1,0 +1,1 @@
+"""What runs it: one bake (bake, sim, frames, the inputs key) and many (batch/)."""

@@ -1,0 +1,110 @@
+"""Batch baking for CI and farms: a manifest of jobs, up-to-date skips, isolated workers, reports.
+
+The package, by what its modules hold: manifest (the YAML schema, path checks, planning with
+inputs keys), worker (one job's bake, in a worker process or a Dask task), runner (local
+worker processes, Dask, cleaning up after dead workers), report (JSON, JUnit XML, summary).
+
+    report = run_batch("assets.yaml", junit="junit.xml")   # BatchReport; .exit_code 0 or 1
+
+Planning imports no numba, so an up-to-date batch returns in about the time Python takes to
+start and USD to open the caches' layers.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from burnbake.base.threads import ENV, available_cpus, resolve_threads
+from burnbake.run.batch.manifest import Job, Manifest, load_manifest, plan
+from burnbake.run.batch.report import BatchReport, JobRecord, junit_xml, write_json, write_junit
+from burnbake.run.batch.runner import remove_temporaries, run_dask, run_local, up_to_date
+
+__all__ = ["BatchReport", "Job", "JobRecord", "Manifest", "junit_xml", "load_manifest", "plan",
+           "remove_temporaries", "run_batch", "share_cpus"]
+
+
+def share_cpus(count: int, jobs: int | None = None, threads: int | None = None,
+               cpus: int | None = None) -> tuple[int, int]:
+    """(worker processes, threads each) for ``count`` jobs: the CPUs divided among the jobs
+    that run at once (jobs × threads ≤ CPUs) unless both are given."""
+    cpus = cpus or available_cpus()
+    if jobs is None and threads is None:
+        jobs = max(1, min(cpus, count))
+    if threads is None:
+        threads = max(1, cpus // jobs)
+    if jobs is None:
+        jobs = max(1, min(count, cpus // threads))
+    return jobs, threads
+
+
+def _record(job: Job, status: str, seconds: float, error=None, key=None, warnings=()) -> JobRecord:
+    return JobRecord(index=job.index, name=job.name, status=status, seconds=round(seconds, 3),
+                     frames=job.frame_count, frame_range=f"{job.frames[0]}:{job.frames[1]}",
+                     output=job.output, key=key or job.key, error=error, mesh=job.mesh,
+                     preset=job.preset, warnings=list(warnings))
+
+
+def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
+              output_root=None, force: bool = False, scheduler: str | None = None,
+              report=None, junit=None, log=None) -> BatchReport:
+    """Bake every job of ``manifest`` whose cache is not up to date (all with ``force``).
+
+    jobs, threads: worker processes and threads each (default: share_cpus; BURNBAKE_THREADS
+    counts as ``threads``). scheduler: a Dask scheduler address instead of local workers.
+    report, junit: paths for the JSON report and the JUnit XML file. log: called with one
+    line per finished job. Raises InputError (nothing baked) for a bad manifest; a failed job
+    is in the report (exit_code 1).
+    """
+    t0 = time.perf_counter()
+    if threads is not None or os.environ.get(ENV, "").strip():
+        threads = resolve_threads(threads)
+    planned = plan(load_manifest(manifest), manifest, output_root)
+    todo = [j for j in planned if j.error is None and (force or not up_to_date(j))]
+    baking = {j.index for j in todo}
+    workers, per_job = share_cpus(max(1, len(todo)), jobs, threads)
+    result = BatchReport(manifest=str(manifest), workers=workers if todo else 0,
+                         threads=per_job, scheduler=scheduler)
+    records: dict[int, JobRecord] = {}
+    waiting = set(baking)
+
+    def finish(job: Job, rec: JobRecord) -> None:
+        records[job.index] = rec
+        waiting.discard(job.index)
+        if log is not None:
+            what = {"ok": f"baked in {rec.seconds:.1f}s -> {rec.output}",
+                    "skipped": f"up to date ({rec.output})",
+                    "failed": f"FAILED after {rec.seconds:.1f}s: {rec.error}"}[rec.status]
+            log(f"[{len(records)}/{len(planned)}] {rec.name}: {what}")
+
+    for job in planned:
+        if job.error is not None:
+            finish(job, _record(job, "failed", 0.0, error=job.error))
+        elif job.index not in baking:
+            finish(job, _record(job, "skipped", 0.0))
+    if todo:
+        for job in todo:  # the output folder, inside the root (checked); the bake needs it
+            Path(job.output).parent.mkdir(parents=True, exist_ok=True)
+
+    def on_result(job: Job, r: dict) -> None:
+        finish(job, _record(job, r["status"], r["seconds"], error=r.get("error"),
+                            key=r.get("key"), warnings=r.get("warnings", ())))
+
+    try:
+        if todo and scheduler:
+            run_dask(todo, scheduler=scheduler, threads=threads, on_result=on_result)
+        elif todo:
+            run_local(todo, workers=workers, threads=per_job, on_result=on_result)
+    finally:  # interrupted or not, the reports say what happened to every job
+        for job in planned:
+            if job.index in waiting:
+                records[job.index] = _record(job, "failed", 0.0,
+                                             error="not run: the batch stopped before this job finished")
+        result.jobs = [records[j.index] for j in planned]
+        result.seconds = round(time.perf_counter() - t0, 3)
+        if report is not None:
+            write_json(result, report)
+        if junit is not None:
+            write_junit(result, junit)
+    return result

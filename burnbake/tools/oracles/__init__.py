@@ -1,0 +1,1 @@
+"""Slow, obvious NumPy implementations of the model, sharing no code with the kernels."""
