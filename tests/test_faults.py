@@ -229,7 +229,7 @@ def test_a_signal_at_the_rename_says_the_cache_was_written(ball, tmp_path, monke
 def test_sigterm_while_loading_is_not_bad_input(ball, tmp_path, monkeypatch, swallowed):
     """trimesh parsing when SIGTERM comes; with ``swallowed`` it turns the signal into its own
     error (as its ``except BaseException`` blocks do): still exit 1, not 2."""
-    from burnbake.inputs import mesh as mesh_module
+    from burnbake.inputs.mesh import read as mesh_module
 
     real = mesh_module.trimesh.load
 
