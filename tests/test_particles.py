@@ -16,8 +16,10 @@ from burnbake.model.blockgrid import build_block_grid
 from burnbake.model.glow import glow_ramp
 from burnbake.model.interior import build_interior
 from burnbake.model.build import vertex_fans
+from burnbake.model.params import particle_tables
+from burnbake.backends.cpu_pools import particle_frame, step_particles
 from burnbake.model.particles import (FIRE_KEYS, SMOKE_KEYS, ParticleParams, ParticlePools,
-                                area_weights, particle_frame, step_particles)
+                                      area_weights)
 from burnbake.physics import NEVER
 from burnbake.physics import particles as P
 from burnbake.physics.blocks import block_matrix
@@ -122,6 +124,13 @@ def make_scene(subdiv=2, turn=0.15, interior=True, **kw) -> Scene:
                  interior=inside, removed_step=np.full(g.count, NEVER, np.int32), **kw)
 
 
+def _for_preset(preset, diagonal, **scene) -> ParticleParams:
+    """A preset's pools resolved as a bake resolves them (model.params), at DT."""
+    fire, smoke = particle_tables(preset, diagonal, DT)
+    return ParticleParams.for_scene(fire, smoke, preset.particles.fire.count,
+                                    preset.particles.smoke.count, DT, **scene)
+
+
 def make_params(fire=64, smoke=48, fire_set=(), smoke_set=(), overrides=(), scene=None
                 ) -> ParticleParams:
     """Wood's particles at fps 24 × 2 substeps on the unit icosphere (D = 2√3), with
@@ -131,9 +140,9 @@ def make_params(fire=64, smoke=48, fire_set=(), smoke_set=(), overrides=(), scen
                                   f"particles.smoke.count={smoke}", *overrides])
     sc = scene or _DEFAULT_SCENE
     h = sc.interior.h if sc.interior is not None else 0.0
-    p = ParticleParams.from_preset(preset, 2.0 * np.sqrt(3.0), DT, area_unit=sc.area_unit,
-                                   margin=0.75 * h, deep=1.5 * h, delay=sc.delay,
-                                   cooldown=min(sc.cooldown, 2**30), rigid=sc.rigid)
+    p = _for_preset(preset, 2.0 * np.sqrt(3.0), area_unit=sc.area_unit, margin=0.75 * h,
+                    deep=1.5 * h, delay=sc.delay, cooldown=min(sc.cooldown, 2**30),
+                    rigid=sc.rigid)
     p.fire[P.DENSITY] = 1e12  # every dead flame respawns at once (the rate has its own test)
     for i, v in fire_set:
         p.fire[i] = v
@@ -584,9 +593,8 @@ def test_frame_outputs_are_what_the_writer_takes():
 
 def test_params_resolve_relative_and_absolute_units():
     D = 3.0
-    rel = ParticleParams.from_preset(load_preset("wood"), D, DT)
-    ab = ParticleParams.from_preset(load_preset("wood", ["units=absolute",
-                                                         "heat.heat_index=40"]), D, DT)
+    rel = _for_preset(load_preset("wood"), D)
+    ab = _for_preset(load_preset("wood", ["units=absolute", "heat.heat_index=40"]), D)
     for k in (P.SIZE, P.OFFSET, P.SPEED, P.BUOYANCY, P.TURBULENCE):
         assert rel.fire[k] == pytest.approx(D * ab.fire[k])
         assert rel.smoke[k] == pytest.approx(D * ab.smoke[k])

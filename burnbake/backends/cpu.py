@@ -15,7 +15,8 @@ from numba import prange
 
 from burnbake.physics.jit import FASTMATH
 from burnbake.model.build import FrameArrays, FrameOutputs
-from burnbake.model.particles import interior_arrays, particle_frame
+from burnbake.backends.cpu_pools import particle_frame
+from burnbake.model.particles import interior_arrays
 from burnbake.backends import twins
 from burnbake.physics.blocks import skin_vertex, tally_block, turn_block
 from burnbake.physics.look import NOISE_FIELDS, look_noise_vertex

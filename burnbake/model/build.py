@@ -6,7 +6,6 @@ arrays of the dtypes given; kernels take them directly.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,11 +15,9 @@ from burnbake.model.blockgrid import BlockGrid, build_block_grid
 from burnbake.model.melt import melt_geometry
 from burnbake.inputs.mesh import mesh_edges
 from burnbake.model.particles import ParticleParams, ParticlePools, area_weights
+from burnbake.model.params import Parameters
 from burnbake.physics import NEVER
-from burnbake.physics.blocks import ROTATION_RANDOM, ROTATION_WEIGHTED
-from burnbake.model.glow import glow_ramp
 from burnbake.model.interior import BAND, Interior, build_interior, buried_vertices
-from burnbake.physics import look as LK
 from burnbake.physics.support import label_pieces
 from burnbake.model.topology import OutputTopology, build_output_topology, face_blocks, smoothing_groups
 
@@ -330,22 +327,6 @@ class FrameArrays:
     step: int
 
 
-def look_constants(look, dt: float, length: float) -> np.ndarray:
-    """(LOOK_COUNT,) float64 physics.look constants from a preset's Look: times in steps,
-    frequencies per rest unit (length = D with relative units, else 1)."""
-    c = np.zeros(LK.LOOK_COUNT, np.float64)
-    c[LK.ASH_STEPS] = look.ash_time / dt
-    c[LK.SPOTS] = look.char_spots
-    c[LK.SPOT_FREQUENCY] = look.spot_frequency / length
-    c[LK.FRONT_GAIN] = look.front_gain
-    c[LK.FRONT_STEPS] = look.front_time / dt
-    c[LK.EMBER_COVERAGE] = look.ember_coverage
-    c[LK.EMBER_FREQUENCY] = look.ember_frequency / length
-    c[LK.EMBER_RATE] = look.ember_flicker * dt
-    c[LK.EMBER_FLOOR] = look.ember_floor
-    return c
-
-
 def vertex_fans(faces: np.ndarray, vertex_count: int):
     """CSR of incident triangles per vertex: (fan_ptr (V+1,), fan_a (3F,), fan_c (3F,)) int32.
 
@@ -376,9 +357,9 @@ def block_means(vertex_block: np.ndarray, values: np.ndarray, block_count: int) 
     return (sums / np.maximum(counts, 1)).astype(np.float32)
 
 
-def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, up_axis: str,
-                theta_fn, noise_fn) -> Model:
-    """Assemble the Model from a RestMesh, a validated Preset and its resolved VertexParams.
+def build_model(mesh, params: Parameters, *, seed: int, up_axis: str, theta_fn,
+                noise_fn) -> Model:
+    """Assemble the Model from a RestMesh and the Parameters resolved for it (model.params).
 
     ``theta_fn(rest, seed, frequency) -> (V,) float32`` draws Θ and ``noise_fn(rest, seed,
     spot_frequency, ember_frequency) -> (V, NOISE_FIELDS) float32`` the look's noise on the
@@ -388,144 +369,97 @@ def build_model(mesh, preset, params, *, seed: int, fps: float, substeps: int, u
     rest = rest64.astype(np.float32)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
     V = len(rest)
-    D = float(np.linalg.norm(rest64.max(axis=0) - rest64.min(axis=0)))
-    relative = preset.units == "relative"
-    length = D if relative else 1.0
-    dt = 1.0 / (fps * substeps)
     edges = mesh_edges(faces)
     edge_len = np.linalg.norm(rest64[edges[:, 0]] - rest64[edges[:, 1]], axis=1)
-    mean_edge = float(edge_len.mean()) if len(edge_len) else D
-    fan_ptr, fan_a, fan_c = vertex_fans(faces, V)
-
-    # ε lives on edges (MODEL §7): an edge takes the mean of its ends, a vertex the mean of its edges
-    eps_v = params.meltability.astype(np.float64)
-    eps_edge = 0.5 * (eps_v[edges[:, 0]] + eps_v[edges[:, 1]])
-    meltability = edge_mean_to_vertex(edges, eps_edge, V).astype(np.float32)
-
-    st = preset.structure
-    if st.block_size is not None:
-        blocks = build_block_grid(rest64, size=st.block_size * length)
-    else:
-        blocks = build_block_grid(rest64, st.blocks)
-    nb = blocks.count
-    beta = block_means(blocks.vertex_block, params.displacement_scale, nb)
-    rho = block_means(blocks.vertex_block, params.density, nb)
-    phi = block_means(blocks.vertex_block, params.bond_strength, nb)
-    gamma = block_means(blocks.vertex_block, params.rotation_scale, nb)
-    if st.enabled:
-        mode = st.topology
-        face_block = face_blocks(rest64, faces, blocks)
-    else:  # no blocks: the welded mesh as it is
-        mode = "welded"
-        face_block = blocks.vertex_block[faces[:, 0]] if len(faces) else np.zeros(0, np.int32)
-    corner_group, group_vertex = smoothing_groups(
-        rest64, faces, preset.look.crease_angle, getattr(mesh, "corner_normal", None))
-    topology = build_output_topology(faces, face_block, blocks.vertex_block, V, mode,
-                                     corner_group, group_vertex)
-
-    heat = preset.heat
-    psi = heat.heat_index / (length * length)
-    if heat.delta_r is not None:
-        delta_r = float(heat.delta_r)
-    else:
-        # the front reaches d when ψ d² = R², so a speed of s lengths per second is Δr = s √ψ_rel dt
-        delta_r = float(heat.spread_speed) * math.sqrt(heat.heat_index) * dt
-    freq = heat.irregularity.frequency / length
-    theta = np.ascontiguousarray(theta_fn(rest, int(seed), float(freq)), dtype=np.float32)
-
-    look = preset.look
+    mean_edge = float(edge_len.mean()) if len(edge_len) else params.diagonal
+    up = UP_INDEX[up_axis]
+    blocks, block_values, topology, face_block = _structure(mesh, rest64, faces, params)
+    particles, weight, interior = _particles(rest64, faces, face_block, blocks, params, up)
     if getattr(mesh, "vertex_color", None) is not None:
         base = np.asarray(mesh.vertex_color, np.float32)[:, :3]
     else:
-        base = np.tile(np.asarray(look.base_color, np.float32), (V, 1))
-
-    up = UP_INDEX[up_axis]
+        base = np.tile(params.base_color, (V, 1))
     outward, below = melt_geometry(rest64, faces, edges, edge_len, up, mean_edge)
-    burn = preset.burn
-    deform = preset.deform
+    fan_ptr, fan_a, fan_c = vertex_fans(faces, V)
+    D = params.diagonal
+    return Model(
+        rest=rest, faces=faces, edges=edges, face_uv=mesh.face_uv,
+        fan_ptr=fan_ptr, fan_a=fan_a, fan_c=fan_c,
+        L0=np.ascontiguousarray(params.vertex.flammability, dtype=np.int32),
+        meltability=_edge_meltability(params.vertex.meltability, edges, V),
+        theta=np.ascontiguousarray(theta_fn(rest, int(seed), params.frequency), np.float32),
+        base_color=np.ascontiguousarray(base),
+        blocks=blocks, **block_values,
+        structure=params.structure, rotation_mode=params.rotation_mode,
+        propagation=params.propagation, rigid=params.rigid, removal=params.removal,
+        max_tilt=params.max_tilt, support=params.support, support_params=params.support_params,
+        topology=topology, guide_color=params.guide_color,
+        particles=particles, weight=weight, interior=interior,
+        palette=params.palette, glow_ramp=params.glow_ramp, flame_ramp=params.flame_ramp,
+        look=params.look,
+        noise=np.ascontiguousarray(noise_fn(rest, int(seed), params.spot_frequency,
+                                            params.ember_frequency), np.float32),
+        diagonal=D, mean_edge=mean_edge, dt=params.dt, substeps=params.substeps,
+        fps=params.fps, delay=params.delay, cooldown=params.cooldown, ember=params.ember,
+        psi=params.psi, delta_r=params.delta_r, amplitude=params.amplitude,
+        relative=params.relative,
+        # relative: β = fraction of a mean edge contracted per second at full fuel (see step_vertex)
+        k_scale=(mean_edge * mean_edge * params.dt) if params.relative else 1.0,
+        t_max=params.t_max, min_edge=config.MIN_EDGE * D, gravity=params.gravity, up=up,
+        floor=float(rest64[:, up].min()), use_floor=params.use_floor, seed=int(seed),
+        outward=outward, below=below, viscosity=params.viscosity, stretch=params.stretch,
+        spread=params.melt_spread,
+    )
+
+
+def _edge_meltability(eps_v: np.ndarray, edges: np.ndarray, vertex_count: int) -> np.ndarray:
+    """ε lives on edges (MODEL §7): an edge takes the mean of its ends, a vertex the mean of its
+    edges. (V,) float32."""
+    eps_v = eps_v.astype(np.float64)
+    eps_edge = 0.5 * (eps_v[edges[:, 0]] + eps_v[edges[:, 1]])
+    return edge_mean_to_vertex(edges, eps_edge, vertex_count).astype(np.float32)
+
+
+def _structure(mesh, rest64, faces, params: Parameters):
+    """The block grid, its per-block β, ρ, φ, γ, the output topology and each face's block."""
+    if params.block_size is not None:
+        blocks = build_block_grid(rest64, size=params.block_size)
+    else:
+        blocks = build_block_grid(rest64, params.block_counts)
+    nb, vb, vp = blocks.count, blocks.vertex_block, params.vertex
+    values = dict(beta=block_means(vb, vp.displacement_scale, nb),
+                  rho=block_means(vb, vp.density, nb),
+                  phi=block_means(vb, vp.bond_strength, nb),
+                  gamma=block_means(vb, vp.rotation_scale, nb))
+    if params.structure:
+        mode = params.topology
+        face_block = face_blocks(rest64, faces, blocks)
+    else:  # no blocks: the welded mesh as it is
+        mode = "welded"
+        face_block = vb[faces[:, 0]] if len(faces) else np.zeros(0, np.int32)
+    corner_group, group_vertex = smoothing_groups(
+        rest64, faces, params.crease_angle, getattr(mesh, "corner_normal", None))
+    topology = build_output_topology(faces, face_block, vb, len(rest64), mode, corner_group,
+                                     group_vertex)
+    return blocks, values, topology, face_block
+
+
+def _particles(rest64, faces, face_block, blocks, params: Parameters, up: int):
+    """(ParticleParams, area weights (V,) int32, Interior or None): the pools' parameters with
+    the scene's entries, what flames are drawn by, and the inside test they keep out of."""
     weight, area_unit = area_weights(rest64, faces)
     interior = None
     margin = deep = 0.0
-    if preset.particles.fire.count + preset.particles.smoke.count > 0:
+    if params.particles:
         interior = build_interior(rest64, faces, face_block, blocks)
         # a voxel's worth off the surface (the distance is exact to about half of one), and
         # culled beyond most of the distance band
         margin, deep = 0.75 * interior.h, (BAND - 0.5) * interior.h
         # surface buried inside another part never emits (area weight 0)
         weight[buried_vertices(interior, rest64, faces, margin)] = 0
-    delay = int(round(burn.ignition_delay / dt))
-    cooldown = max(1, int(round(burn.cooldown / dt)))
-    particles = ParticleParams.from_preset(preset, D, dt, area_unit=area_unit, margin=margin,
-                                           deep=deep, floor=float(rest64[:, up].min()),
-                                           use_floor=deform.floor != "none", delay=delay,
-                                           cooldown=cooldown, rigid=st.skinning == "rigid")
-    return Model(
-        rest=rest,
-        faces=faces,
-        edges=edges,
-        face_uv=mesh.face_uv,
-        fan_ptr=fan_ptr,
-        fan_a=fan_a,
-        fan_c=fan_c,
-        L0=np.ascontiguousarray(params.flammability, dtype=np.int32),
-        meltability=meltability,
-        theta=theta,
-        base_color=np.ascontiguousarray(base),
-        blocks=blocks,
-        beta=beta,
-        rho=rho,
-        phi=phi,
-        gamma=gamma,
-        structure=bool(st.enabled),
-        rotation_mode=ROTATION_RANDOM if st.rotation == "random" else ROTATION_WEIGHTED,
-        propagation=float(st.propagation),
-        rigid=st.skinning == "rigid",
-        removal=bool(st.removal),
-        max_tilt=math.radians(st.max_tilt),
-        support=bool(st.support),
-        support_params=(
-            float(st.gravity) * length, float(st.friction), float(st.damping),
-            float(st.strength), float(st.compaction), config.CRUSH_RATE, config.CONTACT_SLOP * D,
-            config.CONTACT_LIFT * D, config.CONTACT_DEPTH * D,
-            config.ASH_WEIGHT, float(config.CONTACT_ITERATIONS), config.ROLLING_DAMPING),
-        topology=topology,
-        guide_color=np.asarray(st.guide_color, np.float32),
-        particles=particles,
-        weight=weight,
-        interior=interior,
-        palette=np.asarray([look.scorch_color, look.char_color, look.ash_color], np.float32),
-        glow_ramp=glow_ramp(look.glow_kelvin, look.glow_intensity),
-        flame_ramp=glow_ramp(look.flame_kelvin, look.flame_intensity),
-        look=look_constants(look, dt, length),
-        noise=np.ascontiguousarray(noise_fn(rest, int(seed), look.spot_frequency / length,
-                                            look.ember_frequency / length), np.float32),
-        diagonal=D,
-        mean_edge=mean_edge,
-        dt=dt,
-        substeps=int(substeps),
-        fps=float(fps),
-        delay=delay,
-        cooldown=cooldown,
-        ember=float(burn.ember_temperature),
-        psi=float(psi),
-        delta_r=delta_r,
-        amplitude=float(heat.irregularity.amplitude),
-        relative=relative,
-        # relative: β = fraction of a mean edge contracted per second at full fuel (see step_vertex)
-        k_scale=(mean_edge * mean_edge * dt) if relative else 1.0,
-        t_max=float(deform.t_max),
-        min_edge=config.MIN_EDGE * D,
-        gravity=float(deform.gravity) * length,
-        up=up,
-        floor=float(rest64[:, up].min()),
-        use_floor=deform.floor != "none",
-        seed=int(seed),
-        outward=outward,
-        below=below,
-        # viscosity is a rate (1/s): the share a step takes is 1 − e^(−ν dt) at full heat
-        viscosity=float(1.0 - math.exp(-deform.viscosity * dt)),
-        stretch=float(deform.stretch),
-        spread=float(deform.spread),
-    )
-
-
+    particles = ParticleParams.for_scene(
+        params.fire_table, params.smoke_table, params.fire_count, params.smoke_count, params.dt,
+        area_unit=area_unit, margin=margin, deep=deep, floor=float(rest64[:, up].min()),
+        use_floor=params.use_floor, delay=params.delay, cooldown=params.cooldown,
+        rigid=params.rigid)
+    return particles, weight, interior

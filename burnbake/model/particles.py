@@ -2,15 +2,16 @@
 
 Public API::
 
-    ParticleParams.from_preset(preset, diagonal, dt, **scene) -> ParticleParams   # absolute
+    ParticleParams.for_scene(fire_table, smoke_table, counts, dt, **scene) -> ParticleParams
     ParticlePools.empty(fire_count, smoke_count) -> ParticlePools
     ParticlePools.arrays() -> the 16 pool arrays in particles_step's order
     area_weights(vertices, faces) -> (weights (V,) int32, area unit)
-    step_particles(pools, params, n, **scene)        # one step on the CPU (outside a fused loop)
-    particle_frame(pools, params, n, ramp, up) -> (fire dict or None, smoke dict or None)
+    interior_arrays(interior) -> the inside test's arrays as the kernels take them
+    pool_frame(positions, ids, alive, looks) -> one pool's frame dict
 
 The physics is in burnbake.physics.particles, its CPU launchers in
-burnbake.backends.cpu_particles. No pxr here: the dicts are what the USD writer takes.
+burnbake.backends.cpu_particles, and the host calls that step the pools and take their frame
+outputs on the CPU in burnbake.backends.cpu_pools. No pxr here: the dicts are what the USD writer takes.
 """
 
 from __future__ import annotations
@@ -45,32 +46,6 @@ def area_weights(vertices, faces) -> tuple[np.ndarray, float]:
     return np.maximum(1, np.rint(share / unit)).astype(np.int32), unit
 
 
-def _pool_params(pool, wind, length: float, dt: float) -> np.ndarray:
-    """(PARAM_COUNT,) float64 for one preset pool (Fire or Smoke) in absolute units."""
-    p = np.zeros(P.PARAM_COUNT, np.float64)
-    p[P.LIFETIME] = pool.lifetime
-    p[P.JITTER] = pool.lifetime_jitter
-    p[P.SIZE] = pool.size * length
-    p[P.OFFSET] = pool.offset * length
-    p[P.SPEED] = pool.speed * length
-    p[P.BUOYANCY] = pool.buoyancy * length
-    p[P.TURBULENCE] = pool.turbulence * length
-    p[P.FREQUENCY] = pool.noise_frequency / length  # per D → per unit
-    p[P.NOISE_SPEED] = pool.noise_speed
-    p[P.DRAG] = pool.drag
-    p[P.WIND_X:P.WIND_X + 3] = np.asarray(wind, np.float64) * length
-    p[P.HANDOFF] = getattr(pool, "smoke_handoff", 0.0)
-    p[P.GROWTH] = getattr(pool, "growth", 0.0)
-    p[P.OPACITY] = getattr(pool, "opacity", 0.0)
-    p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0)
-    p[P.DT] = dt
-    p[P.COLOR_R:P.COLOR_R + 3] = getattr(pool, "color", (0.0, 0.0, 0.0))
-    # per D² → per unit²
-    p[P.SMOLDER_RATE] = getattr(pool, "smolder_rate", 0.0) / (length * length)
-    p[P.DENSITY] = getattr(pool, "density", 0.0) / (length * length)
-    return p
-
-
 @dataclass(frozen=True, eq=False)  # arrays inside: compared and hashed by identity
 class ParticleParams:
     """Resolved pool parameters. fire, smoke: (PARAM_COUNT,) float64 laid out as
@@ -84,20 +59,16 @@ class ParticleParams:
     dt: float
 
     @classmethod
-    def from_preset(cls, preset, diagonal: float, dt: float, *, area_unit: float = 1.0,
-                    margin: float = 0.0, deep: float = 0.0, floor: float = 0.0,
-                    use_floor: bool = False, delay: int = 0, cooldown: int = 1,
-                    rigid: bool = False) -> "ParticleParams":
-        """preset.particles with lengths, speeds and accelerations × D when preset.units is
-        "relative" (noise frequencies, per D, ÷ D; densities and rates per D², ÷ D²), as given
-        when "absolute". The scene's: area_unit (units² per area weight, area_weights), margin
-        and deep (units: how far outside the interior test keeps particles, and how deep one is
-        culled), floor (units along up) and use_floor; the model's delay and cooldown (steps:
-        the emitters' states) and rigid (its skinning: where spawn sites are)."""
-        length = float(diagonal) if preset.units == "relative" else 1.0
-        cfg = preset.particles
-        pools = [_pool_params(cfg.fire, cfg.wind, length, dt),
-                 _pool_params(cfg.smoke, cfg.wind, length, dt)]
+    def for_scene(cls, fire_table, smoke_table, fire_count: int, smoke_count: int, dt: float, *,
+                  area_unit: float = 1.0, margin: float = 0.0, deep: float = 0.0,
+                  floor: float = 0.0, use_floor: bool = False, delay: int = 0,
+                  cooldown: int = 1, rigid: bool = False) -> "ParticleParams":
+        """The pools' tables (model.params.particle_tables) with the scene's entries: area_unit
+        (units² per area weight, area_weights), margin and deep (units: how far outside the
+        interior test keeps particles, and how deep one is culled), floor (units along up) and
+        use_floor; the model's delay and cooldown (steps: the emitters' states) and rigid (its
+        skinning: where spawn sites are)."""
+        pools = [np.array(fire_table, np.float64), np.array(smoke_table, np.float64)]
         for p in pools:
             p[P.AREA_UNIT] = area_unit
             p[P.MARGIN] = margin
@@ -107,13 +78,8 @@ class ParticleParams:
             p[P.DELAY] = delay
             p[P.COOLDOWN] = cooldown
             p[P.RIGID] = 1.0 if rigid else 0.0
-        return cls(
-            fire=pools[0],
-            smoke=pools[1],
-            fire_count=int(cfg.fire.count),
-            smoke_count=int(cfg.smoke.count),
-            dt=float(dt),
-        )
+        return cls(fire=pools[0], smoke=pools[1], fire_count=int(fire_count),
+                   smoke_count=int(smoke_count), dt=float(dt))
 
 
 @dataclass
@@ -183,22 +149,6 @@ class ParticlePools:
         return ParticlePools(self.fire.copy(), self.smoke.copy())
 
 
-def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, member_ptr,
-                   members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
-                   to_grid, mats, delay, cooldown, seed, up, weight, interior,
-                   removed_step) -> None:
-    """Step n (≥ 1) of both pools on the CPU, in place; the arguments as particles_step's
-    (interior: a burnbake.model.interior.Interior, or None for no interior test)."""
-    from burnbake.backends.cpu_particles import particles_step
-
-    if n < 1:
-        raise ValueError(f"particle steps are numbered from 1, got {n}")
-    particles_step(int(n), *pools.arrays(), params.fire, params.smoke, member_ptr, members,
-                   rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid,
-                   mats, int(delay), int(cooldown), int(seed), int(up), weight,
-                   *interior_arrays(interior), removed_step)
-
-
 def interior_arrays(interior):
     """(sdf, dims, to_voxel, voxel_block, voxel_vertex) of a burnbake.model.interior.Interior as the
     kernels take them; for None, a one-voxel grid with no block, so nothing is ever inside."""
@@ -207,47 +157,6 @@ def interior_arrays(interior):
                 np.full(8, -1, np.int32), np.full(8, -1, np.int32))
     return (interior.sdf, interior.dims, interior.to_voxel, interior.voxel_block,
             interior.voxel_vertex)
-
-
-def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, up: int = 1):
-    """(fire, smoke) outputs of the pools at step n, each None when its pool has no slots.
-
-    fire: positions (F, 3) float32, velocities (F, 3) float32 units/s, scales (F, 3) float32
-    (width, height, width of the flame prototype, which stands along +Y), orientations (F, 4)
-    float32 unit quaternions (i, j, k, real) turning it onto the velocity, ids (F,) int64,
-    invisible_ids (K,) int64 (the dead slots' ids), temperature (F,) float32, emission (F, 3)
-    float32 linear HDR (ramp (R, 3) float32, the flame ramp, at the temperature), colors (F, 3)
-    float32 its hue. smoke: positions, velocities, scales (S,) float32 diameters, ids,
-    invisible_ids, opacity (S,) float32 and colors. Arrays are fresh copies (a writer thread may
-    hold them). The looks depend on age, life and velocity only, so n is not read; it names the
-    step the outputs belong to. up: the axis a still flame stands along.
-    """
-    from burnbake.backends import twins
-    from burnbake.backends.cpu_particles import fire_frame_kernel, smoke_frame_kernel
-
-    fire = smoke = None
-    pool, p = pools.fire, params.fire
-    F = pool.count
-    if F:
-        looks = dict(velocities=np.empty((F, 3), np.float32), scales=np.empty((F, 3), np.float32),
-                     orientations=np.empty((F, 4), np.float32),
-                     temperature=np.empty(F, np.float32), colors=np.empty((F, 3), np.float32),
-                     emission=np.empty((F, 3), np.float32))
-        kernel = twins.pick(fire_frame_kernel, F)  # a few thousand slots: one thread (twins)
-        kernel(pool.vel, pool.age, pool.life, pool.alive, p, np.ascontiguousarray(ramp, np.float32),
-               int(up), looks["velocities"], looks["scales"], looks["orientations"],
-               looks["temperature"], looks["colors"], looks["emission"])
-        fire = pool_frame(pool.pos.copy(), pool.ids.copy(), pool.alive, looks)
-    pool, p = pools.smoke, params.smoke
-    S = pool.count
-    if S:
-        looks = dict(velocities=np.empty((S, 3), np.float32), scales=np.empty(S, np.float32),
-                     opacity=np.empty(S, np.float32), colors=np.empty((S, 3), np.float32))
-        kernel = twins.pick(smoke_frame_kernel, S)
-        kernel(pool.vel, pool.age, pool.life, pool.alive, p, looks["velocities"],
-               looks["scales"], looks["opacity"], looks["colors"])
-        smoke = pool_frame(pool.pos.copy(), pool.ids.copy(), pool.alive, looks)
-    return fire, smoke
 
 
 def pool_frame(positions, ids, alive, looks: dict) -> dict:

@@ -149,28 +149,23 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     Returns (model, simulation).
     """
     from burnbake.inputs.mesh import refine
-    from burnbake.inputs.preset import resolve_length, resolve_point, resolve_vertex_params
+    from burnbake.model.params import refine_length, resolve
 
     seed = reduce_seed(seed)
-    dt = 1.0 / (fps * substeps)
-    if the_preset.refine.max_edge is not None:
-        rest_mesh = refine(rest_mesh, resolve_length(the_preset, rest_mesh, the_preset.refine.max_edge))
-    params = resolve_vertex_params(the_preset, rest_mesh, dt)
+    max_edge = refine_length(the_preset, rest_mesh)
+    if max_edge is not None:
+        rest_mesh = refine(rest_mesh, max_edge)
+    params = resolve(the_preset, rest_mesh, fps=fps, substeps=substeps)
     if before_kernels is not None:
         before_kernels()
-    model = build_model(rest_mesh, the_preset, params, seed=seed, fps=fps, substeps=substeps,
-                        up_axis=up_axis, theta_fn=backend.theta, noise_fn=backend.look_noise)
-    if ignite:
-        points = [np.asarray(p, np.float64) for p in ignite]
-    else:
-        points = [resolve_point(the_preset, rest_mesh, p) for p in the_preset.heat.sources]
+    model = build_model(rest_mesh, params, seed=seed, up_axis=up_axis, theta_fn=backend.theta,
+                        noise_fn=backend.look_noise)
+    points = [np.asarray(p, np.float64) for p in ignite] if ignite else list(params.sources)
     sources = snap_to_vertices(model.rest, points) if points else [lowest_vertex(model.rest, model.up)]
-    heat = the_preset.heat
     sim = Simulation(
-        model, backend, ignite=sources, spread=heat.spread, metric=heat.metric,
-        spawn_interval=max(1, int(round(heat.spawn.interval / dt))),
-        min_spacing=resolve_length(the_preset, rest_mesh, heat.spawn.min_spacing),
-        max_sources=heat.spawn.max_sources,
+        model, backend, ignite=sources, spread=params.spread, metric=params.metric,
+        spawn_interval=params.spawn_interval, min_spacing=params.min_spacing,
+        max_sources=params.max_sources,
     )
     return model, sim
 

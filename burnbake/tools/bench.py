@@ -329,7 +329,8 @@ def _look_costs(model, sim, backend, repeats) -> dict:
     shapes and glow (particle_frame)."""
     from burnbake.backends.cpu_particles import weights_kernel
     from burnbake.model.build import FrameOutputs
-    from burnbake.model.particles import interior_arrays, particle_frame
+    from burnbake.backends.cpu_pools import particle_frame
+    from burnbake.model.particles import interior_arrays
 
     state, g = sim.state, model.blocks
     out = {}
