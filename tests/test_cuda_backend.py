@@ -25,7 +25,9 @@ needs_cuda = pytest.mark.skipif(not HAS_CUDA, reason="the cuda extra (numba-cuda
 CUDA_ONLY_ARGS = {"launch", "fire_emitting", "smoke_emitting", "fire_prefix", "smoke_prefix",
                   "fire_dead", "smoke_dead", "fire_chance", "smoke_chance"}
 # backends/cpu*.py modules that are not a bake's step loop, and why they have no CUDA twin
-CPU_ONLY = {"cpu_preview": "the preview renderer (burnbake preview) runs on the CPU"}
+# backends/cpu*.py modules with no CUDA twin (the preview renderer, CPU only, keeps its kernels in
+# burnbake/preview/kernels.py)
+CPU_ONLY: dict[str, str] = {}
 
 
 def _cpu_launchers():

@@ -108,16 +108,16 @@ LAUNCHERS = {
     "burnbake.physics.particles.smolder_slot": ("cpu_particles:smolder_kernel", 0),
     "burnbake.physics.particles.fire_look": ("cpu_particles:fire_frame_kernel", 0),
     "burnbake.physics.particles.smoke_look": ("cpu_particles:smoke_frame_kernel", 0),
-    "burnbake.preview.raster.project_vertex": ("cpu_preview:project_kernel", 0),
-    "burnbake.preview.raster.triangle_rect": ("cpu_preview:rect_kernel", 0),
-    "burnbake.preview.raster.raster_tile": ("cpu_preview:raster_kernel", 0),
-    "burnbake.preview.shade.shade_pixel": ("cpu_preview:shade_kernel", 0),
-    "burnbake.preview.sprites.instance_axes": ("cpu_preview:axes_kernel", 0),
-    "burnbake.preview.sprites.project_sprite": ("cpu_preview:sprite_kernel", 0),
-    "burnbake.preview.sprites.flame_look": ("cpu_preview:flame_kernel", 0),
-    "burnbake.preview.sprites.puff_look": ("cpu_preview:puff_kernel", 0),
-    "burnbake.preview.sprites.splat_tile": ("cpu_preview:splat_kernel", 0),
-    "burnbake.preview.tonemap.tonemap_pixel": ("cpu_preview:tonemap_kernel", 0),
+    "burnbake.preview.raster.project_vertex": ("burnbake.preview.kernels:project_kernel", 0),
+    "burnbake.preview.raster.triangle_rect": ("burnbake.preview.kernels:rect_kernel", 0),
+    "burnbake.preview.raster.raster_tile": ("burnbake.preview.kernels:raster_kernel", 0),
+    "burnbake.preview.shade.shade_pixel": ("burnbake.preview.kernels:shade_kernel", 0),
+    "burnbake.preview.sprites.instance_axes": ("burnbake.preview.kernels:axes_kernel", 0),
+    "burnbake.preview.sprites.project_sprite": ("burnbake.preview.kernels:sprite_kernel", 0),
+    "burnbake.preview.sprites.flame_look": ("burnbake.preview.kernels:flame_kernel", 0),
+    "burnbake.preview.sprites.puff_look": ("burnbake.preview.kernels:puff_kernel", 0),
+    "burnbake.preview.sprites.splat_tile": ("burnbake.preview.kernels:splat_kernel", 0),
+    "burnbake.preview.tonemap.tonemap_pixel": ("burnbake.preview.kernels:tonemap_kernel", 0),
 }
 
 
@@ -143,7 +143,8 @@ def _compile_all_to_ptx():
             # of their own: take the launcher's, with the vertex index in front
             kernel, drop, *renames = LAUNCHERS[name]
             module, _, kernel = kernel.rpartition(":")
-            launchers = importlib.import_module(f"burnbake.backends.{module}") if module else cpu
+            launchers = (importlib.import_module(module if "." in module else f"burnbake.backends.{module}")
+                         if module else cpu)
             kernel = getattr(launchers, kernel)
             code = dispatcher.py_func.__code__
             arity = code.co_argcount
@@ -198,7 +199,7 @@ def test_every_physics_function_compiles_to_ptx(cuda_mod, tmp_path):
     from burnbake.physics.jit import PHYSICS
 
     import burnbake.backends.cpu  # noqa: F401  (registers every physics module)
-    import burnbake.backends.cpu_preview  # noqa: F401  (and the renderer's)
+    import burnbake.preview.kernels  # noqa: F401  (and the renderer's)
 
     assert set(compiled) == set(PHYSICS)
     never = [n for n, size in compiled.items() if not size]

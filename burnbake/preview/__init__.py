@@ -2,7 +2,7 @@
 
 A software renderer in the project's one-formula-two-targets style: per-element functions
 (decorated with burnbake.physics.jit.device, so each compiles for the CPU and to PTX) and CPU prange
-launchers in burnbake/backends/cpu_preview.py. By what the modules hold:
+launchers in burnbake/preview/kernels.py. By what the modules hold:
 
     spec      frames (usdrecord FrameSpecs), output names with '#' placeholders, size, layers
     frames    one frame of the cache (read through pxr) as plain arrays: mesh, sprites

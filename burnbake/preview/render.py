@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from burnbake.base import config
-from burnbake.backends import cpu_preview as k
+from burnbake.preview import kernels as k
 from burnbake.preview.camera import Camera, KeyLight
 from burnbake.preview.frames import MeshFrame, SpriteFrame
 from burnbake.preview.tonemap import srgb_lut

@@ -1,4 +1,4 @@
-"""CPU launchers of the preview renderer: ``prange`` loops over vertices, tiles, pixels, sprites.
+"""The preview renderer's CPU launchers (it runs on the CPU only, so they live with it): ``prange`` loops over vertices, tiles, pixels, sprites.
 
 Each kernel runs a per-element function of burnbake.preview (raster, shade, sprites, tonemap)
 for every element, the way a CUDA launcher will. Triangles and sprites are binned into square
