@@ -22,6 +22,10 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
                 min_edge, up, floor, use_floor, drop_in, drop_out, rest, outward, below, melt):
     """Advance vertex v through step n (MODEL §3–4).
 
+    One chain of the model's formulas (the state, the temperature, §4's displacement, the melt
+    and the floor, each a call into burn, deform and heat), kept whole: it is the vertex pass's
+    body, inlined into its launcher on both targets.
+
     pos_in, pos_out (V, 3) float32: positions before / after the step (rest frame).
     L (V,) int32: flammability left, decremented here while BURNING. heat_step, L0 (V,) int32.
     meltability (V,) float32 ε per vertex. vertex_block (V,) int32 → beta, rho, phi (B,) float32.

@@ -130,9 +130,8 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     writing fails.
     """
     from burnbake.outputs.usd import CacheReader
-    from burnbake.preview.camera import UP_VECTORS, key_light, orbit_cameras, prim_camera, turn_angles
-    from burnbake.preview.exr import write_exr, write_png
-    from burnbake.preview.frames import FrameLoader, MeshFrame
+    from burnbake.preview.camera import UP_VECTORS, orbit_cameras, prim_camera, turn_angles
+    from burnbake.preview.frames import FrameLoader
     from burnbake.base.threads import apply_threads
     from burnbake.preview.spec import OutputPattern, parse_frame_spec, parse_layers, parse_size
 
@@ -140,21 +139,7 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     apply_threads(threads)
     width, height = parse_size(size)
     layers = parse_layers(layers)
-    if not math.isfinite(float(turns)):
-        raise InputError("--turns", f"expected a finite number, got {turns!r}")
-    if not -89.0 <= float(elevation) <= 89.0:
-        raise InputError("--elevation", f"expected degrees in [-89, 89], got {elevation!r}")
-    if device not in DEVICES:
-        raise InputError("--device", f"expected one of {', '.join(DEVICES)} (the preview "
-                         f"renders on the CPU), got {device!r}")
-    if format is not None and format not in ("exr", "png"):
-        raise InputError("--format", f"expected exr or png, got {format!r}")
-    sheet_path = None
-    if contact_sheet is not None:
-        sheet_path = pathlib.Path(contact_sheet)
-        if sheet_path.suffix.lower() != ".png":
-            raise InputError("--contact-sheet", f"expected a .png file name, got {str(sheet_path)!r}")
-        _check_folder(sheet_path, "--contact-sheet")
+    sheet_path = _check_options(turns, elevation, device, format, contact_sheet)
     reader = CacheReader(cache)
     frame_list = parse_frame_spec(frames, reader.frames)
     pattern = OutputPattern(output, frame_list, format)
@@ -186,6 +171,48 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
                            ground=bool(ground), device="cpu", frames=frame_list)
     pattern.path(frame_list[0]).parent.mkdir(parents=True, exist_ok=True)
     report.prepare_seconds = time.perf_counter() - t_start
+
+    _render_frames(loader, renderer, pattern, sheet, report, frame_list, cams, layers, box,
+                   up_axis, floor, up, progress, t_start)
+    if sheet is not None:
+        t0 = time.perf_counter()
+        report.contact_sheet = str(sheet.save())
+        report.sheet_seconds += time.perf_counter() - t0
+    report.seconds = time.perf_counter() - t_start
+    frames_time = report.seconds - report.prepare_seconds
+    report.ms_per_frame = 1e3 * frames_time / len(frame_list)
+    report.frames_per_second = len(frame_list) / frames_time if frames_time > 0 else 0.0
+    return report
+
+
+def _check_options(turns, elevation, device, format, contact_sheet):
+    """Refuse a bad --turns, --elevation, --device, --format or --contact-sheet (before any
+    file is read); returns the contact sheet's path or None."""
+    if not math.isfinite(float(turns)):
+        raise InputError("--turns", f"expected a finite number, got {turns!r}")
+    if not -89.0 <= float(elevation) <= 89.0:
+        raise InputError("--elevation", f"expected degrees in [-89, 89], got {elevation!r}")
+    if device not in DEVICES:
+        raise InputError("--device", f"expected one of {', '.join(DEVICES)} (the preview "
+                         f"renders on the CPU), got {device!r}")
+    if format is not None and format not in ("exr", "png"):
+        raise InputError("--format", f"expected exr or png, got {format!r}")
+    if contact_sheet is None:
+        return None
+    sheet_path = pathlib.Path(contact_sheet)
+    if sheet_path.suffix.lower() != ".png":
+        raise InputError("--contact-sheet", f"expected a .png file name, got {str(sheet_path)!r}")
+    _check_folder(sheet_path, "--contact-sheet")
+    return sheet_path
+
+
+def _render_frames(loader, renderer, pattern, sheet, report, frame_list, cams, layers, box,
+                   up_axis, floor, up, progress, t_start):
+    """Read, render and write every frame into ``report``: the frames are read and rendered
+    here while one writer thread encodes the one before."""
+    from burnbake.preview.camera import key_light
+    from burnbake.preview.exr import write_exr, write_png
+    from burnbake.preview.frames import MeshFrame
 
     def emit(f, image):
         """Encode and write frame f (and its thumbnail): on the writer thread."""
@@ -230,12 +257,3 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
             for job in pending:
                 job.cancel()
             raise
-    if sheet is not None:
-        t0 = time.perf_counter()
-        report.contact_sheet = str(sheet.save())
-        report.sheet_seconds += time.perf_counter() - t0
-    report.seconds = time.perf_counter() - t_start
-    frames_time = report.seconds - report.prepare_seconds
-    report.ms_per_frame = 1e3 * frames_time / len(frame_list)
-    report.frames_per_second = len(frame_list) / frames_time if frames_time > 0 else 0.0
-    return report
