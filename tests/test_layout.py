@@ -163,7 +163,10 @@ def wheel(tmp_path_factory):
 
 def test_the_wheel_holds_every_module_and_runs(wheel, tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
-    expected = {str(p.relative_to(REPO)) for _, p in _modules()}
+    # every file of the package (modules, and data such as shaders and py.typed)
+    expected = {str(p.relative_to(REPO)) for p in PACKAGE.rglob("*")
+                if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"
+                and not p.name.endswith((".nbi", ".nbc"))}
     expected |= {f"burnbake/cli/{p.name}" for p in (REPO / "cli").glob("*.py")}
     expected |= {f"burnbake/presets/{p.name}" for p in (REPO / "presets").glob("*.yaml")}
     assert expected <= names, sorted(expected - names)
