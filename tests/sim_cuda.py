@@ -385,7 +385,8 @@ def test_a_rabbit_bake_on_cuda_writes_the_cpu_cache(rabbit_cpu, tmp_path):
 
 def test_the_cuda_bench_runs(tmp_path):
     # what a session with a GPU will run, on tiny inputs (the simulator's times mean nothing)
-    from burnbake.tools import bench, bench_cuda
+    from burnbake.tools import bench
+    from burnbake.tools.bench import cuda as bench_cuda
     from burnbake.inputs.mesh import from_arrays
 
     v, f = bench.geodesic_sphere(4)

@@ -100,7 +100,7 @@ def bench_cuda_scene(name, mesh, *, steps_in=120, repeats=5, overrides=(), log=p
     launch per pass, by the host's clock (what Python's launches cost). overrides: preset
     overrides (tests shrink the pools)."""
     from burnbake.base import config
-    from burnbake.tools.bench import stage_times
+    from burnbake.tools.bench.scene import stage_times
 
     backend = _backend()
     model, sim = _prepare(mesh, backend, overrides, steps_in)

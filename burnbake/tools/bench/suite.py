@@ -1,0 +1,100 @@
+"""run_bench: every case on the chosen device, as one JSON-able dict."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+
+import numba
+import numpy as np
+
+from burnbake.tools.bench.bake import bench_bake, bench_warm
+from burnbake.tools.bench.common import geodesic_sphere
+from burnbake.tools.bench.kernels import bench_blocks, bench_kernel
+from burnbake.tools.bench.preview import bench_preview
+from burnbake.tools.bench.scene import bench_scene, bench_support
+from burnbake.tools.bench.threads import bench_threads
+
+GOALS = {
+    "vs_numpy": 30.0,  # ≥ 30 × the NumPy step
+    "updates_per_s_1m": 50e6,  # ≥ 50 M vertex-updates/s at 1 M vertices on 2 cores
+    "bake_vs_write": 1.3,  # whole bake ≤ 1.3 × write-only
+    "warm_1_frame_s": 2.0,  # warm 1-frame bake ≤ 2 s wall
+    "scene_steps_per_s": 2000.0,  # the paper's bunny scene, whole step, ≥ 2000 steps/s
+    "preview_fps": 30.0,  # burnbake preview of the bunny scene at 512x512, ≥ 30 frames/s
+}
+
+
+def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") -> dict:
+    """Run every case on ``device`` (cpu, cuda, or all: both side by side); returns a JSON-able
+    dict with the results, the goals and the machine. InputError for cuda without a GPU."""
+    import trimesh
+
+    from burnbake.inputs.mesh import from_arrays, load_mesh
+    from burnbake.base.threads import available_cpus
+
+    if device not in ("cpu", "cuda", "all"):
+        from burnbake.base.errors import InputError
+
+        raise InputError("--device", f"expected cpu, cuda or all, got {device!r}")
+    if device != "cpu":
+        from burnbake.backends import select_backend
+
+        select_backend("cuda", quiet=True)  # no GPU: one line and exit 2, before any work
+
+    models = pathlib.Path(models) if models else (
+        pathlib.Path(__file__).resolve().parents[3].parent / "shared" / "models")
+    if not (models / "bunny.ply").exists():
+        models = pathlib.Path.cwd().parent / "shared" / "models"
+    cpu = device in ("cpu", "all")
+    kernels = []
+    bunny = models / "bunny.ply"
+    mesh = load_mesh(bunny) if bunny.exists() else None
+    if mesh is not None and cpu:
+        kernels.append(bench_kernel("bunny", mesh, log=log))
+        kernels.append(bench_kernel("bunny mid-bake", mesh, log=log, mid_bake=True))
+    elif mesh is None:
+        log(f"bench: {bunny} not found; skipping the bunny case")
+    freq = 100 if quick else 316
+    v, f = geodesic_sphere(freq)
+    sphere = from_arrays(v, f, source="sphere")
+    label = f"sphere {len(v) / 1e6:.2f}M" if len(v) > 500_000 else f"sphere {len(v) // 1000}K"
+    blocks = []
+    scene = whole = warm = cuda = support = None
+    if cpu:
+        kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
+        kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3,
+                                    log=log, mid_bake=True))
+        if mesh is not None:
+            blocks.append(bench_blocks("bunny mid-bake", mesh, log=log))
+            scene = bench_scene("bunny", mesh, log=log)
+            support = bench_support("bunny", mesh, log=log)
+        blocks.append(bench_blocks(f"{label} mid-bake", sphere, repeats=2 if quick else 3,
+                                   log=log))
+    with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
+        tmp = pathlib.Path(tmp)
+        frames = 24 if quick else 240
+        view = threads = None
+        if cpu:
+            whole = bench_bake(100, frames, tmp, log=log)
+            warm = bench_warm(tmp, log=log)
+            view = bench_preview(bunny, tmp, frames=24 if quick else 60, log=log) \
+                if bunny.exists() else None
+            threads = bench_threads(mesh if bunny.exists() else sphere, tmp, quick=quick,
+                                    log=log)
+        if device != "cpu":
+            from burnbake.tools.bench.cuda import run_cuda_bench
+
+            cuda = run_cuda_bench(mesh, sphere, label,
+                                  lambda d: bench_bake(100, frames, tmp, log=log, device=d),
+                                  quick=quick, log=log)
+    return {
+        "quick": quick, "device": device,
+        "machine": {"cpus": os.cpu_count(), "cpus_available": available_cpus(),
+                    "numba_threads": numba.get_num_threads(),
+                    "numba": numba.__version__, "numpy": np.__version__,
+                    "trimesh": trimesh.__version__},
+        "kernels": kernels, "blocks": blocks, "scene": scene, "support": support, "bake": whole,
+        "warm": warm, "threads": threads, "goals": GOALS, "cuda": cuda, "preview": view,
+    }
