@@ -5,8 +5,9 @@ Every value has a default, so an empty file is a valid preset. Lengths and speed
 D, the rest mesh's bounding-box diagonal, unless ``units: absolute`` (MODEL §0); the symbols follow
 the paper's Table 1 (MODEL §7).
 
-The package, by what its modules hold: schema (the pydantic models), loading (YAML, names and
-paths, --set, messages; load, dump, list, warn), regions (per-vertex constants on a mesh).
+The package, by what its modules hold: schema (the pydantic models), yaml_reader (the safe
+YAML loader with limits), messages (validation errors as one line), loading (names and paths,
+extends, --set; load, dump, list, warn), regions (per-vertex constants on a mesh).
 
 Public API::
 

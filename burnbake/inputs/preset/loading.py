@@ -1,14 +1,12 @@
-"""Loading presets: a safe YAML loader with limits, names (the studio search path, then the
-built-ins) and paths, ``extends`` chains, --set overrides, validation errors turned into one
-line, and the public load / dump / list / warn functions.
+"""Loading presets: names (the studio search path, then the built-ins) and paths, ``extends``
+chains, --set overrides, and the public load / dump / list / warn functions (the YAML reader is
+yaml_reader, validation errors turned into one line are messages).
 
 Where a NAME is looked for: each folder of BURNBAKE_PRESET_PATH in order (NAME.yaml, then
 NAME.yml), then the built-ins. ``extends: NAME|PATH`` starts a preset from another one (a PATH
 is relative to the extending file); the child's keys replace the parent's, mappings merged key
 by key, lists (regions, sources, colours) replaced whole; ``name`` is never inherited.
 """
-
-
 
 import difflib
 import os
@@ -18,161 +16,19 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import yaml
-from pydantic import (
-    BaseModel,
-    ValidationError,
-)
+from pydantic import ValidationError
 
 from burnbake.base import config
 from burnbake.base.errors import InputError
 
-from burnbake.inputs.preset.schema import Preset, _fmt, _is_model, _kind, _unwrap
+from burnbake.inputs.preset.messages import _dotted, _to_input_error
+from burnbake.inputs.preset.schema import Preset, _fmt, _kind
+from burnbake.inputs.preset.yaml_reader import _parse_yaml, _tree_copy
 
 # Cells along one OBB axis at most (MODEL §5): 64³ blocks is already more than a game asks for,
 # and block_size is capped to it (preset_warnings says when).
 _MAX_CELLS = 64
 _PRESET_SUFFIXES = (".yaml", ".yml")
-
-
-# --------------------------------------------------------------------------------------------
-# YAML: a safe loader with limits
-
-
-class _Refused(Exception):
-    def __init__(self, message: str):
-        self.message = message
-
-
-class _PresetLoader(yaml.SafeLoader):
-    """SafeLoader that refuses alias bombs, deep nesting, duplicate and non-text keys."""
-
-    def __init__(self, stream):
-        super().__init__(stream)
-        self._aliases = 0
-        self._nodes = 0
-        self._depth = 0
-
-    def compose_node(self, parent, index):
-        if self.check_event(yaml.AliasEvent):
-            self._aliases += 1
-            if self._aliases > config.MAX_PRESET_ALIASES:
-                mark = self.peek_event().start_mark
-                raise _Refused(
-                    f"line {mark.line + 1}: expected at most {config.MAX_PRESET_ALIASES} YAML aliases "
-                    "(alias bombs are refused), got more"
-                )
-            return super().compose_node(parent, index)
-        self._nodes += 1
-        self._depth += 1
-        if self._nodes > config.MAX_PRESET_NODES:
-            raise _Refused(f"expected at most {config.MAX_PRESET_NODES} YAML values, got more")
-        if self._depth > config.MAX_PRESET_DEPTH:
-            mark = self.peek_event().start_mark
-            raise _Refused(f"line {mark.line + 1}: expected nesting at most {config.MAX_PRESET_DEPTH} deep, got deeper")
-        try:
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
-
-    def construct_mapping(self, node, deep=False):
-        if isinstance(node, yaml.MappingNode):
-            own = [k for k, _ in node.value if k.tag != "tag:yaml.org,2002:merge"]
-            self.flatten_mapping(node)  # merged (<<) pairs come first and may be overridden
-            seen = set()
-            for key_node, _ in node.value[len(node.value) - len(own):]:
-                key = self.construct_object(key_node, deep=deep)
-                if not isinstance(key, str):
-                    raise yaml.constructor.ConstructorError(
-                        None, None, f"expected a text key, got {_fmt(key)}", key_node.start_mark
-                    )
-                if key in seen:
-                    raise yaml.constructor.ConstructorError(
-                        None, None, f"duplicate key '{key}'", key_node.start_mark
-                    )
-                seen.add(key)
-        return yaml.constructor.BaseConstructor.construct_mapping(self, node, deep=deep)
-
-
-# PyYAML (YAML 1.1) reads 1e-3 as a string; a preset means a number.
-_PresetLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"),
-)
-
-
-def _check_expansion(root) -> None:
-    """Refuse a node graph that expands (aliases followed) past the node or depth limit, or loops."""
-    weight: dict[int, int] = {}
-    depth: dict[int, int] = {}
-    on_path: set[int] = set()
-
-    def children(node):
-        if isinstance(node, yaml.MappingNode):
-            return [n for pair in node.value for n in pair]
-        if isinstance(node, yaml.SequenceNode):
-            return node.value
-        return []
-
-    stack = [(root, False)]
-    while stack:
-        node, done = stack.pop()
-        nid = id(node)
-        if done:
-            on_path.discard(nid)
-            kids = children(node)
-            weight[nid] = 1 + sum(weight[id(k)] for k in kids)
-            depth[nid] = 1 + max((depth[id(k)] for k in kids), default=0)
-            if weight[nid] > config.MAX_PRESET_NODES:
-                raise _Refused(f"expected at most {config.MAX_PRESET_NODES} YAML values after aliases, got more")
-            if depth[nid] > config.MAX_PRESET_DEPTH:
-                raise _Refused(f"expected nesting at most {config.MAX_PRESET_DEPTH} deep after aliases, got deeper")
-            continue
-        if nid in weight:
-            continue
-        on_path.add(nid)
-        stack.append((node, True))
-        for kid in children(node):
-            if id(kid) in on_path:
-                raise _Refused(f"line {kid.start_mark.line + 1}: expected no recursive YAML alias, got one")
-            if id(kid) not in weight:
-                stack.append((kid, False))
-
-
-def _parse_yaml(text: str, where: str) -> Any:
-    loader = None
-    try:
-        loader = _PresetLoader(text)  # the reader already refuses control characters
-        node = loader.get_single_node()
-        if node is None:
-            return None
-        _check_expansion(node)
-        return loader.construct_document(node)
-    except _Refused as e:
-        raise InputError(where, e.message) from None
-    except yaml.MarkedYAMLError as e:
-        mark = e.problem_mark or e.context_mark
-        what = e.problem or e.context or "malformed YAML"
-        syntax = isinstance(e, (yaml.scanner.ScannerError, yaml.parser.ParserError))
-        kind = "YAML syntax error" if syntax else "YAML error"
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise InputError(where, " ".join(f"{kind}{at}: {what}".split())) from None
-    except yaml.YAMLError as e:
-        raise InputError(where, " ".join(f"YAML error: {e}".split())) from None
-    except RecursionError:
-        raise InputError(where, f"expected nesting at most {config.MAX_PRESET_DEPTH} deep, got deeper") from None
-    finally:
-        if loader is not None:
-            loader.dispose()
-
-
-def _tree_copy(v: Any) -> Any:
-    """Copy dicts and lists without sharing (YAML aliases share; an override must not edit both)."""
-    if isinstance(v, dict):
-        return {k: _tree_copy(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_tree_copy(x) for x in v]
-    return v
 
 
 # --------------------------------------------------------------------------------------------
@@ -400,13 +256,6 @@ _PAIRS = {"burn_time": "flammability", "flammability": "burn_time",
           "blocks": "block_size", "block_size": "blocks"}
 
 
-def _dotted(loc: Sequence[Any]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
 def _parse_key(key: str) -> tuple | None:
     parts: list[Any] = []
     for seg in key.split("."):
@@ -471,87 +320,6 @@ def _apply_override(raw: dict, item: str, done: list[tuple]) -> tuple:
                 )
             del node[partner]  # the override wins over the file's choice of the pair
     return path
-
-
-# --------------------------------------------------------------------------------------------
-# ValidationError → one line
-
-_EXPECTED = {
-    "float_type": "expected a number",
-    "float_parsing": "expected a number",
-    "finite_number": "expected a finite number",
-    "int_type": "expected an integer",
-    "int_parsing": "expected an integer",
-    "int_from_float": "expected an integer",
-    "string_type": "expected a string",
-    "string_too_short": "expected a non-empty string",
-    "model_type": "expected a mapping of keys",
-    "model_attributes_type": "expected a mapping of keys",
-    "dict_type": "expected a mapping of keys",
-    "tuple_type": "expected a list",
-    "list_type": "expected a list",
-    "bool_type": "expected true or false",
-}
-
-
-def _model_at(loc: Sequence[Any], root: type[BaseModel] | None = None) -> type[BaseModel] | None:
-    tp: Any = root or Preset
-    for part in loc:
-        if isinstance(part, int):
-            continue  # already descended into the element type
-        field = tp.model_fields.get(part) if _is_model(tp) else None
-        if field is None:
-            return None
-        tp = _unwrap(field.annotation)
-    return tp if _is_model(tp) else None
-
-
-def _error_message(err: dict, root: type[BaseModel] | None = None) -> tuple[tuple, str]:
-    """(loc, message) of one pydantic error in a document validated as ``root`` (a Preset)."""
-    loc, kind, ctx = tuple(err["loc"]), err["type"], err.get("ctx") or {}
-    if kind == "extra_forbidden":
-        model = _model_at(loc[:-1], root)
-        allowed = list(model.model_fields) if model else []
-        close = difflib.get_close_matches(str(loc[-1]), allowed, n=1, cutoff=0.6)
-        if close:
-            return loc, f"unknown key (did you mean '{close[0]}'?)"
-        return loc, f"unknown key (expected one of: {', '.join(allowed)})"
-    if kind == "missing":
-        return loc, "expected this key, got nothing (it is required)"
-    if "key" in ctx:  # a cross-field check that names its own key
-        return tuple(ctx["key"].split(".")), err["msg"]
-    if kind in ("out_of_range", "triple", "exclusive", "box_order", "range_order", "empty_set",
-                "selector", "front"):
-        return loc, err["msg"]
-    got = _fmt(err.get("input"))
-    if kind == "literal_error":
-        return loc, f"expected {ctx.get('expected')}, got {got}"
-    if kind == "too_long":
-        return loc, f"expected at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}"
-    if kind in _EXPECTED:
-        return loc, f"{_EXPECTED[kind]}, got {got}"
-    msg = err["msg"]
-    return loc, f"{msg[:1].lower()}{msg[1:]}, got {got}"
-
-
-def _first_error(exc: ValidationError) -> dict:
-    """The error to report: the first, unless a misspelt key explains a missing one better."""
-    errors = exc.errors(include_url=False)
-    err = errors[0]
-    if err["type"] == "missing":  # "mn" for "min"
-        parent = tuple(err["loc"][:-1])
-        err = next((e for e in errors if e["type"] == "extra_forbidden" and tuple(e["loc"][:-1]) == parent), err)
-    return err
-
-
-def _to_input_error(exc: ValidationError, label: str, overrides: Sequence[tuple]) -> InputError:
-    loc, message = _error_message(_first_error(exc))
-    for path in reversed(overrides):
-        # the error is inside what the override set, or at a key it added (--set heaat.x=1)
-        if loc[: len(path)] == path or (loc and path[: len(loc)] == loc):
-            rest = _dotted(loc) if len(loc) > len(path) else ""
-            return InputError(f"--set {_dotted(path)}", f"{rest}: {message}" if rest else message)
-    return InputError(f"{label}: {_dotted(loc)}" if loc else label, message)
 
 
 # --------------------------------------------------------------------------------------------

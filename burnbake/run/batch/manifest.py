@@ -26,8 +26,9 @@ from pydantic_core import PydanticCustomError
 from burnbake.base import config
 from burnbake.base.errors import InputError
 from burnbake.run.frames import parse_frames
-from burnbake.inputs.preset.loading import (_dotted, _error_message, _first_error, _parse_yaml,
-                              builtin_presets)
+from burnbake.inputs.preset.loading import builtin_presets
+from burnbake.inputs.preset.messages import _dotted, _error_message, _first_error
+from burnbake.inputs.preset.yaml_reader import _parse_yaml
 from burnbake.inputs.preset.schema import Positive, Vec3, _Base, _bounded, _fmt, _kind
 
 _USD_SUFFIXES = (".usdc", ".usd")
