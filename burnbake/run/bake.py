@@ -203,24 +203,16 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     than the free space of its file system, and BurnbakeError if the bake fails.
     """
     from burnbake.backends import select_backend
-    from burnbake.outputs.usd import BlocksSpec, CacheWriter, ParticleSpec, check_target
-    from burnbake.outputs.usd.scene import cache_bytes
-    from burnbake.outputs.usd.target import TargetLock, size_text
+    from burnbake.outputs.usd import check_target
+    from burnbake.outputs.usd.target import TargetLock
     from burnbake.inputs.mesh import load_mesh
-    from burnbake.run.cachekey import inputs_key
     from burnbake.inputs.preset import load_preset, preset_warnings
     from burnbake.base.threads import apply_threads
 
     t_start = time.perf_counter()
     threads = apply_threads(threads)
     start, end = parse_frames(frames)
-    if not (math.isfinite(fps) and fps > 0):
-        raise InputError("--fps", f"expected a finite number > 0, got {fps}")
-    if up_axis not in ("Y", "Z"):
-        raise InputError("--up-axis", f"expected Y or Z, got {up_axis!r}")
-    if not (math.isfinite(meters_per_unit) and meters_per_unit > 0):
-        raise InputError("--meters-per-unit",
-                         f"expected a finite number > 0, got {meters_per_unit}")
+    _check_stage_numbers(fps, up_axis, meters_per_unit)
     seed = reduce_seed(seed)
     mesh_path = pathlib.Path(mesh)
     folder = check_target(output).parent
@@ -229,10 +221,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         peek.release()
         _say_removed(peek.removed, quiet)
     backend = select_backend(device, quiet=True)
-    if crease_angle is not None:
-        if not (isinstance(crease_angle, (int, float)) and 0.0 <= crease_angle <= 180.0):
-            raise InputError("--crease-angle", f"expected degrees in [0, 180], got {crease_angle}")
-        overrides = list(overrides) + [f"look.crease_angle={float(crease_angle)!r}"]
+    overrides = _with_crease_angle(overrides, crease_angle)
     _phase(progress, "load", mesh=str(mesh_path))
     the_preset = load_preset(preset, overrides)
     substeps = int(substeps if substeps is not None else the_preset.substeps)
@@ -258,6 +247,56 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     sim.warm()
     first = sim.outputs()
     interrupt.checkpoint()
+    report, metadata = _new_report(
+        output, mesh_path, rest_mesh, the_preset, model, sim, backend, frames=(start, end),
+        fps=fps, substeps=substeps, seed=seed, ignite=ignite, up_axis=up_axis,
+        meters_per_unit=meters_per_unit, warnings=warnings, threads=threads)
+    report.load_seconds = t_load - t_start
+    report.compile_seconds = time.perf_counter() - t_load
+    report.compiled = getattr(backend, "kernels_compiled", lambda: 0)() > compiled_before
+    _check_space(report, model, the_preset, folder, quiet)
+
+    if device == "auto" and not quiet:
+        print(f"burnbake: device auto: using {backend.summary}", file=sys.stderr)
+    writer = _open_writer(report, model, the_preset, metadata, up_axis=up_axis,
+                          meters_per_unit=meters_per_unit, wait=wait, quiet=quiet)
+    _say_removed(writer.removed, quiet)
+    report.prepare_seconds = time.perf_counter() - t_start
+    total = end - start + 1
+    _phase(progress, "bake", total=total, steps_per_frame=substeps)
+    t_sim, t_frames = _write_frames(sim, writer, first, report, progress, t_start)
+    _summarise(report, sim, model, backend, t_sim, t_frames, t_start)
+    return report
+
+
+def _check_stage_numbers(fps, up_axis, meters_per_unit) -> None:
+    """The bake's own numbers (the preset checks its): a finite fps, the up axis, the units."""
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError("--fps", f"expected a finite number > 0, got {fps}")
+    if up_axis not in ("Y", "Z"):
+        raise InputError("--up-axis", f"expected Y or Z, got {up_axis!r}")
+    if not (math.isfinite(meters_per_unit) and meters_per_unit > 0):
+        raise InputError("--meters-per-unit",
+                         f"expected a finite number > 0, got {meters_per_unit}")
+
+
+def _with_crease_angle(overrides, crease_angle):
+    """--crease-angle as the look.crease_angle override it stands for (checked here, to name
+    the flag)."""
+    if crease_angle is None:
+        return overrides
+    if not (isinstance(crease_angle, (int, float)) and 0.0 <= crease_angle <= 180.0):
+        raise InputError("--crease-angle", f"expected degrees in [0, 180], got {crease_angle}")
+    return list(overrides) + [f"look.crease_angle={float(crease_angle)!r}"]
+
+
+def _new_report(output, mesh_path, rest_mesh, the_preset, model, sim, backend, *, frames, fps,
+                substeps, seed, ignite, up_axis, meters_per_unit, warnings, threads):
+    """The report before the frames (what is known once the model is built) and the cache's
+    metadata: (BakeReport, metadata dict)."""
+    from burnbake.run.cachekey import inputs_key
+
+    start, end = frames
     sources = [v for v, _ in sim.state.sources]
     inputs_hash = inputs_key(mesh_path, the_preset.hash(), frames=(start, end), fps=fps,
                              substeps=substeps, seed=seed, ignite=ignite, up_axis=up_axis,
@@ -288,9 +327,15 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
         fire_count=model.particles.fire_count, smoke_count=model.particles.smoke_count,
         threads=threads,
     )
-    report.load_seconds = t_load - t_start
-    report.compile_seconds = time.perf_counter() - t_load
-    report.compiled = getattr(backend, "kernels_compiled", lambda: 0)() > compiled_before
+    return report, metadata
+
+
+def _check_space(report, model, the_preset, folder, quiet: bool) -> None:
+    """Estimate the cache (report.estimated_bytes) and refuse one larger than the free space."""
+    from burnbake.outputs.usd.scene import cache_bytes
+    from burnbake.outputs.usd.target import size_text
+
+    start, end = report.start_frame, report.end_frame
     total = end - start + 1
     frame_bytes, report.estimated_bytes = cache_bytes(
         frames=total, vertices=model.topology.vertex_count, faces=len(model.topology.faces),
@@ -306,10 +351,15 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             f"{size_text(free)} free in {folder}"))
     if not quiet:
         print(f"burnbake: will write up to about {size_text(report.estimated_bytes)} "
-              f"({total:,} frames) to {output}", file=sys.stderr)
+              f"({total:,} frames) to {report.output}", file=sys.stderr)
 
-    if device == "auto" and not quiet:
-        print(f"burnbake: device auto: using {backend.summary}", file=sys.stderr)
+
+def _open_writer(report, model, the_preset, metadata, *, up_axis, meters_per_unit, wait: bool,
+                 quiet: bool):
+    """The CacheWriter of the report's output (it takes the target's lock, waiting if asked)."""
+    from burnbake.outputs.usd import BlocksSpec, CacheWriter, ParticleSpec
+
+    output = report.output
     blocks = None
     if model.structure:
         g = model.blocks
@@ -317,9 +367,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
                             scales=np.tile(g.cell.astype(np.float32), (g.count, 1)),
                             ids=np.arange(g.count, dtype=np.int64),
                             color=tuple(float(c) for c in model.guide_color))
-    writer = CacheWriter(
-        output, faces=model.topology.faces, face_uv=model.face_uv, fps=fps, start_frame=start,
-        end_frame=end, up_axis=up_axis, meters_per_unit=meters_per_unit, metadata=metadata,
+    return CacheWriter(
+        output, faces=model.topology.faces, face_uv=model.face_uv, fps=report.fps,
+        start_frame=report.start_frame, end_frame=report.end_frame, up_axis=up_axis,
+        meters_per_unit=meters_per_unit, metadata=metadata,
         roughness=the_preset.look.roughness, topology=report.topology, blocks=blocks,
         fire=ParticleSpec(model.particles.fire_count, float(model.particles.fire[P_SIZE])),
         smoke=ParticleSpec(model.particles.smoke_count, float(model.particles.smoke[P_SIZE])),
@@ -329,10 +380,14 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             lambda holder: print(f"burnbake: waiting for {holder}, which is writing {output}",
                                  file=sys.stderr)),
     )
-    _say_removed(writer.removed, quiet)
+
+
+def _write_frames(sim, writer, first, report, progress, t_start):
+    """Simulate and hand every frame to a writer thread, then commit the cache (or abort it:
+    nothing is left behind). Returns (simulate seconds, frame-output seconds)."""
+    start, substeps = report.start_frame, report.substeps
+    total = report.end_frame - start + 1
     t_sim = t_frames = 0.0
-    report.prepare_seconds = time.perf_counter() - t_start
-    _phase(progress, "bake", total=total, steps_per_frame=substeps)
     thread = _WriterThread(writer)
     try:
         # fresh arrays each frame (the writer thread still holds the previous ones); frame
@@ -361,7 +416,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             report.smoke_live_max = max(report.smoke_live_max, _live(data.smoke))
             if progress is not None:
                 progress(i + 1, total, substeps * i, time.perf_counter() - t_start)
-        _phase(progress, "finish", output=str(output))
+        _phase(progress, "finish", output=report.output)
         thread.finish()
         writer.close()
     except BaseException:
@@ -369,7 +424,11 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
             thread.cancel()
         writer.abort()  # nothing is left behind
         raise
+    return t_sim, t_frames
 
+
+def _summarise(report, sim, model, backend, t_sim, t_frames, t_start) -> None:
+    """The report's closing figures: states, removed blocks, steps, rates, traffic."""
     backend.to_host(sim.state)  # the device's state, for the summary below
     # states over the welded vertices (output copies would count split vertices twice)
     welded_state = sim.frame(FrameOutputs.empty(model.vertex_count)).state
@@ -391,7 +450,6 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     report.bytes_to_host = int(getattr(backend, "bytes_to_host", 0))
     report.burnt_fraction = float(counts[BURNT])
     report.state_fractions = {name: float(c) for name, c in zip(STATE_NAMES, counts)}
-    return report
 
 
 def _say_removed(removed, quiet: bool) -> None:
