@@ -120,7 +120,7 @@ def test_functions_are_short():
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 n = node.end_lineno - node.lineno + 1
                 doc = ast.get_docstring(node) or ""
-                if n > MAX_FUNCTION_LINES and CHAIN_NOTE not in " ".join(doc.split()):
+                if n > MAX_FUNCTION_LINES and CHAIN_NOTE not in " ".join(doc.lower().split()):
                     long.append(f"{path.relative_to(REPO)}:{node.lineno}: {node.name} {n} lines")
     assert not long, "\n".join(long)
 
