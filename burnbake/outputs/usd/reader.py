@@ -335,6 +335,7 @@ class CacheReader:
         spec = self.stage.GetRootLayer().GetPrimAtPath(ROOT_PATH)
         custom = dict(spec.customData) if spec else {}
         self.metadata = dict(custom.get("burnbake", {}))
+        self._has_velocities = self._mesh.GetVelocitiesAttr().HasAuthoredValue()
         self._primvars = {str(pv.GetPrimvarName()): pv
                           for pv in UsdGeom.PrimvarsAPI(self._mesh).GetPrimvars()}
         counts, indices = (self._mesh.GetFaceVertexCountsAttr(),
@@ -359,7 +360,8 @@ class CacheReader:
     def mesh_frame(self, frame: int) -> dict:
         """/Burn/Mesh at ``frame``: points (V, 3) float32; counts (F,) and indices (sum counts,)
         int32 (faceVertexCounts/Indices, that frame's for varying topology); normals (N, 3)
-        float32 with normals_interpolation; primvars {name: (values, interpolation)} for every
+        float32 with normals_interpolation; velocities (V, 3) float32 units per second where
+        authored; primvars {name: (values, interpolation)} for every
         authored primvar (displayColor, burn:temperature, burn:char, burn:state, burn:emission
         where the cache has it ...); xform (4, 4) float64 or None (identity)."""
         t = Usd.TimeCode(frame)
@@ -374,6 +376,9 @@ class CacheReader:
         if normals is not None:
             out["normals"] = np.array(normals, np.float32).reshape(-1, 3)
             out["normals_interpolation"] = str(m.GetNormalsInterpolation())
+        velocities = m.GetVelocitiesAttr().Get(t) if self._has_velocities else None
+        if velocities is not None:
+            out["velocities"] = np.array(velocities, np.float32).reshape(-1, 3)
         out["primvars"] = {}
         for name, pv in self._primvars.items():
             value = _primvar_value(pv, t)
