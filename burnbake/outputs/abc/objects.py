@@ -1,5 +1,10 @@
-"""The Alembic objects of an export: /Burn (an Xform), /Burn/Mesh (a PolyMesh), /Burn/Fire and
-/Burn/Smoke (Points). Each is defined on its first frame and given one sample per frame.
+"""The Alembic objects of an export: /Burn (an Xform) holding three transform-and-shape pairs,
+/Burn/Mesh/MeshShape (a PolyMesh), /Burn/Fire/FireShape and /Burn/Smoke/SmokeShape (Points).
+Each shape is given one sample per frame.
+
+Why a transform above each shape (Maya's convention): importers make one object per Xform and
+take a shape under it as that object's data, named after the Xform. With the shapes straight
+under /Burn, Blender names all three objects "Burn" (Burn, Burn.001, Burn.002).
 
 The bindings arrive as ``abc``, a namespace of the alembic3d modules (Abc, AbcGeom,
 AbcCoreAbstract) and imath, so this module imports nothing optional itself.
@@ -59,7 +64,8 @@ class MeshObject:
     def __init__(self, abc, parent, time_sampling: int, *, varying: bool):
         self.abc = abc
         self.varying = varying
-        self._mesh = abc.AbcGeom.OPolyMesh(parent, "Mesh", time_sampling)
+        self._xform = static_xform(abc, parent, "Mesh", time_sampling)
+        self._mesh = abc.AbcGeom.OPolyMesh(self._xform, "MeshShape", time_sampling)
         self._schema = self._mesh.getSchema()
         self._params = Params(abc, self._schema, time_sampling)
         self._samples = 0
@@ -96,7 +102,8 @@ class PointsObject:
     def __init__(self, abc, parent, name: str, time_sampling: int):
         self.abc = abc
         self.name = name
-        self._points = abc.AbcGeom.OPoints(parent, name, time_sampling)
+        self._xform = static_xform(abc, parent, name, time_sampling)
+        self._points = abc.AbcGeom.OPoints(self._xform, name + "Shape", time_sampling)
         self._schema = self._points.getSchema()
         self._params = Params(abc, self._schema, time_sampling)
 
@@ -114,12 +121,18 @@ class PointsObject:
         self._params.set(held, sample["params"], self.name)
 
 
-def root_xform(abc, top, time_sampling: int, up_axis: str):
-    """/Burn: an Xform, identity for a Y-up cache; for a Z-up one the turn that stands it up in
-    Alembic's Y-up world (+Z → +Y, +Y → -Z), so the points below stay the cache's own."""
-    xform = abc.AbcGeom.OXform(top, "Burn", time_sampling)
+def static_xform(abc, parent, name: str, time_sampling: int, x_degrees: float = 0.0):
+    """An Xform with one sample: identity, or a turn of ``x_degrees`` about +X."""
+    xform = abc.AbcGeom.OXform(parent, name, time_sampling)
     sample = abc.AbcGeom.XformSample()
-    if str(up_axis).upper() == "Z":
-        sample.setXRotation(-90.0)  # degrees, about +X
+    if x_degrees:
+        sample.setXRotation(x_degrees)
     xform.getSchema().set(sample)
     return xform
+
+
+def root_xform(abc, top, time_sampling: int, up_axis: str):
+    """/Burn: identity for a Y-up cache; for a Z-up one the turn that stands it up in Alembic's
+    Y-up world (+Z → +Y, +Y → -Z), so the points below stay the cache's own."""
+    return static_xform(abc, top, "Burn", time_sampling,
+                        -90.0 if str(up_axis).upper() == "Z" else 0.0)

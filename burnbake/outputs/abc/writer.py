@@ -29,7 +29,7 @@ class AlembicReport:
     frames: int  # samples per object
     seconds: float  # wall time of the export
     frame_list: list[int] = field(default_factory=list)  # the cache frames written, in order
-    objects: list[str] = field(default_factory=list)  # the Alembic objects (/Burn/Mesh, ...)
+    objects: list[str] = field(default_factory=list)  # the shapes (/Burn/Mesh/MeshShape, ...)
     fps: float = 24.0
 
     def to_json(self) -> dict:
@@ -74,7 +74,7 @@ def time_sampling(abc, frames: list[int], fps: float):
         return c.TimeSampling(step / fps, frames[0] / fps)
     times = c.TimeVector()
     times.extend([f / fps for f in frames])
-    return c.TimeSampling(c.TimeSamplingType(c.TimeSamplingType.AcyclicFlag.kAcyclic), times)
+    return c.TimeSampling(c.TimeSamplingType(c.AcyclicFlag()), times)
 
 
 def write_alembic(cache_path, output_path, frames=None, layers=("mesh", "fire", "smoke"),
@@ -137,4 +137,5 @@ def _write_archive(abc, reader, path, frame_list, with_mesh, pools, progress, t0
         # Alembic writes its index and closes the file when the archive's last reference goes
         del mesh, clouds, root, archive
         gc.collect()
-    return (["/Burn/Mesh"] if with_mesh else []) + [f"/Burn/{POOL_OBJECTS[p]}" for p in pools]
+    names = (["Mesh"] if with_mesh else []) + [POOL_OBJECTS[p] for p in pools]
+    return [f"/Burn/{name}/{name}Shape" for name in names]
