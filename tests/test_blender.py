@@ -47,3 +47,48 @@ def test_blender_reads_points_primvars_and_mesh_velocities(tmp_path):
     assert "Fire" not in objects  # the proxy instancer is left to viewports
     mesh_obj = objects["Mesh"]
     assert "velocity" in mesh_obj["attributes"] and mesh_obj["velocity"]["nonzero"] > 0
+
+
+@pytest.mark.skipif(importlib.util.find_spec("alembic3d") is None,
+                    reason="alembic3d (the burnbake[alembic] extra) is not installed")
+def test_blender_alembic_import_gives_the_caches_points_at_three_frames(tmp_path):
+    """Blender's own Alembic importer (wm.alembic_import) reads the export: at three frames its
+    evaluated mesh and fire points are the cache's, turned from Y-up to Blender's Z-up, and
+    its faces run as the cache's (the exporter's clockwise faces reversed back on import)."""
+    import numpy as np
+
+    from burnbake import bake
+    from burnbake.io.usd.reader import read_mesh_frame, read_points_frame
+    from burnbake.outputs.abc import write_alembic
+
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(3).export(mesh)
+    cache = tmp_path / "ball.usdc"
+    bake(mesh, output=cache, frames="1:30", threads=1,
+         overrides=["heat.spread_speed=0.5", "refine.max_edge=null"])
+    write_alembic(cache, tmp_path / "ball.abc")
+    arrays = tmp_path / "blender.npz"
+    run = subprocess.run([_bpy_python(), str(REPO / "examples" / "blender_import.py"),
+                          str(tmp_path / "ball.abc"), "--arrays", str(arrays),
+                          "--array-frames", "1,15,30"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    objects = json.loads(run.stdout[run.stdout.index("{"):])["objects"]
+    assert objects["Mesh"]["type"] == "MESH" and objects["Fire"]["type"] == "POINTCLOUD"
+    got = np.load(arrays)
+
+    def z_up(p):  # Blender's importer: Alembic's (x, y, z) is Blender's (x, -z, y)
+        return np.stack([p[:, 0], -p[:, 2], p[:, 1]], axis=1)
+
+    first = read_mesh_frame(cache, 1)["points"]
+    tol = 1e-6 * float(np.linalg.norm(first.max(0) - first.min(0)))
+    for frame in (1, 15, 30):
+        want = read_mesh_frame(cache, frame)
+        assert np.abs(got[f"Mesh/{frame}/co"] - z_up(want["points"])).max() <= tol, frame
+        assert np.array_equal(got[f"Mesh/{frame}/loop_totals"], np.full(len(want["faces"]), 3))
+        assert np.array_equal(got[f"Mesh/{frame}/corners"], want["faces"].reshape(-1))
+        fire = z_up(read_points_frame(cache, "FirePoints", frame)["positions"])
+        blender_fire = got[f"Fire/{frame}/co"]
+        assert len(blender_fire) == len(fire)
+        order = lambda p: p[np.lexsort(p.T)]  # noqa: E731  the same points, in any order
+        assert np.abs(order(blender_fire) - order(fire)).max(initial=0) <= tol, frame
+    assert len(got["Fire/30/co"]) > 0  # the last frame has flames
