@@ -58,7 +58,7 @@ def test_blender_alembic_import_gives_the_caches_points_at_three_frames(tmp_path
     import numpy as np
 
     from burnbake import bake
-    from burnbake.io.usd.reader import read_mesh_frame, read_points_frame
+    from burnbake.outputs.usd.reader import read_mesh_frame, read_points_frame
     from burnbake.outputs.abc import write_alembic
 
     mesh = tmp_path / "ball.obj"

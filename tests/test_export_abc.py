@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from burnbake.errors import BurnbakeError, InputError
-from burnbake.io.usd.reader import read_mesh_frame, read_points_frame
+from burnbake.base.errors import BurnbakeError, InputError
+from burnbake.outputs.usd.reader import read_mesh_frame, read_points_frame
 
 HAVE_ALEMBIC = importlib.util.find_spec("alembic3d") is not None
 needs_alembic = pytest.mark.skipif(not HAVE_ALEMBIC,

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from burnbake.errors import InputError
+from burnbake.base.errors import InputError
 
 # cache primvar → Alembic arbitrary geometry parameter (Houdini's names where it has one: Cd)
 PARAM_NAMES = {

@@ -9,12 +9,12 @@ import time
 import types
 from dataclasses import asdict, dataclass, field
 
-from burnbake.errors import BurnbakeError, InputError
-from burnbake.io.usd.reader import CacheReader
+from burnbake.base.errors import BurnbakeError, InputError
+from burnbake.base.version import __version__
 from burnbake.outputs.abc.objects import MeshObject, PointsObject, root_xform
 from burnbake.outputs.abc.source import POOL_OBJECTS, mesh_sample, pool_sample
+from burnbake.outputs.usd.reader import CacheReader
 from burnbake.preview.spec import parse_frame_spec, parse_layers
-from burnbake.version import __version__
 
 _MISSING_EXTRA = 'needs the alembic extra (pip install "burnbake[alembic]")'
 
