@@ -61,24 +61,22 @@ class MeshObject:
     topology every frame for a varying cache, on the first only for a constant one (Alembic
     then reads it as homogeneous: one topology, moving points)."""
 
-    def __init__(self, abc, parent, time_sampling: int, *, varying: bool):
+    def __init__(self, abc, parent, time_sampling: int):
         self.abc = abc
-        self.varying = varying
         self._xform = static_xform(abc, parent, "Mesh", time_sampling)
         self._mesh = abc.AbcGeom.OPolyMesh(self._xform, "MeshShape", time_sampling)
         self._schema = self._mesh.getSchema()
         self._params = Params(abc, self._schema, time_sampling)
-        self._samples = 0
 
     def write(self, sample: dict) -> None:
-        """One frame: source.mesh_sample's dict."""
+        """One frame: source.MeshSource.sample's dict."""
         g, held = self.abc.AbcGeom, Held(self.abc.imath)
         s = g.OPolyMeshSchemaSample()
         s.setPositions(held.v3f(sample["points"]))
-        if self.varying or self._samples == 0:
+        if sample["indices"] is not None:  # every frame (varying), or the first (constant)
             s.setFaceIndices(held.ints(sample["indices"], "mesh.indices"))
             s.setFaceCounts(held.ints(sample["counts"], "mesh.counts"))
-            if sample["uv"] is not None:  # constant topology: the uvs are constant too
+            if sample["uv"] is not None:  # with their faces: a constant topology's are constant
                 uvs = g.OV2fGeomParamSample(held.v2f(sample["uv"]),
                                             g.GeometryScope.kFacevaryingScope)
                 held.arrays.append(uvs)
@@ -92,7 +90,6 @@ class MeshObject:
             s.setVelocities(held.v3f(sample["velocities"]))
         self._schema.set(s)
         self._params.set(held, sample["params"], "mesh")
-        self._samples += 1
 
 
 class PointsObject:

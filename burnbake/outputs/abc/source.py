@@ -37,36 +37,46 @@ def reversed_corners(counts: np.ndarray) -> np.ndarray:
     return starts + np.repeat(counts, counts) - 1 - within
 
 
-def mesh_sample(reader, frame: int) -> dict:
-    """/Burn/Mesh at ``frame`` for a PolyMesh: points, normals (V, 3) float32 (None when the
-    cache has none), velocities (V, 3) float32 or None; counts (F,) int32; indices and uv
-    (sum counts,) int32 and (sum counts, 2) float32 (uv None without st), both clockwise;
-    params {Alembic name: (values (V,) or (V, 3) float32, interpolation)}."""
-    m = reader.mesh_frame(frame)
-    order = reversed_corners(m["counts"])
-    params = {}
-    uv = None
-    for name, (values, interpolation) in m["primvars"].items():
-        values = np.asarray(values, np.float32)
-        if name == "st":
-            uv = values.reshape(-1, 2)[order] if interpolation == "faceVarying" else None
-        elif name in PARAM_NAMES:
-            if interpolation == "faceVarying":
-                values = values[order]
-            params[PARAM_NAMES[name]] = (values, interpolation)
-    normals = m.get("normals")
-    if normals is not None and m.get("normals_interpolation") == "faceVarying":
-        normals = normals[order]
-    return {
-        "points": m["points"],
-        "normals": normals,
-        "normals_interpolation": m.get("normals_interpolation", "vertex"),
-        "velocities": m.get("velocities"),
-        "counts": m["counts"],
-        "indices": m["indices"][order],
-        "uv": uv,
-        "params": params,
-    }
+class MeshSource:
+    """/Burn/Mesh frame by frame for a PolyMesh. A constant topology (and its uvs) is read and
+    reversed once and handed over with the first frame only, as the PolyMesh writes it once."""
+
+    def __init__(self, reader):
+        self.reader = reader
+        self._constant = None  # (counts, clockwise indices, the reversal) once read
+
+    def sample(self, frame: int) -> dict:
+        """The mesh at ``frame``: points, normals (V, 3) float32 (None when the cache has none),
+        velocities (V, 3) float32 or None; counts (F,) int32, indices (sum counts,) int32 and
+        uv (sum counts, 2) float32, clockwise (None on a constant topology's later frames; uv
+        None without st); params {Alembic name: (values (V,) or (V, 3) float32,
+        interpolation)}."""
+        first = self._constant is None
+        wanted = set(PARAM_NAMES) | ({"st"} if first or self.reader.varying else set())
+        m = self.reader.mesh_frame(frame, primvars=wanted)
+        if self.reader.varying or first:
+            order = reversed_corners(m["counts"])
+            topology = (m["counts"], m["indices"][order], order)
+            if not self.reader.varying:
+                self._constant = topology
+        else:
+            topology = (None, None, self._constant[2])
+        counts, indices, order = topology
+        params, uv = {}, None
+        for name, (values, interpolation) in m["primvars"].items():
+            values = np.asarray(values, np.float32)
+            if name == "st":
+                uv = values.reshape(-1, 2)[order] if interpolation == "faceVarying" else None
+            elif name in PARAM_NAMES:
+                params[PARAM_NAMES[name]] = (
+                    values[order] if interpolation == "faceVarying" else values, interpolation)
+        normals = m.get("normals")
+        if normals is not None and m.get("normals_interpolation") == "faceVarying":
+            normals = normals[order]
+        return {"points": m["points"], "normals": normals,
+                "normals_interpolation": m.get("normals_interpolation", "vertex"),
+                "velocities": m.get("velocities"), "counts": counts, "indices": indices,
+                "uv": uv, "params": params}
 
 
 def pool_sample(reader, layer: str, frame: int) -> dict:

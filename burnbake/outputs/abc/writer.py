@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 from burnbake.base.errors import BurnbakeError, InputError
 from burnbake.base.version import __version__
 from burnbake.outputs.abc.objects import MeshObject, PointsObject, root_xform
-from burnbake.outputs.abc.source import POOL_OBJECTS, mesh_sample, pool_sample
+from burnbake.outputs.abc.source import POOL_OBJECTS, MeshSource, pool_sample
 from burnbake.outputs.usd.reader import CacheReader
 from burnbake.preview.spec import parse_frame_spec, parse_layers
 
@@ -120,13 +120,14 @@ def _write_archive(abc, reader, path, frame_list, with_mesh, pools, progress, t0
         f"{frame_list[-1]} at {reader.fps:g} fps, up axis {reader.up_axis} (stood Y-up in /Burn)")
     ts = archive.addTimeSampling(time_sampling(abc, frame_list, reader.fps))
     root = root_xform(abc, archive.getTop(), ts, reader.up_axis)
-    mesh = MeshObject(abc, root, ts, varying=reader.varying) if with_mesh else None
+    mesh = MeshObject(abc, root, ts) if with_mesh else None
+    source = MeshSource(reader)
     clouds = {layer: PointsObject(abc, root, POOL_OBJECTS[layer], ts) for layer in pools}
     try:
         for i, frame in enumerate(frame_list):
             try:
                 if mesh is not None:
-                    mesh.write(mesh_sample(reader, frame))
+                    mesh.write(source.sample(frame))
                 for layer, cloud in clouds.items():
                     cloud.write(pool_sample(reader, layer, frame))
             except ValueError as e:  # arrays the cache holds that Alembic cannot

@@ -357,13 +357,14 @@ class CacheReader:
             if pts and name not in self._instancers:
                 self._points[name] = pts
 
-    def mesh_frame(self, frame: int) -> dict:
+    def mesh_frame(self, frame: int, primvars=None) -> dict:
         """/Burn/Mesh at ``frame``: points (V, 3) float32; counts (F,) and indices (sum counts,)
         int32 (faceVertexCounts/Indices, that frame's for varying topology); normals (N, 3)
         float32 with normals_interpolation; velocities (V, 3) float32 units per second where
         authored; primvars {name: (values, interpolation)} for every
         authored primvar (displayColor, burn:temperature, burn:char, burn:state, burn:emission
-        where the cache has it ...); xform (4, 4) float64 or None (identity)."""
+        where the cache has it ...), or only those named in ``primvars``; xform (4, 4) float64
+        or None (identity)."""
         t = Usd.TimeCode(frame)
         m = self._mesh
         out = {"points": np.array(m.GetPointsAttr().Get(t) or (), np.float32).reshape(-1, 3)}
@@ -381,7 +382,7 @@ class CacheReader:
             out["velocities"] = np.array(velocities, np.float32).reshape(-1, 3)
         out["primvars"] = {}
         for name, pv in self._primvars.items():
-            value = _primvar_value(pv, t)
+            value = None if primvars is not None and name not in primvars else _primvar_value(pv, t)
             if value is not None:
                 out["primvars"][name] = value
         out["xform"] = _world_matrix(m.GetPrim(), t)
