@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from burnbake.base import config
+from burnbake.base.framespec import LAYERS
 from burnbake.physics import BURNING, BURNT, INERT
 
 EMISSION_PRIMVAR = "burn:emission"  # HDR linear colour3f, authored by newer caches
@@ -23,7 +24,6 @@ EMISSION_PRIMVAR = "burn:emission"  # HDR linear colour3f, authored by newer cac
 GLOWING_STATES = (BURNING, BURNT, INERT)
 DEFAULT_ALBEDO = (0.5, 0.5, 0.5)
 DEFAULT_SMOKE = (0.3, 0.3, 0.3)
-LAYERS = ("mesh", "fire", "smoke")
 
 
 @dataclass

@@ -10,11 +10,11 @@ import types
 from dataclasses import asdict, dataclass, field
 
 from burnbake.base.errors import BurnbakeError, InputError
+from burnbake.base.framespec import parse_frame_spec, parse_layers
 from burnbake.base.version import __version__
 from burnbake.outputs.abc.objects import MeshObject, PointsObject, root_xform
 from burnbake.outputs.abc.source import POOL_OBJECTS, MeshSource, pool_sample
 from burnbake.outputs.usd.reader import CacheReader
-from burnbake.preview.spec import parse_frame_spec, parse_layers
 
 _MISSING_EXTRA = 'needs the alembic extra (pip install "burnbake[alembic]")'
 
