@@ -39,3 +39,32 @@ def make_sim(mesh, overrides=(), *, preset="wood", seed=0, fps=24.0, substeps=2,
     p = load_preset(preset, list(overrides))
     return prepare(mesh, p, CpuBackend(), fps=fps, substeps=substeps, seed=seed, ignite=ignite,
                    up_axis=up_axis)
+
+
+def bake_ball(folder, *, subdivisions=3, frames="1:30", overrides=(), uv=False, up_axis="Y"):
+    """A cache of an icosphere (with spherical uvs when ``uv``) baked in one thread into
+    ``folder``/ball.usdc; returns its path."""
+    import trimesh
+
+    from burnbake import bake
+
+    folder = pathlib.Path(folder)
+    mesh = trimesh.creation.icosphere(subdivisions)
+    if uv:
+        x, y, z = mesh.vertices.T
+        mesh.visual = trimesh.visual.TextureVisuals(uv=np.stack(
+            [0.5 + np.arctan2(z, x) / (2 * np.pi), 0.5 + np.arcsin(np.clip(y, -1, 1)) / np.pi], 1))
+    mesh.export(folder / "ball.obj")
+    out = folder / "ball.usdc"
+    bake(folder / "ball.obj", output=out, frames=frames, overrides=list(overrides), threads=1,
+         up_axis=up_axis)
+    return out
+
+
+def have_alembic() -> bool:
+    """Whether the Alembic bindings (alembic3d, the burnbake[alembic] extra) import."""
+    try:
+        import alembic3d  # noqa: F401
+    except ImportError:
+        return False
+    return True

@@ -14,7 +14,7 @@ import sys
 import pytest
 import trimesh
 
-from conftest import REPO
+from conftest import REPO, bake_ball, have_alembic
 
 
 def _bpy_python():
@@ -49,23 +49,17 @@ def test_blender_reads_points_primvars_and_mesh_velocities(tmp_path):
     assert "velocity" in mesh_obj["attributes"] and mesh_obj["velocity"]["nonzero"] > 0
 
 
-@pytest.mark.skipif(importlib.util.find_spec("alembic3d") is None,
-                    reason="alembic3d (the burnbake[alembic] extra) is not installed")
+@pytest.mark.skipif(not have_alembic(), reason="alembic3d (the burnbake[alembic] extra) is not installed")
 def test_blender_alembic_import_gives_the_caches_points_at_three_frames(tmp_path):
     """Blender's own Alembic importer (wm.alembic_import) reads the export: at three frames its
     evaluated mesh and fire points are the cache's, turned from Y-up to Blender's Z-up, and
     its faces run as the cache's (the exporter's clockwise faces reversed back on import)."""
     import numpy as np
 
-    from burnbake import bake
-    from burnbake.outputs.usd.reader import read_mesh_frame, read_points_frame
     from burnbake.outputs.abc import write_alembic
+    from burnbake.outputs.usd.reader import read_mesh_frame, read_points_frame
 
-    mesh = tmp_path / "ball.obj"
-    trimesh.creation.icosphere(3).export(mesh)
-    cache = tmp_path / "ball.usdc"
-    bake(mesh, output=cache, frames="1:30", threads=1,
-         overrides=["heat.spread_speed=0.5", "refine.max_edge=null"])
+    cache = bake_ball(tmp_path, overrides=["heat.spread_speed=0.5", "refine.max_edge=null"])
     write_alembic(cache, tmp_path / "ball.abc")
     arrays = tmp_path / "blender.npz"
     run = subprocess.run([_bpy_python(), str(REPO / "examples" / "blender_import.py"),

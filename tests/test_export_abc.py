@@ -7,18 +7,18 @@ exporter's (CacheReader and the PointInstancers' live slots). Skipped where the 
 extra (alembic3d) is absent, except the test of the message that absence gives.
 """
 
-import importlib.util
 import os
 import sys
 
 import numpy as np
 import pytest
 import trimesh
+from conftest import bake_ball, have_alembic
 
 from burnbake.base.errors import BurnbakeError, InputError
 from burnbake.outputs.usd.reader import read_mesh_frame, read_points_frame
 
-HAVE_ALEMBIC = importlib.util.find_spec("alembic3d") is not None
+HAVE_ALEMBIC = have_alembic()
 needs_alembic = pytest.mark.skipif(not HAVE_ALEMBIC,
                                    reason="alembic3d (the burnbake[alembic] extra) is not installed")
 # a small ball that catches quickly, with short-lived flames that all turn to smoke, so 30
@@ -27,25 +27,9 @@ _OVERRIDES = ["heat.spread_speed=0.5", "refine.max_edge=null", "particles.fire.l
               "particles.fire.smoke_handoff=1.0"]
 
 
-def _ball_with_uv(path):
-    """An icosphere with spherical uvs, as an OBJ (vt lines)."""
-    mesh = trimesh.creation.icosphere(3)
-    x, y, z = mesh.vertices.T
-    uv = np.stack([0.5 + np.arctan2(z, x) / (2 * np.pi), 0.5 + np.arcsin(np.clip(y, -1, 1)) / np.pi], 1)
-    mesh.visual = trimesh.visual.TextureVisuals(uv=uv)
-    mesh.export(path)
-    return path
-
-
 @pytest.fixture(scope="module")
 def ball_cache(tmp_path_factory):
-    from burnbake import bake
-
-    folder = tmp_path_factory.mktemp("abc")
-    out = folder / "ball.usdc"
-    bake(_ball_with_uv(folder / "ball.obj"), output=out, frames="1:30", overrides=_OVERRIDES,
-         threads=1)
-    return out
+    return bake_ball(tmp_path_factory.mktemp("abc"), overrides=_OVERRIDES, uv=True)
 
 
 @pytest.fixture(scope="module")
@@ -292,14 +276,10 @@ def test_a_z_up_cache_keeps_its_points_under_a_turn_that_stands_it_up(tmp_path):
 
 @needs_alembic
 def test_varying_topology_writes_the_faces_every_frame(tmp_path):
-    from burnbake import bake
     from burnbake.outputs.abc import write_alembic
 
-    mesh = tmp_path / "ball.obj"
-    trimesh.creation.icosphere(2).export(mesh)
-    cache = tmp_path / "ball.usdc"
-    bake(mesh, output=cache, frames="1:3", threads=1,
-         overrides=["structure.topology=varying", "refine.max_edge=null"])
+    cache = bake_ball(tmp_path, subdivisions=2, frames="1:3",
+                      overrides=["structure.topology=varying", "refine.max_edge=null"])
     write_alembic(cache, tmp_path / "ball.abc")
     archive, top = _open(tmp_path / "ball.abc")
     for i in range(3):
