@@ -272,6 +272,10 @@ def test_a_z_up_cache_keeps_its_points_under_a_turn_that_stands_it_up(tmp_path):
     assert np.allclose(turned[:, 1], points[:, 2], atol=1e-6)
     assert np.allclose(turned[:, 2], -points[:, 1], atol=1e-6)
     assert _children(top, "/Burn") == ["Mesh"]  # a cache without pools
+    with pytest.raises(InputError, match="--layers: the cache has none of fire,smoke "
+                                         r"\(it has mesh\)"):
+        write_alembic(cache, tmp_path / "pools.abc", layers="fire,smoke")
+    assert not (tmp_path / "pools.abc").exists()
 
 
 @needs_alembic

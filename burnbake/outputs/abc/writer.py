@@ -80,7 +80,7 @@ def time_sampling(abc, frames: list[int], fps: float):
 def write_alembic(cache_path, output_path, frames=None, layers=("mesh", "fire", "smoke"),
                   progress=None) -> AlembicReport:
     """Write ``cache_path``'s frames (a FrameSpec such as "1:240x2", None: all) and ``layers``
-    (of mesh, fire, smoke; a pool the cache lacks is skipped) to ``output_path`` (.abc).
+    (of mesh, fire, smoke; a pool the cache lacks is skipped, layers it has none of are refused) to ``output_path`` (.abc).
 
     progress: called as progress(done_frames, total_frames, seconds) after each frame.
     InputError (exit 2) for a missing extra, bad frames or layers, a missing or non-burnbake
@@ -95,6 +95,9 @@ def write_alembic(cache_path, output_path, frames=None, layers=("mesh", "fire", 
     frame_list = parse_frame_spec(frames, reader.frames)
     pools = [layer for layer in layers if layer in POOL_OBJECTS
              and POOL_OBJECTS[layer] in reader.pools]
+    if "mesh" not in layers and not pools:
+        have = ",".join(["mesh"] + [p.lower() for p in reader.pools])
+        raise InputError("--layers", f"the cache has none of {','.join(layers)} (it has {have})")
     temp = temp_path(output)
     try:
         objects = _write_archive(abc, reader, temp, frame_list, "mesh" in layers, pools,
