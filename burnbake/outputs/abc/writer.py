@@ -80,7 +80,8 @@ def time_sampling(abc, frames: list[int], fps: float):
 def write_alembic(cache_path, output_path, frames=None, layers=("mesh", "fire", "smoke"),
                   progress=None) -> AlembicReport:
     """Write ``cache_path``'s frames (a FrameSpec such as "1:240x2", None: all) and ``layers``
-    (of mesh, fire, smoke; a pool the cache lacks is skipped, layers it has none of are refused) to ``output_path`` (.abc).
+    (of mesh, fire, smoke; a pool the cache lacks is skipped, layers it has none of are
+    refused) to ``output_path`` (.abc).
 
     progress: called as progress(done_frames, total_frames, seconds) after each frame.
     InputError (exit 2) for a missing extra, bad frames or layers, a missing or non-burnbake
