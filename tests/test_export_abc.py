@@ -336,8 +336,8 @@ def test_a_complete_export_replaces_the_earlier_file(ball_cache, tmp_path):
 @pytest.mark.parametrize("case, where, words", [
     ("frames", "--frames", "frame 31 is not in the cache (its frames: 1:30)"),
     ("layers", "--layers", "expected a comma-separated subset"),
-    ("suffix", "out.usdc", "expected a .abc file name"),
-    ("folder", "x.abc", "the folder does not exist"),
+    ("suffix", "--output", "expected an .abc file name, got '"),
+    ("folder", "--output", "expected a path in an existing folder, got '"),
     ("cache", "missing.usdc", "no such file"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(ball_cache, tmp_path, case, where, words):

@@ -55,12 +55,10 @@ def temp_path(output: pathlib.Path) -> pathlib.Path:
 
 def _check_output(output) -> pathlib.Path:
     output = pathlib.Path(output)
-    if output.suffix.lower() != ".abc":
-        raise InputError(output, "--output: expected a .abc file name")
+    if output.suffix.lower() != ".abc" or output.is_dir():
+        raise InputError("--output", f"expected an .abc file name, got {str(output)!r}")
     if not output.parent.is_dir():
-        raise InputError(output, "--output: the folder does not exist")
-    if output.is_dir():
-        raise InputError(output, "--output: is a folder, expected a .abc file name")
+        raise InputError("--output", f"expected a path in an existing folder, got {str(output)!r}")
     return output
 
 
