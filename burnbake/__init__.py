@@ -26,8 +26,8 @@ if (not _os.path.isdir(_os.path.join(__path__[0], "cli"))
 _PUBLIC = {
     "bake": ("run.bake", "bake"),
     "BakeReport": ("run.bake", "BakeReport"),
-    "export": ("outputs.export", "export"),
-    "ExportReport": ("outputs.export", "ExportReport"),
+    "export": ("run.export", "export"),
+    "ExportReport": ("run.export", "ExportReport"),
     "load_mesh": ("inputs.mesh", "load_mesh"),
     "load_preset": ("inputs.preset", "load_preset"),
     "Preset": ("inputs.preset", "Preset"),

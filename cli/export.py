@@ -1,4 +1,4 @@
-"""``burnbake export``: a cache into a VAT folder or an Alembic file (burnbake.outputs.export).
+"""``burnbake export``: a cache into a VAT folder or an Alembic file (burnbake.run.export).
 
 Exit codes as for bake: 0 written, 1 the export failed, 2 bad input (nothing written).
 """
@@ -38,7 +38,7 @@ def _err(message: str) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the export report as JSON on stdout.")
 def export(cache, to, output, frames, max_width, precision, layers, quiet, as_json):
     """Export CACHE (a burnbake .usdc) to what game engines import: VAT or Alembic."""
-    from burnbake.outputs.export import export as run_export
+    from burnbake.run.export import export as run_export
 
     try:
         report = run_export(cache, to=to, output=output, frames=frames, max_width=max_width,

@@ -13,9 +13,10 @@ import pytest
 import trimesh
 
 from burnbake.base.errors import InputError
-from burnbake.outputs.export import export
+from burnbake.run.export import export
 from burnbake.outputs.usd.reader import CacheReader
 from burnbake.run.bake import bake
+from conftest import bake_ball, have_alembic
 
 # the whole ball catches in 8 frames and burns out fast: flames, smoke and removed blocks
 # within 12 frames
@@ -99,13 +100,10 @@ def decode(folder) -> dict:
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
-    """An icosphere's 12 frames with flames, smoke and removed blocks (constant topology)."""
-    folder = tmp_path_factory.mktemp("vat")
-    mesh = folder / "ball.ply"
-    trimesh.creation.icosphere(2).export(mesh)
-    out = folder / "ball.usdc"
-    bake(mesh, output=out, frames="1:12", overrides=FAST + PARTICLES, quiet=True)
-    return out
+    """An icosphere's 12 frames with uv seams, flames, smoke and removed blocks (constant
+    topology)."""
+    return bake_ball(tmp_path_factory.mktemp("vat"), subdivisions=2, frames="1:12", uv=True,
+                     overrides=FAST + PARTICLES)
 
 
 def cache_frame(reader, frame):
@@ -133,6 +131,18 @@ def test_grid_wraps_vertices_onto_rows_and_texcoords_hit_texel_centres():
     # item 9 at frame 2: column 1, row 2*3 + 2; padding texels stay 0
     assert image[8, 1] == 209 and image[8, 2] == 0 and image[2, 1] == 9
     assert Grid(items=3, frames=2, max_width=4096).width == 3
+
+
+def test_uv_seams_split_carrier_vertices():
+    from burnbake.outputs.vat.carriers import split_uv_seams
+
+    # two triangles sharing the edge 1-2; vertex 2 has another uv in the second (a seam)
+    triangles = np.array([[0, 1, 2], [2, 1, 3]])
+    corner_uv = np.array([[[0, 0], [1, 0], [0, 1]], [[0.5, 1], [1, 0], [1, 1]]], np.float32)
+    source, uv, tris = split_uv_seams(triangles, corner_uv)
+    assert len(source) == 5 and sorted(source.tolist()) == [0, 1, 2, 2, 3]
+    np.testing.assert_array_equal(source[tris], triangles)  # each corner keeps its vertex
+    np.testing.assert_array_equal(uv[tris], corner_uv)  # and its uv
 
 
 def test_octahedral_normals_round_trip():
@@ -286,6 +296,14 @@ def test_carriers_pass_the_validator_and_point_at_their_texels(cache, tmp_path):
     error = np.linalg.norm(got["mesh"][0]["points"][vertex] - position, axis=1).max()
     assert error <= 1e-3 * d
     np.testing.assert_allclose(texel[:, 0] * m["width"] % 1, 0.5, atol=1e-4)  # texel centres
+    # TEXCOORD_0 is the cache's uv: each triangle corner's (vertex, st) pair is a carrier vertex
+    assert m["carrier_uv"] == "cache st"
+    uv = accessor(gltf, blob, attributes["TEXCOORD_0"])
+    tris = accessor(gltf, blob, gltf["meshes"][0]["primitives"][0]["indices"]).reshape(-1, 3)
+    first = CacheReader(cache).mesh_frame(1)
+    st = first["primvars"]["st"][0].reshape(-1, 3, 2)
+    np.testing.assert_array_equal(uv[tris], st)
+    np.testing.assert_array_equal(vertex[tris], first["indices"].reshape(-1, 3))
     # the sprite carrier: 4 corners per slot, TEXCOORD_1 the slot's texel
     gltf, blob = read_glb(out / "ball_fire.glb")
     attributes = gltf["meshes"][0]["primitives"][0]["attributes"]
@@ -336,16 +354,19 @@ def test_bad_input_is_one_line_and_writes_nothing(cache, tmp_path, args, names):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_alembic_without_its_writer_or_extra_is_one_line(cache, tmp_path):
-    try:
-        from burnbake.outputs.abc import write_alembic  # noqa: F401
-        pytest.skip("the Alembic exporter is installed (its own tests cover it)")
-    except ImportError:
-        pass
-    done = run_cli("export", cache, "--to", "abc", "--output", tmp_path / "x.abc")
-    assert done.returncode == 2
-    assert done.stderr.strip() == ('burnbake: --to abc: needs the alembic extra '
-                                   '(pip install "burnbake[alembic]")')
+def test_alembic_dispatch(cache, tmp_path):
+    done = run_cli("export", cache, "--to", "abc", "--output", tmp_path / "x.abc", "--json",
+                   "--frames", "1:12x3", "--layers", "mesh,fire")
+    if not have_alembic():
+        assert done.returncode == 2
+        assert done.stderr.strip() == ('burnbake: --to abc: needs the alembic extra '
+                                       '(pip install "burnbake[alembic]")')
+        return
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report["to"] == "abc" and report["frames"] == [1, 4, 7, 10] and report["precision"] is None
+    assert report["files"] == [str(tmp_path / "x.abc")]
+    assert report["bytes"] == (tmp_path / "x.abc").stat().st_size > 0
 
 
 def test_output_paths_that_cannot_be_used(cache, tmp_path):
@@ -437,12 +458,15 @@ def test_a_batch_exports_after_the_bake_and_skips_what_is_up_to_date(tmp_path):
     assert again.jobs[0].exports[0].status == "skipped"
     assert (vat / "ball.json").stat().st_mtime_ns == stamp
     assert "exports: 0 written, 1 up to date, 0 failed" in again.summary()
-    # an Alembic export without its writer or extra fails that export alone: exit 1
+    # with abc too: the Alembic file beside the cache (or, without the extra, that export
+    # alone fails: exit 1)
     manifest.write_text(manifest.read_text().replace("exports: [vat]", "exports: [vat, abc]"))
-    try:
-        from burnbake.outputs.abc import write_alembic  # noqa: F401
-    except ImportError:
-        third = run_batch(manifest, jobs=1, threads=1)
+    third = run_batch(manifest, jobs=1, threads=1)
+    if have_alembic():
+        assert [e.status for e in third.jobs[0].exports] == ["skipped", "ok"]
+        assert (tmp_path / "out" / "ball.abc").stat().st_size == third.jobs[0].exports[1].bytes
+        assert third.exit_code == 0
+    else:
         assert [e.status for e in third.jobs[0].exports] == ["skipped", "failed"]
         assert "alembic extra" in third.jobs[0].exports[1].error and third.exit_code == 1
 

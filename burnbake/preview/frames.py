@@ -16,14 +16,14 @@ import numpy as np
 
 from burnbake.base import config
 from burnbake.base.framespec import LAYERS
+from burnbake.outputs.usd.faces import triangulate
+from burnbake.outputs.usd.names import DEFAULT_ALBEDO, DEFAULT_SMOKE
 from burnbake.physics import BURNING, BURNT, INERT
 
 EMISSION_PRIMVAR = "burn:emission"  # HDR linear colour3f, authored by newer caches
 # states whose temperature shows as glow when the cache has no emission primvar (READY is
 # only warming up; INERT metal glows when hot)
 GLOWING_STATES = (BURNING, BURNT, INERT)
-DEFAULT_ALBEDO = (0.5, 0.5, 0.5)
-DEFAULT_SMOKE = (0.3, 0.3, 0.3)
 
 
 @dataclass
@@ -132,21 +132,6 @@ class SpriteFrame:
             smoke_colors=np.ascontiguousarray(smoke.get("colors", np.full((ns, 3), 0.3)),
                                               np.float32).reshape(-1, 3),
             smoke_alpha=np.ascontiguousarray(smoke.get("opacity", np.ones(ns)), np.float32))
-
-
-def triangulate(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fan triangles of faces with ``counts`` corners: (T, 3) int64 positions in ``indices``
-    (face-vertex order) and (T,) int64 the face each came from. Faces under 3 corners draw
-    nothing."""
-    counts = np.asarray(counts, np.int64)
-    if len(counts) and (counts == 3).all():
-        return np.arange(3 * len(counts)).reshape(-1, 3), np.arange(len(counts))
-    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    fans = np.maximum(counts - 2, 0)
-    face = np.repeat(np.arange(len(counts)), fans)
-    k = np.arange(fans.sum()) - np.repeat(np.cumsum(fans) - fans, fans)  # fan index in its face
-    first = start[face]
-    return np.stack([first, first + k + 1, first + k + 2], 1), face
 
 
 def _affine(m: np.ndarray | None) -> np.ndarray:

@@ -42,3 +42,6 @@ _SUFFIXES = (".usdc", ".usd", ".usda")  # .usda: written as a crate, exported to
 _FLT_MAX = float(np.finfo(np.float32).max)
 _EMPTY_EXTENT = np.array([[_FLT_MAX] * 3, [-_FLT_MAX] * 3], np.float32)
 
+# what a reader takes where a cache has no colour: the mesh's albedo, the smoke's colour
+DEFAULT_ALBEDO = (0.5, 0.5, 0.5)
+DEFAULT_SMOKE = (0.3, 0.3, 0.3)

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from burnbake.outputs.usd.names import EMISSION_PRIMVAR, MESH_PATH
-from burnbake.preview.frames import DEFAULT_ALBEDO, DEFAULT_SMOKE, triangulate
+from burnbake.outputs.usd.faces import triangulate
+from burnbake.outputs.usd.names import DEFAULT_ALBEDO, DEFAULT_SMOKE, EMISSION_PRIMVAR, MESH_PATH
 
 _PER_VERTEX = ("vertex", "varying")
 

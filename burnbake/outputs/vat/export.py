@@ -77,24 +77,9 @@ def export_fps(cache_fps: float, frames: list[int]) -> float:
     return float(cache_fps) * (len(frames) - 1) / (frames[-1] - frames[0])
 
 
-def _camera(reader: CacheReader, layers: tuple[str, ...]) -> dict:
-    """The preview's auto camera at its first frame (azimuth 0, a 512x512 square)."""
-    from burnbake.base import config
-    from burnbake.preview.api import scene_boxes
-    from burnbake.preview.camera import UP_VECTORS, orbit_cameras
-    from burnbake.preview.frames import FrameLoader
-
-    up_axis = reader.up_axis if reader.up_axis in UP_VECTORS else "Y"
-    boxes = scene_boxes(FrameLoader(reader, layers), reader.frames)
-    cam = orbit_cameras(boxes, [0.0], width=512, height=512, elevation=20.0, up_axis=up_axis)[0]
-    target = 0.5 * (boxes[:, 0].min(0) + boxes[:, 1].max(0))
-    return {"position": cam.eye.tolist(), "target": target.tolist(),
-            "up": UP_VECTORS[up_axis].tolist(), "vertical_fov_degrees": config.PREVIEW_FOV,
-            "aspect": 1.0}
-
-
 def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
               max_width: int = 4096, precision: str = "half",
+              camera: Callable[[CacheReader, tuple[str, ...]], dict],
               progress: Callable[[str], None] | None = None,
               reader: CacheReader | None = None) -> list[pathlib.Path]:
     """Export ``cache`` (a constant-topology burnbake cache) to the VAT folder ``output``.
@@ -102,7 +87,9 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
     frames: cache frame numbers (checked by the caller); layers: of mesh, fire, smoke (those
     the cache lacks are left out; InputError when none is left). Returns the files written,
     under ``output``. InputError for a varying topology or an unusable output path.
-    reader: the cache already open (a CacheReader of ``cache``), else it is opened here.
+    camera: (reader, layers) → NAME.json's "camera" (the caller's framing: burnbake.run.export
+    gives the preview's). reader: the cache already open (a CacheReader of ``cache``), else it
+    is opened here.
     """
     max_width, precision = check_options(max_width, precision)
     output = pathlib.Path(output)
@@ -123,6 +110,8 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
         with TextureWriter() as writer:
             meta = _write_contents(writer, temp, reader, name, frames, tuple(have), max_width,
                                    precision, progress)
+            meta["camera"] = camera(reader, tuple(have))
+            (temp / f"{name}.json").write_text(json.dumps(meta, indent=1) + "\n")
         _engine_files(temp, name, meta)
         _replace(temp, output)
     except BaseException:
@@ -165,9 +154,6 @@ def _write_contents(writer, folder: pathlib.Path, reader: CacheReader, name: str
                              layer=layer, json_name=json_name, color=colour)
         (folder / f"{name}_{layer}.glb").write_bytes(glb)
         meta[layer] = {**entry, "carrier": f"{name}_{layer}.glb"}
-    say("framing the camera")
-    meta["camera"] = _camera(reader, layers)
-    (folder / json_name).write_text(json.dumps(meta, indent=1) + "\n")
     return meta
 
 

@@ -46,7 +46,7 @@ def _stem(folder: Path) -> str:
 def run_exports(job: Job, *, baked: bool, force: bool = False, log=None) -> list[ExportRecord]:
     """Run ``job``'s exports of its cache (``baked``: the bake succeeded or was up to date;
     else each export is a failure that did not run)."""
-    from burnbake.outputs.export import export
+    from burnbake.run.export import export
 
     records = []
     for to in job.exports:

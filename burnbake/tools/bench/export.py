@@ -21,7 +21,7 @@ def bench_export(workdir: pathlib.Path, *, quick: bool = False, cache=None, log=
     """Bake the crate (wood, 240 frames; 24 with ``quick``) unless ``cache`` is given, then
     export it to VAT at each precision; per precision: wall and CPU seconds, bytes and their
     share of the cache's."""
-    from burnbake.outputs.export import export
+    from burnbake.run.export import export
     from burnbake.run.bake import bake
 
     workdir = pathlib.Path(workdir)

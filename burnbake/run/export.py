@@ -1,4 +1,8 @@
-"""``burnbake export``: a cache into what engines import: a VAT folder (vat/) or Alembic (abc/).
+"""``burnbake export``: a cache into what engines import: a VAT folder or an Alembic file.
+
+The writers are outputs/vat and outputs/abc; this entry point sits on the run floor beside
+bake, so it can frame the VAT's camera as ``burnbake preview`` does (preview/ lies above
+outputs/).
 
     report = burnbake.export("crate.usdc", to="vat", output="crate.vat")   # ExportReport
 
@@ -62,6 +66,24 @@ def _alembic_writer():
     return write_alembic
 
 
+def preview_camera(reader, layers: tuple[str, ...]) -> dict:
+    """The preview's auto camera at its first frame (azimuth 0, 20° up, a 512x512 square),
+    framing the layers over every frame of the cache: ``burnbake preview --turns 0`` sees
+    the same view."""
+    from burnbake.base import config
+    from burnbake.preview.api import scene_boxes
+    from burnbake.preview.camera import UP_VECTORS, orbit_cameras
+    from burnbake.preview.frames import FrameLoader
+
+    up_axis = reader.up_axis if reader.up_axis in UP_VECTORS else "Y"
+    boxes = scene_boxes(FrameLoader(reader, layers), reader.frames)
+    cam = orbit_cameras(boxes, [0.0], width=512, height=512, elevation=20.0, up_axis=up_axis)[0]
+    target = 0.5 * (boxes[:, 0].min(0) + boxes[:, 1].max(0))
+    return {"position": cam.eye.tolist(), "target": target.tolist(),
+            "up": UP_VECTORS[up_axis].tolist(), "vertical_fov_degrees": config.PREVIEW_FOV,
+            "aspect": 1.0}
+
+
 def export(cache, *, to: str = "vat", output, frames=None, max_width: int = 4096,
            precision: str = "half", layers="mesh,fire,smoke",
            progress: Callable[[str], None] | None = None) -> ExportReport:
@@ -72,8 +94,8 @@ def export(cache, *, to: str = "vat", output, frames=None, max_width: int = 4096
     smoke (a comma string or a sequence); max_width, precision: the VAT's (half, float,
     png16). progress: called with a line of text per stage.
     """
+    from burnbake.base.framespec import parse_frame_spec, parse_layers
     from burnbake.outputs.usd.reader import CacheReader
-    from burnbake.preview.spec import parse_frame_spec, parse_layers
 
     t0 = time.perf_counter()
     if to not in TARGETS:
@@ -86,8 +108,6 @@ def export(cache, *, to: str = "vat", output, frames=None, max_width: int = 4096
 
         check_options(max_width, precision)
     else:
-        if output.suffix.lower() != ".abc":
-            raise InputError("--output", f"expected an .abc file name, got {str(output)!r}")
         write_alembic = _alembic_writer()
     layer_list = parse_layers(layers)
     reader = CacheReader(cache)
@@ -100,15 +120,17 @@ def export(cache, *, to: str = "vat", output, frames=None, max_width: int = 4096
         from burnbake.outputs.vat.export import write_vat
 
         files = write_vat(cache, output, frames=frame_list, layers=layer_list,
-                          max_width=max_width, precision=precision, progress=progress,
-                          reader=reader)
+                          max_width=max_width, precision=precision, camera=preview_camera,
+                          progress=progress, reader=reader)
     else:
-        if not output.parent.is_dir():
-            raise InputError("--output", f"expected a path in an existing folder, got "
-                                         f"{str(output)!r}")
-        del reader  # the writer opens the cache itself
+        del reader  # the writer opens the cache itself and checks the output name
+
+        def frames_done(done, total, _seconds):
+            if progress is not None and (done == total or done % 24 == 0):
+                progress(f"wrote frame {done}/{total}")
+
         write_alembic(str(cache), str(output), frames=frame_list, layers=layer_list,
-                      progress=None)
+                      progress=frames_done)
         files = [output]
     report.files = [str(p) for p in files]
     report.bytes = sum(p.stat().st_size for p in files)
