@@ -52,7 +52,8 @@ def export(cache, to, output, frames, max_width, precision, layers, quiet, as_js
     if as_json:
         click.echo(json.dumps(report.to_json(), indent=2))
     elif not quiet:
+        page = f"; the web page {report.page_bytes / 1e6:.2f} MB more" if report.page_bytes else ""
         _err(f"wrote {report.output}: {len(report.files)} file{'s' * (len(report.files) != 1)}, "
-             f"{report.bytes / 1e6:.2f} MB ({report.ratio:.1%} of the cache's "
-             f"{report.cache_bytes / 1e6:.2f} MB), {len(report.frames)} frames, "
+             f"{(report.bytes - report.page_bytes) / 1e6:.2f} MB ({report.ratio:.1%} of the "
+             f"cache's {report.cache_bytes / 1e6:.2f} MB{page}), {len(report.frames)} frames, "
              f"{report.seconds:.1f}s")

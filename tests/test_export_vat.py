@@ -36,7 +36,9 @@ def read_image(path) -> np.ndarray:
     """(H, W, 4) float64 as a shader samples it: EXR as stored, 16-bit PNG / 65535."""
     import OpenImageIO as oiio
 
-    image = oiio.ImageInput.open(str(path))
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # RGB as stored: the channels are data
+    image = oiio.ImageInput.open(str(path), config)
     png = str(path).endswith(".png")
     pixels = np.asarray(image.read_image(oiio.UINT16 if png else oiio.FLOAT), np.float64)
     image.close()
@@ -197,7 +199,7 @@ def quaternion_matrix(q):
         np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], 1)], 1)
 
 
-@pytest.mark.parametrize("precision", ["half", "float"])
+@pytest.mark.parametrize("precision", ["half", "float", "png16"])
 def test_particles_decode_live_slots_and_dead_ones_are_zero(cache, tmp_path, precision):
     out = tmp_path / "p.vat"
     export(cache, to="vat", output=out, layers="fire,smoke", precision=precision)
@@ -205,7 +207,7 @@ def test_particles_decode_live_slots_and_dead_ones_are_zero(cache, tmp_path, pre
     assert "mesh" not in got["meta"] and not (out / "ball.glb").exists()
     reader = CacheReader(cache)
     d = diagonal(reader)
-    tol = 2e-3 if precision == "half" else 1e-6
+    tol = {"half": 2e-3, "float": 1e-6, "png16": 4e-5}[precision]
     seen = {"fire": 0, "smoke": 0}
     for layer, name in (("fire", "Fire"), ("smoke", "Smoke")):
         for f, frame in enumerate(reader.frames):
@@ -228,14 +230,21 @@ def test_particles_decode_live_slots_and_dead_ones_are_zero(cache, tmp_path, pre
             centre = (inst["positions"] + np.einsum("nij,nj->ni", quaternion_matrix(q), offset))[live]
             size = size[live]
             assert np.linalg.norm(g["centre"][:n][live] - centre, axis=1).max() <= tol * d
-            np.testing.assert_allclose(g["size"][:n][live], size, rtol=tol, atol=1e-7)
+            # png16: a quantum of size_max (sizes) and of the emission scale or 1 (colours)
+            quantum = 1 / 65535 if precision == "png16" else 1e-7
+            entry = got["meta"][layer]
+            np.testing.assert_allclose(g["size"][:n][live], size, rtol=tol,
+                                       atol=quantum * entry["size_max"])
             assert (g["size"][:n][live] > 0).all()
             if layer == "smoke":
                 np.testing.assert_allclose(g["alpha"][:n][live], inst["burn:opacity"][0][live],
-                                           rtol=2 ** -10, atol=1e-6)
+                                           rtol=2 ** -10, atol=max(quantum, 1e-6))
+                np.testing.assert_allclose(g["color"][:n][live], inst["displayColor"][0][live],
+                                           rtol=2 ** -10, atol=max(quantum, 1e-6))
             else:
                 np.testing.assert_allclose(g["color"][:n][live], inst["burn:emission"][0][live],
-                                           rtol=2 ** -10, atol=1e-6)
+                                           rtol=2 ** -10,
+                                           atol=max(quantum * entry["emission_scale"], 1e-6))
     assert seen["fire"] > 0 and seen["smoke"] > 0  # both pools had live slots to check
 
 
@@ -407,6 +416,35 @@ def test_a_failed_export_leaves_nothing_and_keeps_the_previous_one(cache, tmp_pa
     assert decode(out)["meta"]["frames"] == [1, 3, 5, 7, 9, 11] == report.frames
     assert decode(out)["meta"]["fps"] == 12.0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ball.vat"]
+
+
+def test_the_engine_files_are_written_last_from_the_arrays_as_stored(cache, tmp_path,
+                                                                     monkeypatch):
+    import sys
+    import types
+
+    seen = {}
+
+    def write_engine_files(folder, name, meta, textures=None):
+        # called inside the temporary folder, everything else already there
+        seen["folder"], seen["files"] = folder, sorted(p.name for p in folder.iterdir())
+        seen["textures"] = {k: read_image(folder / k) for k in textures}
+        seen["given"] = {k: np.asarray(v, np.float64) for k, v in textures.items()}
+        (folder / f"{name}.html").write_text("<html></html>")
+        return [folder / f"{name}.html"]
+
+    monkeypatch.setitem(sys.modules, "burnbake.outputs.vat.engine",
+                        types.SimpleNamespace(write_engine_files=write_engine_files))
+    for precision in ("half", "png16"):
+        out = tmp_path / f"{precision}.vat"
+        report = export(cache, to="vat", output=out, precision=precision, max_width=200)
+        assert seen["folder"].name.startswith(f".{out.name}.") and not seen["folder"].exists()
+        assert "ball.json" in seen["files"] and "ball.glb" in seen["files"]
+        assert len(seen["given"]) == 8  # 4 mesh + 2 fire + 2 smoke textures
+        for k, image in seen["given"].items():
+            np.testing.assert_allclose(image, seen["textures"][k], rtol=0, atol=1e-7, err_msg=k)
+        assert report.page_bytes == len("<html></html>") and (out / "ball.html").exists()
+        assert report.ratio == (report.bytes - report.page_bytes) / report.cache_bytes
 
 
 def test_cli_json_report(cache, tmp_path):

@@ -26,8 +26,10 @@ ALEMBIC_EXTRA = 'needs the alembic extra (pip install "burnbake[alembic]")'
 @dataclass
 class ExportReport:
     """What an export wrote. files: every file written (a VAT folder's, or the one .abc);
-    bytes: their total size; cache_bytes: the cache's size, for comparison; frames: the cache
-    frames exported, in order; seconds: the whole export."""
+    bytes: their total size; page_bytes: the VAT's web player (NAME.html, which embeds a copy
+    of the textures so it opens from file://), counted apart in ``ratio``; cache_bytes: the
+    cache's size, for comparison; frames: the cache frames exported, in order; seconds: the
+    whole export."""
 
     cache: str
     to: str
@@ -37,14 +39,15 @@ class ExportReport:
     precision: str | None
     files: list[str] = field(default_factory=list)
     bytes: int = 0
+    page_bytes: int = 0
     cache_bytes: int = 0
     seconds: float = 0.0
     inputs_hash: str | None = None
 
     @property
     def ratio(self) -> float:
-        """The export's bytes over the cache's."""
-        return self.bytes / self.cache_bytes if self.cache_bytes else 0.0
+        """The engine files' bytes (all but the page) over the cache's."""
+        return (self.bytes - self.page_bytes) / self.cache_bytes if self.cache_bytes else 0.0
 
     def to_json(self) -> dict:
         return {**asdict(self), "ratio": round(self.ratio, 6)}
@@ -134,5 +137,7 @@ def export(cache, *, to: str = "vat", output, frames=None, max_width: int = 4096
         files = [output]
     report.files = [str(p) for p in files]
     report.bytes = sum(p.stat().st_size for p in files)
+    page = output / f"{pathlib.Path(cache).stem}.html"
+    report.page_bytes = page.stat().st_size if to == "vat" and page in files else 0
     report.seconds = round(time.perf_counter() - t0, 3)
     return report

@@ -112,7 +112,7 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
                                    precision, progress)
             meta["camera"] = camera(reader, tuple(have))
             (temp / f"{name}.json").write_text(json.dumps(meta, indent=1) + "\n")
-        _engine_files(temp, name, meta)
+        _engine_files(temp, name, meta, writer.images())
         _replace(temp, output)
     except BaseException:
         shutil.rmtree(temp, ignore_errors=True)
@@ -163,9 +163,9 @@ def _meters_per_unit(reader: CacheReader) -> float:
     return float(UsdGeom.GetStageMetersPerUnit(reader.stage))
 
 
-def _engine_files(folder: pathlib.Path, name: str, meta: dict) -> None:
+def _engine_files(folder: pathlib.Path, name: str, meta: dict, images: dict) -> None:
     """The shaders and the web player (burnbake.outputs.vat.engine), where that module is
-    installed."""
+    installed; ``images`` (TextureWriter.images) spares it reading the textures back."""
     import importlib
 
     try:
@@ -174,7 +174,7 @@ def _engine_files(folder: pathlib.Path, name: str, meta: dict) -> None:
         if e.name != "burnbake.outputs.vat.engine":
             raise
         return
-    engine.write_engine_files(folder, name, meta)
+    engine.write_engine_files(folder, name, meta, textures=images)
 
 
 def _replace(temp: pathlib.Path, output: pathlib.Path) -> None:

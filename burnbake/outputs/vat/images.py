@@ -8,6 +8,7 @@ TextureWriter overlaps one file's compression with building the next image.
 
 from __future__ import annotations
 
+import pathlib
 import struct
 import zlib
 
@@ -49,10 +50,22 @@ class TextureWriter:
 
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="burnbake-vat")
         self._pending = None
+        self._written: dict[str, tuple[np.ndarray, str]] = {}  # file name → (planes, precision)
 
     def write(self, path, data: np.ndarray, precision: str) -> None:
         self.wait()
         self._pending = self._pool.submit(write_texture, path, data, precision)
+        self._written[pathlib.Path(path).name] = (data, precision)
+
+    def images(self) -> dict[str, np.ndarray]:
+        """{file name: (H, W, 4) values as a reader of the file gets them, row 0 the top}: EXR
+        as stored (float16 or float32, views of the planes), PNG / 65535 as float32. What the
+        web player takes instead of reading the files back."""
+        out = {}
+        for name, (planes, precision) in self._written.items():
+            image = np.moveaxis(planes, 0, -1)
+            out[name] = image.astype(np.float32) / PNG16_MAX if precision == "png16" else image
+        return out
 
     def wait(self) -> None:
         pending, self._pending = self._pending, None
@@ -92,6 +105,8 @@ def _write_png16(path, data: np.ndarray) -> None:
     c, h, w = data.shape
     data = np.moveaxis(data, 0, -1)  # OIIO takes interleaved pixels
     spec = oiio.ImageSpec(w, h, c, oiio.TypeUInt16)
+    # the channels are data, not a colour over alpha: OIIO must not un-premultiply RGB by A
+    spec.attribute("oiio:UnassociatedAlpha", 1)
     spec.attribute("png:compressionLevel", 3)  # most of 6's size at a fraction of its time
     out = oiio.ImageOutput.create(str(path))
     if out is None:
@@ -108,7 +123,9 @@ def read_texture(path) -> np.ndarray:
     stored, PNG values / 65535 (row 0 the top row)."""
     import OpenImageIO as oiio
 
-    image = oiio.ImageInput.open(str(path))
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # a PNG's RGB as stored, not times A
+    image = oiio.ImageInput.open(str(path), config)
     if image is None:
         raise BurnbakeError(f"{path}: cannot read: {oiio.geterror()}")
     try:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from burnbake.outputs.vat.images import STORED, SUFFIX, encode
+from burnbake.outputs.vat.images import PNG16_MAX, STORED, SUFFIX, encode
 from burnbake.outputs.vat.layout import Grid, bounds, extent, oct_encode
 
 
@@ -76,9 +76,14 @@ def write_sprite_textures(writer, folder, name: str, layer: str, track, grid: Gr
     fire = layer == "fire"
     scale = _scale(track.color, precision) if fire else 1.0
 
+    # a live sprite's alpha is at least the stored type's smallest step, so it never reads
+    # as dead (size 0) after rounding
+    least = {"half": 2.0 ** -24, "float": 1e-30, "png16": 1.0 / PNG16_MAX}[precision]
+
     def position(f):
+        size = track.size[f] / size_max if size_max > 0 else np.zeros_like(track.size[f])
         return _rgba((track.centre[f] - lo) * inverse * live[f][:, None],
-                     track.size[f] / size_max if size_max > 0 else 0.0)
+                     np.where(live[f] > 0, np.maximum(size, least), 0.0))
 
     def color(f):
         alpha = live[f] if fire else track.opacity[f] * live[f]

@@ -19,8 +19,9 @@ CRATE = pathlib.Path(__file__).resolve().parents[3] / "examples" / "crate.obj"
 
 def bench_export(workdir: pathlib.Path, *, quick: bool = False, cache=None, log=print) -> dict:
     """Bake the crate (wood, 240 frames; 24 with ``quick``) unless ``cache`` is given, then
-    export it to VAT at each precision; per precision: wall and CPU seconds, bytes and their
-    share of the cache's."""
+    export it to VAT at each precision; per precision: wall and CPU seconds, the engine files'
+    bytes and their share of the cache's, and the web page's bytes (NAME.html, a copy of the
+    textures for file://, where the player is installed) apart."""
     from burnbake.run.export import export
     from burnbake.run.bake import bake
 
@@ -38,7 +39,8 @@ def bench_export(workdir: pathlib.Path, *, quick: bool = False, cache=None, log=
         report = export(cache, to="vat", output=workdir / f"crate_{precision}.vat",
                         precision=precision)
         rows.append({"precision": precision, "seconds": time.perf_counter() - wall,
-                     "cpu_seconds": time.process_time() - cpu, "bytes": report.bytes,
+                     "cpu_seconds": time.process_time() - cpu,
+                     "bytes": report.bytes - report.page_bytes, "page_bytes": report.page_bytes,
                      "ratio": report.ratio, "files": len(report.files)})
         log(f"bench export: {precision}: {rows[-1]['seconds']:.1f}s, "
             f"{report.bytes / 1e6:.1f} MB ({report.ratio:.1%} of the cache)")
@@ -62,10 +64,11 @@ def format_export(r: dict | None) -> list[str]:
         return []
     lines = ["", f"export --to vat: {r['case']}, {r['vertices']:,} vertices, USD cache "
              f"{r['cache_bytes'] / 1e6:.1f} MB (load average {r['load']:.1f})",
-             f"{'precision':<10}{'wall s':>8}{'cpu s':>8}{'MB':>9}{'of cache':>10}"]
+             f"{'precision':<10}{'wall s':>8}{'cpu s':>8}{'MB':>9}{'of cache':>10}{'page MB':>9}"]
     for row in r["rows"]:
         lines.append(f"{row['precision']:<10}{row['seconds']:>8.2f}{row['cpu_seconds']:>8.2f}"
-                     f"{row['bytes'] / 1e6:>9.1f}{row['ratio']:>10.1%}")
+                     f"{row['bytes'] / 1e6:>9.1f}{row['ratio']:>10.1%}"
+                     f"{row['page_bytes'] / 1e6:>9.1f}")
     lines.append(f"goals (half): <= {GOAL_RATIO:.0%} of the cache "
                  f"({'met' if r['meets_ratio'] else 'NOT met'}), < {GOAL_SECONDS:.0f} s "
                  f"({'met' if r['meets_seconds'] else 'NOT met'})")
