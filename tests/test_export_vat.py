@@ -7,6 +7,7 @@ import os
 import pathlib
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -341,8 +342,10 @@ def test_a_varying_topology_cache_is_refused_in_one_line(tmp_path):
 
 
 def run_cli(*args):
-    return subprocess.run(["burnbake", *map(str, args)], capture_output=True, text=True,
-                          timeout=120, env={**os.environ, "BURNBAKE_DEBUG": ""})
+    # the interpreter running the tests (its venv's burnbake), whether or not it is on PATH
+    return subprocess.run([sys.executable, "-m", "burnbake", *map(str, args)],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "BURNBAKE_DEBUG": ""})
 
 
 @pytest.mark.parametrize("args, names", [
@@ -395,7 +398,11 @@ def test_a_failed_export_leaves_nothing_and_keeps_the_previous_one(cache, tmp_pa
 
     out = tmp_path / "ball.vat"
     export(cache, to="vat", output=out, frames="1:4", layers="mesh")
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    def contents(folder):  # every file under the folder (shaders/ too, with the engine module)
+        return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*")
+                if p.is_file()}
+
+    before = contents(out)
     calls = []
 
     def failing(path, data, precision):
@@ -408,7 +415,7 @@ def test_a_failed_export_leaves_nothing_and_keeps_the_previous_one(cache, tmp_pa
     monkeypatch.setattr(images, "write_texture", failing)
     with pytest.raises(OSError):
         export(cache, to="vat", output=out, frames="1:12")
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # untouched
+    assert contents(out) == before  # untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ball.vat"]  # no temporary left
     monkeypatch.undo()
     # a new export replaces the old one whole
