@@ -454,6 +454,19 @@ def test_the_engine_files_are_written_last_from_the_arrays_as_stored(cache, tmp_
         assert report.ratio == (report.bytes - report.page_bytes) / report.cache_bytes
 
 
+@pytest.mark.parametrize("layers", ["mesh,fire,smoke", "smoke", "mesh"])
+def test_the_camera_is_the_previews(cache, tmp_path, layers):
+    # the exporter frames from the bounds it already read; the preview reads every frame again
+    from burnbake.run.export import preview_camera
+
+    export(cache, to="vat", output=tmp_path / "c.vat", layers=layers)
+    got = decode(tmp_path / "c.vat")["meta"]["camera"]
+    want = preview_camera(CacheReader(cache), tuple(layers.split(",")))
+    for key in ("position", "target", "up"):
+        np.testing.assert_allclose(got[key], want[key], rtol=1e-6, atol=1e-7, err_msg=key)
+    assert got["vertical_fov_degrees"] == want["vertical_fov_degrees"]
+
+
 def test_cli_json_report(cache, tmp_path):
     done = run_cli("export", cache, "--to", "vat", "--output", tmp_path / "b.vat", "--json",
                    "--frames", "1:12x4", "--precision", "png16")

@@ -69,17 +69,31 @@ def _alembic_writer():
     return write_alembic
 
 
-def preview_camera(reader, layers: tuple[str, ...]) -> dict:
+class _KnownExtents:
+    """What scene_boxes asks of a FrameLoader (``reader``, ``extent(frame)``) when the
+    exporter already has every frame's bounds: the frames are not read again."""
+
+    def __init__(self, reader, boxes):
+        self.reader = reader
+        self._boxes = dict(zip(reader.frames, boxes))
+
+    def extent(self, frame: int):
+        return self._boxes[frame]
+
+
+def preview_camera(reader, layers: tuple[str, ...], boxes=None) -> dict:
     """The preview's auto camera at its first frame (azimuth 0, 20° up, a 512x512 square),
     framing the layers over every frame of the cache: ``burnbake preview --turns 0`` sees
-    the same view."""
+    the same view. boxes: (F, 2, 3) the bounds of what each cache frame shows, where the
+    caller has them (FrameLoader.extent's), else they are read here."""
     from burnbake.base import config
     from burnbake.preview.api import scene_boxes
     from burnbake.preview.camera import UP_VECTORS, orbit_cameras
     from burnbake.preview.frames import FrameLoader
 
     up_axis = reader.up_axis if reader.up_axis in UP_VECTORS else "Y"
-    boxes = scene_boxes(FrameLoader(reader, layers), reader.frames)
+    loader = FrameLoader(reader, layers) if boxes is None else _KnownExtents(reader, boxes)
+    boxes = scene_boxes(loader, reader.frames)
     cam = orbit_cameras(boxes, [0.0], width=512, height=512, elevation=20.0, up_axis=up_axis)[0]
     target = 0.5 * (boxes[:, 0].min(0) + boxes[:, 1].max(0))
     return {"position": cam.eye.tolist(), "target": target.tolist(),

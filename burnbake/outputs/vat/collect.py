@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from burnbake.base import config
 from burnbake.outputs.usd.faces import triangulate
 from burnbake.outputs.usd.names import DEFAULT_ALBEDO, DEFAULT_SMOKE, EMISSION_PRIMVAR, MESH_PATH
 
@@ -42,12 +43,15 @@ class SpriteTrack:
     width (twice its longest half-axis, as the preview draws it), 0 for a dead slot; color
     (F, S, 3) float32 (fire: burn:emission, else displayColor; smoke: displayColor); opacity
     (F, S) float32 (smoke's burn:opacity / displayOpacity; 1 for fire). Dead slots are 0.
+    boxes (F, 2, 3) float64: each frame's bounds as the preview frames the pool (the visible
+    instances' spheres, smoke under PREVIEW_EXTENT_OPACITY left out; inf / -inf for none).
     """
 
     centre: np.ndarray
     size: np.ndarray
     color: np.ndarray
     opacity: np.ndarray
+    boxes: np.ndarray
 
     @property
     def live(self) -> np.ndarray:
@@ -189,10 +193,12 @@ def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
-def sprite_slots(d: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pool frame ``d`` (CacheReader.pool_frame) → (centre (n, 3), size (n,), live (n,) bool) per
-    array slot: the centre of each instance's scaled, turned prototype box and twice its
-    longest half-axis (the preview's sprite; the instancer's transform applied)."""
+def sprite_slots(d: dict):
+    """Pool frame ``d`` (CacheReader.pool_frame) → (centre (n, 3), size (n,), live (n,) bool,
+    (anchor (n, 3), reach (n,))) per array slot: the centre of each instance's scaled, turned
+    prototype box and twice its longest half-axis (the preview's sprite; the instancer's
+    transform applied); anchor and reach are the sphere the preview frames the instance by
+    (its position, |box offset| + longest half-axis, however it is turned)."""
     positions = np.asarray(d.get("positions", np.zeros((0, 3))), np.float64).reshape(-1, 3)
     n = len(positions)
     ids = d.get("ids")
@@ -207,17 +213,23 @@ def sprite_slots(d: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     box = bounds[np.clip(proto, 0, len(bounds) - 1)]
     scales = _column(d, "scales", n, 3, (1.0, 1.0, 1.0)).astype(np.float64)
     q = _column(d, "orientations", n, 4, (0.0, 0.0, 0.0, 1.0)).astype(np.float64)
-    centre = positions + _rotate(q, 0.5 * (box[:, 0] + box[:, 1]) * scales)
+    offset = 0.5 * (box[:, 0] + box[:, 1]) * scales
+    # unturned instances (smoke has no orientations): the offset as it is
+    centre = positions + (_rotate(q, offset) if "orientations" in d else offset)
     half = 0.5 * (box[:, 1] - box[:, 0]) * np.abs(scales)  # the box's half-axes, local
     xf = d.get("xform")
+    reach = np.linalg.norm(offset, axis=1) + half.max(1)
+    anchor = positions
     if xf is not None:
         centre = centre @ xf[:3, :3] + xf[3, :3]
+        anchor = positions @ xf[:3, :3] + xf[3, :3]
+        reach = reach * np.abs(xf[:3, :3]).sum(axis=0).max()
         # each turned half-axis through the transform; the longest is the radius
         axes = np.stack([_rotate(q, np.eye(3)[k] * half[:, k:k + 1]) for k in range(3)], 1)
         radius = np.linalg.norm(axes @ xf[:3, :3], axis=2).max(1)
     else:
         radius = half.max(1)  # a rotation keeps each half-axis's length
-    return centre, 2.0 * radius * live, live
+    return centre, 2.0 * radius * live, live, (anchor, reach)
 
 
 def read_sprite_track(reader, name: str, frames: list[int]) -> SpriteTrack:
@@ -231,14 +243,17 @@ def read_sprite_track(reader, name: str, frames: list[int]) -> SpriteTrack:
     else:
         count = max((len(d.get("positions", ())) for d in per_frame), default=0)
     shape = (len(frames), count)
+    empty = np.array([[np.inf] * 3, [-np.inf] * 3])
     track = SpriteTrack(centre=np.zeros((*shape, 3), np.float32), size=np.zeros(shape, np.float32),
                         color=np.zeros((*shape, 3), np.float32),
-                        opacity=np.zeros(shape, np.float32))
+                        opacity=np.zeros(shape, np.float32),
+                        boxes=np.tile(empty, (len(frames), 1, 1)))
     for k, d in enumerate(per_frame):
-        centre, size, live = sprite_slots(d)
+        centre, size, live, (anchor, reach) = sprite_slots(d)
         n = len(centre)
         index = slots[k] if from_points else np.arange(n)
-        index, live = index[live], np.flatnonzero(live)
+        shown = np.flatnonzero(live)
+        index = index[live]
         if name == "Fire":
             color = _column(d, EMISSION_PRIMVAR, n, 3, (0.0, 0.0, 0.0)) \
                 if EMISSION_PRIMVAR in d else _column(d, "displayColor", n, 3, (1.0, 1.0, 1.0))
@@ -247,10 +262,16 @@ def read_sprite_track(reader, name: str, frames: list[int]) -> SpriteTrack:
             color = _column(d, "displayColor", n, 3, DEFAULT_SMOKE)
             alpha_key = "burn:opacity" if "burn:opacity" in d else "displayOpacity"
             opacity = _column(d, alpha_key, n, 1, (1.0,))[:, 0]
-        track.centre[k, index] = centre[live]
-        track.size[k, index] = size[live]
-        track.color[k, index] = color[live]
-        track.opacity[k, index] = opacity[live]
+        # the preview leaves nearly transparent smoke out of its framing
+        keep = live & (opacity >= config.PREVIEW_EXTENT_OPACITY) if name == "Smoke" and (
+            "burn:opacity" in d or "displayOpacity" in d) else live
+        if keep.any():
+            track.boxes[k] = [(anchor[keep] - reach[keep, None]).min(0),
+                              (anchor[keep] + reach[keep, None]).max(0)]
+        track.centre[k, index] = centre[shown]
+        track.size[k, index] = size[shown]
+        track.color[k, index] = color[shown]
+        track.opacity[k, index] = opacity[shown]
     return track
 
 

@@ -79,7 +79,7 @@ def export_fps(cache_fps: float, frames: list[int]) -> float:
 
 def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
               max_width: int = 4096, precision: str = "half",
-              camera: Callable[[CacheReader, tuple[str, ...]], dict],
+              camera: Callable[[CacheReader, tuple[str, ...], np.ndarray | None], dict],
               progress: Callable[[str], None] | None = None,
               reader: CacheReader | None = None) -> list[pathlib.Path]:
     """Export ``cache`` (a constant-topology burnbake cache) to the VAT folder ``output``.
@@ -87,8 +87,9 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
     frames: cache frame numbers (checked by the caller); layers: of mesh, fire, smoke (those
     the cache lacks are left out; InputError when none is left). Returns the files written,
     under ``output``. InputError for a varying topology or an unusable output path.
-    camera: (reader, layers) → NAME.json's "camera" (the caller's framing: burnbake.run.export
-    gives the preview's). reader: the cache already open (a CacheReader of ``cache``), else it
+    camera: (reader, layers, boxes) → NAME.json's "camera" (the caller's framing:
+    burnbake.run.export gives the preview's); boxes (F, 2, 3) the bounds of what each cache
+    frame shows, or None where the export has only some frames. reader: the cache already open (a CacheReader of ``cache``), else it
     is opened here.
     """
     max_width, precision = check_options(max_width, precision)
@@ -108,9 +109,11 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
     temp.mkdir()
     try:
         with TextureWriter() as writer:
-            meta = _write_contents(writer, temp, reader, name, frames, tuple(have), max_width,
-                                   precision, progress)
-            meta["camera"] = camera(reader, tuple(have))
+            meta, boxes = _write_contents(writer, temp, reader, name, frames, tuple(have),
+                                          max_width, precision, progress)
+            # the framing's per-frame bounds, known from the tracks when every frame is here
+            meta["camera"] = camera(reader, tuple(have),
+                                    boxes if list(frames) == reader.frames else None)
             (temp / f"{name}.json").write_text(json.dumps(meta, indent=1) + "\n")
         _engine_files(temp, name, meta, writer.images())
         _replace(temp, output)
@@ -122,7 +125,9 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
 
 def _write_contents(writer, folder: pathlib.Path, reader: CacheReader, name: str,
                     frames: list[int], layers: tuple[str, ...], max_width: int, precision: str,
-                    progress) -> dict:
+                    progress) -> tuple[dict, np.ndarray]:
+    """NAME.json's dict (all but the camera) and (F, 2, 3) the bounds of what each exported
+    frame shows (as the preview frames them), writing the textures and carriers."""
     say = progress or (lambda _text: None)
     meta = {"format": FORMAT, "version": VERSION, "source": pathlib.Path(reader.path).name,
             "burnbake_version": __version__, "inputs_hash": reader.metadata.get("inputs_hash"),
@@ -134,7 +139,9 @@ def _write_contents(writer, folder: pathlib.Path, reader: CacheReader, name: str
             "axis_note": "positions are in the cache's units and up axis, as the carriers store "
                          "them (no axis conversion)"}
     json_name = f"{name}.json"
+    boxes = np.tile(np.array([[np.inf] * 3, [-np.inf] * 3]), (len(frames), 1, 1))
     if "mesh" in layers:
+        boxes = _union(boxes, np.array([reader.mesh_extent(f) for f in frames]))
         say(f"reading the mesh at {len(frames)} frames")
         track = read_mesh_track(reader, frames)
         grid = Grid(track.points.shape[1], len(frames), max_width)
@@ -154,7 +161,13 @@ def _write_contents(writer, folder: pathlib.Path, reader: CacheReader, name: str
                              layer=layer, json_name=json_name, color=colour)
         (folder / f"{name}_{layer}.glb").write_bytes(glb)
         meta[layer] = {**entry, "carrier": f"{name}_{layer}.glb"}
-    return meta
+        boxes = _union(boxes, track.boxes)
+    return meta, boxes
+
+
+def _union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per frame, the box holding boxes a and b (F, 2, 3)."""
+    return np.stack([np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 1], b[:, 1])], 1)
 
 
 def _meters_per_unit(reader: CacheReader) -> float:

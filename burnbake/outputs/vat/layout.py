@@ -99,17 +99,17 @@ def normalise(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def oct_encode(normals: np.ndarray) -> np.ndarray:
     """(..., 3) directions → (..., 2) float32 octahedral coordinates in [-1, 1] (zero → +z)."""
     n = np.asarray(normals, np.float32)
-    s = np.abs(n).sum(-1, keepdims=True)
-    zero = s[..., 0] == 0
+    s = np.abs(n).sum(-1)
+    zero = s == 0
     s[zero] = 1.0
-    xy = n[..., :2] / s
-    z = n[..., 2] / s[..., 0]
-    z[zero] = 1.0
-    lower = z < 0  # the lower hemisphere folds over the diagonals
+    inverse = 1.0 / s
+    out = n[..., :2] * inverse[..., None]
+    out[zero] = 0.0
+    lower = (n[..., 2] < 0) & ~zero  # the lower hemisphere folds over the diagonals
     if lower.any():
-        folded = (1.0 - np.abs(xy[lower][:, ::-1])) * np.where(xy[lower] >= 0, 1.0, -1.0)
-        xy[lower] = folded
-    return xy
+        xy = out[lower]
+        out[lower] = (1.0 - np.abs(xy[:, ::-1])) * np.where(xy >= 0, 1.0, -1.0)
+    return out
 
 
 def oct_decode(e: np.ndarray) -> np.ndarray:
