@@ -5,6 +5,7 @@ Objects in Video Games" (FDG 2011), as made precise in docs/model.md.
 
     import burnbake
     report = burnbake.bake("crate.obj", output="crate.usdc", preset="wood")
+    burnbake.export("crate.usdc", to="vat", output="crate.vat")       # ExportReport
 
 The public names import lazily: `import burnbake` and `burnbake --help` stay cheap.
 """
@@ -25,6 +26,8 @@ if (not _os.path.isdir(_os.path.join(__path__[0], "cli"))
 _PUBLIC = {
     "bake": ("run.bake", "bake"),
     "BakeReport": ("run.bake", "BakeReport"),
+    "export": ("outputs.export", "export"),
+    "ExportReport": ("outputs.export", "ExportReport"),
     "load_mesh": ("inputs.mesh", "load_mesh"),
     "load_preset": ("inputs.preset", "load_preset"),
     "Preset": ("inputs.preset", "Preset"),

@@ -451,6 +451,16 @@ def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler,
     return result.exit_code
 
 
+
+def _add_commands() -> None:
+    from burnbake.cli.export import export  # its own module: main.py holds the group
+
+    cli.add_command(export)
+
+
+_add_commands()
+
+
 def run(invoke) -> int:
     """Call ``invoke()``; one line on stderr for every failure; the exit code 0, 1 or 2.
 

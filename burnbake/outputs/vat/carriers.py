@@ -36,7 +36,8 @@ def split_uv_seams(triangles: np.ndarray, corner_uv: np.ndarray | None):
 
 def _frame0_texture(builder: GlbBuilder, grid: Grid, values: np.ndarray) -> int:
     """A one-frame (R x W) sRGB PNG of (N, 3) linear ``values`` in [0, 1], embedded."""
-    image = grid.texture(srgb8(values)[None], fill=0)[: grid.rows_per_frame]
+    planes = Grid(grid.items, 1, grid.max_width).planes(np.uint8, lambda _f: srgb8(values))
+    image = np.ascontiguousarray(np.moveaxis(planes, 0, -1))
     return builder.texture(png_bytes(image))
 
 

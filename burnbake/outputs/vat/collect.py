@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from burnbake.outputs.usd.names import EMISSION_PRIMVAR
+from burnbake.outputs.usd.names import EMISSION_PRIMVAR, MESH_PATH
 from burnbake.preview.frames import DEFAULT_ALBEDO, DEFAULT_SMOKE, triangulate
 
 _PER_VERTEX = ("vertex", "varying")
@@ -20,8 +20,8 @@ _PER_VERTEX = ("vertex", "varying")
 class MeshTrack:
     """The mesh over F exported frames, N vertices, T triangles (constant topology).
 
-    points (F, N, 3) float32; normals (F, N, 3) float32 unit (the cache's per-vertex normals,
-    else area-weighted ones of the triangles); albedo, emission (F, N, 3) float32 linear
+    points (F, N, 3) float32; normals (F, N, 3) float32 (the cache's per-vertex normals, else
+    area-weighted unit ones of the triangles; only their direction is used); albedo, emission (F, N, 3) float32 linear
     (displayColor, burn:emission; absent ones are DEFAULT_ALBEDO and 0); triangles (T, 3) int32
     vertex indices; corner_uv (T, 3, 2) float32 the cache's st per triangle corner, or None.
     """
@@ -109,22 +109,61 @@ def read_mesh_track(reader, frames: list[int]) -> MeshTrack:
     track = MeshTrack(points=np.zeros(shape, np.float32), normals=np.zeros(shape, np.float32),
                       albedo=np.zeros(shape, np.float32), emission=np.zeros(shape, np.float32),
                       triangles=triangles, corner_uv=corner_uv)
+    direct = _direct_attributes(reader, first, n)
     for k, frame in enumerate(frames):
-        m = first if k == 0 else reader.mesh_frame(frame)
-        if len(m["points"]) != n:  # a constant topology keeps its point count; say so if not
-            raise ValueError(f"frame {frame}: {len(m['points'])} points, frame {frames[0]} had {n}")
-        track.points[k] = _world(m["points"], m["xform"])
-        normals = m.get("normals")
-        if normals is not None and m.get("normals_interpolation") in _PER_VERTEX \
-                and len(normals) == n:
-            if m["xform"] is not None:
-                normals = normals @ np.linalg.inv(m["xform"][:3, :3]).T
-            track.normals[k] = unit(normals)
+        if direct is not None and k > 0:
+            for key, attr in direct.items():
+                value = np.asarray(attr.Get(frame), np.float32)
+                if value.shape != (n, 3):  # a constant topology keeps its point count
+                    raise ValueError(f"frame {frame}: {key} of shape {value.shape}, expected "
+                                     f"({n}, 3)")
+                getattr(track, key)[k] = value
         else:
-            track.normals[k] = vertex_normals(track.points[k], triangles)
-        track.albedo[k] = _per_vertex(m["primvars"].get("displayColor"), n, DEFAULT_ALBEDO)
-        track.emission[k] = _per_vertex(m["primvars"].get(EMISSION_PRIMVAR), n, (0.0, 0.0, 0.0))
+            _fill_frame(track, k, first if k == 0 else reader.mesh_frame(frame), n, frame)
     return track
+
+
+def _direct_attributes(reader, first: dict, n: int) -> dict | None:
+    """MeshTrack field → the USD attribute to read it from frame by frame (the quick path:
+    mesh_frame also reads every other primvar), or None where a frame needs mesh_frame's
+    general handling: a transform on the mesh, normals or colours that are not plain
+    per-vertex arrays."""
+    from pxr import UsdGeom
+
+    mesh = UsdGeom.Mesh(reader.stage.GetPrimAtPath(str(MESH_PATH)))
+    if first["xform"] is not None or UsdGeom.Xformable(mesh).TransformMightBeTimeVarying():
+        return None
+    normals = first.get("normals")
+    if normals is None or first.get("normals_interpolation") not in _PER_VERTEX \
+            or len(normals) != n:
+        return None
+    out = {"points": mesh.GetPointsAttr(), "normals": mesh.GetNormalsAttr()}
+    primvars = UsdGeom.PrimvarsAPI(mesh)
+    for key, name in (("albedo", "displayColor"), ("emission", EMISSION_PRIMVAR)):
+        pv = primvars.GetPrimvar(name)
+        value = first["primvars"].get(name)
+        if not pv or value is None or pv.IsIndexed() or value[1] not in _PER_VERTEX \
+                or len(value[0]) != n or pv.GetAttr().GetNumTimeSamples() == 0:
+            return None
+        out[key] = pv.GetAttr()
+    return out
+
+
+def _fill_frame(track: MeshTrack, k: int, m: dict, n: int, frame: int) -> None:
+    """Frame index ``k`` of ``track`` from mesh_frame's dict ``m`` (the general path)."""
+    if len(m["points"]) != n:  # a constant topology keeps its point count; say so if not
+        raise ValueError(f"frame {frame}: {len(m['points'])} points, expected {n}")
+    track.points[k] = _world(m["points"], m["xform"])
+    normals = m.get("normals")
+    if normals is not None and m.get("normals_interpolation") in _PER_VERTEX \
+            and len(normals) == n:
+        if m["xform"] is not None:
+            normals = normals @ np.linalg.inv(m["xform"][:3, :3]).T
+        track.normals[k] = unit(normals)
+    else:
+        track.normals[k] = vertex_normals(track.points[k], track.triangles)
+    track.albedo[k] = _per_vertex(m["primvars"].get("displayColor"), n, DEFAULT_ALBEDO)
+    track.emission[k] = _per_vertex(m["primvars"].get(EMISSION_PRIMVAR), n, (0.0, 0.0, 0.0))
 
 
 def _column(d: dict, key: str, n: int, width: int, default) -> np.ndarray:

@@ -41,8 +41,8 @@ def check_options(max_width, precision) -> tuple[int, str]:
 def check_topology(reader: CacheReader) -> None:
     if reader.varying:
         raise InputError(f"{reader.path}: structure.topology",
-                         "expected constant (a VAT needs one vertex set for every frame; bake "
-                         "with --set structure.topology=constant, the default), got varying")
+                         "expected constant (a VAT needs one vertex set for every frame: bake "
+                         "it with structure.topology: constant, the default), got varying")
 
 
 def check_output_folder(output: pathlib.Path) -> None:
@@ -178,8 +178,10 @@ def _meters_per_unit(reader: CacheReader) -> float:
 def _engine_files(folder: pathlib.Path, name: str, meta: dict) -> None:
     """The shaders and the web player (burnbake.outputs.vat.engine), where that module is
     installed."""
+    import importlib
+
     try:
-        from burnbake.outputs.vat import engine
+        engine = importlib.import_module("burnbake.outputs.vat.engine")
     except ModuleNotFoundError as e:
         if e.name != "burnbake.outputs.vat.engine":
             raise

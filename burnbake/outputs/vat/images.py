@@ -19,19 +19,19 @@ SUFFIX = {"half": ".exr", "float": ".exr", "png16": ".png"}
 PNG16_MAX = 65535
 
 
-def encode(rgba: np.ndarray, precision: str) -> np.ndarray:
-    """(H, W, 4) values in the layout's ranges → the array a file of ``precision`` stores:
-    float16, float32, or uint16 quantised over [0, 1] (clamped)."""
-    if precision == "half":
-        return rgba.astype(np.float16)
-    if precision == "float":
-        return rgba.astype(np.float32)
-    return np.round(np.clip(rgba, 0.0, 1.0) * PNG16_MAX).astype(np.uint16)
+STORED = {"half": np.float16, "float": np.float32, "png16": np.uint16}
 
 
-def write_texture(path, rgba: np.ndarray, precision: str) -> None:
-    """Write (H, W, 4) ``rgba`` (float, in the layout's ranges) to ``path``."""
-    data = encode(rgba, precision)
+def encode(values: np.ndarray, precision: str) -> np.ndarray:
+    """Values in the layout's ranges → what a file of ``precision`` stores: float16, float32,
+    or uint16 quantised over [0, 1] (clamped)."""
+    if precision == "png16":
+        return np.round(np.clip(values, 0.0, 1.0) * PNG16_MAX).astype(np.uint16)
+    return np.asarray(values).astype(STORED[precision])
+
+
+def write_texture(path, data: np.ndarray, precision: str) -> None:
+    """Write (4, H, W) channel planes ``data`` (encoded: STORED[precision]) to ``path``."""
     if precision == "png16":
         _write_png16(path, data)
     else:
@@ -41,7 +41,11 @@ def write_texture(path, rgba: np.ndarray, precision: str) -> None:
 def _write_exr(path, data: np.ndarray) -> None:
     import OpenEXR
 
-    channels = {name: np.ascontiguousarray(data[..., c]) for c, name in enumerate("RGBA")}
+    from burnbake.base.threads import available_cpus
+
+    if OpenEXR.global_thread_count() < available_cpus():  # zip the line blocks in parallel
+        OpenEXR.set_global_thread_count(available_cpus())
+    channels = {name: data[c] for c, name in enumerate("RGBA")}
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
               "Software": "burnbake export (burnbake-vat/1)"}
     try:
@@ -54,7 +58,8 @@ def _write_exr(path, data: np.ndarray) -> None:
 def _write_png16(path, data: np.ndarray) -> None:
     import OpenImageIO as oiio
 
-    h, w, c = data.shape
+    c, h, w = data.shape
+    data = np.moveaxis(data, 0, -1)  # OIIO takes interleaved pixels
     spec = oiio.ImageSpec(w, h, c, oiio.TypeUInt16)
     spec.attribute("png:compressionLevel", 6)
     out = oiio.ImageOutput.create(str(path))

@@ -38,12 +38,20 @@ class Grid:
     def height(self) -> int:
         return self.frames * self.rows_per_frame
 
-    def texture(self, per_frame: np.ndarray, fill=0.0) -> np.ndarray:
-        """(F, N, C) values → the (height, width, C) image, padding texels ``fill``."""
-        f, n, c = per_frame.shape
-        out = np.full((f, self.rows_per_frame * self.width, c), fill, per_frame.dtype)
-        out[:, :n] = per_frame
-        return out.reshape(self.height, self.width, c)
+    def planes(self, dtype, values, constants=(), encode=None) -> np.ndarray:
+        """(C, height, width) channel planes (what an EXR stores, one contiguous plane per
+        channel): the first k channels from ``values(f)`` → (N, k) for each frame index f
+        (a frame at a time: no (F, N, C) temporaries), then one channel per value of
+        ``constants``; ``encode`` (values → dtype) applied to both; padding texels 0."""
+        encode = encode or (lambda v: v)
+        first = encode(values(0))
+        k = first.shape[1]
+        out = np.zeros((k + len(constants), self.frames, self.rows_per_frame * self.width), dtype)
+        for f in range(self.frames):
+            out[:k, f, :self.items] = (first if f == 0 else encode(values(f))).T
+        for c, value in enumerate(constants):
+            out[k + c, :, :self.items] = encode(np.float32(value))
+        return out.reshape(len(out), self.height, self.width)
 
     def texcoord(self) -> np.ndarray:
         """(N, 2) float32 TEXCOORD_1: each item's texel centre at frame index 0, v from the top."""
@@ -58,6 +66,16 @@ class Grid:
 def bounds(values: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(min, max) (3,) float64 of (..., 3) ``values`` where ``mask`` (...,) holds; zeros when
     nothing does."""
+    if mask is None:  # the quick path: min and max in the values' own type
+        v = np.asarray(values)
+        if not v.size:
+            return np.zeros(3), np.zeros(3)
+        # reduce over the leading axis first: long contiguous rows, not a (M, 3) column walk
+        rows = v.reshape(-1, v.shape[-2] * 3) if v.ndim > 2 else v.reshape(1, -1)
+        lo = rows.min(0).reshape(-1, 3).min(0).astype(np.float64)
+        hi = rows.max(0).reshape(-1, 3).max(0).astype(np.float64)
+        if np.isfinite(lo).all() and np.isfinite(hi).all():
+            return lo, hi
     v = np.asarray(values, np.float64).reshape(-1, 3)
     if mask is not None:
         v = v[np.asarray(mask).reshape(-1)]
@@ -79,14 +97,19 @@ def normalise(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 
 def oct_encode(normals: np.ndarray) -> np.ndarray:
-    """(..., 3) directions → (..., 2) octahedral coordinates in [-1, 1] (zero vectors → +z)."""
-    n = np.asarray(normals, np.float64)
+    """(..., 3) directions → (..., 2) float32 octahedral coordinates in [-1, 1] (zero → +z)."""
+    n = np.asarray(normals, np.float32)
     s = np.abs(n).sum(-1, keepdims=True)
-    n = np.where(s > 0, n / np.where(s > 0, s, 1.0), np.array([0.0, 0.0, 1.0]))
-    xy = n[..., :2]
-    sign = np.where(xy >= 0, 1.0, -1.0)
-    folded = (1.0 - np.abs(xy[..., ::-1])) * sign  # the lower hemisphere folds over the diagonals
-    return np.where(n[..., 2:3] >= 0, xy, folded)
+    zero = s[..., 0] == 0
+    s[zero] = 1.0
+    xy = n[..., :2] / s
+    z = n[..., 2] / s[..., 0]
+    z[zero] = 1.0
+    lower = z < 0  # the lower hemisphere folds over the diagonals
+    if lower.any():
+        folded = (1.0 - np.abs(xy[lower][:, ::-1])) * np.where(xy[lower] >= 0, 1.0, -1.0)
+        xy[lower] = folded
+    return xy
 
 
 def oct_decode(e: np.ndarray) -> np.ndarray:

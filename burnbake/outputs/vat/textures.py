@@ -1,17 +1,16 @@
-"""The tracks' textures in the layout's encodings (docs/vat.md) and their part of NAME.json."""
+"""The tracks' textures in the layout's encodings (docs/vat.md) and their part of NAME.json.
+
+Each image is built a frame at a time straight into the channel planes of the type its file
+stores (images.STORED), so a 240-frame export holds one image and the tracks, not float64
+copies of them; constant channels (A = 1, the normal's B = 0) are filled, not converted.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from burnbake.outputs.vat.images import SUFFIX, write_texture
-from burnbake.outputs.vat.layout import Grid, bounds, normalise, oct_encode
-
-
-def _rgba(rgb: np.ndarray, alpha) -> np.ndarray:
-    """(F, N, 3) and a scalar or (F, N) alpha → (F, N, 4) float32."""
-    a = np.broadcast_to(np.asarray(alpha, np.float32), rgb.shape[:2])[..., None]
-    return np.concatenate([rgb.astype(np.float32), a], -1)
+from burnbake.outputs.vat.images import STORED, SUFFIX, encode, write_texture
+from burnbake.outputs.vat.layout import Grid, bounds, extent, oct_encode
 
 
 def _scale(values: np.ndarray, precision: str) -> float:
@@ -26,21 +25,38 @@ def _files(name: str, precision: str, **stems) -> dict[str, str]:
     return {key: f"{name}_{stem}{SUFFIX[precision]}" for key, stem in stems.items()}
 
 
+def _write(path, grid: Grid, precision: str, values, constants=()) -> None:
+    """Write the texture whose frame f holds ``values(f)`` → (N, k) floats, then the
+    ``constants`` channels (4 channels in all)."""
+    write_texture(path, grid.planes(STORED[precision], values, constants,
+                                    encode=lambda v: encode(v, precision)), precision)
+
+
+def _rgba(rgb: np.ndarray, alpha) -> np.ndarray:
+    """(N, 3) and a scalar or (N,) alpha → (N, 4) float32."""
+    out = np.empty((len(rgb), 4), np.float32)
+    out[:, :3] = rgb
+    out[:, 3] = alpha
+    return out
+
+
 def write_mesh_textures(folder, name: str, track, grid: Grid, precision: str) -> dict:
     """Write NAME_pos/nrm/col/emi of ``track`` (MeshTrack) into ``folder``; the JSON "mesh"
     entry (without the carrier)."""
     lo, hi = bounds(track.points)
+    inverse = (1.0 / extent(lo, hi)).astype(np.float32)
+    low = lo.astype(np.float32)
     scale = _scale(track.emission, precision)
     files = _files(name, precision, position="pos", normal="nrm", albedo="col", emission="emi")
-    octa = (oct_encode(track.normals) + 1.0) * 0.5
-    images = {
-        "position": _rgba(normalise(track.points, lo, hi), 1.0),
-        "normal": _rgba(np.concatenate([octa, np.zeros(octa.shape[:2] + (1,))], -1), 1.0),
-        "albedo": _rgba(track.albedo, 1.0),
-        "emission": _rgba(track.emission / scale, 1.0),
-    }
-    for key, per_frame in images.items():
-        write_texture(folder / files[key], grid.texture(per_frame), precision)
+
+    _write(folder / files["position"], grid, precision,
+           lambda f: (track.points[f] - low) * inverse, (1.0,))
+    # octahedral rg in [0, 1]; b = 0, a = 1
+    _write(folder / files["normal"], grid, precision,
+           lambda f: (oct_encode(track.normals[f]) + 1.0) * 0.5, (0.0, 1.0))
+    _write(folder / files["albedo"], grid, precision, lambda f: track.albedo[f], (1.0,))
+    _write(folder / files["emission"], grid, precision,
+           lambda f: track.emission[f] / np.float32(scale), (1.0,))
     return {"vertex_count": grid.items, "face_count": int(len(track.triangles)), **grid.to_json(),
             "bounds_min": lo.tolist(), "bounds_max": hi.tolist(), "emission_scale": scale,
             "textures": files,
@@ -53,25 +69,27 @@ def write_sprite_textures(folder, name: str, layer: str, track, grid: Grid,
                           precision: str) -> dict:
     """Write NAME_LAYER_pos/col of ``track`` (SpriteTrack) into ``folder``; its JSON entry
     (without the carrier). Dead slots are 0 in every channel."""
-    live = track.live
-    lo, hi = bounds(track.centre, live)
+    live = track.live.astype(np.float32)
+    lo, hi = bounds(track.centre, track.live)
+    inverse = 1.0 / extent(lo, hi)
     size_max = float(track.size.max()) if track.size.size else 0.0
-    live_f = live.astype(np.float32)
-    size = track.size / size_max if size_max > 0 else np.zeros_like(track.size)
-    position = _rgba(normalise(track.centre, lo, hi) * live_f[..., None], size)
-    if layer == "fire":
-        scale = _scale(track.color, precision)
-        color = _rgba(track.color / scale, live_f)
-        encodings = {"position": "rgb=(c-min)/extent, a=size/size_max (0 = dead)",
-                     "color": "linear rgb * emission_scale (emission), a=1 (0 = dead)"}
-    else:
-        scale = 1.0
-        color = _rgba(track.color, track.opacity * live_f)
-        encodings = {"position": "rgb=(c-min)/extent, a=size/size_max (0 = dead)",
-                     "color": "linear rgb (displayColor), a=opacity"}
+    fire = layer == "fire"
+    scale = _scale(track.color, precision) if fire else 1.0
+
+    def position(f):
+        return _rgba((track.centre[f] - lo) * inverse * live[f][:, None],
+                     track.size[f] / size_max if size_max > 0 else 0.0)
+
+    def color(f):
+        alpha = live[f] if fire else track.opacity[f] * live[f]
+        return _rgba(track.color[f] / scale * live[f][:, None], alpha)
+
     files = _files(name, precision, position=f"{layer}_pos", color=f"{layer}_col")
-    write_texture(folder / files["position"], grid.texture(position), precision)
-    write_texture(folder / files["color"], grid.texture(color * live_f[..., None]), precision)
+    _write(folder / files["position"], grid, precision, position)
+    _write(folder / files["color"], grid, precision, color)
+    encodings = {"position": "rgb=(c-min)/extent, a=size/size_max (0 = dead)",
+                 "color": ("linear rgb * emission_scale (emission), a=1 (0 = dead)" if fire
+                           else "linear rgb (displayColor), a=opacity (0 = dead)")}
     return {"slot_count": grid.items, **grid.to_json(), "bounds_min": lo.tolist(),
             "bounds_max": hi.tolist(), "size_max": size_max, "emission_scale": scale,
             "textures": files, "encodings": encodings}
