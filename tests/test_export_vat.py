@@ -398,3 +398,59 @@ def test_cli_json_report(cache, tmp_path):
                                   if p.is_file())
     assert 0 < report["ratio"] < 10 and report["cache_bytes"] == cache.stat().st_size
     assert done.stderr.count("\n") >= 1 and "wrote" not in done.stderr
+
+
+# --- the batch manifest's exports -------------------------------------------------------------
+
+def test_a_batch_exports_after_the_bake_and_skips_what_is_up_to_date(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    from burnbake.run.batch import run_batch
+
+    trimesh.creation.icosphere(1).export(tmp_path / "ball.obj")
+    trimesh.creation.box().export(tmp_path / "box.ply")
+    manifest = tmp_path / "assets.yaml"
+    manifest.write_text(
+        'defaults: {frames: "1:3", exports: [vat], overrides: {heat.spread_speed: 1.0}}\n'
+        "jobs:\n"
+        "  - {name: ball, mesh: ball.obj, output: out/ball.usdc}\n"
+        "  - {name: box, mesh: box.ply, output: out/box.usdc, exports: []}\n")
+    report = run_batch(manifest, jobs=1, threads=1, report=tmp_path / "r.json",
+                       junit=tmp_path / "j.xml")
+    assert report.exit_code == 0
+    ball, box = report.jobs
+    assert [(e.to, e.status) for e in ball.exports] == [("vat", "ok")] and box.exports == []
+    vat = tmp_path / "out" / "ball.vat"
+    got = decode(vat)
+    assert got["meta"]["frames"] == [1, 2, 3]
+    assert got["meta"]["inputs_hash"] == ball.key
+    assert not (tmp_path / "out" / "box.vat").exists()
+    saved = json.loads((tmp_path / "r.json").read_text())
+    assert saved["jobs"][0]["exports"][0]["bytes"] == ball.exports[0].bytes > 0
+    assert saved["export_counts"] == {"ok": 1, "skipped": 0, "failed": 0}
+    cases = ET.parse(tmp_path / "j.xml").getroot().iter("testcase")
+    assert "ball (vat)" in [c.get("name") for c in cases]
+    stamp = (vat / "ball.json").stat().st_mtime_ns
+    # a second run: the bake and its export are up to date
+    again = run_batch(manifest, jobs=1, threads=1)
+    assert [j.status for j in again.jobs] == ["skipped", "skipped"]
+    assert again.jobs[0].exports[0].status == "skipped"
+    assert (vat / "ball.json").stat().st_mtime_ns == stamp
+    assert "exports: 0 written, 1 up to date, 0 failed" in again.summary()
+    # an Alembic export without its writer or extra fails that export alone: exit 1
+    manifest.write_text(manifest.read_text().replace("exports: [vat]", "exports: [vat, abc]"))
+    try:
+        from burnbake.outputs.abc import write_alembic  # noqa: F401
+    except ImportError:
+        third = run_batch(manifest, jobs=1, threads=1)
+        assert [e.status for e in third.jobs[0].exports] == ["skipped", "failed"]
+        assert "alembic extra" in third.jobs[0].exports[1].error and third.exit_code == 1
+
+
+def test_a_bad_exports_key_is_one_line(tmp_path):
+    from burnbake.run.batch import load_manifest
+
+    manifest = tmp_path / "m.yaml"
+    manifest.write_text("jobs:\n  - {mesh: a.obj, output: a.usdc, exports: [vat, gif]}\n")
+    with pytest.raises(InputError, match=r"jobs\[0\]: exports: expected a list of vat and abc"):
+        load_manifest(manifest)

@@ -2,7 +2,8 @@
 
 The package, by what its modules hold: manifest (the YAML schema, path checks, planning with
 inputs keys), worker (one job's bake, in a worker process or a Dask task), runner (local
-worker processes, Dask, cleaning up after dead workers), report (JSON, JUnit XML, summary).
+worker processes, Dask, cleaning up after dead workers), exports (a job's ``exports: [vat,
+abc]`` after its bake), report (JSON, JUnit XML, summary).
 
     report = run_batch("assets.yaml", junit="junit.xml")   # BatchReport; .exit_code 0 or 1
 
@@ -17,6 +18,7 @@ import time
 from pathlib import Path
 
 from burnbake.base.threads import ENV, available_cpus, resolve_threads
+from burnbake.run.batch.exports import run_exports
 from burnbake.run.batch.manifest import Job, Manifest, load_manifest, plan
 from burnbake.run.batch.report import BatchReport, JobRecord, junit_xml, write_json, write_junit
 from burnbake.run.batch.runner import remove_temporaries, run_dask, run_local, up_to_date
@@ -96,6 +98,10 @@ def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
             run_dask(todo, scheduler=scheduler, threads=threads, on_result=on_result)
         elif todo:
             run_local(todo, workers=workers, threads=per_job, on_result=on_result)
+        for job in planned:  # after every bake: exports need only the cache
+            if job.exports:
+                records[job.index].exports = run_exports(
+                    job, baked=records[job.index].status != "failed", force=force, log=log)
     finally:  # interrupted or not, the reports say what happened to every job
         for job in planned:
             if job.index in waiting:

@@ -3,7 +3,7 @@
 ```yaml
 defaults: {preset: wood, frames: "1:48", fps: 24, overrides: {heat.spread_speed: 0.2}}
 jobs:
-  - {name: crate, mesh: crate.obj, output: out/crate.usdc}
+  - {name: crate, mesh: crate.obj, output: out/crate.usdc, exports: [vat, abc]}
   - {mesh: logpile.obj, preset: paper, output: out/logpile.usdc, seed: 3}
 ```
 
@@ -60,6 +60,17 @@ def _overrides(value):
         "{got}", {"got": _fmt(value)})
 
 
+def _exports(value):
+    """A list of export targets (vat, abc), each once; a single name is a list of one."""
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, (list, tuple)) or not all(v in EXPORTS for v in items):
+        raise PydanticCustomError("exports", "expected a list of {names}, got {got}",
+                                  {"names": " and ".join(EXPORTS), "got": _fmt(value)})
+    return tuple(dict.fromkeys(items))
+
+
+EXPORTS = ("vat", "abc")  # burnbake export --to, run after the bake into OUTPUT_STEM.vat/.abc
+Exports = Annotated[tuple[str, ...], BeforeValidator(_exports)]
 Frames = Annotated[tuple[int, int], BeforeValidator(_frames)]
 Overrides = Annotated[tuple[str, ...], BeforeValidator(_overrides)]
 
@@ -78,6 +89,7 @@ class Settings(_Base):
     ignite: tuple[Vec3, ...] | None = None
     up_axis: Literal["Y", "Z"] | None = None
     meters_per_unit: Positive | None = None
+    exports: Exports | None = None
 
 
 class JobSpec(Settings):
@@ -93,7 +105,8 @@ class Manifest(_Base):
 
 # what `burnbake bake` does when neither the job nor the defaults say
 BAKE_DEFAULTS = dict(preset="wood", frames=(1, 240), fps=24.0, substeps=None, seed=0,
-                     device="auto", overrides=(), ignite=(), up_axis="Y", meters_per_unit=1.0)
+                     device="auto", overrides=(), ignite=(), up_axis="Y", meters_per_unit=1.0,
+                     exports=())
 
 
 @dataclass
@@ -118,8 +131,13 @@ class Job:
     ignite: tuple
     up_axis: str
     meters_per_unit: float
+    exports: tuple[str, ...] = ()
     key: str | None = None
     error: str | None = None
+
+    def export_path(self, to: str) -> str:
+        """Where export ``to`` goes: beside the cache, OUTPUT_STEM.vat (a folder) or .abc."""
+        return str(Path(self.output).with_suffix(f".{to}"))
 
     @property
     def frame_count(self) -> int:
@@ -247,7 +265,15 @@ def plan(manifest: Manifest, manifest_path, output_root=None) -> list[Job]:
             substeps=setting("substeps"), seed=int(setting("seed")), device=setting("device"),
             overrides=overrides, ignite=tuple(tuple(p) for p in setting("ignite")),
             up_axis=setting("up_axis"), meters_per_unit=float(setting("meters_per_unit")),
+            exports=tuple(setting("exports")),
         ))
+        for to in jobs[-1].exports:  # x.usdc and x.usd of two jobs would share x.vat
+            target = Path(jobs[-1].export_path(to)).resolve()
+            if target in outputs:
+                raise InputError(f"{where}: exports", f"expected an export path no other job "
+                                 f"writes, got {jobs[-1].export_path(to)!r}, also written by "
+                                 f"jobs[{outputs[target]}]")
+            outputs[target] = i
         _add_key(jobs[-1], where, presets)
     return jobs
 

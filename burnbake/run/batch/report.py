@@ -17,6 +17,18 @@ STATUSES = ("ok", "skipped", "failed")
 
 
 @dataclass
+class ExportRecord:
+    """One export of a job's cache. status: ok (written), skipped (up to date), failed."""
+
+    to: str  # vat or abc
+    output: str
+    status: str
+    seconds: float
+    bytes: int
+    error: str | None
+
+
+@dataclass
 class JobRecord:
     """One job in the report. status: ok (baked), skipped (its cache was up to date), failed."""
 
@@ -32,6 +44,7 @@ class JobRecord:
     mesh: str
     preset: str
     warnings: list = field(default_factory=list)
+    exports: list[ExportRecord] = field(default_factory=list)
 
 
 @dataclass
@@ -48,13 +61,17 @@ class BatchReport:
     def count(self, status: str) -> int:
         return sum(1 for j in self.jobs if j.status == status)
 
+    def count_exports(self, status: str) -> int:
+        return sum(1 for j in self.jobs for e in j.exports if e.status == status)
+
     @property
     def exit_code(self) -> int:
-        return EXIT_FAILED if self.count("failed") else EXIT_OK
+        return EXIT_FAILED if self.count("failed") or self.count_exports("failed") else EXIT_OK
 
     def to_json(self) -> dict:
         out = asdict(self)
         out["counts"] = {s: self.count(s) for s in STATUSES}
+        out["export_counts"] = {s: self.count_exports(s) for s in STATUSES}
         out["exit_code"] = self.exit_code
         return out
 
@@ -63,8 +80,13 @@ class BatchReport:
             f"on {self.scheduler}") if self.scheduler else (
             f"{self.workers} worker{'s' if self.workers != 1 else ''} x {self.threads} "
             f"thread{'s' if self.threads != 1 else ''}")
+        exports = ""
+        if any(j.exports for j in self.jobs):
+            exports = (f"; exports: {self.count_exports('ok')} written, "
+                       f"{self.count_exports('skipped')} up to date, "
+                       f"{self.count_exports('failed')} failed")
         return (f"batch {self.manifest}: {len(self.jobs)} jobs, {self.count('ok')} baked, "
-                f"{self.count('skipped')} up to date, {self.count('failed')} failed in "
+                f"{self.count('skipped')} up to date, {self.count('failed')} failed{exports} in "
                 f"{self.seconds:.1f}s ({where})")
 
 
@@ -84,10 +106,12 @@ def write_json(report: BatchReport, path) -> None:
 
 
 def junit_xml(report: BatchReport) -> bytes:
-    """One testsuite named for the manifest, one testcase per job: a failure carries the
-    error, an up-to-date job is a skipped testcase."""
-    counts = dict(tests=str(len(report.jobs)), failures=str(report.count("failed")),
-                  errors="0", skipped=str(report.count("skipped")),
+    """One testsuite named for the manifest, one testcase per job and one per export: a
+    failure carries the error, an up-to-date job or export is a skipped testcase."""
+    exports = [(j, e) for j in report.jobs for e in j.exports]
+    counts = dict(tests=str(len(report.jobs) + len(exports)),
+                  failures=str(report.count("failed") + report.count_exports("failed")),
+                  errors="0", skipped=str(report.count("skipped") + report.count_exports("skipped")),
                   time=f"{report.seconds:.3f}")
     root = ET.Element("testsuites", name="burnbake batch", **counts)
     suite = ET.SubElement(root, "testsuite", name=Path(report.manifest).name, **counts)
@@ -102,6 +126,16 @@ def junit_xml(report: BatchReport) -> bytes:
         out = ET.SubElement(case, "system-out")
         out.text = "\n".join([f"output: {j.output}", f"mesh: {j.mesh}", f"preset: {j.preset}",
                               f"frames: {j.frame_range}", f"key: {j.key}", *j.warnings])
+    for j, e in exports:
+        case = ET.SubElement(suite, "testcase", classname="burnbake.batch.export",
+                             name=f"{j.name} ({e.to})", time=f"{e.seconds:.3f}")
+        if e.status == "failed":
+            ET.SubElement(case, "failure", message=e.error or "failed",
+                          type="ExportFailed").text = e.error or "failed"
+        elif e.status == "skipped":
+            ET.SubElement(case, "skipped", message=f"up to date: {e.output} (key {j.key})")
+        ET.SubElement(case, "system-out").text = "\n".join(
+            [f"output: {e.output}", f"cache: {j.output}", f"bytes: {e.bytes}"])
     ET.indent(root)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"
 
