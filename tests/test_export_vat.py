@@ -361,7 +361,7 @@ def test_output_paths_that_cannot_be_used(cache, tmp_path):
 
 
 def test_a_failed_export_leaves_nothing_and_keeps_the_previous_one(cache, tmp_path, monkeypatch):
-    import burnbake.outputs.vat.textures as textures
+    import burnbake.outputs.vat.images as images
 
     out = tmp_path / "ball.vat"
     export(cache, to="vat", output=out, frames="1:4", layers="mesh")
@@ -374,8 +374,8 @@ def test_a_failed_export_leaves_nothing_and_keeps_the_previous_one(cache, tmp_pa
             raise OSError(28, "No space left on device")
         return real(path, data, precision)
 
-    real = textures.write_texture
-    monkeypatch.setattr(textures, "write_texture", failing)
+    real = images.write_texture
+    monkeypatch.setattr(images, "write_texture", failing)
     with pytest.raises(OSError):
         export(cache, to="vat", output=out, frames="1:12")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # untouched
@@ -454,3 +454,24 @@ def test_a_bad_exports_key_is_one_line(tmp_path):
     manifest.write_text("jobs:\n  - {mesh: a.obj, output: a.usdc, exports: [vat, gif]}\n")
     with pytest.raises(InputError, match=r"jobs\[0\]: exports: expected a list of vat and abc"):
         load_manifest(manifest)
+
+
+# --- the real models ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("model", ["bunny.ply", "crate.obj", "Duck.glb", "CesiumMilkTruck.glb"])
+def test_the_shared_models_export_and_decode(request, tmp_path, model):
+    # the crate ships in examples/; the others are in ../shared/models (skipped without it)
+    source = (pathlib.Path(__file__).parent.parent / "examples" / model if model == "crate.obj"
+              else request.getfixturevalue("models_dir") / model)
+    cache = tmp_path / f"{source.stem}.usdc"
+    bake(source, output=cache, frames="1:3", overrides=FAST, quiet=True)
+    out = tmp_path / f"{source.stem}.vat"
+    export(cache, to="vat", output=out)
+    reader = CacheReader(cache)
+    got = decode(out)
+    for f, frame in enumerate(reader.frames):
+        want = reader.mesh_frame(frame)["points"]
+        error = np.linalg.norm(got["mesh"][f]["points"] - want, axis=1).max()
+        assert error <= 1e-3 * diagonal(reader), (frame, error)
+    (report,) = validate([out / f"{source.stem}.glb"])
+    assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]

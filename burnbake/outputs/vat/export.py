@@ -19,7 +19,7 @@ from burnbake.base.version import __version__
 from burnbake.outputs.usd.reader import CacheReader
 from burnbake.outputs.vat.carriers import mesh_carrier, sprite_carrier
 from burnbake.outputs.vat.collect import read_mesh_track, read_sprite_track
-from burnbake.outputs.vat.images import PRECISIONS
+from burnbake.outputs.vat.images import PRECISIONS, TextureWriter
 from burnbake.outputs.vat.layout import FORMAT, LOOKUP_RULE, TEXCOORD_RULE, VERSION, Grid
 from burnbake.outputs.vat.textures import write_mesh_textures, write_sprite_textures
 
@@ -120,8 +120,9 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
     shutil.rmtree(temp, ignore_errors=True)
     temp.mkdir()
     try:
-        meta = _write_contents(temp, reader, name, frames, tuple(have), max_width, precision,
-                               progress)
+        with TextureWriter() as writer:
+            meta = _write_contents(writer, temp, reader, name, frames, tuple(have), max_width,
+                                   precision, progress)
         _engine_files(temp, name, meta)
         _replace(temp, output)
     except BaseException:
@@ -130,8 +131,9 @@ def write_vat(cache, output, *, frames: list[int], layers: tuple[str, ...],
     return sorted(p for p in output.rglob("*") if p.is_file())
 
 
-def _write_contents(folder: pathlib.Path, reader: CacheReader, name: str, frames: list[int],
-                    layers: tuple[str, ...], max_width: int, precision: str, progress) -> dict:
+def _write_contents(writer, folder: pathlib.Path, reader: CacheReader, name: str,
+                    frames: list[int], layers: tuple[str, ...], max_width: int, precision: str,
+                    progress) -> dict:
     say = progress or (lambda _text: None)
     meta = {"format": FORMAT, "version": VERSION, "source": pathlib.Path(reader.path).name,
             "burnbake_version": __version__, "inputs_hash": reader.metadata.get("inputs_hash"),
@@ -148,7 +150,7 @@ def _write_contents(folder: pathlib.Path, reader: CacheReader, name: str, frames
         track = read_mesh_track(reader, frames)
         grid = Grid(track.points.shape[1], len(frames), max_width)
         say(f"writing the mesh textures ({grid.width}x{grid.height})")
-        meta["mesh"] = write_mesh_textures(folder, name, track, grid, precision)
+        meta["mesh"] = write_mesh_textures(writer, folder, name, track, grid, precision)
         glb, uv_kind = mesh_carrier(track, grid, name=name, json_name=json_name)
         (folder / f"{name}.glb").write_bytes(glb)
         meta["mesh"].update(carrier=f"{name}.glb", carrier_uv=uv_kind)
@@ -157,7 +159,7 @@ def _write_contents(folder: pathlib.Path, reader: CacheReader, name: str, frames
         say(f"reading the {layer} pool at {len(frames)} frames")
         track = read_sprite_track(reader, POOLS[layer], frames)
         grid = Grid(track.size.shape[1], len(frames), max_width)
-        entry = write_sprite_textures(folder, name, layer, track, grid, precision)
+        entry = write_sprite_textures(writer, folder, name, layer, track, grid, precision)
         colour = (1.0, 0.5, 0.1) if layer == "fire" else (0.3, 0.3, 0.3)
         glb = sprite_carrier(grid, entry["bounds_min"], entry["bounds_max"], name=name,
                              layer=layer, json_name=json_name, color=colour)

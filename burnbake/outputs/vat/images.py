@@ -2,7 +2,8 @@
 
 EXR goes through the OpenEXR bindings (each channel handed over in its own type, as the
 preview's frames); 16-bit PNG through OpenImageIO (its encoder picks the row filters). The
-export writes these into its temporary folder, so a file here need not be whole on its own.
+export writes these into its temporary folder, so a file here need not be whole on its own;
+TextureWriter overlaps one file's compression with building the next image.
 """
 
 from __future__ import annotations
@@ -38,6 +39,36 @@ def write_texture(path, data: np.ndarray, precision: str) -> None:
         _write_exr(path, data)
 
 
+class TextureWriter:
+    """Writes textures on one background thread, so the next image is built while this one
+    is compressed (the encoders release the GIL). At most one write is in flight: ``write``
+    waits for the one before (and raises its error); leaving the block waits for the last."""
+
+    def __init__(self):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="burnbake-vat")
+        self._pending = None
+
+    def write(self, path, data: np.ndarray, precision: str) -> None:
+        self.wait()
+        self._pending = self._pool.submit(write_texture, path, data, precision)
+
+    def wait(self) -> None:
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        try:
+            self.wait()  # a failure of ours or of the write: the file is done with either way
+        finally:
+            self._pool.shutdown(wait=True)
+
+
 def _write_exr(path, data: np.ndarray) -> None:
     import OpenEXR
 
@@ -61,7 +92,7 @@ def _write_png16(path, data: np.ndarray) -> None:
     c, h, w = data.shape
     data = np.moveaxis(data, 0, -1)  # OIIO takes interleaved pixels
     spec = oiio.ImageSpec(w, h, c, oiio.TypeUInt16)
-    spec.attribute("png:compressionLevel", 6)
+    spec.attribute("png:compressionLevel", 3)  # most of 6's size at a fraction of its time
     out = oiio.ImageOutput.create(str(path))
     if out is None:
         raise BurnbakeError(f"{path}: OpenImageIO cannot write PNG: {oiio.geterror()}")

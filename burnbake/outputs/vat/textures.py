@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from burnbake.outputs.vat.images import STORED, SUFFIX, encode, write_texture
+from burnbake.outputs.vat.images import STORED, SUFFIX, encode
 from burnbake.outputs.vat.layout import Grid, bounds, extent, oct_encode
 
 
@@ -25,11 +25,11 @@ def _files(name: str, precision: str, **stems) -> dict[str, str]:
     return {key: f"{name}_{stem}{SUFFIX[precision]}" for key, stem in stems.items()}
 
 
-def _write(path, grid: Grid, precision: str, values, constants=()) -> None:
-    """Write the texture whose frame f holds ``values(f)`` → (N, k) floats, then the
-    ``constants`` channels (4 channels in all)."""
-    write_texture(path, grid.planes(STORED[precision], values, constants,
-                                    encode=lambda v: encode(v, precision)), precision)
+def _write(writer, path, grid: Grid, precision: str, values, constants=()) -> None:
+    """Write (images.TextureWriter) the texture whose frame f holds ``values(f)`` → (N, k)
+    floats, then the ``constants`` channels (4 channels in all)."""
+    writer.write(path, grid.planes(STORED[precision], values, constants,
+                                   encode=lambda v: encode(v, precision)), precision)
 
 
 def _rgba(rgb: np.ndarray, alpha) -> np.ndarray:
@@ -40,7 +40,7 @@ def _rgba(rgb: np.ndarray, alpha) -> np.ndarray:
     return out
 
 
-def write_mesh_textures(folder, name: str, track, grid: Grid, precision: str) -> dict:
+def write_mesh_textures(writer, folder, name: str, track, grid: Grid, precision: str) -> dict:
     """Write NAME_pos/nrm/col/emi of ``track`` (MeshTrack) into ``folder``; the JSON "mesh"
     entry (without the carrier)."""
     lo, hi = bounds(track.points)
@@ -49,13 +49,13 @@ def write_mesh_textures(folder, name: str, track, grid: Grid, precision: str) ->
     scale = _scale(track.emission, precision)
     files = _files(name, precision, position="pos", normal="nrm", albedo="col", emission="emi")
 
-    _write(folder / files["position"], grid, precision,
+    _write(writer, folder / files["position"], grid, precision,
            lambda f: (track.points[f] - low) * inverse, (1.0,))
     # octahedral rg in [0, 1]; b = 0, a = 1
-    _write(folder / files["normal"], grid, precision,
+    _write(writer, folder / files["normal"], grid, precision,
            lambda f: (oct_encode(track.normals[f]) + 1.0) * 0.5, (0.0, 1.0))
-    _write(folder / files["albedo"], grid, precision, lambda f: track.albedo[f], (1.0,))
-    _write(folder / files["emission"], grid, precision,
+    _write(writer, folder / files["albedo"], grid, precision, lambda f: track.albedo[f], (1.0,))
+    _write(writer, folder / files["emission"], grid, precision,
            lambda f: track.emission[f] / np.float32(scale), (1.0,))
     return {"vertex_count": grid.items, "face_count": int(len(track.triangles)), **grid.to_json(),
             "bounds_min": lo.tolist(), "bounds_max": hi.tolist(), "emission_scale": scale,
@@ -65,7 +65,7 @@ def write_mesh_textures(folder, name: str, track, grid: Grid, precision: str) ->
                           "emission": "linear rgb * emission_scale"}}
 
 
-def write_sprite_textures(folder, name: str, layer: str, track, grid: Grid,
+def write_sprite_textures(writer, folder, name: str, layer: str, track, grid: Grid,
                           precision: str) -> dict:
     """Write NAME_LAYER_pos/col of ``track`` (SpriteTrack) into ``folder``; its JSON entry
     (without the carrier). Dead slots are 0 in every channel."""
@@ -85,8 +85,8 @@ def write_sprite_textures(folder, name: str, layer: str, track, grid: Grid,
         return _rgba(track.color[f] / scale * live[f][:, None], alpha)
 
     files = _files(name, precision, position=f"{layer}_pos", color=f"{layer}_col")
-    _write(folder / files["position"], grid, precision, position)
-    _write(folder / files["color"], grid, precision, color)
+    _write(writer, folder / files["position"], grid, precision, position)
+    _write(writer, folder / files["color"], grid, precision, color)
     encodings = {"position": "rgb=(c-min)/extent, a=size/size_max (0 = dead)",
                  "color": ("linear rgb * emission_scale (emission), a=1 (0 = dead)" if fire
                            else "linear rgb (displayColor), a=opacity (0 = dead)")}

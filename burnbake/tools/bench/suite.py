@@ -12,6 +12,7 @@ import numpy as np
 from burnbake.tools.bench.bake import bench_bake, bench_warm
 from burnbake.tools.bench.common import geodesic_sphere
 from burnbake.tools.bench.kernels import bench_blocks, bench_kernel
+from burnbake.tools.bench.export import bench_export
 from burnbake.tools.bench.preview import bench_preview
 from burnbake.tools.bench.scene import bench_scene, bench_support
 from burnbake.tools.bench.threads import bench_threads
@@ -75,7 +76,7 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
         tmp = pathlib.Path(tmp)
         frames = 24 if quick else 240
-        view = threads = None
+        view = threads = exported = None
         if cpu:
             whole = bench_bake(100, frames, tmp, log=log)
             warm = bench_warm(tmp, log=log)
@@ -83,6 +84,7 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
                 if bunny.exists() else None
             threads = bench_threads(mesh if bunny.exists() else sphere, tmp, quick=quick,
                                     log=log)
+            exported = bench_export(tmp, quick=quick, log=log)
         if device != "cpu":
             from burnbake.tools.bench.cuda import run_cuda_bench
 
@@ -97,4 +99,5 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
                     "trimesh": trimesh.__version__},
         "kernels": kernels, "blocks": blocks, "scene": scene, "support": support, "bake": whole,
         "warm": warm, "threads": threads, "goals": GOALS, "cuda": cuda, "preview": view,
+        "export": exported,
     }

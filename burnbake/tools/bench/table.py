@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from burnbake.tools.bench.export import format_export
+
 
 def _threads_table(t: dict | None) -> list[str]:
     if not t:
@@ -98,6 +100,7 @@ def format_table(r: dict) -> str:
                   f"read + render alone: {pv['read_render_fps']:.1f} fps; whole previews of "
                   f"{pv['frames']} frames (encoding on the writer thread): {pv['exr_fps']:.1f} fps "
                   f"to EXR, {pv['png_fps']:.1f} fps to PNG"]
+    lines += format_export(r.get("export"))
     lines += ["", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
               "bake <= 1.3x write-only; warm 1-frame bake <= 2 s; "
               "paper's scene >= 2000 steps/s; preview >= 30 fps at 512x512"]
