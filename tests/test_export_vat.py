@@ -475,3 +475,35 @@ def test_the_shared_models_export_and_decode(request, tmp_path, model):
         assert error <= 1e-3 * diagonal(reader), (frame, error)
     (report,) = validate([out / f"{source.stem}.glb"])
     assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
+
+
+def test_a_points_only_cache_keeps_each_particle_in_its_slot(tmp_path):
+    # particles.schema: points writes only the live particles: each id gets a slot it keeps
+    mesh = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(2).export(mesh)
+    cache = tmp_path / "pts.usdc"
+    bake(mesh, output=cache, frames="1:12", quiet=True,
+         overrides=FAST + PARTICLES + ["particles.schema=points"])
+    reader = CacheReader(cache)
+    assert reader.instancers == [] and reader.pools == ["Fire", "Smoke"]
+    out = tmp_path / "pts.vat"
+    export(cache, to="vat", output=out, layers="fire", precision="float")
+    got = decode(out)["fire"]
+    d = diagonal(reader)
+    slot_of = {}
+    for f, frame in enumerate(reader.frames):
+        pts = reader.pool_frame("Fire", frame)
+        widths = pts["scales"][:, 0]
+        live = widths > 0
+        g = got[f]
+        assert int((g["size"] > 0).sum()) == int(live.sum())
+        for pid, p, w in zip(pts["ids"][live], pts["positions"][live], widths[live]):
+            # a unit-sphere prototype scaled by its width: the sprite is the width across
+            slot = np.flatnonzero(np.linalg.norm(g["centre"] - p, axis=1) <= 1e-5 * d)
+            slot = [s for s in slot if abs(g["size"][s] - w) <= 1e-5 * w]
+            assert len(slot) >= 1
+            if pid in slot_of:  # an id keeps its slot while it lives
+                assert slot_of[pid] in slot
+            else:
+                slot_of[pid] = slot[0]
+    assert len(slot_of) > 0
