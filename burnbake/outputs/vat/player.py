@@ -1,0 +1,165 @@
+"""NAME.html: the self-contained WebGL 2 player of an export folder (no network; opens from
+file://). The page embeds NAME.json, the carriers' TEXCOORD_0/1 and indices, every texture as
+base64 half floats (uploaded as RGB16F/RGBA16F) and the GLSL decoder of shaders/; web/player.js
+draws the mesh and the sprites with it from the JSON's camera (the preview's).
+
+``write_player(folder, name)`` reads what the exporter already wrote into ``folder`` (the
+JSON, the .glb carriers and the textures), so the page plays the files as an engine would get
+them; the exporter may hand over ``meta`` and ``textures`` it still holds to skip reading back.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import pathlib
+import struct
+from importlib import resources
+
+import numpy as np
+
+from burnbake.outputs.vat.shaders import shader_files
+
+# channels the page uploads of each texture (the rest of RGBA is constant in the layout)
+CHANNELS = {("mesh", "position"): 3, ("mesh", "normal"): 2, ("mesh", "albedo"): 3,
+            ("mesh", "emission"): 3, ("fire", "position"): 4, ("fire", "color"): 3,
+            ("smoke", "position"): 4, ("smoke", "color"): 4}
+LAYERS = ("mesh", "fire", "smoke")
+WEB_SHADERS = ("burnbake_vat_mesh.vert", "burnbake_vat_mesh.frag", "burnbake_vat_sprite.vert",
+               "burnbake_vat_sprite.frag")
+_GLB_MAGIC, _JSON_CHUNK, _BIN_CHUNK = 0x46546C67, 0x4E4F534A, 0x004E4942
+_COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
+               5126: np.float32}
+_WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+
+
+def read_glb(path) -> dict[str, np.ndarray]:
+    """The first mesh of a .glb, its primitives concatenated: {'indices': (T*3,) uint32, and
+    per attribute name (TEXCOORD_0, TEXCOORD_1, POSITION, ...) (V, k) float32}."""
+    blob = pathlib.Path(path).read_bytes()
+    magic, _, total = struct.unpack_from("<III", blob, 0)
+    if magic != _GLB_MAGIC or total > len(blob):
+        raise ValueError(f"{path}: not a whole glTF binary")
+    gltf, binary, offset = None, b"", 12
+    while offset < total:
+        length, kind = struct.unpack_from("<II", blob, offset)
+        chunk = blob[offset + 8: offset + 8 + length]
+        if kind == _JSON_CHUNK:
+            gltf = json.loads(chunk)
+        elif kind == _BIN_CHUNK:
+            binary = chunk
+        offset += 8 + length
+
+    def accessor(index: int) -> np.ndarray:
+        acc = gltf["accessors"][index]
+        view = gltf["bufferViews"][acc["bufferView"]]
+        dtype = np.dtype(_COMPONENTS[acc["componentType"]]).newbyteorder("<")
+        width = _WIDTHS[acc["type"]]
+        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+        stride = view.get("byteStride") or dtype.itemsize * width
+        rows = np.ndarray((acc["count"], width), dtype, binary, start, (stride, dtype.itemsize))
+        if acc.get("normalized"):
+            return rows.astype(np.float32) / np.iinfo(dtype).max
+        return rows.astype(np.float32 if dtype.kind == "f" else np.uint32)
+
+    out: dict[str, list] = {}
+    base = 0
+    for prim in gltf["meshes"][0]["primitives"]:
+        attrs = {name: accessor(i) for name, i in prim["attributes"].items()}
+        count = len(next(iter(attrs.values())))
+        idx = (accessor(prim["indices"]).reshape(-1) if "indices" in prim
+               else np.arange(count, dtype=np.uint32))
+        out.setdefault("indices", []).append(idx + base)
+        for name, a in attrs.items():
+            out.setdefault(name, []).append(a)
+        base += count
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
+def read_texture(path) -> np.ndarray:
+    """(H, W, C) float32 of an EXR or 16-bit PNG of the export, row 0 the image's top row
+    (PNG values as stored, / 65535)."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise ValueError(f"{path}: {oiio.geterror()}")
+    try:
+        pixels = inp.read_image(0, 0, 0, inp.spec().nchannels, "float")
+    finally:
+        inp.close()
+    if pixels is None:
+        raise ValueError(f"{path}: unreadable image")
+    return np.asarray(pixels, np.float32)
+
+
+def _b64(array: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(array).astype(array.dtype.newbyteorder("<"))
+                            .tobytes()).decode("ascii")
+
+
+def _texture_payload(image: np.ndarray, channels: int) -> dict:
+    h, w = image.shape[:2]
+    img = image.reshape(h, w, -1)
+    if img.shape[2] < channels:  # a grey or RGB file where the page takes more: pad with 1
+        img = np.concatenate([img, np.ones((h, w, channels - img.shape[2]), img.dtype)], 2)
+    half = np.clip(img[:, :, :channels], -65504.0, 65504.0).astype(np.float16)
+    return {"width": int(w), "height": int(h), "channels": channels, "data": _b64(half)}
+
+
+def _layer_payload(folder: pathlib.Path, layer: str, info: dict, textures: dict) -> dict:
+    """One layer's carrier and textures, as the page's JSON holds them."""
+    glb = read_glb(folder / info["carrier"])
+    carrier = {"uv1": _b64(glb["TEXCOORD_1"][:, :2].astype(np.float32)),
+               "indices": _b64(glb["indices"].astype(np.uint32)),
+               "index_count": int(len(glb["indices"]))}
+    if layer != "mesh":
+        carrier["uv0"] = _b64(glb["TEXCOORD_0"][:, :2].astype(np.float32))
+    out = {"carrier": carrier, "textures": {}}
+    for kind, file_name in info["textures"].items():
+        if (layer, kind) not in CHANNELS:
+            continue
+        image = textures.get(file_name)
+        if image is None:
+            image = read_texture(folder / file_name)
+        out["textures"][kind] = _texture_payload(image, CHANNELS[(layer, kind)])
+    return out
+
+
+def _web(name: str) -> str:
+    return resources.files("burnbake.outputs.vat").joinpath("web", name).read_text("utf-8")
+
+
+def player_html(folder, name: str, meta: dict | None = None, textures: dict | None = None) -> str:
+    """The page's text for the export ``name`` in ``folder`` (see the module docstring)."""
+    folder = pathlib.Path(folder)
+    if meta is None:
+        meta = json.loads((folder / f"{name}.json").read_text("utf-8"))
+    textures = textures or {}
+    shaders = shader_files()
+    data = {"meta": meta, "shaders": {k: shaders[k] for k in WEB_SHADERS}}
+    for layer in LAYERS:
+        if isinstance(meta.get(layer), dict):
+            data[layer] = _layer_payload(folder, layer, meta[layer], textures)
+    # "</" cannot close the <script> that holds the JSON once escaped
+    text = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    page = _web("player.html")
+    title = str(meta.get("source", name)).replace("&", "&amp;").replace("<", "&lt;")
+    return (page.replace("__TITLE__", title).replace("__SCRIPT__", _web("player.js"))
+            .replace("__DATA__", text))
+
+
+def write_player(folder, name: str, meta: dict | None = None,
+                 textures: dict | None = None) -> pathlib.Path:
+    """Write ``folder``/``name``.html (whole or not at all) and return its path.
+
+    folder: the export folder holding NAME.json, the carriers and the textures (the exporter's
+    temporary folder); meta: NAME.json's dict (read from the folder when None); textures:
+    {file name in the JSON: (H, W, C) float32 as written, row 0 the top row} for any the
+    caller still holds (the rest are read from the folder)."""
+    path = pathlib.Path(folder) / f"{name}.html"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(player_html(folder, name, meta, textures), "utf-8")
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,38 @@
+// burnbake-vat/1 smoke sprites for Godot 4: put on NAME_smoke.glb as a ShaderMaterial; uniforms
+// from NAME.json "smoke". Each quad faces the camera; a dead slot (size 0) collapses.
+shader_type spatial;
+render_mode blend_mix, cull_disabled, depth_draw_never, shadows_disabled;
+
+#include "burnbake_vat.gdshaderinc"
+
+uniform sampler2D position_texture : filter_nearest, repeat_disable;  // NAME_smoke_pos
+uniform sampler2D color_texture : filter_nearest, repeat_disable;     // NAME_smoke_col
+uniform vec3 bounds_min;
+uniform vec3 bounds_max;
+uniform float size_max = 1.0;
+uniform int frame_count = 1;
+uniform float fps = 24.0;
+uniform int frame = -1;
+uniform bool loop = true;
+uniform float time_offset = 0.0;
+
+varying vec4 vat_color;
+
+void vertex() {
+	int f = bbvat_frame(frame, TIME - time_offset, fps, frame_count, loop);
+	ivec2 texel = bbvat_texel(UV2, f, frame_count, textureSize(position_texture, 0));
+	vec4 s = texelFetch(position_texture, texel, 0);
+	mat3 world_to_model = inverse(mat3(MODEL_MATRIX));
+	vec3 right = normalize(world_to_model * INV_VIEW_MATRIX[0].xyz);
+	vec3 up = normalize(world_to_model * INV_VIEW_MATRIX[1].xyz);
+	vec2 offset = (UV - 0.5) * s.a * size_max;
+	VERTEX = bounds_min + s.rgb * bbvat_extent(bounds_min, bounds_max) + offset.x * right + offset.y * up;
+	vat_color = texelFetch(color_texture, texel, 0);
+}
+
+void fragment() {
+	vec2 d = UV * 2.0 - 1.0;
+	float spot = clamp(1.0 - dot(d, d), 0.0, 1.0);
+	ALBEDO = vat_color.rgb;
+	ALPHA = vat_color.a * spot * spot;
+}
