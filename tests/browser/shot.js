@@ -7,6 +7,30 @@ const os = require("os");
 const path = require("path");
 const { chromium } = require("playwright-core");
 
+// The controls as a viewer uses them: the page opened without #frame plays (its frame moves
+// on); the button pauses it (the frame stays); the slider picks a frame; #frame=N by hash.
+async function interact(page) {
+  const frame = () => page.evaluate(() => window.burnbake.frameIndex);
+  const out = { startedPlaying: await page.evaluate(() => window.burnbake.playing) };
+  const first = await frame();
+  await page.waitForFunction((f) => window.burnbake.frameIndex !== f, first, { timeout: 60000 });
+  out.advanced = true;
+  await page.click("#play");
+  out.pausedAfterClick = !(await page.evaluate(() => window.burnbake.playing));
+  const held = await frame();
+  await page.waitForTimeout(500);
+  out.heldWhilePaused = (await frame()) === held;
+  out.label = await page.textContent("#label");
+  await page.locator("#frame").fill("2");
+  out.sliderFrame = await frame();
+  // a frame past the last shows the last: the hash is followed after load too
+  await page.evaluate(() => { location.hash = "frame=999999&size=" + location.hash.split("size=")[1]; });
+  await page.waitForFunction(() => window.burnbake.frameIndex === window.burnbake.frameCount - 1,
+                             null, { timeout: 60000 });
+  out.hashFrame = await frame();
+  return out;
+}
+
 async function main() {
   const [executablePath, jobsPath] = process.argv.slice(2);
   const jobs = JSON.parse(fs.readFileSync(jobsPath, "utf8"));
@@ -38,6 +62,7 @@ async function main() {
       const state = await page.evaluate(() => ({ ready: window.burnbake.ready, error: window.burnbake.error,
                                                  frameIndex: window.burnbake.frameIndex,
                                                  playing: window.burnbake.playing }));
+      if (job.interact) Object.assign(state, await interact(page));
       await page.locator("#view").screenshot({ path: job.out });
       process.stdout.write(JSON.stringify(Object.assign({ out: job.out, console }, state)) + "\n");
       ok = ok && state.ready && !state.error;

@@ -10,11 +10,12 @@
     key: [1.25, 1.18, 1.05], sky: [0.26, 0.29, 0.35], bounce: [0.10, 0.09, 0.08],
     keyAzimuth: 40.0, keyElevation: 50.0, exposure: -0.75, background: [0.05, 0.055, 0.065],
   };
-  const state = window.burnbake = { ready: false, error: null, frameIndex: 0, playing: true };
+  const state = window.burnbake = {ready: false, error: null, frameIndex: 0, playing: true, frameCount: 0};
   const data = JSON.parse(document.getElementById("burnbake-data").textContent);
   const meta = data.meta;
   const frames = meta.frames;
   const F = meta.frame_count;
+  state.frameCount = F;
 
   function fail(message) {
     state.error = message;
