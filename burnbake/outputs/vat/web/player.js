@@ -283,7 +283,7 @@
     state.frameIndex = i;
     slider.value = String(i);
     label.textContent = `frame ${frames[i]} (${i + 1}/${F}) · ${meta.fps.toFixed(2)} fps` +
-      ` · drawing at ${drawnRate.toFixed(0)} fps`;
+      (state.playing ? ` · drawing at ${drawnRate.toFixed(0)} fps` : " · paused");
     draw(i);
     drawnFrames++;
   }
