@@ -1,7 +1,9 @@
 """NAME.html: the self-contained WebGL 2 player of an export folder (no network; opens from
 file://). The page embeds NAME.json, the carriers' TEXCOORD_0/1 and indices, every texture as
-base64 half floats (uploaded as RGB16F/RGBA16F) and the GLSL decoder of shaders/; web/player.js
-draws the mesh and the sprites with it from the JSON's camera (the preview's).
+half floats (uploaded as RGB16F/RGBA16F) and the GLSL decoder of shaders/; web/player.js
+draws the mesh and the sprites with it from the JSON's camera (the preview's). Arrays are
+zlib-deflated, then base64 (the browser inflates them with DecompressionStream): raw half
+floats in base64 would make the page 4x the EXRs' size, deflated they are about 1.3x.
 
 ``write_player(folder, name)`` reads what the exporter already wrote into ``folder`` (the
 JSON, the .glb carriers and the textures), so the page plays the files as an engine would get
@@ -15,6 +17,7 @@ import json
 import os
 import pathlib
 import struct
+import zlib
 from importlib import resources
 
 import numpy as np
@@ -94,9 +97,13 @@ def read_texture(path) -> np.ndarray:
     return np.asarray(pixels, np.float32)
 
 
+DEFLATE_LEVEL = 6  # zlib's default: level 1 is 20% larger and hardly faster on these arrays
+
+
 def _b64(array: np.ndarray) -> str:
-    return base64.b64encode(np.ascontiguousarray(array).astype(array.dtype.newbyteorder("<"))
-                            .tobytes()).decode("ascii")
+    """base64 of the zlib-deflated little-endian bytes of ``array``."""
+    raw = np.ascontiguousarray(array).astype(array.dtype.newbyteorder("<")).tobytes()
+    return base64.b64encode(zlib.compress(raw, DEFLATE_LEVEL)).decode("ascii")
 
 
 def _texture_payload(image: np.ndarray, channels: int) -> dict:

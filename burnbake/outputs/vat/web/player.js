@@ -5,7 +5,7 @@
 // &size=WxH fixes the canvas in pixels, &aa=0 turns off antialiasing (one sample per pixel, as
 // `burnbake preview` renders). window.burnbake.ready is true once a frame has been drawn.
 "use strict";
-(function () {
+(async function () {
   const LOOK = {  // the preview's lights (burnbake/config.py PREVIEW_*)
     key: [1.25, 1.18, 1.05], sky: [0.26, 0.29, 0.35], bounce: [0.10, 0.09, 0.08],
     keyAzimuth: 40.0, keyElevation: 50.0, exposure: -0.75, background: [0.05, 0.055, 0.065],
@@ -69,12 +69,23 @@
     return {program: p, uniforms: uniforms};
   }
 
-  function bytes(b64) {
+  async function inflate(b64) {  // base64 of zlib-deflated bytes (player.py's _b64)
     const s = atob(b64);
-    const out = new Uint8Array(s.length);
-    for (let i = 0; i < s.length; i++) out[i] = s.charCodeAt(i);
-    return out.buffer;
+    const packed = new Uint8Array(s.length);
+    for (let i = 0; i < s.length; i++) packed[i] = s.charCodeAt(i);
+    const stream = new Blob([packed]).stream().pipeThrough(new DecompressionStream("deflate"));
+    return new Response(stream).arrayBuffer();
   }
+  // every array of the page, inflated once before WebGL starts (keyed by its base64 text)
+  const arrays = new Map();
+  async function inflateAll(node) {
+    if (typeof node === "string") return;
+    for (const [k, v] of Object.entries(node)) {
+      if (["data", "uv0", "uv1", "indices"].includes(k) && typeof v === "string") arrays.set(v, await inflate(v));
+      else if (v && typeof v === "object") await inflateAll(v);
+    }
+  }
+  const bytes = (b64) => arrays.get(b64);
   const FORMATS = {1: ["R16F", "RED"], 2: ["RG16F", "RG"], 3: ["RGB16F", "RGB"], 4: ["RGBA16F", "RGBA"]};
   function texture(t, fallback) {  // t: {width, height, channels, data: base64 float16}
     const tex = gl.createTexture();
@@ -115,6 +126,7 @@
 
   let meshDraw = null, spriteDraws = [];
   try {
+    await inflateAll({mesh: data.mesh, fire: data.fire, smoke: data.smoke});
     if (data.mesh) {
       const m = data.mesh;
       meshDraw = Object.assign(program("burnbake_vat_mesh.vert", "burnbake_vat_mesh.frag"),
@@ -279,17 +291,22 @@
   const label = document.getElementById("label");
   slider.max = String(F - 1);
   let clock = 0, last = null, drawnFrames = 0, drawnSince = performance.now(), drawnRate = 0;
+  function updateLabel() {
+    const i = state.frameIndex;
+    label.textContent = `frame ${frames[i]} (${i + 1}/${F}) · ${meta.fps.toFixed(2)} fps` +
+      (state.playing ? ` · drawing at ${drawnRate.toFixed(0)} fps` : " · paused");
+  }
   function show(i) {
     state.frameIndex = i;
     slider.value = String(i);
-    label.textContent = `frame ${frames[i]} (${i + 1}/${F}) · ${meta.fps.toFixed(2)} fps` +
-      (state.playing ? ` · drawing at ${drawnRate.toFixed(0)} fps` : " · paused");
+    updateLabel();
     draw(i);
     drawnFrames++;
   }
   function setPlaying(on) {
     state.playing = on;
     play.textContent = on ? "Pause" : "Play";
+    updateLabel();
     if (on) { clock = state.frameIndex / meta.fps; last = null; }
   }
   play.addEventListener("click", () => setPlaying(!state.playing));
@@ -339,4 +356,9 @@
   gl.finish();
   state.ready = true;
   requestAnimationFrame(tick);
-})();
+})().catch((e) => {  // whatever went wrong, the page says so (and tests see it)
+  window.burnbake.error = String(e && e.stack || e);
+  const m = document.getElementById("message");
+  m.textContent = "The player stopped: " + e;
+  m.style.display = "block";
+});
