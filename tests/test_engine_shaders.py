@@ -139,7 +139,8 @@ def test_the_compile_check_can_fail(shaders):
 def test_godot_shaders_use_only_what_their_include_defines(shaders):
     include = (shaders / "burnbake_vat.gdshaderinc").read_text()
     defined = set(re.findall(r"^\w+\s+(bbvat_\w+)\s*\(", include, re.M))
-    assert {"bbvat_frame", "bbvat_texel", "bbvat_extent", "bbvat_oct_decode"} <= defined
+    assert {"bbvat_frame", "bbvat_texel", "bbvat_extent", "bbvat_oct_decode",
+            "bbvat_billboard"} <= defined
     for name in GODOT[1:]:
         text = (shaders / name).read_text()
         assert text.startswith("//") and "\nshader_type spatial;" in text

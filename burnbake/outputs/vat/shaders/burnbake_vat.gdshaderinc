@@ -33,3 +33,16 @@ vec3 bbvat_oct_decode(vec2 e) {
 	}
 	return normalize(n);
 }
+
+// A sprite slot's billboard corner in model space: s is its position texel (rgb the centre in
+// the pool's bounds, a = size / size_max), corner the quad corner (UV, in {0,1}^2); the quad
+// faces the camera (inv_view: INV_VIEW_MATRIX, model: MODEL_MATRIX). Size 0 (a dead slot)
+// collapses the quad to its centre.
+vec3 bbvat_billboard(vec4 s, vec3 bounds_min, vec3 bounds_max, float size_max, vec2 corner,
+		mat4 model, mat4 inv_view) {
+	mat3 world_to_model = inverse(mat3(model));
+	vec3 right = normalize(world_to_model * inv_view[0].xyz);
+	vec3 up = normalize(world_to_model * inv_view[1].xyz);
+	vec2 offset = (corner - 0.5) * s.a * size_max;
+	return bounds_min + s.rgb * bbvat_extent(bounds_min, bounds_max) + offset.x * right + offset.y * up;
+}

@@ -23,11 +23,7 @@ void vertex() {
 	int f = bbvat_frame(frame, TIME - time_offset, fps, frame_count, loop);
 	ivec2 texel = bbvat_texel(UV2, f, frame_count, textureSize(position_texture, 0));
 	vec4 s = texelFetch(position_texture, texel, 0);
-	mat3 world_to_model = inverse(mat3(MODEL_MATRIX));
-	vec3 right = normalize(world_to_model * INV_VIEW_MATRIX[0].xyz);
-	vec3 up = normalize(world_to_model * INV_VIEW_MATRIX[1].xyz);
-	vec2 offset = (UV - 0.5) * s.a * size_max;
-	VERTEX = bounds_min + s.rgb * bbvat_extent(bounds_min, bounds_max) + offset.x * right + offset.y * up;
+	VERTEX = bbvat_billboard(s, bounds_min, bounds_max, size_max, UV, MODEL_MATRIX, INV_VIEW_MATRIX);
 	vat_color = texelFetch(color_texture, texel, 0).rgb * emission_scale;
 }
 
