@@ -77,9 +77,11 @@ function texture(gl, t, fallback) {  // t: {width, height, channels, data} or a 
   gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
   if (t) {
     const [internal, format] = FORMATS[t.channels];
+    const values = new Uint16Array(t.data);  // half floats; each frame stored as its difference
+    for (let i = t.frame_values; i < values.length; i++) values[i] += values[i - t.frame_values];
     // rows in file order: texelFetch's row 0 is the image's top row, as the decoder expects
     gl.texImage2D(gl.TEXTURE_2D, 0, gl[internal], t.width, t.height, 0, gl[format],
-                  gl.HALF_FLOAT, new Uint16Array(t.data));
+                  gl.HALF_FLOAT, values);
   } else {
     gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, 1, 1, 0, gl.RGBA, gl.FLOAT, new Float32Array(fallback));
   }
