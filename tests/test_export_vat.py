@@ -365,7 +365,10 @@ def test_a_failed_export_leaves_nothing_and_keeps_the_previous_one(cache, tmp_pa
 
     out = tmp_path / "ball.vat"
     export(cache, to="vat", output=out, frames="1:4", layers="mesh")
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    def contents():  # every file of the folder (shaders/ too) by its relative path
+        return {str(p.relative_to(out)): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+
+    before = contents()
     calls = []
 
     def failing(path, data, precision):
@@ -378,7 +381,7 @@ def test_a_failed_export_leaves_nothing_and_keeps_the_previous_one(cache, tmp_pa
     monkeypatch.setattr(images, "write_texture", failing)
     with pytest.raises(OSError):
         export(cache, to="vat", output=out, frames="1:12")
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # untouched
+    assert contents() == before  # untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ball.vat"]  # no temporary left
     monkeypatch.undo()
     # a new export replaces the old one whole
