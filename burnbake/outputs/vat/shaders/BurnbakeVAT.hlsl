@@ -48,7 +48,7 @@ float2 BurnbakeVAT_UV(float2 uv1, float Frame, float FrameCount)
 float3 BurnbakeVAT_Extent(float3 BoundsMin, float3 BoundsMax)
 {
     float3 e = BoundsMax - BoundsMin;
-    return e == 0 ? 1 : e;  // a flat axis: the texture holds 0 there
+    return e + (float3)(e == 0);  // a flat axis (extent 0 -> 1): the texture holds 0 there
 }
 
 // Standard octahedral decoding of e in [-1, 1]^2.

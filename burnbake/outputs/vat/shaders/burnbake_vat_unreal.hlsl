@@ -23,7 +23,7 @@ float v_top = FlipV > 0.5 ? 1 - UV1.y : UV1.y;
 float2 uv = float2(UV1.x, v_top + Frame / FrameCount);
 if (FlipV > 0.5) uv.y = 1 - uv.y;
 float3 extent = BoundsMax - BoundsMin;
-extent = extent == 0 ? 1 : extent;
+extent += (float3)(extent == 0);  // a flat axis: extent 1 (the texture holds 0 there)
 float3 p = BoundsMin + Texture2DSampleLevel(PositionTex, PositionTexSampler, uv, 0).rgb * extent;
 float2 e = Texture2DSampleLevel(NormalTex, NormalTexSampler, uv, 0).rg * 2 - 1;
 float3 n = float3(e, 1 - abs(e.x) - abs(e.y));

@@ -18,7 +18,7 @@ float v_top = FlipV > 0.5 ? 1 - UV1.y : UV1.y;
 float2 uv = float2(UV1.x, v_top + Frame / FrameCount);
 if (FlipV > 0.5) uv.y = 1 - uv.y;
 float3 extent = BoundsMax - BoundsMin;
-extent = extent == 0 ? 1 : extent;
+extent += (float3)(extent == 0);  // a flat axis: extent 1 (the texture holds 0 there)
 float4 s = Texture2DSampleLevel(PositionTex, PositionTexSampler, uv, 0);
 float3 centre = BoundsMin + s.rgb * extent;
 if (SwapYZ > 0.5) centre = centre.xzy;
