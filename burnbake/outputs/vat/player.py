@@ -13,6 +13,7 @@ them; the exporter may hand over ``meta`` and ``textures`` it still holds to ski
 from __future__ import annotations
 
 import base64
+import functools
 import json
 import os
 import pathlib
@@ -25,10 +26,15 @@ import numpy as np
 
 from burnbake.outputs.vat.shaders import shader_files
 
-# channels the page uploads of each texture (the rest of RGBA is constant in the layout)
-CHANNELS = {("mesh", "position"): 3, ("mesh", "normal"): 2, ("mesh", "albedo"): 3,
-            ("mesh", "emission"): 3, ("fire", "position"): 4, ("fire", "color"): 3,
-            ("smoke", "position"): 4, ("smoke", "color"): 4}
+# what the page uploads of each texture: its channels (the rest of RGBA is constant in the
+# layout) and how it stores them. Positions, emission and the sprites stay half floats; the
+# albedo goes as 8-bit sRGB (an SRGB8 texture: texelFetch gives back linear values, and 8-bit
+# sRGB is what a display shows of a base colour anyway) and the octahedral normals as 8-bit
+# unorm (within a degree): together a third of the page for a crate.
+TEXTURES = {("mesh", "position"): (3, "half"), ("mesh", "normal"): (2, "unorm8"),
+            ("mesh", "albedo"): (3, "srgb8"), ("mesh", "emission"): (3, "half"),
+            ("fire", "position"): (4, "half"), ("fire", "color"): (3, "half"),
+            ("smoke", "position"): (4, "half"), ("smoke", "color"): (4, "half")}
 LAYERS = ("mesh", "fire", "smoke")
 WEB_SHADERS = ("burnbake_vat_mesh.vert", "burnbake_vat_mesh.frag", "burnbake_vat_sprite.vert",
                "burnbake_vat_sprite.frag")
@@ -82,8 +88,17 @@ def read_glb(path) -> dict[str, np.ndarray]:
 
 
 def read_texture(path) -> np.ndarray:
-    """(H, W, C) float32 of an EXR or 16-bit PNG of the export, row 0 the image's top row
-    (PNG values as stored, / 65535)."""
+    """(H, W, C) values of an export's texture, row 0 the image's top row: an EXR's channels
+    (R, G, B, A) in their stored type (half or float, through OpenEXR: 4x faster than
+    OpenImageIO's conversion), a 16-bit PNG's as float32 stored / 65535."""
+    path = pathlib.Path(path)
+    if path.suffix.lower() == ".exr":
+        import OpenEXR
+
+        with OpenEXR.File(str(path), separate_channels=True) as exr:
+            channels = exr.channels()
+            names = [c for c in "RGBA" if c in channels] or sorted(channels)
+            return np.stack([channels[c].pixels for c in names], axis=-1)
     import OpenImageIO as oiio
 
     inp = oiio.ImageInput.open(str(path))
@@ -109,21 +124,40 @@ def _b64(array: np.ndarray) -> str:
     return base64.b64encode(zlib.compress(raw, DEFLATE_LEVEL)).decode("ascii")
 
 
-def _texture_payload(image: np.ndarray, channels: int, frame_count: int) -> dict:
-    """A texture as the page holds it: ``channels`` of the (H, W, C) image as half floats,
-    each frame's block of rows stored as its difference from the previous frame's (uint16
-    bit patterns, wrapping; the page adds them back up). deflate's 32 KB window cannot reach
-    the previous frame of a wide texture, and a vertex that did not move, or whose colour did
-    not change, differs by 0: a crate's 60 frames compress to 0.67x of the plain halves."""
+@functools.cache
+def _byte_table(storage: str) -> np.ndarray:
+    """(65536,) uint8: the 8-bit storage of every half float, by its bit pattern (a table: the
+    sRGB power over a whole texture takes seconds, a lookup a fraction of one)."""
+    v = np.arange(65536, dtype=np.uint16).view(np.float16).astype(np.float64)
+    v = np.clip(np.nan_to_num(v, nan=0.0), 0.0, 1.0)
+    if storage == "srgb8":
+        v = np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1.0 / 2.4) - 0.055)
+    return np.round(v * 255.0).astype(np.uint8)
+
+
+def _encode(values: np.ndarray, storage: str) -> np.ndarray:
+    """(H, W, C) texture values -> the page's integers: half-float bit patterns (uint16), or
+    uint8 (unorm8: round(v * 255); srgb8: the sRGB encoding of linear v), from the halves."""
+    if values.dtype != np.float16:  # float EXR or PNG: to half, inf beyond its range
+        values = np.clip(values, -65504.0, 65504.0).astype(np.float16)
+    bits = np.ascontiguousarray(values).view(np.uint16)
+    return bits if storage == "half" else _byte_table(storage)[bits]
+
+
+def _texture_payload(image: np.ndarray, channels: int, storage: str, frame_count: int) -> dict:
+    """A texture as the page holds it: ``channels`` of the (H, W, C) image encoded as
+    ``storage`` (see TEXTURES), each frame's block of rows stored as its difference from the
+    previous frame's (wrapping integers; the page adds them back up). deflate's 32 KB window
+    cannot reach the previous frame of a wide texture, and a vertex that did not move, or whose
+    colour did not change, differs by 0: a crate's positions deflate to 0.4x of the plain halves."""
     h, w = image.shape[:2]
     img = image.reshape(h, w, -1)
     if img.shape[2] < channels:  # a grey or RGB file where the page takes more: pad with 1
         img = np.concatenate([img, np.ones((h, w, channels - img.shape[2]), img.dtype)], 2)
-    bits = np.clip(img[:, :, :channels], -65504.0, 65504.0).astype(np.float16).view(np.uint16)
-    frames = bits.reshape(frame_count, -1)
+    frames = _encode(img[:, :, :channels], storage).reshape(frame_count, -1)
     delta = frames.copy()
     delta[1:] -= frames[:-1]
-    return {"width": int(w), "height": int(h), "channels": channels,
+    return {"width": int(w), "height": int(h), "channels": channels, "storage": storage,
             "frame_values": int(frames.shape[1]), "data": _b64(delta)}
 
 
@@ -145,14 +179,14 @@ def _payload(folder: pathlib.Path, meta: dict, textures: dict) -> dict:
         info = meta.get(layer)
         if isinstance(info, dict):
             jobs += [(layer, kind, name) for kind, name in info["textures"].items()
-                     if (layer, kind) in CHANNELS]
+                     if (layer, kind) in TEXTURES]
 
     def texture(job):
         layer, kind, name = job
         image = textures.get(name)
         if image is None:
             image = read_texture(folder / name)
-        return _texture_payload(image, CHANNELS[(layer, kind)], int(meta["frame_count"]))
+        return _texture_payload(image, *TEXTURES[(layer, kind)], int(meta["frame_count"]))
 
     out = {layer: {"carrier": _carrier_payload(folder, layer, meta[layer]), "textures": {}}
            for layer in LAYERS if isinstance(meta.get(layer), dict)}

@@ -69,19 +69,27 @@ function program(gl, vertSource, fragSource) {  // {program, uniforms: {name: lo
   return {program: p, uniforms: uniforms};
 }
 
-const FORMATS = {1: ["R16F", "RED"], 2: ["RG16F", "RG"], 3: ["RGB16F", "RGB"], 4: ["RGBA16F", "RGBA"]};
+// the page's storage of a texture (player.py TEXTURES) -> internal format, format, type, array
+const FORMATS = {
+  half: {1: ["R16F", "RED"], 2: ["RG16F", "RG"], 3: ["RGB16F", "RGB"], 4: ["RGBA16F", "RGBA"]},
+  unorm8: {1: ["R8", "RED"], 2: ["RG8", "RG"], 3: ["RGB8", "RGB"], 4: ["RGBA8", "RGBA"]},
+  srgb8: {3: ["SRGB8", "RGB"], 4: ["SRGB8_ALPHA8", "RGBA"]},
+};
 
-function texture(gl, t, fallback) {  // t: {width, height, channels, data} or a 1x1 stand-in
+function texture(gl, t, fallback) {  // t: {width, height, channels, storage, data} or a 1x1 stand-in
   const tex = gl.createTexture();
   gl.bindTexture(gl.TEXTURE_2D, tex);
   gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
   if (t) {
-    const [internal, format] = FORMATS[t.channels];
-    const values = new Uint16Array(t.data);  // half floats; each frame stored as its difference
+    const [internal, format] = FORMATS[t.storage][t.channels];
+    const half = t.storage === "half";
+    const values = half ? new Uint16Array(t.data) : new Uint8Array(t.data);
+    // each frame is stored as its difference from the one before; the typed array wraps as the
+    // page's integers did
     for (let i = t.frame_values; i < values.length; i++) values[i] += values[i - t.frame_values];
     // rows in file order: texelFetch's row 0 is the image's top row, as the decoder expects
     gl.texImage2D(gl.TEXTURE_2D, 0, gl[internal], t.width, t.height, 0, gl[format],
-                  gl.HALF_FLOAT, values);
+                  half ? gl.HALF_FLOAT : gl.UNSIGNED_BYTE, values);
   } else {
     gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, 1, 1, 0, gl.RGBA, gl.FLOAT, new Float32Array(fallback));
   }
