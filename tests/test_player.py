@@ -36,9 +36,10 @@ SIZE = 512  # the JSON's camera is the preview's at a 512x512 square
 MIN_IOU = 0.9
 
 
-def export(cache, output, layers) -> pathlib.Path:
+def export(cache, output, layers, precision="half") -> pathlib.Path:
     result = subprocess.run([sys.executable, "-m", "burnbake", "export", str(cache), "--to", "vat",
-                             "--output", str(output), "--layers", layers, "--quiet"],
+                             "--output", str(output), "--layers", layers, "--precision", precision,
+                             "--quiet"],
                             capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     return output / f"{cache.stem}.html"
@@ -94,10 +95,11 @@ def crate(tmp_path_factory):
     bake(REPO / "examples" / "crate.obj", output=cache, frames="1:16", overrides=FAST)
     mesh_page = export(cache, tmp / "mesh_vat", "mesh")
     full_page = export(cache, tmp / "full_vat", "mesh,fire,smoke")
+    png_page = export(cache, tmp / "png16_vat", "mesh", precision="png16")
     preview(cache, output=str(tmp / "preview" / "crate.####.exr"),
             frames=",".join(map(str, FRAMES)), size=f"{SIZE}x{SIZE}", turns=0.0,
             layers="mesh", ground=False)
-    return {"tmp": tmp, "mesh_page": mesh_page, "full_page": full_page,
+    return {"tmp": tmp, "mesh_page": mesh_page, "full_page": full_page, "png_page": png_page,
             "preview": {f: tmp / "preview" / f"crate.{f:04d}.exr" for f in FRAMES}}
 
 
@@ -116,6 +118,8 @@ def stills(crate):
     jobs.append({"url": f"{alone.as_uri()}#size={SIZE}x{SIZE}",
                  "out": str(tmp / "played.png"), "width": SIZE, "height": SIZE,
                  "interact": True})
+    jobs.append({"url": still_url(crate["png_page"], FRAMES[1]), "out": str(tmp / "png16.png"),
+                 "width": SIZE, "height": SIZE})
     return shoot(jobs, tmp)
 
 
@@ -133,6 +137,15 @@ def test_stills_match_the_preview_in_silhouette(crate, stills):
             # the burn changed the silhouette: the rest pose would not pass at this frame
             assert iou(expected, rest) < MIN_IOU - 0.05, frame
             assert iou(got, rest) < MIN_IOU, frame
+
+
+def test_a_png16_export_plays_the_same(crate, stills):
+    """The 16-bit PNG textures (quantised within the bounds) give the same still."""
+    shot = stills[5]
+    assert shot["ready"] and shot["error"] is None, shot
+    got = drawn_mask(screenshot(shot["out"]))
+    assert iou(got, preview_mask(crate["preview"][FRAMES[1]])) >= MIN_IOU
+    assert iou(got, drawn_mask(screenshot(stills[1]["out"]))) >= 0.98  # the half EXRs' still
 
 
 def test_sprites_are_drawn_over_the_mesh(crate, stills):
