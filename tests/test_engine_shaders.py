@@ -1,7 +1,8 @@
 """The engine decoders of shaders/ compile: WebGL 2's GLSL ES 3.00 and the HLSL of Unity's
 Custom Function include and Unreal's Custom expressions, through glslangValidator (each HLSL
 file inside a small entry point that calls it, as the engine would). Godot's shading language
-has no offline compiler; its shaders are checked for what the include must provide."""
+has no offline compiler: its shaders are checked for what the include must provide, and each
+stage, its Godot-only lines and built-ins translated, compiles as GLSL ES 3.00."""
 
 import pathlib
 import re
@@ -148,3 +149,38 @@ def test_godot_shaders_use_only_what_their_include_defines(shaders):
         assert set(re.findall(r"\b(bbvat_\w+)\s*\(", text)) <= defined, name
         # Godot names the carrier's TEXCOORD_1 UV2; the frame comes from TIME or `frame`
         assert "UV2" in text and "TIME" in text and "uniform int frame = -1;" in text
+
+
+# Godot's shading language is GLSL ES 3.00 with its own header lines, uniform hints and
+# initialisers, and built-ins; with those translated, each stage compiles as GLSL ES, so a
+# wrong type, an undefined name or a bad call in a Godot shader fails here too.
+GODOT_BUILTINS = {
+    "vertex": "vec3 VERTEX; vec3 NORMAL; vec2 UV; vec2 UV2; float TIME; mat4 MODEL_MATRIX; "
+              "mat4 INV_VIEW_MATRIX;",
+    "fragment": "vec3 ALBEDO; vec3 EMISSION; float ROUGHNESS; float ALPHA; vec2 UV;",
+}
+
+
+def godot_stage_as_glsl(shaders: pathlib.Path, name: str, stage: str) -> str:
+    text = (shaders / name).read_text()
+    include = (shaders / "burnbake_vat.gdshaderinc").read_text()
+    text = text.replace('#include "burnbake_vat.gdshaderinc"', include)
+    text = re.sub(r"^(shader_type|render_mode)\b.*$", "", text, flags=re.M)
+    text = re.sub(r"^(uniform\s+\w+\s+\w+)\s*(:[^;=]*)?(=[^;]*)?;", r"\1;", text, flags=re.M)
+    text = re.sub(r"^varying\b", "out" if stage == "vertex" else "in", text, flags=re.M)
+    other = "fragment" if stage == "vertex" else "vertex"
+    text = re.sub(r"void %s\(\) \{.*?^\}" % other, "", text, flags=re.M | re.S)
+    text = text.replace(f"void {stage}()", "void main()")
+    header = ("#version 300 es\nprecision highp float;\nprecision highp int;\n"
+              "precision highp sampler2D;\n" + GODOT_BUILTINS[stage] + "\n")
+    return header + text
+
+
+@needs_glslang
+@pytest.mark.parametrize("name", GODOT[1:])
+@pytest.mark.parametrize("stage", ["vertex", "fragment"])
+def test_godot_shaders_compile_as_glsl_es(shaders, name, stage):
+    path = shaders / f"godot_{pathlib.Path(name).stem}.{'vert' if stage == 'vertex' else 'frag'}"
+    path.write_text(godot_stage_as_glsl(shaders, name, stage))
+    result = glslang(path)
+    assert result.returncode == 0, path.read_text() + result.stdout + result.stderr
