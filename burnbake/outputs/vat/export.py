@@ -177,17 +177,11 @@ def _meters_per_unit(reader: CacheReader) -> float:
 
 
 def _engine_files(folder: pathlib.Path, name: str, meta: dict, images: dict) -> None:
-    """The shaders and the web player (burnbake.outputs.vat.engine), where that module is
-    installed; ``images`` (TextureWriter.images) spares it reading the textures back."""
-    import importlib
+    """The shaders and the web player (burnbake.outputs.vat.engine); ``images``
+    (TextureWriter.images) spares it reading the textures back."""
+    from burnbake.outputs.vat.engine import write_engine_files
 
-    try:
-        engine = importlib.import_module("burnbake.outputs.vat.engine")
-    except ModuleNotFoundError as e:
-        if e.name != "burnbake.outputs.vat.engine":
-            raise
-        return
-    engine.write_engine_files(folder, name, meta, textures=images)
+    write_engine_files(folder, name, meta, textures=images)
 
 
 def _replace(temp: pathlib.Path, output: pathlib.Path) -> None:
