@@ -105,10 +105,10 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   glow_intensity: 3.0
   front_gain: 1.0          # a soft front: the glow creeps
   front_time: 0.6          # s
-  ember_coverage: 0.7      # most of the coal glows, in cracks
-  ember_frequency: 20.0    # per D
+  ember_coverage: 0.25     # the coal glows in a network of cracks
+  ember_frequency: 14.0    # per D: plates ~2.5 edges across (the logs are thin)
   ember_flicker: 0.4       # Hz: a slow breathing glow
-  ember_floor: 0.2
+  ember_floor: 0.002       # between the cracks the coal is black
   flame_kelvin: [1200, 1800]
   flame_intensity: 4.0
   crease_angle: 40.0       # degrees

@@ -96,19 +96,20 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   base_color: [0.92, 0.90, 0.84]     # off-white paper
   scorch_color: [0.50, 0.34, 0.16]   # browned edge ahead of the burn
   char_color: [0.04, 0.035, 0.03]    # black char
-  ash_color: [0.55, 0.55, 0.53]      # pale grey ash
+  ash_color: [0.33, 0.33, 0.32]      # grey ash (luminance ~0.33): paper ash is grey, not white
   ash_time: 1.5            # s: the char greys to ash almost at once
   char_spots: 0.4
+  char_by: 0.5             # black by half its burn
   spot_frequency: 18.0     # per D
   roughness: 0.9
   glow_kelvin: [1000, 1700]
   glow_intensity: 4.0
   front_gain: 4.0          # a sharp bright burning edge
-  front_time: 0.1          # s: thin
-  ember_coverage: 0.3      # sparks of glow in the ash
-  ember_frequency: 40.0    # per D
+  front_time: 0.05         # s: thin (~0.015 D behind the front), gone by half the burn
+  ember_coverage: 0.15     # thin glowing cracks and sparks in the char
+  ember_frequency: 12.0    # per D: plates ~4 edges across
   ember_flicker: 3.0       # Hz: sparks of glow come and go
-  ember_floor: 0.03
+  ember_floor: 0.002       # between them the char is black
   flame_kelvin: [1200, 2000]
   flame_intensity: 8.0
   crease_angle: 40.0       # degrees

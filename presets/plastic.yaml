@@ -99,6 +99,7 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   ash_color: [0.04, 0.04, 0.045]     # no ash: plastic leaves soot
   ash_time: 0.0            # never ashes
   char_spots: 0.6          # blisters: the browning runs ahead in bubbles
+  char_by: 0.5             # soot-black by half its burn
   spot_frequency: 35.0     # per D: small blisters
   roughness: 0.4           # smooth, a little glossy
   glow_kelvin: [850, 1300] # a dull, smoky glow

@@ -101,16 +101,17 @@ look:                      # albedo (displayColor) and glow (burn:emission), kep
   ash_color: [0.40, 0.39, 0.37]      # grey ash
   ash_time: 20.0           # s after burning out to full ash: the char stays black for the burn
   char_spots: 0.3          # the char spreads a little patchily
+  char_by: 0.5             # share of the burn by which it is char-black
   spot_frequency: 12.0     # per D
   roughness: 0.8
   glow_kelvin: [900, 1500] # blackbody hue from cooling embers (deep red) to a fresh burn (orange)
   glow_intensity: 3.0      # emission luminance at temperature 1
   front_gain: 6.0          # the thin band where the wood has just caught glows 7x
-  front_time: 0.12         # s the band lasts
-  ember_coverage: 0.25     # share of the char glowing, in cracks
-  ember_frequency: 22.0    # per D: ember cracks
+  front_time: 0.1          # s the band lasts (~0.02 D behind the front)
+  ember_coverage: 0.15     # share of the char glowing, in thin cracks
+  ember_frequency: 8.0     # per D: the char's plates between the cracks, ~4 edges across
   ember_flicker: 1.5       # Hz: the embers pulse
-  ember_floor: 0.03        # glow between the embers
+  ember_floor: 0.002       # between the cracks the char is black
   flame_kelvin: [1100, 1900]         # flames: dying red to yellow-white at birth
   flame_intensity: 6.0     # flame emission luminance at birth
   crease_angle: 40.0       # degrees: sharper edges keep hard normals (planks, boxes)

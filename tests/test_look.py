@@ -15,10 +15,10 @@ from burnbake.cli.main import cli
 from burnbake.model.glow import blackbody_rgb, glow_ramp
 from burnbake.model.interior import build_interior
 from burnbake.outputs.usd import read_instancer_frame, read_mesh_frame
-from burnbake.tools.lookstats import (corner_normal_share, look_stats, luminance, spearman,
-                                winding_numbers)
+from burnbake.tools.lookstats import (char_look_stats, corner_normal_share, look_stats,
+                                     luminance, spearman, winding_numbers)
 from burnbake.inputs.mesh import from_arrays, load_mesh
-from burnbake.physics import BURNT, COLD, INERT
+from burnbake.physics import BURNING, BURNT, COLD, INERT
 from burnbake.model import topology
 from burnbake.model.topology import smoothing_groups
 
@@ -43,7 +43,6 @@ def test_char_is_black_and_the_glow_is_emission(ball_bake):
     out, _, stats = ball_bake
     assert stats["albedo_burnt_median"] is not None
     assert stats["albedo_burnt_median"] <= 0.05  # charcoal black, not terracotta
-    assert stats["emission_burning_mean"] >= 1.0  # the burning surface glows (linear HDR)
     assert stats["emission_cold_max"] == 0.0  # exactly nothing where it is cold
     base = luminance([0.55, 0.36, 0.20])
     for frame in (1, 60, 120, 200):
@@ -51,6 +50,45 @@ def test_char_is_black_and_the_glow_is_emission(ball_bake):
         # the albedo never brightens past the wood's: the glow is not in it
         assert luminance(m["colors"]).max() <= base + 1e-6
         assert np.isfinite(m["emission"]).all() and m["emission"].min() >= 0
+
+
+def test_char_is_black_with_glowing_cracks_behind_a_bright_front(ball_bake):
+    # issue 18: behind the front the char is black (under what the key light reflects off it)
+    # but for a network of thin glowing cracks; the just-caught band is bright and thin
+    out, _, _ = ball_bake
+    c = char_look_stats(out, every=5)
+    assert c["char_vertices"] > 50
+    assert c["char_dark"] >= 0.6
+    assert 0.1 <= c["char_glow"] <= 0.3
+    m = read_mesh_frame(out, c["band_frame"])
+    band = (m["state"] == BURNING) & (m["char"] <= c["band_char"])
+    assert luminance(m["emission"][band]).mean() >= 1.0  # the front glows (linear HDR)
+
+
+def test_the_front_band_is_thin(tmp_path):
+    # measured as the distance from the just-caught vertices to the nearest one the front has
+    # not reached, so it is at least an edge (icosphere 4: ~0.022 D) and the ragged front of a
+    # coarse mesh adds one more; the shipped caches, finer, measure 0.024 (look_targets.py)
+    path = tmp_path / "fine.obj"
+    trimesh.creation.icosphere(4).export(path)
+    out = tmp_path / "fine.usdc"
+    bake(path, output=out, preset="wood", frames="1:48", overrides=["refine.max_edge=null"])
+    c = char_look_stats(out, every=4)
+    assert c["band_vertices"] > 20
+    assert c["band_width"] <= 0.05
+
+
+def test_plastic_soots_black_and_paper_ash_is_grey(ball, tmp_path):
+    out = tmp_path / "plastic.usdc"
+    bake(ball, output=out, preset="plastic", frames="1:40",
+         overrides=["refine.max_edge=null", "heat.spread_speed=1.0", "burn.burn_time=0.6"])
+    c = char_look_stats(out, every=5)
+    assert c["charred_albedo_end"] is not None and c["charred_albedo_end"] <= 0.05
+    out = tmp_path / "paper.usdc"
+    bake(ball, output=out, preset="paper", frames="1:100",
+         overrides=["refine.max_edge=null", "heat.spread_speed=1.0"])
+    c = char_look_stats(out, every=5)
+    assert c["burnt_albedo_end"] is not None and 0.25 <= c["burnt_albedo_end"] <= 0.4
 
 
 def test_flames_stay_outside_the_object(ball_bake):
@@ -228,7 +266,7 @@ def test_each_preset_burns_its_own_way(ball, tmp_path, preset):
     elif preset == "paper":  # chars black, then greys to ash within a couple of seconds
         burnt = m["state"] == BURNT
         assert burnt.any() and np.median(lum[burnt]) > 0.1
-    elif preset == "charcoal":  # the coal glows on long after it burnt out; wood dims
+    elif preset == "charcoal":  # the coal's cracks glow on long after it burnt out; wood dims
         shares = []
         for name in ("charcoal", "wood"):
             o = tmp_path / f"{name}_short.usdc"
@@ -239,7 +277,8 @@ def test_each_preset_burns_its_own_way(ball, tmp_path, preset):
             burnt = late["state"] == BURNT
             assert burnt.sum() > 100
             shares.append((luminance(late["emission"][burnt]) > 0.1).mean())
-        assert shares[0] > 0.5 and shares[0] > 2 * shares[1]
+        # black coal with a network of glowing cracks (ember_coverage 0.25), not a glowing lump
+        assert 0.1 < shares[0] < 0.5 and shares[0] > 2 * shares[1]
     else:  # plastic browns unevenly (blisters) before it blackens
         mid = read_mesh_frame(out, 60)
         c = mid["char"]

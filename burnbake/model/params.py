@@ -185,6 +185,7 @@ def look_constants(look, dt: float, length: float) -> np.ndarray:
     c[LK.EMBER_FREQUENCY] = look.ember_frequency / length
     c[LK.EMBER_RATE] = look.ember_flicker * dt
     c[LK.EMBER_FLOOR] = look.ember_floor
+    c[LK.CHAR_BY] = look.char_by
     return c
 
 

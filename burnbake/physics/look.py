@@ -31,7 +31,8 @@ EMBER_COVERAGE = 5  # 0..1: share of the char that glows as embers
 EMBER_FREQUENCY = 6  # noise cells per unit of the ember pattern
 EMBER_RATE = 7  # pulses per step of the embers' glow (their flicker)
 EMBER_FLOOR = 8  # glow of the char between embers, × the ramp
-LOOK_COUNT = 9
+CHAR_BY = 9  # (0, 1]: the share of the burn by which the albedo has reached char
+LOOK_COUNT = 10
 
 # noise fields per vertex (look_noise_vertex)
 NOISE_SPOT = 0  # the char spots, at SPOT_FREQUENCY
@@ -137,12 +138,14 @@ def ember_level(crack, phase, n, look):
 
 @device
 def char_progress(spot, ch, look):
-    """The albedo's char progress for char level ch where the spot field reads `spot`: ch^k
-    with k = 2^(SPOTS·(4·spot − 2)), so spots run ahead or lag behind while 0 stays 0 and a
-    burnt out vertex (ch = 1) is fully charred."""
-    if ch <= 0.0 or ch >= 1.0:
-        return min(max(ch, 0.0), 1.0)
-    return math.pow(ch, math.pow(2.0, look[SPOTS] * (4.0 * spot - 2.0)))
+    """The albedo's char progress for char level ch where the spot field reads `spot`: x^k
+    with x = ch / CHAR_BY (capped at 1: plastic soots black by half its burn, wood chars over
+    the whole of it) and k = 2^(SPOTS·(4·spot − 2)), so spots run ahead or lag behind while 0
+    stays 0 and a vertex CHAR_BY through its burn is fully charred."""
+    x = ch / look[CHAR_BY]
+    if x <= 0.0 or x >= 1.0:
+        return min(max(x, 0.0), 1.0)
+    return math.pow(x, math.pow(2.0, look[SPOTS] * (4.0 * spot - 2.0)))
 
 
 @device

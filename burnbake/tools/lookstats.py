@@ -1,4 +1,4 @@
-"""How a cache looks, measured (issue 9's targets): plain numpy over the arrays a cache holds.
+"""How a cache looks, measured (issues 9 and 18): plain numpy over the arrays a cache holds.
 
     winding_numbers(points, faces, queries) -> (Q,) generalised winding numbers
     luminance(rgb) -> (...,) linear Rec. 709 luminance
@@ -6,6 +6,8 @@
         normal is within `degrees` of their face's
     spearman(a, b) -> rank correlation
     look_stats(cache, ...) -> dict of every figure, from a cache file
+    char_look_stats(cache, ...) -> dict of the char's figures (black char, glowing cracks, the
+        front band's width, soot and ash), from a cache file
 
 No numba and no physics: a cache is judged by what it holds, as a renderer would see it.
 """
@@ -163,4 +165,71 @@ def look_stats(cache, *, every: int = 6, inside_every: int = 12, corner_degrees:
                                                                     & (f <= span[1]))
     out["pool"] = pool
     out["live_max"] = float(live.max()) if len(live) else 0.0
+    return out
+
+
+def char_look_stats(cache, *, every: int = 2) -> dict:
+    """Issue 18's figures of the char, from a cache file.
+
+    At the sampled frame (every `every`) with the most BURNING vertices whose burn:char ≥ ½
+    (the front has passed; char_frame), over those vertices: the emission luminance's
+    quartiles (char_emission_q25, _median, _q75), the share under 0.01 (char_dark: black, less
+    than the key light reflects off char) and over 0.3 (char_glow: the cracks). The front band
+    (band_width, in D): at the sampled frame with the most vertices caught within the preset's
+    look.front_time (burn:char·burn_time ≤ front_time: the band's e-folding time), the 90th
+    percentile of their distance to the nearest vertex the front has not reached (COLD or
+    READY). At the last frame: the median albedo luminance of BURNT vertices (burnt_albedo_end;
+    plastic's soot, paper's ash) and of every vertex with burn:char ≥ ½ (charred_albedo_end).
+    """
+    from pxr import Usd
+    from scipy.spatial import cKDTree
+
+    from burnbake.inputs.preset import load_preset
+    from burnbake.outputs.usd import read_cache_info, read_mesh_frame
+    from burnbake.physics import BURNING, BURNT, COLD, READY
+
+    info = read_cache_info(str(cache))
+    stage = Usd.Stage.Open(str(cache))
+    frames = list(info.frames)
+    burn = info.metadata.get("burnbake", {}) if "burnbake" in info.metadata else info.metadata
+    preset = load_preset(str(burn.get("preset", "wood")))
+    band_char = (preset.look.front_time / preset.burn.burn_time
+                 if preset.burn.burn_time > 0 else 0.0)
+    diagonal = float(burn.get("diagonal", 0.0)) or 1.0
+    best = (-1, None)
+    band_best = (-1, None)
+    for f in frames[::every] + [frames[-1]]:
+        m = read_mesh_frame(stage, f)
+        state, char = m["state"], m["char"]
+        passed = (state == BURNING) & (char >= 0.5)
+        if passed.sum() > best[0]:
+            best = (int(passed.sum()), f)
+        band = (state == BURNING) & (char <= band_char)
+        if band.sum() > band_best[0] and ((state == COLD) | (state == READY)).any():
+            band_best = (int(band.sum()), f)
+    out: dict = {"preset": preset.name, "char_frame": best[1], "char_vertices": best[0],
+                 "band_char": band_char}
+    m = read_mesh_frame(stage, best[1])
+    passed = (m["state"] == BURNING) & (m["char"] >= 0.5)
+    lum = luminance(m["emission"][passed]) if passed.any() else np.zeros(1)
+    out["char_emission_q25"], out["char_emission_median"], out["char_emission_q75"] = (
+        float(q) for q in np.percentile(lum, [25, 50, 75]))
+    out["char_dark"] = float((lum < 0.01).mean())
+    out["char_glow"] = float((lum > 0.3).mean())
+    out["band_width"] = None
+    if band_best[1] is not None and band_best[0] > 0:
+        m = read_mesh_frame(stage, band_best[1])
+        ahead = (m["state"] == COLD) | (m["state"] == READY)
+        band = (m["state"] == BURNING) & (m["char"] <= band_char)
+        d, _ = cKDTree(m["points"][ahead]).query(m["points"][band])
+        out["band_frame"] = band_best[1]
+        out["band_vertices"] = band_best[0]
+        out["band_width"] = float(np.percentile(d, 90)) / diagonal
+    m = read_mesh_frame(stage, frames[-1])
+    burnt = m["state"] == BURNT
+    charred = m["char"] >= 0.5
+    out["burnt_albedo_end"] = (float(np.median(luminance(m["colors"][burnt])))
+                               if burnt.any() else None)
+    out["charred_albedo_end"] = (float(np.median(luminance(m["colors"][charred])))
+                                 if charred.any() else None)
     return out

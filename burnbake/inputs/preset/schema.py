@@ -418,16 +418,17 @@ class Look(_Base):
     ash_color: Color = (0.40, 0.39, 0.37)
     ash_time: NonNeg = 0.0  # s after burning out to full ash; 0 = never ashes
     char_spots: Unit = 0.3  # how patchily the char spreads (0 = evenly)
+    char_by: _bounded(float, 0.05, 1.0) = 0.5  # share of the burn by which it is char-black
     spot_frequency: Positive = 12.0  # per D: size of the char spots
     roughness: Unit = 0.8
     glow_kelvin: KelvinPair = (900.0, 1500.0)  # blackbody hue at temperature 0+ and 1
     glow_intensity: NonNeg = 3.0  # emission luminance at temperature 1
     front_gain: NonNeg = 6.0  # extra glow where the surface has just caught, × the ramp
-    front_time: Positive = 0.12  # s: the bright band fades over this
-    ember_coverage: Unit = 0.25  # share of the char that glows (in cracks)
-    ember_frequency: Positive = 22.0  # per D: size of the ember pattern
+    front_time: Positive = 0.1  # s: the bright band fades over this
+    ember_coverage: Unit = 0.15  # share of the char that glows (in cracks)
+    ember_frequency: Positive = 8.0  # per D: size of the ember pattern (the plates between cracks)
     ember_flicker: NonNeg = 1.5  # Hz: how fast the embers pulse
-    ember_floor: Unit = 0.03  # glow between the embers, × the ramp
+    ember_floor: Unit = 0.002  # glow of the black char between the cracks, × the ramp
     flame_kelvin: KelvinPair = (1100.0, 1900.0)  # flame hue from dying to just born
     flame_intensity: NonNeg = 6.0  # flame emission luminance at birth
     crease_angle: _bounded(float, 0.0, 180.0) = 40.0  # degrees: sharper edges keep hard normals

@@ -288,8 +288,8 @@ def reference_look(model, n, heat_step, L, state, temp, char):
     hs = heat_step.astype(np.float64)
     delay = model.delay
     base = model.base_color.astype(np.float64)
-    # char progress: ch^(2^(spots·(4u − 2))) strictly between 0 and 1
-    c = np.clip(char.astype(np.float64), 0.0, 1.0)
+    # char progress: (ch / char_by)^(2^(spots·(4u − 2))) strictly between 0 and 1
+    c = np.clip(char.astype(np.float64) / look[LK.CHAR_BY], 0.0, 1.0)
     mid = (c > 0) & (c < 1)
     c[mid] = c[mid] ** (2.0 ** (look[LK.SPOTS] * (4.0 * noise[mid, 0] - 2.0)))
     ready = state == READY
