@@ -287,10 +287,14 @@ class _FrameProgress:
 @click.option("--elevation", default=20.0, show_default=True, type=float,
               help="The auto camera's height above the horizon (degrees).")
 @click.option("--camera", default="auto", show_default=True, metavar="auto|PRIM",
-              help="'auto' (a turntable framing the whole animation) or the path of a "
-                   "UsdGeom.Camera in the cache.")
+              help="'auto' (a turntable framing the animation, see --framing) or the path of "
+                   "a UsdGeom.Camera in the cache.")
 @click.option("--layers", default="mesh,fire,smoke", show_default=True,
               help="What to draw: any of mesh, fire, smoke, comma-separated.")
+@click.option("--framing", default="object", show_default=True,
+              type=click.Choice(["object", "all"]),
+              help="What the auto camera keeps in view at every frame: the object (the mesh "
+                   "and its flames; smoke may rise out of the frame) or all the layers show.")
 @click.option("--ground/--no-ground", default=True, show_default=True,
               help="A ground disc at the rest floor, receiving the key light's shadow.")
 @click.option("--format", "fmt", default=None, type=click.Choice(["exr", "png"]),
@@ -303,16 +307,16 @@ class _FrameProgress:
 @_THREADS_OPTION
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @click.option("--json", "as_json", is_flag=True, help="Print the preview report as JSON on stdout.")
-def preview(cache, output, frames, size, turns, elevation, camera, layers, ground, fmt,
-            contact_sheet, device, threads, quiet, as_json):
+def preview(cache, output, frames, size, turns, elevation, camera, layers, framing, ground,
+            fmt, contact_sheet, device, threads, quiet, as_json):
     """Render CACHE (a burnbake .usdc) to turntable EXR or PNG frames and a contact sheet."""
     from burnbake.preview import preview as run_preview
 
     threads = _threads(threads)
     try:
         report = run_preview(cache, output=output, frames=frames, size=size, turns=turns,
-                             elevation=elevation, camera=camera, layers=layers, ground=ground,
-                             format=fmt, contact_sheet=contact_sheet, device=device,
+                             elevation=elevation, camera=camera, layers=layers, framing=framing,
+                             ground=ground, format=fmt, contact_sheet=contact_sheet, device=device,
                              progress=None if quiet else _FrameProgress(), quiet=quiet,
                              threads=threads)
     except InputError:

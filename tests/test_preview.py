@@ -496,6 +496,37 @@ def test_emission_primvar_is_used_when_present(cache, tmp_path):
     assert px[24, 24, 0] > 10.0
 
 
+def _mesh_rows(path):
+    """Rows of an EXR (rendered without the ground) where the mesh is: finite depth."""
+    _, pixels = read_exr(path)
+    rows = np.flatnonzero(np.isfinite(pixels[:, :, 4]).any(axis=1))
+    return rows, pixels.shape[0]
+
+
+def test_the_default_framing_holds_the_object_and_all_frames_the_smoke(mesh_path, tmp_path):
+    # smoke that rises fast, far above the sphere, by the last frame
+    out = tmp_path / "smoke.usdc"
+    bake(mesh_path, output=out, frames="1:60", overrides=FAST + [
+        "particles.smoke.buoyancy=3.0", "particles.smoke.smolder_rate=3000",
+        "particles.smoke.lifetime=3.0"])
+    h = {}
+    for framing in ("object", "all"):
+        report = preview(out, output=tmp_path / f"{framing}.##.exr", frames="1,30,60",
+                         size=(64, 64), ground=False, framing=framing)
+        assert report.framing == framing
+        h[framing] = {}
+        for f in (1, 30, 60):
+            rows, height = _mesh_rows(tmp_path / f"{framing}.{f:02d}.exr")
+            assert len(rows) or f > 1  # (late, the burnt-out sphere may be gone)
+            assert not len(rows) or (rows[0] > 0 and rows[-1] < height - 1)  # never cut off
+            h[framing][f] = len(rows) / height
+    assert h["object"][1] >= 0.4  # the object fills the frame
+    # framing everything backs the camera off to take in the smoke: the object is smaller
+    assert h["all"][1] < 0.8 * h["object"][1]
+    assert preview(out, output=tmp_path / "d.##.exr", frames="1", size=(32, 32),
+                   ground=False).framing == "object"
+
+
 def test_a_camera_prim_of_the_cache(cache, tmp_path):
     import shutil
 
@@ -553,7 +584,8 @@ def test_bad_inputs_are_one_line_and_exit_2(cache, tmp_path):
              (cache, "-o", tmp_path / "x.##.exr", "--camera", "/Burn/NoCam"),
              (cache, "-o", tmp_path / "x.##.exr", "--size", "5x5"),
              (cache, "-o", tmp_path / "x.##.jpg"),
-             (cache, "-o", tmp_path / "x.##.exr", "--layers", "fog")]
+             (cache, "-o", tmp_path / "x.##.exr", "--layers", "fog"),
+             (cache, "-o", tmp_path / "x.##.exr", "--framing", "tight")]
     for args in cases:
         code, err = call(*args)
         assert code == 2 and len(err) == 1 and err[0].startswith("burnbake: "), (args, err)

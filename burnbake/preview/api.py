@@ -21,6 +21,10 @@ from burnbake.base import config
 from burnbake.base.errors import InputError
 
 DEVICES = ("auto", "cpu")
+FRAMINGS = ("object", "all")
+# what the auto camera keeps in view: the object (the mesh and its flames; smoke may rise out of
+# the frame) or everything the layers show
+FRAMED_LAYERS = {"object": ("mesh", "fire"), "all": ("mesh", "fire", "smoke")}
 WRITE_AHEAD = 2  # rendered frames that may wait for the writer thread
 
 
@@ -42,6 +46,7 @@ class PreviewReport:
     height: int
     layers: list
     camera: str
+    framing: str
     ground: bool
     device: str
     frames: list = field(default_factory=list)
@@ -76,10 +81,10 @@ def _union(boxes) -> np.ndarray:
     return np.stack([boxes[:, 0].min(0), boxes[:, 1].max(0)])
 
 
-def scene_boxes(loader, frames) -> np.ndarray:
-    """(K, 2, 3) bounds of what the layers show at each frame in ``frames``, those that show
-    anything (else the mesh's rest box, else a unit box)."""
-    boxes = np.array([loader.extent(f) for f in frames]).reshape(-1, 2, 3)
+def scene_boxes(loader, frames, layers=None) -> np.ndarray:
+    """(K, 2, 3) bounds of what ``layers`` (default: the loader's) show at each frame in
+    ``frames``, those that show anything (else the mesh's rest box, else a unit box)."""
+    boxes = np.array([loader.extent(f, layers) for f in frames]).reshape(-1, 2, 3)
     boxes = boxes[np.isfinite(boxes).all(axis=(1, 2)) & (boxes[:, 1] >= boxes[:, 0]).all(1)]
     if len(boxes):
         return boxes
@@ -113,8 +118,8 @@ def make_ground(loader, box, up_axis: str):
 
 def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
             elevation: float = 20.0, camera: str = "auto", layers="mesh,fire,smoke",
-            ground: bool = True, format: str | None = None, contact_sheet=None,
-            device: str = "auto", progress=None, quiet: bool = True,
+            framing: str = "object", ground: bool = True, format: str | None = None,
+            contact_sheet=None, device: str = "auto", progress=None, quiet: bool = True,
             threads: int | None = None) -> PreviewReport:
     """Render ``cache`` (a burnbake .usdc) to images named by ``output`` (a ``#`` run becomes
     the frame number: 'preview/turntable.####.exr').
@@ -122,7 +127,9 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     frames: a usdrecord FrameSpec ('1:240x4', '1:120', '7', '1,5,9') or None (every frame);
     size: 'WxH' or (w, h); turns: turns of the auto camera over the frames; elevation: its
     height in degrees; camera: 'auto' or the path of a UsdGeom.Camera in the cache; layers:
-    any of mesh, fire, smoke; ground: draw the ground disc; format: 'exr' or 'png' (default:
+    any of mesh, fire, smoke; framing: what the auto camera keeps in view at every frame,
+    'object' (the mesh and its flames: smoke may leave the frame) or 'all' (whatever the
+    layers show, smoke included); ground: draw the ground disc; format: 'exr' or 'png' (default:
     the output's suffix); contact_sheet: a .png to write the grid of frames to; progress:
     called as progress(done_frames, total_frames, seconds) after each frame; threads: the
     renderer's threads (default: BURNBAKE_THREADS, else the CPUs this process may use).
@@ -130,7 +137,7 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     writing fails.
     """
     from burnbake.outputs.usd import CacheReader
-    from burnbake.preview.camera import UP_VECTORS, orbit_cameras, prim_camera, turn_angles
+    from burnbake.preview.camera import UP_VECTORS
     from burnbake.preview.frames import FrameLoader
     from burnbake.base.threads import apply_threads
     from burnbake.preview.spec import OutputPattern, parse_frame_spec, parse_layers, parse_size
@@ -139,7 +146,7 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     apply_threads(threads)
     width, height = parse_size(size)
     layers = parse_layers(layers)
-    sheet_path = _check_options(turns, elevation, device, format, contact_sheet)
+    sheet_path = _check_options(turns, elevation, framing, device, format, contact_sheet)
     reader = CacheReader(cache)
     frame_list = parse_frame_spec(frames, reader.frames)
     pattern = OutputPattern(output, frame_list, format)
@@ -155,20 +162,17 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
 
     loader = FrameLoader(reader, layers)
     boxes = scene_boxes(loader, reader.frames)
-    box = _union(boxes)
+    box = _union(boxes)  # the light's shadow map and the ground cover everything shown
     floor = make_ground(loader, box, up_axis) if ground else None
-    if camera == "auto":
-        cams = orbit_cameras(boxes, turn_angles(frame_list, turns), width=width, height=height,
-                             elevation=float(elevation), up_axis=up_axis)
-    else:
-        cams = [prim_camera(reader.camera(camera, f), width=width, height=height)
-                for f in frame_list]
+    cams = _cameras(loader, camera, framing, layers, boxes, frame_list, turns, elevation,
+                    width, height, up_axis)
     up = UP_VECTORS[up_axis]
     renderer = Renderer(width, height)
     sheet = ContactSheet(sheet_path) if sheet_path is not None else None
     report = PreviewReport(cache=str(cache), output=str(output), format=pattern.format,
                            width=width, height=height, layers=list(layers), camera=camera,
-                           ground=bool(ground), device="cpu", frames=frame_list)
+                           framing=framing, ground=bool(ground), device="cpu",
+                           frames=frame_list)
     pattern.path(frame_list[0]).parent.mkdir(parents=True, exist_ok=True)
     report.prepare_seconds = time.perf_counter() - t_start
 
@@ -185,13 +189,31 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     return report
 
 
-def _check_options(turns, elevation, device, format, contact_sheet):
-    """Refuse a bad --turns, --elevation, --device, --format or --contact-sheet (before any
-    file is read); returns the contact sheet's path or None."""
+def _cameras(loader, camera, framing, layers, boxes, frame_list, turns, elevation, width,
+             height, up_axis):
+    """One Camera per frame: the cache's camera prim, or the auto turntable around what
+    ``framing`` keeps in view (boxes: what every layer shows, per frame of the cache)."""
+    from burnbake.preview.camera import orbit_cameras, prim_camera, turn_angles
+
+    if camera != "auto":
+        return [prim_camera(loader.reader.camera(camera, f), width=width, height=height)
+                for f in frame_list]
+    framed = [layer for layer in FRAMED_LAYERS[framing] if layer in layers]
+    if framing != "all" and framed:
+        boxes = scene_boxes(loader, loader.reader.frames, framed)
+    return orbit_cameras(boxes, turn_angles(frame_list, turns), width=width, height=height,
+                         elevation=float(elevation), up_axis=up_axis)
+
+
+def _check_options(turns, elevation, framing, device, format, contact_sheet):
+    """Refuse a bad --turns, --elevation, --framing, --device, --format or --contact-sheet
+    (before any file is read); returns the contact sheet's path or None."""
     if not math.isfinite(float(turns)):
         raise InputError("--turns", f"expected a finite number, got {turns!r}")
     if not -89.0 <= float(elevation) <= 89.0:
         raise InputError("--elevation", f"expected degrees in [-89, 89], got {elevation!r}")
+    if framing not in FRAMINGS:
+        raise InputError("--framing", f"expected one of {', '.join(FRAMINGS)}, got {framing!r}")
     if device not in DEVICES:
         raise InputError("--device", f"expected one of {', '.join(DEVICES)} (the preview "
                          f"renders on the CPU), got {device!r}")

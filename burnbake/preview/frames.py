@@ -275,17 +275,18 @@ class FrameLoader:
             smoke_colors=np.ascontiguousarray(smoke_c, np.float32).reshape(-1, 3),
             smoke_alpha=np.ascontiguousarray(smoke_a, np.float32))
 
-    def extent(self, frame: int) -> np.ndarray:
-        """(2, 3) float64 world bounds at ``frame`` of what the layers show: the mesh's extent
-        and each live particle's bounding sphere (its scaled prototype box, turned any way); smoke
-        under PREVIEW_EXTENT_OPACITY is left out. Empty: inf / -inf."""
+    def extent(self, frame: int, layers=None) -> np.ndarray:
+        """(2, 3) float64 world bounds at ``frame`` of what ``layers`` (default: the loader's)
+        show: the mesh's extent and each live particle's bounding sphere (its scaled prototype
+        box, turned any way); smoke under PREVIEW_EXTENT_OPACITY is left out. Empty: inf / -inf."""
+        layers = self.layers if layers is None else layers
         lo = np.full(3, np.inf)
         hi = np.full(3, -np.inf)
-        if "mesh" in self.layers:
+        if "mesh" in layers:
             box = self.reader.mesh_extent(frame)
             lo, hi = np.minimum(lo, box[0]), np.maximum(hi, box[1])
         for name, layer in (("Fire", "fire"), ("Smoke", "smoke")):
-            if layer not in self.layers or name not in self.reader.pools:
+            if layer not in layers or name not in self.reader.pools:
                 continue
             live = _live_instances(self.reader.pool_frame(name, frame))
             alpha = live.get("burn:opacity", live.get("displayOpacity"))
