@@ -457,9 +457,11 @@ def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler,
 
 
 def _add_commands() -> None:
-    from burnbake.cli.export import export  # its own module: main.py holds the group
+    from burnbake.cli.blender import blender_addon  # each in its own module: main.py holds
+    from burnbake.cli.export import export  # the group
 
     cli.add_command(export)
+    cli.add_command(blender_addon)
 
 
 _add_commands()

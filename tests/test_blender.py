@@ -1,8 +1,9 @@
-"""Blender's own USD importer reads the cache whole (examples/blender_import.py).
+"""Blender: its own USD importer reads the cache whole (examples/blender_import.py), and the
+burnbake add-on (burnbake blender-addon) renders the fire as fire (examples/blender_render.py).
 
-Skipped unless Blender's `bpy` module is there: importable here, or a Python that has it named
-by BURNBAKE_BPY_PYTHON (bpy is 400 MB and pinned to one Python version, so it usually lives in
-a venv of its own).
+The Blender tests are skipped unless Blender's `bpy` module is there: importable here, or a
+Python that has it named by BURNBAKE_BPY_PYTHON (bpy is 400 MB and pinned to one Python
+version, so it usually lives in a venv of its own).
 """
 
 import importlib.util
@@ -11,6 +12,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import trimesh
 
@@ -23,10 +25,83 @@ def _bpy_python():
     return os.environ.get("BURNBAKE_BPY_PYTHON")
 
 
-pytestmark = pytest.mark.skipif(_bpy_python() is None,
-                                reason="bpy is not importable and BURNBAKE_BPY_PYTHON is not set")
+needs_bpy = pytest.mark.skipif(_bpy_python() is None,
+                               reason="bpy is not importable and BURNBAKE_BPY_PYTHON is not set")
+LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
+def test_the_addon_is_written_whole_and_is_the_packaged_file(tmp_path):
+    from click.testing import CliRunner
+
+    from burnbake.cli.main import cli
+
+    out = tmp_path / "burnbake_cache.py"
+    run = CliRunner().invoke(cli, ["blender-addon", "--output", str(out)])
+    assert run.exit_code == 0, run.output
+    text = out.read_text()
+    assert text == (REPO / "burnbake" / "outputs" / "blender_addon.py").read_text()
+    compile(text, str(out), "exec")  # valid Python for Blender's interpreter to load
+    assert "bl_info" in text and "def register" in text and "def unregister" in text
+    for bad in (tmp_path / "addon.txt", tmp_path / "no" / "such" / "addon.py", tmp_path):
+        run = CliRunner().invoke(cli, ["blender-addon", "--output", str(bad)])
+        lines = run.stderr.strip().splitlines()
+        assert run.exit_code == 2 and len(lines) == 1 and lines[0].startswith("burnbake: --output")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["burnbake_cache.py"]
+
+
+def _read_rgba(path):
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    assert inp is not None, path
+    pixels = inp.read_image("float")
+    inp.close()
+    return np.asarray(pixels, np.float64)
+
+
+@needs_bpy
+def test_the_addon_renders_the_wood_bunny_fire_bright_and_warm(models_dir, tmp_path):
+    from burnbake import bake
+    from burnbake.cli.blender import write_addon
+
+    cache = tmp_path / "bunny.usdc"
+    bake(models_dir / "bunny.ply", output=cache, frames="1:100")
+    addon = write_addon(tmp_path / "burnbake_cache.py")
+    exr = tmp_path / "render.exr"
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "blender"))  # not ~/.config
+    run = subprocess.run([_bpy_python(), str(REPO / "examples" / "blender_render.py"),
+                          str(cache), "--addon", str(addon), "--frame", "100", "--output",
+                          str(exr), "--png", str(tmp_path / "render.png"), "--size", "256",
+                          "--samples", "16"], capture_output=True, text=True, timeout=900,
+                         env=env)
+    assert run.returncode == 0, run.stderr[-2000:]
+    report = json.loads(run.stdout[run.stdout.index("{"):])
+    objects = report["objects"]
+    # every point cloud got the add-on's material, reading the cache's attributes
+    clouds = {k: v for k, v in objects.items() if v["type"] == "POINTCLOUD"}
+    assert set(clouds) == {"FirePoints", "SmokePoints"}
+    assert clouds["FirePoints"]["materials"] == ["burnbake Fire"]
+    assert "burn:emission" in clouds["FirePoints"]["reads"]
+    assert clouds["SmokePoints"]["materials"] == ["burnbake Smoke"]
+    assert {"displayColor", "displayOpacity"} <= set(clouds["SmokePoints"]["reads"])
+    assert objects["Mesh"]["materials"] == ["Burnt"]
+    assert {"displayColor", "burn:emission"} <= set(objects["Mesh"]["reads"])
+
+    image = _read_rgba(exr)
+    assert image.shape == (256, 256, 4)
+    fire = _read_rgba(report["masks"]["fire"])[:, :, 3] > 0.5
+    ground = _read_rgba(report["masks"]["ground"])[:, :, 3] > 0.5
+    assert fire.sum() >= 50 and ground.sum() >= 1000  # the flames show, over a ground
+    lum = image[:, :, :3] @ LUMA
+    assert lum[fire].mean() >= 4.0 * lum[ground].mean()  # bright
+    rgb = image[fire, :3]
+    assert rgb[:, 0].mean() > rgb[:, 2].mean()  # warm: red above blue
+    # nothing untextured: the default material is a flat grey; a flame's colour is saturated
+    chroma = (rgb.max(1) - rgb.min(1)) / np.maximum(rgb.max(1), 1e-9)
+    assert (chroma < 0.15).mean() < 0.1
+
+
+@needs_bpy
 def test_blender_reads_points_primvars_and_mesh_velocities(tmp_path):
     from burnbake import bake
 
