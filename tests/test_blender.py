@@ -124,6 +124,7 @@ def test_blender_reads_points_primvars_and_mesh_velocities(tmp_path):
     assert "velocity" in mesh_obj["attributes"] and mesh_obj["velocity"]["nonzero"] > 0
 
 
+@needs_bpy
 @pytest.mark.skipif(not have_alembic(), reason="alembic3d (the burnbake[alembic] extra) is not installed")
 def test_blender_alembic_import_gives_the_caches_points_at_three_frames(tmp_path):
     """Blender's own Alembic importer (wm.alembic_import) reads the export: at three frames its
