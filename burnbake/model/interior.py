@@ -4,7 +4,7 @@ rest surface and the block that carries each voxel. Host-side numpy/scipy, built
 A particle's world position is taken back to the rest frame by the inverse of its voxel's
 block transform (so the test follows blocks as they tilt), a voxel whose block was removed is
 empty (the test follows blocks as they go), and the distance there says whether the particle is
-inside and which way is out (physics.particles.keep_outside).
+inside and which way is out (physics.inside.keep_outside).
 
 The distance is the nearest surface sample's within a band of BAND voxels of the surface and
 clamped to ±BAND·h beyond it; the side is the majority of three ray-parity votes (crossings
@@ -145,7 +145,7 @@ def parity_inside(rest, faces, origin, h, dims, axis: int) -> np.ndarray:
 
 def distance_at(interior: Interior, points) -> np.ndarray:
     """(N,) float64 signed distance of the interior at rest points (N, 3): trilinear over the
-    voxel centres, clamped into the grid (physics.particles.interior_distance's reading)."""
+    voxel centres, clamped into the grid (physics.inside.interior_distance's reading)."""
     p = np.asarray(points, np.float64).reshape(-1, 3)
     dims = interior.dims.astype(np.int64)
     grid = interior.sdf.reshape(tuple(dims)).astype(np.float64)

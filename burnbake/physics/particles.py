@@ -41,7 +41,7 @@ evenly however it is triangulated.
 Outside the object: after moving, a particle inside the rest surface (the voxel signed
 distance of burnbake.model.interior, read in the rest frame of the particle's site's block, so it
 follows blocks as they tilt and pieces as they fall, moved back by the melt there, and empty
-where a block was removed: keep_outside) is pushed back out along
+where a block was removed: keep_outside in physics/inside.py) is pushed back out along
 the distance's gradient to MARGIN off the surface, its inward velocity removed; one deeper than
 DEEP is culled (recorded as dead since the step before, so no smoke takes over
 from inside the body). Particles stay above the floor too. No flame starts on a surface facing
@@ -66,45 +66,14 @@ from burnbake.physics.look import glow_color
 from burnbake.physics.noise import curl_noise
 from burnbake.physics.rng import STREAM_FIRE, STREAM_SMOKE, uniform
 from burnbake.physics.vertex import fan_normal
+from burnbake.physics.inside import keep_outside
+# the pools' parameter layout, also read from here (P.LIFETIME …)
+from burnbake.physics.pool import (  # noqa: F401
+    LIFETIME, JITTER, SIZE, OFFSET, SPEED, BUOYANCY, TURBULENCE,
+    FREQUENCY, NOISE_SPEED, DRAG, WIND_X, HANDOFF, GROWTH, OPACITY, SMOLDER_RATE, DT, DENSITY,
+    AREA_UNIT, MARGIN, FLOOR, USE_FLOOR, DEEP, DELAY, COOLDOWN, RIGID, COLOR_R, PARAM_COUNT,
+    DRAW_SITE, DRAW_LIFE, DRAW_GATE, DRAW_RESPAWN, DRAWS, ALIVE_OR_NEW)
 
-# params layout, shared by both pools
-LIFETIME = 0  # s, the mean life
-JITTER = 1  # life = lifetime·(1 + jitter·(2u − 1))
-SIZE = 2  # units: fire's peak diameter, smoke's diameter at birth
-OFFSET = 3  # units: spawn distance off the surface along the normal
-SPEED = 4  # units/s: initial speed along the normal
-BUOYANCY = 5  # units/s² along up
-TURBULENCE = 6  # units/s²: RMS curl-noise acceleration per axis
-FREQUENCY = 7  # noise lattice cells per unit
-NOISE_SPEED = 8  # lattice cells per second the noise field drifts up by
-DRAG = 9  # 1/s, towards the wind
-WIND_X = 10  # units/s; WIND_X + 1, WIND_X + 2 for y and z
-HANDOFF = 13  # fire: probability that a dying flame becomes smoke
-GROWTH = 14  # smoke: diameter at death = size·(1 + growth)
-OPACITY = 15  # smoke: opacity at birth, fading to 0
-SMOLDER_RATE = 16  # smoke: puffs per second per unit² of cooling BURNT surface
-DT = 17  # s, the step (both pools)
-DENSITY = 18  # fire: live flames per unit² of burning surface (the pool caps them)
-AREA_UNIT = 19  # units² of rest surface per integer area weight (both pools)
-MARGIN = 20  # units: how far off the surface the interior test keeps particles
-FLOOR = 21  # units along up: the rest floor
-USE_FLOOR = 22  # 1: particles stay above the floor, 0: no floor
-DEEP = 23  # units: a particle deeper inside than this is culled rather than pushed out
-DELAY = 24  # steps a heated vertex is READY (the model's; for the emitters' states)
-COOLDOWN = 25  # steps a BURNT vertex cools, so smoulders for (the model's)
-RIGID = 26  # 1: rigid skinning (the model's), where spawn sites are on the surface
-COLOR_R = 27  # smoke: linear colour; COLOR_R + 1, COLOR_R + 2 for g and b
-PARAM_COUNT = 30
-
-# A slot's hash draws at step n use step index n·DRAWS + one of these.
-DRAW_SITE = 0  # where it spawns
-DRAW_LIFE = 1  # its lifetime
-DRAW_GATE = 2  # fire: the smoke hand-off when it dies; smoke: the smoulder respawn
-DRAW_RESPAWN = 3  # fire: whether a dead slot respawns this step
-DRAWS = 4
-
-# death_step of a slot that has not died since it last spawned (or never spawned)
-ALIVE_OR_NEW = -1
 
 # fire diameter = size · BUMP · x (1 − x)²: 0 at birth and death, the peak `size` at x = 1/3
 BUMP = 6.75
@@ -117,6 +86,7 @@ FLAME_ASPECT_MAX = 4.0
 FACING_DOWN = -0.5
 # A flame whose site has stopped burning goes out within this share of its lifetime
 FLAME_FADE = 0.25
+
 
 @device
 def block_prefix(counts, prefix):
@@ -292,207 +262,6 @@ def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, pa
     site[i] = -1 if smoke else v
     return True
 
-
-@device
-def voxel_index(x, y, z, sdims, to_voxel):
-    """The flat index of the voxel holding rest point (x, y, z) (burnbake.model.interior's layout),
-    or −1 outside the grid."""
-    gx = to_voxel[0, 0] * x + to_voxel[0, 1] * y + to_voxel[0, 2] * z + to_voxel[0, 3]
-    gy = to_voxel[1, 0] * x + to_voxel[1, 1] * y + to_voxel[1, 2] * z + to_voxel[1, 3]
-    gz = to_voxel[2, 0] * x + to_voxel[2, 1] * y + to_voxel[2, 2] * z + to_voxel[2, 3]
-    if gx < 0.0 or gy < 0.0 or gz < 0.0 or gx >= sdims[0] or gy >= sdims[1] or gz >= sdims[2]:
-        return -1
-    return (int(gx) * sdims[1] + int(gy)) * sdims[2] + int(gz)
-
-
-@device
-def interior_distance(x, y, z, sdf, sdims, to_voxel):
-    """The interior's signed distance at rest point (x, y, z), trilinear over the voxel
-    centres (clamped at the grid's edges), and its gradient in voxel units: (d, gx, gy, gz)."""
-    nx = sdims[0]
-    ny = sdims[1]
-    nz = sdims[2]
-    ux = to_voxel[0, 0] * x + to_voxel[0, 1] * y + to_voxel[0, 2] * z + to_voxel[0, 3] - 0.5
-    uy = to_voxel[1, 0] * x + to_voxel[1, 1] * y + to_voxel[1, 2] * z + to_voxel[1, 3] - 0.5
-    uz = to_voxel[2, 0] * x + to_voxel[2, 1] * y + to_voxel[2, 2] * z + to_voxel[2, 3] - 0.5
-    i = min(max(int(math.floor(ux)), 0), nx - 2)
-    j = min(max(int(math.floor(uy)), 0), ny - 2)
-    k = min(max(int(math.floor(uz)), 0), nz - 2)
-    tx = min(max(ux - i, 0.0), 1.0)
-    ty = min(max(uy - j, 0.0), 1.0)
-    tz = min(max(uz - k, 0.0), 1.0)
-    base = (i * ny + j) * nz + k
-    sy = nz
-    sx = ny * nz
-    c000 = sdf[base]
-    c001 = sdf[base + 1]
-    c010 = sdf[base + sy]
-    c011 = sdf[base + sy + 1]
-    c100 = sdf[base + sx]
-    c101 = sdf[base + sx + 1]
-    c110 = sdf[base + sx + sy]
-    c111 = sdf[base + sx + sy + 1]
-    # along z, then y, then x; each partial derivative from the differences along its axis
-    z00 = c000 + tz * (c001 - c000)
-    z01 = c010 + tz * (c011 - c010)
-    z10 = c100 + tz * (c101 - c100)
-    z11 = c110 + tz * (c111 - c110)
-    y0 = z00 + ty * (z01 - z00)
-    y1 = z10 + ty * (z11 - z10)
-    d = y0 + tx * (y1 - y0)
-    gx = y1 - y0
-    gy = (1.0 - tx) * (z01 - z00) + tx * (z11 - z10)
-    e00 = c001 - c000
-    e01 = c011 - c010
-    e10 = c101 - c100
-    e11 = c111 - c110
-    gz = (1.0 - tx) * (e00 + ty * (e01 - e00)) + tx * (e10 + ty * (e11 - e10))
-    return d, gx, gy, gz
-
-
-@device
-def site_block(v, rest, lookup, dims, to_grid):
-    """The block whose cell holds vertex v's rest position (rest (V, 3) float32), from the
-    (live) cell lookup: −1 for an empty cell, a removed block or a point off the grid."""
-    i = math.floor(to_grid[0, 0] * rest[v, 0] + to_grid[0, 1] * rest[v, 1]
-                   + to_grid[0, 2] * rest[v, 2] + to_grid[0, 3])
-    j = math.floor(to_grid[1, 0] * rest[v, 0] + to_grid[1, 1] * rest[v, 1]
-                   + to_grid[1, 2] * rest[v, 2] + to_grid[1, 3])
-    k = math.floor(to_grid[2, 0] * rest[v, 0] + to_grid[2, 1] * rest[v, 1]
-                   + to_grid[2, 2] * rest[v, 2] + to_grid[2, 3])
-    if i < 0 or j < 0 or k < 0 or i >= dims[0] or j >= dims[1] or k >= dims[2]:
-        return -1
-    return lookup[(int(i) * dims[1] + int(j)) * dims[2] + int(k)]
-
-
-@device
-def inverse_linear(mats, b, x, y, z):
-    """The 3×3 part of block b's transform (mats (B, 3, 4) float64) inverted, applied to the
-    vector (x, y, z) (by cofactors; the vector itself where the part is singular)."""
-    a00 = mats[b, 0, 0]
-    a01 = mats[b, 0, 1]
-    a02 = mats[b, 0, 2]
-    a10 = mats[b, 1, 0]
-    a11 = mats[b, 1, 1]
-    a12 = mats[b, 1, 2]
-    a20 = mats[b, 2, 0]
-    a21 = mats[b, 2, 1]
-    a22 = mats[b, 2, 2]
-    c00 = a11 * a22 - a12 * a21
-    c01 = a02 * a21 - a01 * a22
-    c02 = a01 * a12 - a02 * a11
-    c10 = a12 * a20 - a10 * a22
-    c11 = a00 * a22 - a02 * a20
-    c12 = a02 * a10 - a00 * a12
-    c20 = a10 * a21 - a11 * a20
-    c21 = a01 * a20 - a00 * a21
-    c22 = a00 * a11 - a01 * a10
-    det = a00 * c00 + a01 * c10 + a02 * c20
-    if det == 0.0:
-        return x, y, z
-    inv = 1.0 / det
-    return ((c00 * x + c01 * y + c02 * z) * inv, (c10 * x + c11 * y + c12 * z) * inv,
-            (c20 * x + c21 * y + c22 * z) * inv)
-
-
-@device
-def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
-                 voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
-                 voxel_vertex, site):
-    """Keep live slot i (after its move through step n) out of the object. Its point p is taken
-    back to the rest frame, r with T(r) ≈ p, T the blend of block transforms the surface itself
-    moves by (physics.blocks.skin_point: lookup, dims, to_grid, mats; rigid skinning as
-    params[RIGID] says): from the exact inverse of its site's block (site: the slot's vertex,
-    −1 for none), one Newton step on the blend, so a piece that has fallen or tipped far from
-    its rest place still finds its flames (looking p up in the rest grid would miss it); a
-    slot without a live site block uses p's own voxel's block and the skinning's first-order
-    inverse, r = p − (T(p) − p). r is also taken back by the internal displacement (the melt,
-    the contraction: vpos − rest, (V, 3) float32) of the vertex nearest it (voxel_vertex
-    (X·Y·Z,) int32), so the test follows a surface that sagged over the flame. Where r's
-    voxel's block is still there and r's signed distance d to the rest surface is under
-    MARGIN, it is pushed out along the distance's gradient to MARGIN and its velocity's inward
-    part removed; deeper than DEEP it is culled, dying "the step before" (so no smoke takes
-    over). Then it is kept above the floor.
-    sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64, voxel_block (X·Y·Z,)
-    int32 from burnbake.model.interior; removed_step (B,) int32; mats (B, 3, 4) float64."""
-    x = pos[i, 0]
-    y = pos[i, 1]
-    z = pos[i, 2]
-    rigid = params[RIGID] > 0.0
-    b = site_block(site, rest, lookup, dims, to_grid) if site >= 0 else -1
-    if b >= 0:
-        rx, ry, rz = inverse_linear(mats, b, x - mats[b, 0, 3], y - mats[b, 1, 3],
-                                    z - mats[b, 2, 3])
-        sx, sy, sz, _, _, _ = skin_point(b, rigid, rx, ry, rz, rx, ry, rz, 0.0, 0.0, 0.0,
-                                         lookup, dims, to_grid, mats)
-        ex, ey, ez = inverse_linear(mats, b, sx - x, sy - y, sz - z)
-        rx -= ex
-        ry -= ey
-        rz -= ez
-        cell = voxel_index(rx, ry, rz, sdims, to_voxel)
-    else:
-        cell = voxel_index(x, y, z, sdims, to_voxel)
-        b = voxel_block[cell] if cell >= 0 else -1
-        rx = x
-        ry = y
-        rz = z
-        if b >= 0:
-            sx, sy, sz, _, _, _ = skin_point(b, rigid, x, y, z, x, y, z, 0.0, 0.0, 0.0,
-                                             lookup, dims, to_grid, mats)
-            rx = 2.0 * x - sx
-            ry = 2.0 * y - sy
-            rz = 2.0 * z - sz
-            cell = voxel_index(rx, ry, rz, sdims, to_voxel)
-            b = voxel_block[cell] if cell >= 0 else -1
-    if b >= 0:
-        w = voxel_vertex[cell] if cell >= 0 else -1
-        if w >= 0:
-            rx -= vpos[w, 0] - rest[w, 0]
-            ry -= vpos[w, 1] - rest[w, 1]
-            rz -= vpos[w, 2] - rest[w, 2]
-            cell = voxel_index(rx, ry, rz, sdims, to_voxel)
-        near = voxel_block[cell] if cell >= 0 else -1
-        if near >= 0 and removed_step[near] > n:
-            d, gx, gy, gz = interior_distance(rx, ry, rz, sdf, sdims, to_voxel)
-            margin = params[MARGIN]
-            if d < margin:
-                if d < -params[DEEP]:
-                    alive[i] = 0
-                    death_step[i] = n - 1
-                    return
-                # the gradient (voxel units, rest frame) turned into the world by the block
-                # r was taken back through
-                wx = mats[b, 0, 0] * gx + mats[b, 0, 1] * gy + mats[b, 0, 2] * gz
-                wy = mats[b, 1, 0] * gx + mats[b, 1, 1] * gy + mats[b, 1, 2] * gz
-                wz = mats[b, 2, 0] * gx + mats[b, 2, 1] * gy + mats[b, 2, 2] * gz
-                length = math.sqrt(wx * wx + wy * wy + wz * wz)
-                if length > 0.0:
-                    wx /= length
-                    wy /= length
-                    wz /= length
-                    push = margin - d
-                    x += push * wx
-                    y += push * wy
-                    z += push * wz
-                    inward = vel[i, 0] * wx + vel[i, 1] * wy + vel[i, 2] * wz
-                    if inward < 0.0:
-                        vel[i, 0] = vel[i, 0] - inward * wx
-                        vel[i, 1] = vel[i, 1] - inward * wy
-                        vel[i, 2] = vel[i, 2] - inward * wz
-    if params[USE_FLOOR] > 0.0:
-        lowest = params[FLOOR] + params[MARGIN]
-        if up == 0 and x < lowest:
-            x = lowest
-            vel[i, 0] = max(vel[i, 0], 0.0)
-        elif up == 1 and y < lowest:
-            y = lowest
-            vel[i, 1] = max(vel[i, 1], 0.0)
-        elif up == 2 and z < lowest:
-            z = lowest
-            vel[i, 2] = max(vel[i, 2], 0.0)
-    pos[i, 0] = x
-    pos[i, 1] = y
-    pos[i, 2] = z
 
 
 @device(inline=True)

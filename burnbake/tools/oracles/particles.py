@@ -106,7 +106,7 @@ def _site_block(rest, v, lookup, dims, to_grid):
 def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, grid, rest,
                      moved_by):
     """Push the slots in `live` out of the object, or cull them, and keep them above the floor
-    (in place): physics.particles.keep_outside's rule, by its own arithmetic (from the exact
+    (in place): physics.inside.keep_outside's rule, by its own arithmetic (from the exact
     inverse of the site's block and one Newton step on reference_surface's blend, else the
     skinning's first-order inverse; grid the block grid's lookup, dims, to_grid; moved_by
     (V, 3) each vertex's internal displacement from rest: the voxel's nearest vertex's is
