@@ -105,6 +105,155 @@ def apply_inverse(i00, i01, i02, i11, i12, i22, x, y, z):
     return (i00 * x + i01 * y + i02 * z, i01 * x + i11 * y + i12 * z, i02 * x + i12 * y + i22 * z)
 
 
+@device(inline=True)
+def mark_contacts(p, start, order, support_ptr, contacts, cx, cy, cz, vx, vy, vz, wx, wy, wz, dt,
+                  slop):
+    """Mark (contacts[:, 4] = 1) the support points of piece p that can touch this step, given
+    its centre (cx, cy, cz), the centre's velocity and the angular velocity."""
+    # no point moves faster than the centre's speed plus the turn's at the farthest point
+    far = 0.0
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        for i in range(support_ptr[b], support_ptr[b + 1]):
+            ex = contacts[i, 0] - cx
+            ey = contacts[i, 1] - cy
+            ez = contacts[i, 2] - cz
+            far = max(far, ex * ex + ey * ey + ez * ez)
+    speed = (math.sqrt(vx * vx + vy * vy + vz * vz)
+             + math.sqrt((wx * wx + wy * wy + wz * wz) * far))
+    reach = -(2.0 * speed * dt + slop)
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        for i in range(support_ptr[b], support_ptr[b + 1]):
+            contacts[i, 4] = 1.0 if contacts[i, 3] > reach else 0.0
+
+
+@device(inline=True)
+def solve_contacts(p, start, order, support_ptr, contacts, impulse, cx, cy, cz, inv_mass, j00,
+                   j01, j02, j11, j12, j22, vx, vy, vz, wx, wy, wz, up, dt, params):
+    """Sequential impulses over piece p's marked contacts (move_piece says what they hold):
+    returns the centre's velocity and the angular velocity after them (vx, vy, vz, wx, wy, wz).
+    impulse (S, 3) float64: the accumulated impulses, scratch."""
+    mu = params[P_FRICTION]
+    slop = params[P_SLOP]
+
+    for it in range(int(params[P_ITERATIONS])):
+        for j in range(start[p], start[p + 1]):
+            b = order[j]
+            for i in range(support_ptr[b], support_ptr[b + 1]):
+                if contacts[i, 4] == 0.0:
+                    continue
+                depth = contacts[i, 3]
+                rx = contacts[i, 0] - cx
+                ry = contacts[i, 1] - cy
+                rz = contacts[i, 2] - cz
+                if it == 0:
+                    impulse[i, 0] = 0.0
+                    impulse[i, 1] = 0.0
+                    impulse[i, 2] = 0.0
+                for axis in range(3):
+                    if axis > 0 and impulse[i, 0] == 0.0 and impulse[i, axis] == 0.0:
+                        continue  # no friction without a normal impulse
+                    # the point's velocity along this axis
+                    ux = vx + wy * rz - wz * ry
+                    uy = vy + wz * rx - wx * rz
+                    uz = vz + wx * ry - wy * rx
+                    ax, ay, az = world_axis(axis, up)
+                    u = ux * ax + uy * ay + uz * az
+                    target = 0.0
+                    if axis == 0:
+                        # down no faster than the gap closes; none at all once touching; out
+                        # of what it sank into past the slop, gently (no position jumps: they
+                        # would feed a rocking piece energy)
+                        if depth < 0.0:
+                            target = depth / dt
+                        elif depth > slop:
+                            target = min(params[P_LIFT], 0.5 * (depth - slop) / dt)
+                        if impulse[i, 0] == 0.0 and u >= target:
+                            continue  # not closing in, nothing to take back
+                    # effective mass along the axis at r: 1/m + a · ((I⁻¹ (r × a)) × r)
+                    tx = ry * az - rz * ay
+                    ty = rz * ax - rx * az
+                    tz = rx * ay - ry * ax
+                    kx, ky, kz = apply_inverse(j00, j01, j02, j11, j12, j22, tx, ty, tz)
+                    k = (inv_mass + ax * (ky * rz - kz * ry) + ay * (kz * rx - kx * rz)
+                         + az * (kx * ry - ky * rx))
+                    if axis == 0:
+                        new = max(0.0, impulse[i, 0] + (target - u) / k)
+                        d = new - impulse[i, 0]
+                        impulse[i, 0] = new
+                    else:
+                        # friction, each axis held within µ times the normal impulse
+                        cap = mu * impulse[i, 0]
+                        new = min(cap, max(-cap, impulse[i, axis] - u / k))
+                        d = new - impulse[i, axis]
+                        impulse[i, axis] = new
+                    if d == 0.0:
+                        continue
+                    vx += d * ax * inv_mass
+                    vy += d * ay * inv_mass
+                    vz += d * az * inv_mass
+                    ex, ey, ez = apply_inverse(j00, j01, j02, j11, j12, j22, d * tx, d * ty,
+                                               d * tz)
+                    wx += ex
+                    wy += ey
+                    wz += ez
+    return vx, vy, vz, wx, wy, wz
+
+
+@device(inline=True)
+def place_piece(p, start, order, support_ptr, contacts, body, cx, cy, cz, vx, vy, vz, wx, wy, wz,
+                dt, params):
+    """Move piece p by its velocities (the centre by v dt, the rest turned by exp(w dt) about
+    it), damp them (its turning harder while it touches something) and write the result to every
+    block's body."""
+    slop = params[P_SLOP]
+    nx = cx + vx * dt
+    ny = cy + vy * dt
+    nz = cz + vz * dt
+    dqx, dqy, dqz, dqw = quat_exp_mul(wx * dt, wy * dt, wz * dt, 0.0, 0.0, 0.0, 1.0)
+    damp = 1.0 / (1.0 + params[P_DAMPING] * dt)
+    vx *= damp
+    vy *= damp
+    vz *= damp
+    # a charred lump on the ground does not roll far: its turning is damped harder
+    touching = False
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        for i in range(support_ptr[b], support_ptr[b + 1]):
+            if contacts[i, 3] > -slop:
+                touching = True
+    if touching:
+        damp = 1.0 / (1.0 + (params[P_DAMPING] + params[P_ROLLING]) * dt)
+    wx *= damp
+    wy *= damp
+    wz *= damp
+    # v of the world origin: v_c − w × c
+    ox = vx - (wy * nz - wz * ny)
+    oy = vy - (wz * nx - wx * nz)
+    oz = vz - (wx * ny - wy * nx)
+    for j in range(start[p], start[p + 1]):
+        b = order[j]
+        qx, qy, qz, qw = quat_mul(dqx, dqy, dqz, dqw, body[b, Q], body[b, Q + 1],
+                                  body[b, Q + 2], body[b, Q + 3])
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        body[b, Q] = qx / norm
+        body[b, Q + 1] = qy / norm
+        body[b, Q + 2] = qz / norm
+        body[b, Q + 3] = qw / norm
+        tx, ty, tz = quat_rotate(dqx, dqy, dqz, dqw, body[b, T] - cx, body[b, T + 1] - cy,
+                                 body[b, T + 2] - cz)
+        body[b, T] = tx + nx
+        body[b, T + 1] = ty + ny
+        body[b, T + 2] = tz + nz
+        body[b, V] = ox
+        body[b, V + 1] = oy
+        body[b, V + 2] = oz
+        body[b, W] = wx
+        body[b, W + 1] = wy
+        body[b, W + 2] = wz
+
+
 @device
 def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_ptr, contacts,
                mats, body, up, dt, params, impulse):
@@ -122,8 +271,6 @@ def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_pt
     damped. The result is written to every block's body. impulse (S, 3) float64 is scratch.
     """
     g = params[P_GRAVITY]
-    mu = params[P_FRICTION]
-    slop = params[P_SLOP]
     ash = params[P_ASH]
     # mass, centre and inertia in one pass, about the first block (so no large sums cancel)
     first = order[start[p]]
@@ -193,126 +340,10 @@ def move_piece(p, start, order, weight, member_ptr, centroid, spread, support_pt
     else:
         vz -= g * dt
     inv_mass = 1.0 / mass
-    # only points that can touch this step take part: no point moves faster than the centre's
-    # speed plus the turn's at the farthest point (contacts[:, 4] marks them)
-    far = 0.0
-    for j in range(start[p], start[p + 1]):
-        b = order[j]
-        for i in range(support_ptr[b], support_ptr[b + 1]):
-            ex = contacts[i, 0] - cx
-            ey = contacts[i, 1] - cy
-            ez = contacts[i, 2] - cz
-            far = max(far, ex * ex + ey * ey + ez * ez)
-    speed = (math.sqrt(vx * vx + vy * vy + vz * vz)
-             + math.sqrt((wx * wx + wy * wy + wz * wz) * far))
-    reach = -(2.0 * speed * dt + slop)
-    for j in range(start[p], start[p + 1]):
-        b = order[j]
-        for i in range(support_ptr[b], support_ptr[b + 1]):
-            contacts[i, 4] = 1.0 if contacts[i, 3] > reach else 0.0
-    for it in range(int(params[P_ITERATIONS])):
-        for j in range(start[p], start[p + 1]):
-            b = order[j]
-            for i in range(support_ptr[b], support_ptr[b + 1]):
-                if contacts[i, 4] == 0.0:
-                    continue
-                depth = contacts[i, 3]
-                rx = contacts[i, 0] - cx
-                ry = contacts[i, 1] - cy
-                rz = contacts[i, 2] - cz
-                if it == 0:
-                    impulse[i, 0] = 0.0
-                    impulse[i, 1] = 0.0
-                    impulse[i, 2] = 0.0
-                for axis in range(3):
-                    if axis > 0 and impulse[i, 0] == 0.0 and impulse[i, axis] == 0.0:
-                        continue  # no friction without a normal impulse
-                    # the point's velocity along this axis
-                    ux = vx + wy * rz - wz * ry
-                    uy = vy + wz * rx - wx * rz
-                    uz = vz + wx * ry - wy * rx
-                    ax, ay, az = world_axis(axis, up)
-                    u = ux * ax + uy * ay + uz * az
-                    target = 0.0
-                    if axis == 0:
-                        # down no faster than the gap closes; none at all once touching; out
-                        # of what it sank into past the slop, gently (no position jumps: they
-                        # would feed a rocking piece energy)
-                        if depth < 0.0:
-                            target = depth / dt
-                        elif depth > slop:
-                            target = min(params[P_LIFT], 0.5 * (depth - slop) / dt)
-                        if impulse[i, 0] == 0.0 and u >= target:
-                            continue  # not closing in, nothing to take back
-                    # effective mass along the axis at r: 1/m + a · ((I⁻¹ (r × a)) × r)
-                    tx = ry * az - rz * ay
-                    ty = rz * ax - rx * az
-                    tz = rx * ay - ry * ax
-                    kx, ky, kz = apply_inverse(j00, j01, j02, j11, j12, j22, tx, ty, tz)
-                    k = (inv_mass + ax * (ky * rz - kz * ry) + ay * (kz * rx - kx * rz)
-                         + az * (kx * ry - ky * rx))
-                    if axis == 0:
-                        new = max(0.0, impulse[i, 0] + (target - u) / k)
-                        d = new - impulse[i, 0]
-                        impulse[i, 0] = new
-                    else:
-                        # friction, each axis held within µ times the normal impulse
-                        cap = mu * impulse[i, 0]
-                        new = min(cap, max(-cap, impulse[i, axis] - u / k))
-                        d = new - impulse[i, axis]
-                        impulse[i, axis] = new
-                    if d == 0.0:
-                        continue
-                    vx += d * ax * inv_mass
-                    vy += d * ay * inv_mass
-                    vz += d * az * inv_mass
-                    ex, ey, ez = apply_inverse(j00, j01, j02, j11, j12, j22, d * tx, d * ty,
-                                               d * tz)
-                    wx += ex
-                    wy += ey
-                    wz += ez
-    # move: the centre by v dt, the rest turned by exp(w dt) about it
-    nx = cx + vx * dt
-    ny = cy + vy * dt
-    nz = cz + vz * dt
-    dqx, dqy, dqz, dqw = quat_exp_mul(wx * dt, wy * dt, wz * dt, 0.0, 0.0, 0.0, 1.0)
-    damp = 1.0 / (1.0 + params[P_DAMPING] * dt)
-    vx *= damp
-    vy *= damp
-    vz *= damp
-    # a charred lump on the ground does not roll far: its turning is damped harder
-    touching = False
-    for j in range(start[p], start[p + 1]):
-        b = order[j]
-        for i in range(support_ptr[b], support_ptr[b + 1]):
-            if contacts[i, 3] > -slop:
-                touching = True
-    if touching:
-        damp = 1.0 / (1.0 + (params[P_DAMPING] + params[P_ROLLING]) * dt)
-    wx *= damp
-    wy *= damp
-    wz *= damp
-    # v of the world origin: v_c − w × c
-    ox = vx - (wy * nz - wz * ny)
-    oy = vy - (wz * nx - wx * nz)
-    oz = vz - (wx * ny - wy * nx)
-    for j in range(start[p], start[p + 1]):
-        b = order[j]
-        qx, qy, qz, qw = quat_mul(dqx, dqy, dqz, dqw, body[b, Q], body[b, Q + 1],
-                                  body[b, Q + 2], body[b, Q + 3])
-        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-        body[b, Q] = qx / norm
-        body[b, Q + 1] = qy / norm
-        body[b, Q + 2] = qz / norm
-        body[b, Q + 3] = qw / norm
-        tx, ty, tz = quat_rotate(dqx, dqy, dqz, dqw, body[b, T] - cx, body[b, T + 1] - cy,
-                                 body[b, T + 2] - cz)
-        body[b, T] = tx + nx
-        body[b, T + 1] = ty + ny
-        body[b, T + 2] = tz + nz
-        body[b, V] = ox
-        body[b, V + 1] = oy
-        body[b, V + 2] = oz
-        body[b, W] = wx
-        body[b, W + 1] = wy
-        body[b, W + 2] = wz
+    mark_contacts(p, start, order, support_ptr, contacts, cx, cy, cz, vx, vy, vz, wx, wy, wz, dt,
+                  params[P_SLOP])
+    vx, vy, vz, wx, wy, wz = solve_contacts(p, start, order, support_ptr, contacts, impulse, cx,
+                                            cy, cz, inv_mass, j00, j01, j02, j11, j12, j22, vx,
+                                            vy, vz, wx, wy, wz, up, dt, params)
+    place_piece(p, start, order, support_ptr, contacts, body, cx, cy, cz, vx, vy, vz, wx, wy, wz,
+                dt, params)
