@@ -393,6 +393,23 @@ def bench(quick, as_json, models, device):
 
 
 @cli.command()
+@click.option("-q", "--quiet", is_flag=True, help="No progress on stderr.")
+@click.option("--json", "as_json", is_flag=True, help="Print what ran and its seconds as JSON.")
+@_THREADS_OPTION
+def warmup(quiet, as_json, threads):
+    """Compile (or load) every kernel a bake and a preview use, into numba's cache
+    (NUMBA_CACHE_DIR when set): run once when building a CI image or a farm node."""
+    count = _threads(threads)
+    from burnbake.run.warmup import warmup as run_warmup
+
+    report = run_warmup(log=None if quiet else _err, threads=count)
+    if as_json:
+        click.echo(json.dumps(report.to_json(), indent=2))
+    elif not quiet:
+        _err(f"warmup: done in {report.seconds:.1f} s; numba's cache: {report.cache_dir}")
+
+
+@cli.command()
 @click.argument("first", type=click.Path(dir_okay=False))
 @click.argument("second", type=click.Path(dir_okay=False))
 @click.option("--tolerance", default=1e-5, show_default=True, type=float,
