@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import pathlib
-import shutil
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -49,27 +46,10 @@ def bench_bake(frequency: int, frames: int, workdir: pathlib.Path, log=print,
     return {
         "case": f"bake {len(v) // 1000}K x {frames}", "vertices": len(v), "frames": frames,
         "bake_s": t_bake, "prepare_s": report.prepare_seconds,
-        "simulate_s": report.simulate_seconds, "write_only_s": t_write,
+        "simulate_s": report.simulate_seconds, "frame_s": report.frame_seconds,
+        "steps": report.steps, "write_only_s": t_write,
         "vs_write": t_bake / t_write, "cache_mb": out.stat().st_size / 1e6,
         "bytes_to_host_per_frame": report.bytes_to_host / frames,
         "bytes_to_device_per_frame": report.bytes_to_device / frames,
     }
 
-
-def bench_warm(workdir: pathlib.Path, log=print) -> dict:
-    """Wall time of `burnbake bake … --frames 1:1` as a new process, after one warm-up run."""
-    import trimesh
-
-    path = workdir / "warm.ply"
-    trimesh.creation.icosphere(4).export(path)
-    exe = shutil.which("burnbake")
-    cmd = [exe] if exe else [sys.executable, "-c", "import sys; from burnbake.cli.main import main; sys.exit(main())"]
-    cmd += ["bake", str(path), "--preset", "wood", "--output", str(workdir / "warm.usdc"),
-            "--frames", "1:1", "--quiet", "--device", "cpu"]
-    times = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, cwd=workdir)
-        times.append(time.perf_counter() - t0)
-    log(f"bench warm 1-frame bake: {times}")
-    return {"case": "warm 1-frame bake", "first_s": times[0], "warm_s": min(times[1:])}

@@ -6,7 +6,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from burnbake.physics.particles import keep_outside
+from burnbake.physics.inside import keep_outside
 from burnbake.tools.bench.common import best_seconds, kernel_seconds, state_arrays
 
 

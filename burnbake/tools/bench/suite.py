@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import pathlib
 import tempfile
@@ -9,13 +10,21 @@ import tempfile
 import numba
 import numpy as np
 
-from burnbake.tools.bench.bake import bench_bake, bench_warm
+from burnbake.tools.bench.bake import bench_bake
 from burnbake.tools.bench.common import geodesic_sphere
 from burnbake.tools.bench.kernels import bench_blocks, bench_kernel
 from burnbake.tools.bench.export import bench_export
 from burnbake.tools.bench.preview import bench_preview
 from burnbake.tools.bench.scene import bench_scene, bench_support
+from burnbake.tools.bench.scenebake import bench_scene_bake
+from burnbake.tools.bench.start import bench_cold, bench_help, bench_warm
+from burnbake.tools.bench.targets import target_rows
 from burnbake.tools.bench.threads import bench_threads
+
+# Further cases, each a module with run_case(workdir, *, quick, log) -> dict (JSON-able) and
+# format_lines(result) -> list[str]: their results land under "extra" by module name, their
+# lines at the end of the table (before the targets): a new bench module hooks in here.
+EXTRA_CASES: tuple[str, ...] = ()
 
 GOALS = {
     "vs_numpy": 30.0,  # ≥ 30 × the NumPy step
@@ -62,7 +71,8 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
     sphere = from_arrays(v, f, source="sphere")
     label = f"sphere {len(v) / 1e6:.2f}M" if len(v) > 500_000 else f"sphere {len(v) // 1000}K"
     blocks = []
-    scene = whole = warm = cuda = support = None
+    scene = whole = cuda = support = None
+    start = {}
     if cpu:
         kernels.append(bench_kernel(label, sphere, repeats=2 if quick else 3, log=log))
         kernels.append(bench_kernel(f"{label} mid-bake", sphere, repeats=2 if quick else 3,
@@ -76,28 +86,38 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
     with tempfile.TemporaryDirectory(prefix="burnbake-bench-") as tmp:
         tmp = pathlib.Path(tmp)
         frames = 24 if quick else 240
-        view = threads = exported = None
+        view = threads = exported = scene_bake = None
+        extra = {}
         if cpu:
+            start = {"help": bench_help(tmp, log=log)}
+            if mesh is not None:
+                start["warm"] = bench_warm(bunny, tmp, log=log)
+                if not quick:
+                    start["cold"] = bench_cold(bunny, tmp, log=log)
+                scene_bake = bench_scene_bake(bunny, tmp, frames=frames, log=log)
             whole = bench_bake(100, frames, tmp, log=log)
-            warm = bench_warm(tmp, log=log)
             view = bench_preview(bunny, tmp, frames=24 if quick else 60, log=log) \
                 if bunny.exists() else None
             threads = bench_threads(mesh if bunny.exists() else sphere, tmp, quick=quick,
                                     log=log)
             exported = bench_export(tmp, quick=quick, log=log)
+            for name in EXTRA_CASES:
+                extra[name] = importlib.import_module(name).run_case(tmp, quick=quick, log=log)
         if device != "cpu":
             from burnbake.tools.bench.cuda import run_cuda_bench
 
             cuda = run_cuda_bench(mesh, sphere, label,
                                   lambda d: bench_bake(100, frames, tmp, log=log, device=d),
                                   quick=quick, log=log)
-    return {
-        "quick": quick, "device": device,
+    results = {
+        "quick": quick, "device": device, "load": os.getloadavg(),
         "machine": {"cpus": os.cpu_count(), "cpus_available": available_cpus(),
                     "numba_threads": numba.get_num_threads(),
                     "numba": numba.__version__, "numpy": np.__version__,
                     "trimesh": trimesh.__version__},
         "kernels": kernels, "blocks": blocks, "scene": scene, "support": support, "bake": whole,
-        "warm": warm, "threads": threads, "goals": GOALS, "cuda": cuda, "preview": view,
-        "export": exported,
+        "threads": threads, "goals": GOALS, "cuda": cuda, "preview": view,
+        "export": exported, "scene_bake": scene_bake, "extra": extra, **start,
     }
+    results["targets"] = target_rows(results)
+    return results

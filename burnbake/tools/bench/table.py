@@ -2,7 +2,38 @@
 
 from __future__ import annotations
 
+import importlib
+
 from burnbake.tools.bench.export import format_export
+from burnbake.tools.bench.targets import target_rows, targets_table
+
+
+def _start_lines(r: dict) -> list[str]:
+    lines = [""]
+    if r.get("help"):
+        lines.append(f"burnbake --help: {r['help']['help_s']:.3f} s wall")
+    w = r.get("warm")
+    if w:
+        lines.append(f"{w['case']}: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)")
+    c = r.get("cold")
+    if c:
+        lines.append(f"{c['case']}: {c['wall_s']:.1f} s wall, {c['compile_s']:.1f} s of it "
+                     f"compiling; burnbake warmup into an empty cache {c['warmup_s']:.1f} s")
+    return lines
+
+
+def _scene_bake_table(sb: dict | None) -> list[str]:
+    if not sb:
+        return []
+    lines = ["", f"the paper's scene in a real bake ({sb['case']}; steps/s = steps / seconds "
+             f"inside the simulation's calls; load average {sb['load']:.1f})",
+             f"{'threads':>7}{'writer':>13}{'steps/s':>10}{'simulate s':>12}{'frames s':>10}"
+             f"{'bake s':>8}{'2nd run':>9}"]
+    for x in sb["rows"]:
+        lines.append(f"{x['threads']:>7}{'writing' if x['writing'] else 'dropped':>13}"
+                     f"{x['steps_per_s']:>10,.0f}{x['simulate_s']:>12.2f}{x['frame_s']:>10.2f}"
+                     f"{x['bake_s']:>8.2f}{x['spread']:>9.0%}")
+    return lines
 
 
 def _threads_table(t: dict | None) -> list[str]:
@@ -86,8 +117,7 @@ def format_table(r: dict) -> str:
               f"{'cache MB':>10}",
               f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}{b['write_only_s']:>14.2f}"
               f"{b['vs_write']:>9.2f}{b['cache_mb']:>10.1f}"]
-    w = r["warm"]
-    lines += ["", f"warm 1-frame bake: {w['warm_s']:.2f} s wall (first run {w['first_s']:.2f} s)"]
+    lines += _start_lines(r)
     pv = r.get("preview")
     if pv:
         lines += ["", f"preview {pv['case']} (a wood bake, 3000 + 1800 particles, "
@@ -101,7 +131,12 @@ def format_table(r: dict) -> str:
                   f"{pv['frames']} frames (encoding on the writer thread): {pv['exr_fps']:.1f} fps "
                   f"to EXR, {pv['png_fps']:.1f} fps to PNG"]
     lines += format_export(r.get("export"))
-    lines += ["", "goals: >= 30x numpy; >= 50 M vertex-updates/s at 1 M vertices; "
-              "bake <= 1.3x write-only; warm 1-frame bake <= 2 s; "
-              "paper's scene >= 2000 steps/s; preview >= 30 fps at 512x512"]
+    lines += _scene_bake_table(r.get("scene_bake"))
+    for name, result in (r.get("extra") or {}).items():
+        lines += importlib.import_module(name).format_lines(result)
+    lines += targets_table(r.get("targets") or target_rows(r))
+    load = r.get("load")
+    if load:
+        lines += [f"load average at the end: {load[0]:.1f} (1 min), {load[1]:.1f} (5 min) on "
+                  f"{r['machine']['cpus']} CPUs"]
     return "\n".join(lines)
