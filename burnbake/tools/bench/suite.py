@@ -36,6 +36,16 @@ GOALS = {
 }
 
 
+def _shared_models() -> pathlib.Path:
+    """The nearest shared/models beside a folder above this checkout or the working folder
+    (a worktree may sit deeper than the main checkout)."""
+    for start in (pathlib.Path(__file__).resolve(), pathlib.Path.cwd().resolve()):
+        for folder in start.parents:
+            if (folder / "shared" / "models" / "bunny.ply").exists():
+                return folder / "shared" / "models"
+    return pathlib.Path.cwd().parent / "shared" / "models"
+
+
 def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") -> dict:
     """Run every case on ``device`` (cpu, cuda, or all: both side by side); returns a JSON-able
     dict with the results, the goals and the machine. InputError for cuda without a GPU."""
@@ -53,10 +63,7 @@ def run_bench(quick: bool = False, models=None, log=print, device: str = "cpu") 
 
         select_backend("cuda", quiet=True)  # no GPU: one line and exit 2, before any work
 
-    models = pathlib.Path(models) if models else (
-        pathlib.Path(__file__).resolve().parents[3].parent / "shared" / "models")
-    if not (models / "bunny.ply").exists():
-        models = pathlib.Path.cwd().parent / "shared" / "models"
+    models = pathlib.Path(models) if models else _shared_models()
     cpu = device in ("cpu", "all")
     kernels = []
     bunny = models / "bunny.ply"
