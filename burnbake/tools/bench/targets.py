@@ -50,7 +50,8 @@ class Target:
         met = None if value is None else (value >= self.bound if self.at_least
                                           else value <= self.bound)
         return {"key": self.key, "what": self.what, "target": f"{'>=' if self.at_least else '<='} "
-                f"{self.bound:g} {self.unit}", "bound": self.bound, "at_least": self.at_least,
+                f"{_value(self.bound, self.unit)} {self.unit}", "bound": self.bound,
+                "at_least": self.at_least,
                 "unit": self.unit, "measure": value, "met": met}
 
 
@@ -86,6 +87,8 @@ def target_rows(r: dict) -> list[dict]:
 def _value(v: float, unit: str) -> str:
     if unit == "vertex updates/s":
         return f"{v / 1e6:,.1f} M"
+    if v == int(v):
+        return f"{v:,.0f}"
     return f"{v:,.0f}" if abs(v) >= 100 else f"{v:.3g}" if abs(v) < 1 else f"{v:.2f}"
 
 
