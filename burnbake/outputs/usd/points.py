@@ -20,7 +20,7 @@ from pxr import Sdf, Usd, UsdGeom, Vt
 
 from burnbake.outputs.usd.names import _EMPTY_EXTENT
 from burnbake.outputs.usd.parts import Commit
-from burnbake.outputs.usd.vt import _checked, _checked_ints, _to_vt
+from burnbake.outputs.usd.vt import _checked, _checked_ints, _members, _sorted_unique, _to_vt
 
 # per-point primvar types → (VtArray type, per-point shape); types Blender's reader converts
 # (it stops reading a prim's primvars at the first type it does not know)
@@ -73,7 +73,7 @@ class PointsPart:
         m = len(pts)
         w = _checked(widths, np.float32, (m,), "widths")
         a = _checked_ints(ids, np.int64, (m,), "ids")
-        if len(np.unique(a)) != m:
+        if _sorted_unique(a) is None:
             raise ValueError("ids: not unique (an id names one point)")
         values = [
             (self._points, _to_vt(Vt.Vec3fArray, pts)),
@@ -121,7 +121,7 @@ def pool_points(d: dict, primvars: dict) -> dict:
     """
     ids = _checked_ints(d["ids"], np.int64, (None,), "ids")
     hidden = _checked_ints(d["invisible_ids"], np.int64, (None,), "invisible_ids")
-    live = ~np.isin(ids, hidden) if len(hidden) else np.ones(len(ids), bool)
+    live = ~_members(np.sort(hidden), ids)
     n = len(ids)
 
     def rows(a, name):  # one row per slot, checked before the live ones are picked

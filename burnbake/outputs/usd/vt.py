@@ -30,6 +30,25 @@ def _checked_ints(a, dtype, shape: tuple, name: str) -> np.ndarray:
     return _checked(raw, dtype, shape, name)
 
 
+def _sorted_unique(a: np.ndarray) -> np.ndarray | None:
+    """``a`` sorted, or None where a value repeats (one sort: an id check every frame, for
+    each pool, where np.unique and two np.isin sorted three times)."""
+    s = np.sort(a)
+    if s.size > 1 and not (s[1:] != s[:-1]).all():
+        return None
+    return s
+
+
+def _members(sorted_names: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Which of ``values`` are in ``sorted_names`` (ascending): np.isin(values, sorted_names)
+    by binary search, (len(values),) bool."""
+    if sorted_names.size == 0:
+        return np.zeros(len(values), bool)
+    at = np.searchsorted(sorted_names, values)
+    np.minimum(at, sorted_names.size - 1, out=at)
+    return sorted_names[at] == values
+
+
 def _copy_into_new(vt_type, a: np.ndarray):
     """A new ``vt_type`` holding ``a`` (C-contiguous, matching dtype), by one memcpy.
 
