@@ -10,7 +10,8 @@ later jobs leaves them nothing to compile.
 What it runs, on small meshes so only the compile costs time: a bake with every built-in preset
 (each preset's options pick their own kernel variants), on a mesh small enough for the serial
 twins of the launchers and on one big enough for the parallel ones (burnbake.backends.twins);
-then previews of a cache to EXR and PNG.
+then previews of a cache to EXR and PNG. An export (`burnbake export`) launches no numba kernel,
+so there is nothing of it to warm.
 """
 
 from __future__ import annotations
