@@ -78,7 +78,7 @@ class Parameters:
     melt_spread: float
     structure: bool
     topology: str
-    block_counts: tuple
+    block_counts: tuple | None
     block_size: float | None
     rotation_mode: int
     propagation: float
@@ -147,7 +147,8 @@ def resolve(preset, mesh, *, fps: float, substeps: int) -> Parameters:
         # viscosity is a rate (1/s): the share a step takes is 1 − e^(−ν dt) at full heat
         viscosity=float(1.0 - math.exp(-deform.viscosity * dt)),
         stretch=float(deform.stretch), melt_spread=float(deform.spread),
-        structure=bool(st.enabled), topology=st.topology, block_counts=tuple(st.blocks),
+        structure=bool(st.enabled), topology=st.topology,
+        block_counts=None if st.blocks is None else tuple(st.blocks),
         block_size=None if st.block_size is None else float(st.block_size) * length,
         rotation_mode=ROTATION_RANDOM if st.rotation == "random" else ROTATION_WEIGHTED,
         propagation=float(st.propagation), rigid=st.skinning == "rigid",
