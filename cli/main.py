@@ -1,6 +1,7 @@
 """The burnbake command line: parse, call one API function, turn its report into output.
 
-Exit codes: 0 done, 1 the bake failed, 2 bad input or usage (burnbake.base.errors). Chatter and
+Exit codes: 0 done, 1 the bake failed, 2 bad input or usage, 130 / 143 cancelled by SIGINT /
+SIGTERM (burnbake.base.errors). Chatter and
 progress go to stderr, data (--json, tables) to stdout. Every failure is one line on stderr.
 """
 
@@ -15,7 +16,8 @@ import click
 
 from burnbake import __version__
 from burnbake.base import interrupt
-from burnbake.base.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, BurnbakeError, InputError
+from burnbake.base.errors import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, BurnbakeError, InputError,
+                                  TargetBusy)
 
 
 def _err(message: str) -> None:
@@ -59,13 +61,23 @@ def _threads(threads):
     (burnbake.base.threads); the count for the API call."""
     from burnbake.base.threads import prepare_environment, resolve_threads
 
-    n = resolve_threads(threads)
+    n = resolve_threads(threads, warn=lambda line: _err(f"warning: {line}"))
     prepare_environment(n)
     return n
 
 
 class BurnbakeGroup(click.Group):
     """The click group whose main() maps every failure to one stderr line and an exit code."""
+
+    def format_commands(self, ctx, formatter):
+        """Each command's summary whole (its docstring's first sentence), not click's 45
+        characters cut at a word with '...'."""
+        rows = [(name, cmd.get_short_help_str(limit=1_000))
+                for name, cmd in ((n, self.get_command(ctx, n)) for n in self.list_commands(ctx))
+                if cmd is not None and not cmd.hidden]
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         sys.exit(run(lambda: super(BurnbakeGroup, self).main(
@@ -74,7 +86,7 @@ class BurnbakeGroup(click.Group):
 
 
 @click.group(cls=BurnbakeGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="burnbake")
+@click.version_option(__version__, "-V", "--version", prog_name="burnbake")
 def cli():
     """Bake burning meshes into time-sampled USD caches."""
 
@@ -126,6 +138,10 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
          meters_per_unit, primvars, particle_schema, crease_angle, wait, quiet, as_json, threads):
     """Burn MESH with a preset and write a USD cache."""
     threads = _threads(threads)
+    if not wait:  # another bake writes it: say so at once, before the bake's imports and loads
+        from burnbake.outputs.usd.target import refuse_if_busy
+
+        refuse_if_busy(output)
     from burnbake.run.bake import bake as run_bake
     from burnbake.cli.progress import BakeProgress
 
@@ -248,7 +264,7 @@ def clean(path, dry_run):
     kept = len(found) - len(gone)
     click.echo(f"{verb} {len(gone)} file{'s' * (len(gone) != 1)} "
                f"({size_text(sum(r.size for r in gone))})"
-               + (f"; kept {kept} in use" if kept else "") + f" under {path}")
+               + (f"; kept {kept}" if kept else "") + f" under {path}")
 
 
 class _FrameProgress:
@@ -464,10 +480,11 @@ def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler,
                            force=force, scheduler=scheduler, report=report, junit=junit,
                            log=None if quiet else lambda line: _err(line))
     except (KeyboardInterrupt, interrupt.Interrupted):
+        signum = interrupt.pending() or signal.SIGINT
         interrupt.mute()  # the outcome is reported here: no second line from run()
         _err(f"batch {manifest} interrupted: finished caches are in place, unfinished jobs left "
              "no files" + (" (see the report)" if report or junit else ""))
-        return EXIT_FAILED
+        return interrupt.exit_code(signum)
     _err(result.summary())
     return result.exit_code
 
@@ -488,7 +505,8 @@ def run(invoke) -> int:
     """Call ``invoke()``; one line on stderr for every failure; the exit code 0, 1 or 2.
 
     A SIGINT or SIGTERM (a farm cancelling the job) unwinds the bake, whose temporary is
-    removed, and ends with exit 1 and one line saying whether the cache was written.
+    removed, and ends with exit 128 + the signal (130, 143: what shells and Python report) and
+    one line saying whether the cache was written.
     """
     restore = interrupt.install()
     try:
@@ -507,8 +525,9 @@ def _exit_code(invoke) -> int:
         # the signal is the cause
         if signum is None and not isinstance(e, (KeyboardInterrupt, click.exceptions.Abort)):
             return _failure(e)
-        _err(interrupt.describe(signum if signum is not None else signal.SIGINT))
-        return EXIT_FAILED
+        signum = signum if signum is not None else signal.SIGINT
+        _err(interrupt.describe(signum))
+        return interrupt.exit_code(signum)
     return result if isinstance(result, int) else EXIT_OK
 
 
@@ -523,6 +542,9 @@ def _failure(error: BaseException) -> int:
     except InputError as e:
         _err(str(e))
         return EXIT_BAD_INPUT
+    except TargetBusy as e:  # the bake never started: no "bake failed"
+        _err(str(e))
+        return EXIT_FAILED
     except BurnbakeError as e:
         _err(f"bake failed: {e}")
         return EXIT_FAILED

@@ -319,7 +319,7 @@ def test_spearman_and_winding_helpers():
     ("look.glow_kelvin=[100,900]", "look.glow_kelvin[0]: expected a number in [500, 10000]"),
     ("look.crease_angle=200", "expected a number in [0, 180], got 200"),
     ("look.ember_coverage=1.5", "expected a number in [0, 1], got 1.5"),
-    ("particles.fire.density=-1", "expected a number >= 0, got -1"),
+    ("particles.fire.density=-1", "expected a number in [0, 1e6], got -1"),
     ("particles.fire.respawn=4", "unknown key"),
 ])
 def test_the_look_keys_refuse_bad_values(setting, message):

@@ -134,10 +134,11 @@ def test_round_trip_with_regions_and_nulls(tmp_path):
     assert back == preset and back.hash() == preset.hash()
 
 
-def test_empty_file_is_defaults_named_by_stem(tmp_path):
-    preset = load_text(tmp_path, "", name="blank.yaml")
+def test_a_file_with_any_key_is_defaults_named_by_stem(tmp_path):
+    preset = load_text(tmp_path, "description: the defaults\n", name="blank.yaml")
     assert preset.name == "blank"
-    assert preset.model_dump(exclude={"name"}) == Preset().model_dump(exclude={"name"})
+    assert (preset.model_dump(exclude={"name", "description"})
+            == Preset().model_dump(exclude={"name", "description"}))
     # an empty section (its lines commented out) reads as null: defaults
     assert load_text(tmp_path, "heat:\nregions:\n").heat == Preset().heat
 
@@ -237,9 +238,9 @@ def test_structure_and_particles_ranges(tmp_path):
     assert "structure.blocks: expected a list of 3 integers [nx, ny, nz] in [1, 64], got 6" in err(
         "structure: {blocks: 6}"
     )
-    assert "structure.block_size: expected a number > 0, got 0" in err("structure: {block_size: 0}")
+    assert "structure.block_size: expected a number in (0, 1e6], got 0" in err("structure: {block_size: 0}")
     assert "structure.propagation: expected a number in [0, 1], got 1.5" in err("structure: {propagation: 1.5}")
-    assert "structure.rotation_scale: expected a number > 0, got 0" in err("structure: {rotation_scale: 0}")
+    assert "structure.rotation_scale: expected a number in (0, 1e6], got 0" in err("structure: {rotation_scale: 0}")
     assert "structure.enabled: expected true or false, got 1" in err("structure: {enabled: 1}")
     assert "structure.removal: expected true or false, got 'yes please'" in err("structure: {removal: yes please}")
     assert "structure.rotation: expected 'weighted' or 'random', got 'spin'" in err("structure: {rotation: spin}")
@@ -252,11 +253,11 @@ def test_structure_and_particles_ranges(tmp_path):
         "particles: {smoke: {count: 1000001}}"
     )
     assert "particles.smoke.opacity: expected a number in [0, 1], got 2" in err("particles: {smoke: {opacity: 2}}")
-    assert "particles.fire.lifetime: expected a number > 0, got 0" in err("particles: {fire: {lifetime: 0}}")
+    assert "particles.fire.lifetime: expected a number in (0, 10000], got 0" in err("particles: {fire: {lifetime: 0}}")
     assert "particles.fire.lifetime_jitter: expected a number in [0, 1]" in err("particles: {fire: {lifetime_jitter: 1.1}}")
     assert "particles.fire.smoke_handoff: expected a number in [0, 1]" in err("particles: {fire: {smoke_handoff: -0.1}}")
-    assert "particles.smoke.drag: expected a number >= 0, got -1" in err("particles: {smoke: {drag: -1}}")
-    assert "particles.smoke.smolder_rate: expected a number >= 0" in err("particles: {smoke: {smolder_rate: -1}}")
+    assert "particles.smoke.drag: expected a number in [0, 1e6], got -1" in err("particles: {smoke: {drag: -1}}")
+    assert "particles.smoke.smolder_rate: expected a number in [0, 1e6]" in err("particles: {smoke: {smolder_rate: -1}}")
     with pytest.raises(InputError) as info:
         load_preset("wood", ["structure.propagation=1.5"])
     assert str(info.value) == "--set structure.propagation: expected a number in [0, 1], got 1.5"
@@ -357,7 +358,7 @@ def test_out_of_range_names_key_value_range(tmp_path):
     msg = error_of(tmp_path, "deform:\n  density: 1.5\n")
     assert msg == "mine.yaml: deform.density: expected a number in (0, 1), got 1.5"
     assert "substeps: expected an integer in [1, 64], got 0" in error_of(tmp_path, "substeps: 0")
-    assert "heat.spread_speed: expected a number > 0, got -1" in error_of(tmp_path, "heat: {spread_speed: -1}")
+    assert "heat.spread_speed: expected a number in (0, 1e6], got -1" in error_of(tmp_path, "heat: {spread_speed: -1}")
     assert "look.base_color[1]: expected a number in [0, 1], got 2" in error_of(
         tmp_path, "look: {base_color: [1, 2, 0]}"
     )
@@ -459,7 +460,7 @@ def test_override_errors_name_the_set():
         assert "\n" not in msg
         return msg
 
-    assert err("heat.spread_speed=-1") == "--set heat.spread_speed: expected a number > 0, got -1.0"
+    assert err("heat.spread_speed=-1") == "--set heat.spread_speed: expected a number in (0, 1e6], got -1.0"
     assert err("heat.spred_speed=1") == "--set heat.spred_speed: unknown key (did you mean 'spread_speed'?)"
     assert err("heat.spread_speed").startswith("--set: expected key.path=value")
     assert err("=3").startswith("--set: ")
@@ -698,7 +699,7 @@ def test_region_rotation_scale(tmp_path):
     # γ alone is a valid set; out of range is refused with the key
     assert load_text(tmp_path, "regions:\n  - {material: W, set: {rotation_scale: 2}}").regions[0].set.rotation_scale == 2
     msg = error_of(tmp_path, "regions:\n  - {material: W, set: {rotation_scale: 0}}")
-    assert "regions[0].set.rotation_scale: expected a number > 0, got 0" in msg
+    assert "regions[0].set.rotation_scale: expected a number in (0, 1e6], got 0" in msg
     assert "rotation_scale" in error_of(tmp_path, "regions:\n  - {material: W, set: {}}")
     back = load_text(tmp_path, preset_yaml(p), name="back.yaml")
     assert back == p
@@ -717,7 +718,7 @@ def test_burn_time_to_steps(tmp_path):
     assert resolve_vertex_params(p, make_mesh(), dt=1 / 24).flammability.tolist() == [12, 1, 12, 7, 7, 7]
     assert (resolve_vertex_params(load_text(tmp_path, "burn: {flammability: 33}"), make_mesh(), 0.5)
             .flammability == 33).all()
-    assert (resolve_vertex_params(load_text(tmp_path, ""), make_mesh(), 1 / 10).flammability == 30).all()
+    assert (resolve_vertex_params(load_text(tmp_path, "name: defaults"), make_mesh(), 1 / 10).flammability == 30).all()
 
 
 def test_resolve_point_and_length():

@@ -14,15 +14,18 @@ import pytest
 import trimesh
 
 from burnbake.base.errors import InputError
-from burnbake.base.threads import available_cpus, cgroup_cpus, resolve_threads
+from burnbake.base.threads import cgroup_cpus, resolve_threads
 
 
-def test_the_flag_wins_then_burnbake_threads_then_numba_num_threads():
+def test_the_flag_wins_then_burnbake_threads_then_numba_num_threads(monkeypatch):
+    from burnbake.base import threads
+
+    monkeypatch.setattr(threads, "available_cpus", lambda: 8)  # room for every count below
     env = {"BURNBAKE_THREADS": "3", "NUMBA_NUM_THREADS": "5"}
     assert resolve_threads(2, env) == 2
     assert resolve_threads(None, env) == 3
     assert resolve_threads(None, {"NUMBA_NUM_THREADS": "5"}) == 5
-    assert resolve_threads(None, {}) == available_cpus()
+    assert resolve_threads(None, {}) == 8
 
 
 @pytest.mark.parametrize("value, where", [(0, "--threads"), ("two", "--threads"),

@@ -11,6 +11,14 @@ MIN_DIAGONAL = 1e-6
 MAX_DIAGONAL = 1e12
 # Refinement may not grow the mesh past this many triangles (a max_edge that is too small).
 MAX_REFINED_FACES = 6_000_000
+# --fps: the step 1 / (fps · substeps) must be a representable, finite time the kernels integrate
+# stably (a second at most, at 1 fps and 1 substep; 1/64,000 s at the top)
+# address space a bake maps before its mesh counts (base/memory.py; VmPeak of a one-thread bake
+# of a small mesh is 1.8 GB), and what each thread more adds (its stack and malloc arena)
+BAKE_ADDRESS_SPACE = 2 << 30
+THREAD_ADDRESS_SPACE = 72 << 20
+MIN_FPS = 1.0
+MAX_FPS = 1000.0
 # A face is degenerate when twice its area is below this fraction of D²: a right triangle with legs
 # 1e-7·D, well under the weld tolerance, so no real triangle is lost (float64 cross products of
 # collinear points round to ~1e-16·D²).

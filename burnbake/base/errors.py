@@ -1,6 +1,7 @@
 """The two kinds of failure burnbake reports, and the exit codes they map to.
 
-Exit codes (documented once, here): 0 done, 1 a bake failed, 2 bad input or usage.
+Exit codes (documented once, here): 0 done, 1 a bake failed, 2 bad input or usage, and
+128 + the signal for a run cancelled by SIGINT (130) or SIGTERM (143) (interrupt.exit_code).
 """
 
 EXIT_OK = 0
@@ -27,3 +28,9 @@ class InputError(BurnbakeError):
         self.where = str(where)
         self.message = message
         super().__init__(f"{self.where}: {message}")
+
+
+class TargetBusy(BurnbakeError):
+    """Another writer holds the target's lock (exit 1: the job failed, the input is fine). Its
+    message stands alone, ``out.usdc: another bake is writing this cache (...)``: the bake did
+    not fail, it never started."""

@@ -127,6 +127,12 @@ def note_written(target) -> None:
         _state.written.append(str(target))
 
 
+def exit_code(signum: int) -> int:
+    """128 + the signal: a run cancelled by SIGINT exits 130, by SIGTERM 143, as shells and
+    Python itself report a process those signals end, so a farm tells a cancel from a failure."""
+    return 128 + int(signum)
+
+
 def describe(signum: int | None) -> str:
     """The one line a run ended by ``signum`` reports: what it was and what was written."""
     word = _WORDS.get(signum, "interrupted")

@@ -112,16 +112,29 @@ def _count(value, where: str) -> int:
     return n
 
 
-def resolve_threads(threads=None, environ=None) -> int:
-    """--threads, else BURNBAKE_THREADS, else NUMBA_NUM_THREADS, else available_cpus()."""
+def resolve_threads(threads=None, environ=None, warn=None) -> int:
+    """--threads, else BURNBAKE_THREADS, else NUMBA_NUM_THREADS, else available_cpus().
+
+    A count above the CPUs this process may use is clamped to them, and ``warn`` (if given) is
+    called with one line saying so: 100,000 threads crashed the process (OpenMP's thread
+    creation fails, or numba's pool segfaults), and threads beyond the CPUs only wait for each
+    other at every parallel loop."""
     env = os.environ if environ is None else environ
     if threads is not None:
-        return _count(threads, "--threads")
-    if env.get(ENV, "").strip():
-        return _count(env[ENV], ENV)
-    if env.get("NUMBA_NUM_THREADS", "").strip():
-        return _count(env["NUMBA_NUM_THREADS"], "NUMBA_NUM_THREADS")
-    return available_cpus()
+        n, where = _count(threads, "--threads"), "--threads"
+    elif env.get(ENV, "").strip():
+        n, where = _count(env[ENV], ENV), ENV
+    elif env.get("NUMBA_NUM_THREADS", "").strip():
+        n, where = _count(env["NUMBA_NUM_THREADS"], "NUMBA_NUM_THREADS"), "NUMBA_NUM_THREADS"
+    else:
+        return available_cpus()
+    cpus = available_cpus()
+    if n > cpus:
+        if warn is not None:
+            warn(f"{where}: {n:,} threads asked for, but this process may use {cpus} CPU"
+                 f"{'s' * (cpus != 1)}; using {cpus}")
+        n = cpus
+    return n
 
 
 def prepare_environment(threads: int) -> None:
@@ -134,9 +147,10 @@ def prepare_environment(threads: int) -> None:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
-def apply_threads(threads=None) -> int:
-    """Resolve the count and set it for numba's kernels on this thread; returns it."""
-    n = resolve_threads(threads)
+def apply_threads(threads=None, warn=None) -> int:
+    """Resolve the count (``warn``: see resolve_threads) and set it for numba's kernels on this
+    thread; returns it."""
+    n = resolve_threads(threads, warn=warn)
     where = "--threads" if threads is not None else ENV
     prepare_environment(n)
     import numba

@@ -91,30 +91,45 @@ def _phase(progress, name: str, **info) -> None:
 class _WriterThread:
     """Feeds frames to a CacheWriter on its own thread; errors surface on the next put/finish.
 
-    The CacheWriter is only ever touched by this thread until finish() or cancel() has joined
-    it, so closing or aborting the writer afterwards never races a frame being written.
+    The CacheWriter is only ever touched by this thread until finish() or cancel() has seen it
+    end, so closing or aborting the writer afterwards never races a frame being written. The
+    end is its own Event, not Thread.is_alive(): on Python < 3.13 a signal that interrupts
+    Thread.join() marks a thread that still runs as stopped, and aborting then dropped the
+    layer under the frame being written (a USD abort, exit 134).
     """
+
+    on_frame = None  # tests: called on the writer thread as (frame) before each frame is written
 
     def __init__(self, writer):
         self.writer = writer
         self.queue: queue.Queue = queue.Queue(maxsize=config.WRITER_QUEUE_FRAMES)
         self.error: BaseException | None = None
         self.cancelled = False
+        self.done = threading.Event()
         self.thread = threading.Thread(target=self._run, name="burnbake-writer", daemon=True)
         self.thread.start()
 
+    @property
+    def running(self) -> bool:
+        return not self.done.is_set()
+
     def _run(self):
-        while True:
-            item = self.queue.get()
-            if item is None:
-                return
-            if self.error is not None or self.cancelled:
-                continue  # drain after a failure or a cancel
-            try:
-                frame, arrays = item
-                self.writer.write_frame(frame, **arrays)
-            except BaseException as e:  # handed to the simulating thread
-                self.error = e
+        try:
+            while True:
+                item = self.queue.get()
+                if item is None:
+                    return
+                if self.error is not None or self.cancelled:
+                    continue  # drain after a failure or a cancel
+                try:
+                    frame, arrays = item
+                    if self.on_frame is not None:
+                        self.on_frame(frame)
+                    self.writer.write_frame(frame, **arrays)
+                except BaseException as e:  # handed to the simulating thread
+                    self.error = e
+        finally:
+            self.done.set()
 
     def put(self, frame, arrays):
         if self.error is not None:
@@ -123,14 +138,22 @@ class _WriterThread:
 
     def finish(self):
         self.queue.put(None)
+        self.done.wait()  # a signal here raises, and cancel() then waits for the frame in hand
         self.thread.join()
         if self.error is not None:
             raise self.error
 
     def cancel(self):
-        """Stop writing (the bake failed or was interrupted) and wait for the thread to end."""
+        """Stop writing (the bake failed or was interrupted) and wait for the thread to end.
+        Signals cannot stop this wait: a second one never raises (burnbake.base.interrupt)."""
         self.cancelled = True
-        self.queue.put(None)
+        while self.running:
+            try:
+                self.queue.put(None, timeout=0.05)  # the thread drains what is queued
+                break
+            except queue.Full:
+                continue
+        self.done.wait()
         self.thread.join()
 
 
@@ -199,22 +222,24 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     """
     from burnbake.backends import select_backend
     from burnbake.outputs.usd import check_target
-    from burnbake.outputs.usd.target import TargetLock
+    from burnbake.outputs.usd.target import refuse_if_busy
     from burnbake.inputs.mesh import load_mesh
     from burnbake.inputs.preset import load_preset, preset_warnings
-    from burnbake.base.threads import apply_threads
+    from burnbake.base.memory import check_address_space
+    from burnbake.base.threads import apply_threads, resolve_threads
 
     t_start = time.perf_counter()
-    threads = apply_threads(threads)
+    clamped: list[str] = []  # a thread count above the CPUs: the report's first warning
+    # under ulimit -v a bake segfaulted once numba's pool started: refuse it in one line first
+    check_address_space(resolve_threads(threads))
+    threads = apply_threads(threads, warn=clamped.append)
     start, end = parse_frames(frames)
     _check_stage_numbers(fps, up_axis, meters_per_unit)
     seed = reduce_seed(seed)
     mesh_path = pathlib.Path(mesh)
     folder = check_target(output).parent
     if not wait:  # another bake of this target: fail now, not after loading (else wait below)
-        peek = TargetLock(output).acquire()
-        peek.release()
-        _say_removed(peek.removed, quiet)
+        _say_removed(refuse_if_busy(output), quiet)
     backend = select_backend(device, quiet=True)
     overrides = _with_crease_angle(overrides, crease_angle)
     _phase(progress, "load", mesh=str(mesh_path))
@@ -225,7 +250,7 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
 
     rest_mesh = load_mesh(mesh_path, up_axis=up_axis, count=False)
     interrupt.checkpoint()
-    warnings = list(preset_warnings(the_preset, rest_mesh))
+    warnings = clamped + list(preset_warnings(the_preset, rest_mesh))
     compiled_before = getattr(backend, "kernels_compiled", lambda: 0)()
     t_load = t_start
 
@@ -265,9 +290,14 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
 
 
 def _check_stage_numbers(fps, up_axis, meters_per_unit) -> None:
-    """The bake's own numbers (the preset checks its): a finite fps, the up axis, the units."""
-    if not (math.isfinite(fps) and fps > 0):
+    """The bake's own numbers (the preset checks its): fps in its range, the up axis, the
+    units. fps sets the step, 1 / (fps · substeps): 1e-300 made it 1e300 s and the cache NaN,
+    1e308 made it 0."""
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
         raise InputError("--fps", f"expected a finite number > 0, got {fps}")
+    if not config.MIN_FPS <= fps <= config.MAX_FPS:
+        raise InputError("--fps", f"expected frames per second in [{config.MIN_FPS:g}, "
+                                  f"{config.MAX_FPS:g}], got {fps:g}")
     if up_axis not in ("Y", "Z"):
         raise InputError("--up-axis", f"expected Y or Z, got {up_axis!r}")
     if not (math.isfinite(meters_per_unit) and meters_per_unit > 0):
@@ -415,7 +445,7 @@ def _write_frames(sim, writer, first, report, progress, t_start):
         thread.finish()
         writer.close()
     except BaseException:
-        if thread.thread.is_alive():
+        if thread.running:
             thread.cancel()
         writer.abort()  # nothing is left behind
         raise

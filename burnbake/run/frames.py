@@ -4,6 +4,10 @@ from __future__ import annotations
 
 from burnbake.base.errors import InputError
 
+# Frame numbers a cache may hold: USD time codes are doubles and burnbake's counts int32, so a
+# frame beyond ±(2³¹ − 1) is refused before any arithmetic on it (2⁶³ − 2 once divided by zero).
+FRAME_LIMIT = 2**31 - 1
+
 
 def parse_frames(spec) -> tuple[int, int]:
     """'A:B' (inclusive) or 'N' (frames 1..N is not implied: a single frame N) → (start, end)."""
@@ -21,4 +25,7 @@ def parse_frames(spec) -> tuple[int, int]:
             raise InputError("--frames", f"expected START:END (e.g. 1:240), got {spec!r}") from None
     if end < start:
         raise InputError("--frames", f"expected START <= END, got {start}:{end}")
+    if not (-FRAME_LIMIT <= start and end <= FRAME_LIMIT):
+        raise InputError("--frames", f"expected frames in [{-FRAME_LIMIT}, {FRAME_LIMIT}], got "
+                                     f"{start}:{end}")
     return start, end

@@ -1,7 +1,8 @@
 """Presets: the schema, loading and validation, and regions resolved to per-vertex constants.
 
 A preset is a YAML file (built-in ones live in ``presets/``, installed as ``burnbake.presets``).
-Every value has a default, so an empty file is a valid preset. Lengths and speeds are relative to
+Every value has a default, so a file needs only the keys it changes (but one that says nothing,
+empty or comments only, is refused: it is more likely a mistake than a wish for the defaults). Lengths and speeds are relative to
 D, the rest mesh's bounding-box diagonal, unless ``units: absolute`` (MODEL §0); the symbols follow
 the paper's Table 1 (MODEL §7).
 

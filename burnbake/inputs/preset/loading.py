@@ -170,8 +170,9 @@ def _read_raw(spec, after=None) -> tuple[str, str, Any, dict]:
     """(label, stem, identity, raw mapping) of one preset file, ``extends`` still in it."""
     label, stem, text, identity = _read_spec(spec, after)
     raw = _parse_yaml(text, label)
-    if raw is None:
-        raw = {}
+    if raw is None or raw == {}:  # a typo'd path to a blank file would bake the defaults
+        raise InputError(label, "expected preset keys or an extends, got a file that says "
+                                "nothing (empty, or comments only)")
     if not isinstance(raw, dict):
         raise InputError(label, f"expected a mapping of preset keys at the top level, got {_kind(raw)}")
     return label, stem, identity, _tree_copy(raw)

@@ -84,6 +84,8 @@ def _kind(value: Any) -> str:
 
 
 def _num_text(x: float) -> str:
+    if isinstance(x, float) and abs(x) >= 1e5 and x == int(x):
+        return f"{x:.0e}".replace("e+0", "e").replace("e+", "e")  # 1e6, not 1e+06
     return str(x) if isinstance(x, int) else f"{x:g}"
 
 
@@ -118,9 +120,18 @@ def _bounded(base: type, lo=None, hi=None, *, lo_open=False, hi_open=False):
     return Annotated[base, Strict(), AfterValidator(check)]
 
 
+# Every preset number has a finite range: the kernels compute in float32 and count steps in
+# int32, so an unbounded key let 1e300 through to inf and NaN in the cache (issue 22). 1e6 is
+# far past any setting a look asks for (in D, 1/s, per D, or scene units with absolute units);
+# times are capped lower, 1e4 s, so that a time in steps (time / dt, dt down to 1/64,000 s at
+# 1,000 fps and 64 substeps) stays an int32.
+LARGEST = 1e6
+LONGEST_S = 1e4
 Finite = _bounded(float)
-NonNeg = _bounded(float, 0.0)
-Positive = _bounded(float, 0.0, lo_open=True)
+NonNeg = _bounded(float, 0.0, LARGEST)
+Positive = _bounded(float, 0.0, LARGEST, lo_open=True)
+Seconds = _bounded(float, 0.0, LONGEST_S)
+PositiveSeconds = _bounded(float, 0.0, LONGEST_S, lo_open=True)
 Unit = _bounded(float, 0.0, 1.0)
 Open01 = _bounded(float, 0.0, 1.0, lo_open=True, hi_open=True)
 
@@ -213,7 +224,7 @@ class _Base(BaseModel):
 class Spawn(_Base):
     """New heat sources with ``spread: multi`` (MODEL §2)."""
 
-    interval: Positive = 1.0  # s between new sources
+    interval: PositiveSeconds = 1.0  # s between new sources
     min_spacing: NonNeg = 0.15  # D (relative) between sources
     max_sources: _bounded(int, 1, 1024) = 8
 
@@ -242,9 +253,9 @@ class Burn(_Base):
     exclusive_pair = ("burn_time", "flammability")
 
     flammability: _bounded(int, 0, _INT32_MAX) | None = None  # L in steps
-    burn_time: NonNeg | None = 3.0  # s; L = round(burn_time / dt); 0 = INERT
-    ignition_delay: NonNeg = 0.3  # s in READY before BURNING
-    cooldown: Positive = 3.0  # s from BURNT to cold
+    burn_time: Seconds | None = 3.0  # s; L = round(burn_time / dt); 0 = INERT
+    ignition_delay: Seconds = 0.3  # s in READY before BURNING
+    cooldown: PositiveSeconds = 3.0  # s from BURNT to cold
     ember_temperature: Unit = 0.4
 
 
@@ -301,7 +312,7 @@ class ParticlePool(_Base):
     when relative. No defaults here: Fire and Smoke each give their own (same types)."""
 
     count: _Count  # pool size; 0 = no instancer
-    lifetime: Positive  # s, the mean
+    lifetime: PositiveSeconds  # s, the mean
     lifetime_jitter: Unit  # each particle lives lifetime·(1 ± jitter·u)
     size: Positive  # D: a diameter
     offset: NonNeg  # D: spawn distance off the surface along the normal
@@ -316,7 +327,7 @@ class ParticlePool(_Base):
 class Fire(ParticlePool):
     # The paper's 3000 flames: short-lived, quick to rise, rising then shrinking (size is the peak).
     count: _Count = 3000
-    lifetime: Positive = 0.8
+    lifetime: PositiveSeconds = 0.8
     lifetime_jitter: Unit = 0.3
     size: Positive = 0.03
     offset: NonNeg = 0.005
@@ -333,7 +344,7 @@ class Fire(ParticlePool):
 class Smoke(ParticlePool):
     # The paper's 1800: slower, longer-lived, larger, growing and fading.
     count: _Count = 1800
-    lifetime: Positive = 3.0
+    lifetime: PositiveSeconds = 3.0
     lifetime_jitter: Unit = 0.3
     size: Positive = 0.04  # diameter at birth
     offset: NonNeg = 0.01
@@ -416,7 +427,7 @@ class Look(_Base):
     scorch_color: Color = (0.22, 0.11, 0.05)  # half-way through charring (browned)
     char_color: Color = (0.03, 0.025, 0.02)
     ash_color: Color = (0.40, 0.39, 0.37)
-    ash_time: NonNeg = 0.0  # s after burning out to full ash; 0 = never ashes
+    ash_time: Seconds = 0.0  # s after burning out to full ash; 0 = never ashes
     char_spots: Unit = 0.3  # how patchily the char spreads (0 = evenly)
     char_by: _bounded(float, 0.05, 1.0) = 0.5  # share of the burn by which it is char-black
     spot_frequency: Positive = 12.0  # per D: size of the char spots
@@ -424,7 +435,7 @@ class Look(_Base):
     glow_kelvin: KelvinPair = (900.0, 1500.0)  # blackbody hue at temperature 0+ and 1
     glow_intensity: NonNeg = 3.0  # emission luminance at temperature 1
     front_gain: NonNeg = 6.0  # extra glow where the surface has just caught, × the ramp
-    front_time: Positive = 0.1  # s: the bright band fades over this
+    front_time: PositiveSeconds = 0.1  # s: the bright band fades over this
     ember_coverage: Unit = 0.15  # share of the char that glows (in cracks)
     ember_frequency: Positive = 8.0  # per D: size of the ember pattern (the plates between cracks)
     ember_flicker: NonNeg = 1.5  # Hz: how fast the embers pulse
@@ -476,7 +487,7 @@ class RegionSet(_Base):
     """What a region overrides (MODEL §7); unset values keep the preset's."""
 
     flammability: _bounded(int, 0, _INT32_MAX) | None = None
-    burn_time: NonNeg | None = None
+    burn_time: Seconds | None = None
     meltability: Open01 | None = None
     displacement_scale: Open01 | None = None
     density: Open01 | None = None

@@ -50,12 +50,21 @@ def _gap(x, y) -> tuple[bool, float]:
         return False, float("inf")
     if a.dtype.kind == "f" and b.dtype.kind == "f":
         diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
+        # a NaN differs from everything, itself included (NaN > tolerance would be False)
+        diff[np.isnan(diff)] = np.inf
         return True, float(diff.max()) if diff.size else 0.0
     return False, 0.0 if np.array_equal(a, b) else float("inf")
 
 
 def compare_caches(path_a, path_b, tolerance: float = 1e-5) -> CacheComparison:
-    """Compare two caches (InputError for a missing or non-burnbake file)."""
+    """Compare two caches (InputError for a missing or non-burnbake file, or a tolerance that
+    is not a finite number >= 0)."""
+    import math
+
+    from burnbake.base.errors import InputError
+
+    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance >= 0):
+        raise InputError("--tolerance", f"expected a finite number >= 0, got {tolerance}")
     a, b = _open_stage(path_a), _open_stage(path_b)
     out = CacheComparison()
     meta = a.GetRootLayer().GetPrimAtPath(ROOT_PATH).customData.get("burnbake", {})

@@ -24,14 +24,38 @@ import socket
 import time
 from dataclasses import dataclass
 
-from burnbake.base.errors import BurnbakeError
+from burnbake.base.errors import InputError, TargetBusy
 
 _NAME_MAX = 255
 _PID_DIGITS = 10  # room for any pid, so a name's form does not depend on the pid
+# Linux's PID_MAX_LIMIT (4M): no process, hence no bake, has a pid above it, and none has pid 0
+PID_LIMIT = 1 << 22
 _TEMP = re.compile(r"^\.(?P<stem>.+\.usd[ac]?)\.(?P<pid>\d+)\.tmp\.usd[ac]?$", re.IGNORECASE)
 _LOCK = re.compile(r"^\.(?P<stem>.+\.usd[ac]?)\.lock$", re.IGNORECASE)
 # flock errors of a file system without locks (some network and FUSE mounts)
 _NO_LOCKS = (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL)
+
+
+_SUFFIXES = (".usdc", ".usd", ".usda")  # as names._SUFFIXES (which needs pxr)
+
+
+def check_target(path) -> pathlib.Path:
+    """The output path, refused (InputError) before any work if it cannot be written."""
+    target = pathlib.Path(path)
+    if target.suffix.lower() not in _SUFFIXES:
+        raise InputError(target, "output must end with .usdc, .usd (both written as a USD crate) "
+                         "or .usda (text)")
+    if len(target.name.encode("utf-8", "surrogateescape")) > 255:
+        raise InputError(target.name[:40] + "...", f"file name of {len(target.name.encode())} "
+                         "bytes; expected at most 255 (the file system's limit)")
+    folder = target.parent
+    if not folder.is_dir():
+        raise InputError(target, "output folder does not exist")
+    if target.is_dir():
+        raise InputError(target, "output is a folder, expected a .usdc file")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(target, "output folder is not writable")
+    return target
 
 
 def _temp_suffix(target: pathlib.Path) -> str:
@@ -72,8 +96,17 @@ def size_text(n: int) -> str:
     return f"{n} bytes"
 
 
+def bake_pid(pid: int) -> bool:
+    """Whether ``pid`` could be a process's (1..PID_LIMIT): a temporary named with another
+    was not written by a bake."""
+    return 0 < pid <= PID_LIMIT
+
+
 def pid_alive(pid: int) -> bool:
-    """Whether a process ``pid`` runs on this host (one we may not signal counts)."""
+    """Whether a process ``pid`` runs on this host (one we may not signal counts; pid 0 or
+    below never does: os.kill would signal a process group)."""
+    if not bake_pid(pid):
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -81,10 +114,6 @@ def pid_alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
-
-
-class TargetBusy(BurnbakeError):
-    """Another writer holds the target's lock (exit 1: the job failed, the input is fine)."""
 
 
 def _holder_text(path: pathlib.Path) -> str:
@@ -141,6 +170,24 @@ def _lock_fd(path: pathlib.Path, wait: bool, on_wait=None) -> int | None:
         os.close(fd)
 
 
+def _peek_lock(path: pathlib.Path) -> int | None:
+    """For a dry run: whether a writer holds ``path`` (_Busy), creating and writing nothing (a
+    read-only mount works). A descriptor holding the lock, or None (no lock file, or no locks)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
+        return None  # no lock file: no writer holds one
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # flock needs no write access
+    except BlockingIOError:
+        os.close(fd)
+        raise _Busy(_holder_text(path)) from None
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
 def _unlock(path: pathlib.Path, fd: int | None, remove: bool = True) -> None:
     if fd is None:
         return
@@ -185,6 +232,10 @@ class TargetLock:
         except _Busy as e:
             raise TargetBusy(f"{self.target}: another bake is writing this cache ({e.holder}); "
                              "nothing was written (--wait waits for it)") from None
+        except OSError as e:  # /proc, a mount that refuses new files: nothing can be written
+            raise InputError(self.target, f"expected a folder that can hold the cache, got "
+                             f"{self.target.parent} (creating {self.path.name} there: "
+                             f"{e.strerror or e})") from None
         self.held = True
         if self.fd is not None:
             since = time.strftime("%Y-%m-%dT%H:%M:%S")
@@ -215,6 +266,15 @@ class TargetLock:
         self.release()
 
 
+def refuse_if_busy(target) -> list[Removed]:
+    """Check the target (check_target), take its lock and let go at once: TargetBusy now,
+    before anything is loaded, when another bake writes it. Returns the stale temporaries that
+    taking it removed."""
+    peek = TargetLock(check_target(target)).acquire()
+    peek.release()
+    return peek.removed
+
+
 def target_files(target) -> tuple[str, pathlib.Path]:
     """(NAME, the lock's path) of ``target``."""
     target = pathlib.Path(target)
@@ -229,11 +289,14 @@ def _size(path: pathlib.Path) -> int:
         return 0
 
 
-def _remove_stale(folder: pathlib.Path, name: str, dry_run: bool = False) -> list[Removed]:
+def _remove_stale(folder: pathlib.Path, name: str, dry_run: bool = False,
+                  report_strays: bool = False) -> list[Removed]:
     """Remove the temporaries named for NAME ``name`` in ``folder`` whose process is gone.
 
     Call it holding the lock: then no writer of the target runs, and a temporary whose pid is
-    alive here belongs to a program that reuses the pid; it is kept, to be safe.
+    alive here belongs to a program that reuses the pid; it is kept, to be safe. A name with
+    a pid no process can have (above PID_LIMIT) was written by something else: it is left
+    alone, and reported as kept with ``report_strays`` (clean). Pid 0 is nobody's: stale.
     """
     out = []
     try:
@@ -246,6 +309,11 @@ def _remove_stale(folder: pathlib.Path, name: str, dry_run: bool = False) -> lis
             continue
         path, pid = pathlib.Path(entry.path), parsed[1]
         size = _size(path)
+        if pid > PID_LIMIT:
+            if report_strays:
+                out.append(Removed(path, size, False,
+                                   f"not a bake's: no process has pid {pid}; left alone"))
+            continue
         if pid_alive(pid):
             out.append(Removed(path, size, False, f"pid {pid} is running"))
             continue
@@ -282,17 +350,17 @@ def clean_tree(root, *, dry_run: bool = False) -> list[Removed]:
         lock = folder / f".{name}.lock"
         had_lock, lock_size = lock.exists(), _size(lock)
         try:
-            fd = _lock_fd(lock, wait=False)
+            fd = _peek_lock(lock) if dry_run else _lock_fd(lock, wait=False)
         except _Busy as e:
             temps = [folder / f for f in sorted(os.listdir(folder))
                      if (parse_temp(f) or ("", 0))[0] == name]
             out += [Removed(p, _size(p), False, f"being written by {e.holder}") for p in temps]
             continue
         try:
-            out += _remove_stale(folder, name, dry_run)
+            out += _remove_stale(folder, name, dry_run, report_strays=True)
         finally:
-            _unlock(lock, fd, remove=not (had_lock and dry_run))
-        if had_lock and fd is not None:
+            _unlock(lock, fd, remove=not dry_run)
+        if had_lock and (fd is not None or dry_run):
             out.append(Removed(lock, lock_size, True, "no bake holds it"))
     return out
 

@@ -10,36 +10,41 @@ import numpy as np
 from pxr import Kind, Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from burnbake.base import config, interrupt
-from burnbake.base.errors import BurnbakeError, InputError
+from burnbake.base.errors import BurnbakeError
 
 from burnbake.outputs.usd.looks import bind_material, define_flame_material, define_looks, define_smoke_material
-from burnbake.outputs.usd.names import (EMISSION_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH, LOOKS_PATH, MESH_PATH,
+from burnbake.outputs.usd.names import (BLOCKS_PATH, CHAR_PRIMVAR, EMISSION_PRIMVAR, FIRE_PATH, FIRE_POINTS_PATH, LOOKS_PATH, MESH_PATH,
                     MESH_PRIMVARS, OPACITY_PRIMVAR, PARTICLE_SCHEMAS, ROOT_PATH, SMOKE_PATH,
-                    SMOKE_POINTS_PATH, TEMPERATURE_PRIMVAR, _SUFFIXES)
+                    SMOKE_POINTS_PATH, TEMPERATURE_PRIMVAR)
 from burnbake.outputs.usd.parts import MeshPart
 from burnbake.outputs.usd.points import PointsPart, pair_proxy, pool_points
 from burnbake.outputs.usd.scene import (_BLOCK_KEYS, _POOLS, BlocksSpec, ParticleSpec, _blocks_part, _frame_dict,
                     _particle_scales, _particles_part, _pool_count, cache_bytes)
-from burnbake.outputs.usd.target import TargetLock, temp_path
+from burnbake.outputs.usd.target import TargetLock, check_target, temp_path  # noqa: F401
 
 
-def check_target(path) -> pathlib.Path:
-    """The output path, refused (InputError) before any work if it cannot be written."""
-    target = pathlib.Path(path)
-    if target.suffix.lower() not in _SUFFIXES:
-        raise InputError(target, "output must end with .usdc, .usd (both written as a USD crate) "
-                         "or .usda (text)")
-    if len(target.name.encode("utf-8", "surrogateescape")) > 255:
-        raise InputError(target.name[:40] + "...", f"file name of {len(target.name.encode())} "
-                         "bytes; expected at most 255 (the file system's limit)")
-    folder = target.parent
-    if not folder.is_dir():
-        raise InputError(target, "output folder does not exist")
-    if target.is_dir():
-        raise InputError(target, "output is a folder, expected a .usdc file")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputError(target, "output folder is not writable")
-    return target
+# what each array of a frame is called in the cache, for the non-finite guard's message
+_ARRAY_NAMES = {"points": "points", "normals": "normals", "colors": "displayColor",
+                "emission": EMISSION_PRIMVAR, "temperature": TEMPERATURE_PRIMVAR,
+                "char": CHAR_PRIMVAR}
+
+
+def _refuse_non_finite(frame: int, *, blocks, fire, smoke, **mesh) -> None:
+    """The last guard: a frame holding a NaN or an inf is never written. Preset ranges keep the
+    kernels finite; should one still overflow, the bake fails naming the array and the frame
+    (BurnbakeError, exit 1) rather than claim success for a cache renderers choke on."""
+    arrays = [(f"{MESH_PATH}.{_ARRAY_NAMES[k]}", v) for k, v in mesh.items()]
+    for prim, pool in ((BLOCKS_PATH, blocks), (FIRE_PATH, fire), (SMOKE_PATH, smoke)):
+        if hasattr(pool, "items"):
+            arrays += [(f"{prim}.{k}", v) for k, v in pool.items()]
+    for name, values in arrays:
+        if values is None:
+            continue
+        a = np.asarray(values)
+        if a.dtype.kind in "fc" and a.size and not np.isfinite(a).all():
+            bad = int(a.size - np.count_nonzero(np.isfinite(a)))
+            raise BurnbakeError(f"frame {frame}: {name} holds {bad:,} non-finite values (NaN or "
+                                f"inf); a cache with them is never written")
 
 
 def _tf_reason(error: Exception) -> str:
@@ -291,6 +296,9 @@ class CacheWriter:
             raise ValueError(f"frame {frame} is outside [{self.start_frame}, {self.end_frame}]")
         if self._last_frame is not None and frame <= self._last_frame:
             raise ValueError(f"frame {frame} does not follow frame {self._last_frame}")
+        _refuse_non_finite(frame, points=points, normals=normals, colors=colors,
+                           emission=emission, temperature=temperature, char=char, blocks=blocks,
+                           fire=fire, smoke=smoke)
         commits = [self.mesh.prepare(
             points=points, normals=normals, colors=colors, temperature=temperature, char=char,
             state=state, faces=faces, face_ids=face_ids, emission=emission,

@@ -17,6 +17,7 @@ import os
 import time
 from pathlib import Path
 
+from burnbake.base.errors import InputError
 from burnbake.base.threads import ENV, available_cpus, resolve_threads
 from burnbake.run.batch.exports import run_exports
 from burnbake.run.batch.manifest import Job, Manifest, load_manifest, plan
@@ -32,6 +33,8 @@ def share_cpus(count: int, jobs: int | None = None, threads: int | None = None,
     """(worker processes, threads each) for ``count`` jobs: the CPUs divided among the jobs
     that run at once (jobs × threads ≤ CPUs) unless both are given."""
     cpus = cpus or available_cpus()
+    if jobs is not None:
+        jobs = max(1, min(jobs, count))  # a worker more than the jobs would only start and exit
     if jobs is None and threads is None:
         jobs = max(1, min(cpus, count))
     if threads is None:
@@ -41,11 +44,27 @@ def share_cpus(count: int, jobs: int | None = None, threads: int | None = None,
     return jobs, threads
 
 
-def _record(job: Job, status: str, seconds: float, error=None, key=None, warnings=()) -> JobRecord:
+def _check_report_path(path, flag: str) -> None:
+    """Refuse a --report / --junit path that cannot be written, before anything is baked."""
+    if path is None:
+        return
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise InputError(flag, f"expected a file to write, got the folder {path}")
+    if not folder.is_dir():
+        raise InputError(flag, f"expected a file in an existing folder, got {path} (no folder "
+                               f"{folder})")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(flag, f"expected a file in a folder this user may write, got {path}")
+
+
+def _record(job: Job, status: str, seconds: float, error=None, key=None, warnings=(),
+            threads=0) -> JobRecord:
     return JobRecord(index=job.index, name=job.name, status=status, seconds=round(seconds, 3),
                      frames=job.frame_count, frame_range=f"{job.frames[0]}:{job.frames[1]}",
                      output=job.output, key=key or job.key, error=error, mesh=job.mesh,
-                     preset=job.preset, warnings=list(warnings))
+                     preset=job.preset, warnings=list(warnings), threads=threads)
 
 
 def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
@@ -60,6 +79,8 @@ def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
     is in the report (exit_code 1).
     """
     t0 = time.perf_counter()
+    _check_report_path(report, "--report")
+    _check_report_path(junit, "--junit")
     if threads is not None or os.environ.get(ENV, "").strip():
         threads = resolve_threads(threads)
     planned = plan(load_manifest(manifest), manifest, output_root)
@@ -91,11 +112,16 @@ def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
 
     def on_result(job: Job, r: dict) -> None:
         finish(job, _record(job, r["status"], r["seconds"], error=r.get("error"),
-                            key=r.get("key"), warnings=r.get("warnings", ())))
+                            key=r.get("key"), warnings=r.get("warnings", ()),
+                            threads=r.get("threads", 0)))
 
     try:
         if todo and scheduler:
-            run_dask(todo, scheduler=scheduler, threads=threads, on_result=on_result)
+            # the cluster's own workers, and the threads its tasks took
+            result.workers = run_dask(todo, scheduler=scheduler, threads=threads,
+                                      on_result=on_result)
+            result.threads = max((r.threads for r in records.values() if r.threads),
+                                 default=result.threads)
         elif todo:
             run_local(todo, workers=workers, threads=per_job, on_result=on_result)
         for job in planned:  # after every bake: exports need only the cache

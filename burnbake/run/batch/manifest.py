@@ -251,7 +251,7 @@ def plan(manifest: Manifest, manifest_path, output_root=None) -> list[Job]:
             raise InputError(f"{where}: output", f"expected a path no other job writes, got "
                              f"{spec.output!r}, also the output of jobs[{outputs[real]}]")
         outputs[real] = i
-        name = spec.name or str(Path(spec.output).with_suffix(""))
+        name = spec.name or spec.output  # as README says: the output path
         if name in names:
             raise InputError(f"{where}: name", f"expected a name no other job has, got {name!r}, "
                              f"also the name of jobs[{names[name]}]")

@@ -45,6 +45,7 @@ class JobRecord:
     preset: str
     warnings: list = field(default_factory=list)
     exports: list[ExportRecord] = field(default_factory=list)
+    threads: int = 0  # the bake's threads (0: not baked)
 
 
 @dataclass

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from burnbake.base import config
 from burnbake.base.errors import InputError
-from burnbake.outputs.usd.target import temp_path
+from burnbake.outputs.usd.target import TargetBusy, TargetLock, target_files, temp_path
 from burnbake.run.batch.manifest import Job
 from burnbake.run.batch.worker import serve
 
@@ -50,8 +50,9 @@ def _death(code: int | None) -> str:
 
 
 def remove_temporaries(output: str, pid: int) -> list[Path]:
-    """Remove the temporaries a dead worker ``pid`` left beside ``output`` (io/usd/target.py
-    names them; a .usda bake has a crate one beside its text one)."""
+    """Remove the temporaries a dead worker ``pid`` left beside ``output`` (outputs/usd/target.py
+    names them; a .usda bake has a crate one beside its text one), and its lock file, unless
+    another bake holds it now."""
     temp = temp_path(output, pid)
     gone = []
     for p in dict.fromkeys((temp, temp.with_suffix(".usdc"))):
@@ -60,6 +61,13 @@ def remove_temporaries(output: str, pid: int) -> list[Path]:
             gone.append(p)
         except OSError:
             pass
+    lock = target_files(output)[1]
+    if lock.exists():
+        try:  # taken and let go: release() deletes the file the dead worker left
+            TargetLock(output, command="batch").acquire().release()
+            gone.append(lock)
+        except (TargetBusy, OSError):
+            pass  # a live bake holds it, or the folder went away: not ours to remove
     return gone
 
 
@@ -138,10 +146,10 @@ def run_local(jobs: list[Job], *, workers: int, threads: int, on_result) -> None
                 remove_temporaries(w.job.output, w.process.pid)
 
 
-def run_dask(jobs: list[Job], *, scheduler: str, threads: int | None, on_result) -> None:
+def run_dask(jobs: list[Job], *, scheduler: str, threads: int | None, on_result) -> int:
     """Send ``jobs`` to the Dask scheduler at ``scheduler`` (tcp://HOST:PORT); the workers
     need burnbake installed and the same paths. threads None: each worker's CPUs shared among
-    its task threads."""
+    its task threads. Returns the cluster's workers (as the scheduler counts them)."""
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -155,6 +163,7 @@ def run_dask(jobs: list[Job], *, scheduler: str, threads: int | None, on_result)
         raise InputError("--scheduler", f"expected a reachable Dask scheduler, got "
                          f"{scheduler!r}: {e}") from None
     try:
+        workers = len(client.scheduler_info().get("workers", {}))
         futures = {}
         for job in jobs:
             key = f"burnbake-{job.index}-{(job.key or 'nokey')[:16]}-{time.time_ns()}"
@@ -169,3 +178,4 @@ def run_dask(jobs: list[Job], *, scheduler: str, threads: int | None, on_result)
             on_result(job, result)
     finally:
         client.close()
+    return workers

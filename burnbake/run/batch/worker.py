@@ -44,6 +44,7 @@ def run_job(job: dict, threads: int | None = None) -> dict:
                warnings=[], steps_per_second=0.0, pid=os.getpid())
     try:
         threads = threads or _dask_threads()
+        out["threads"] = threads
         prepare_environment(threads)
         from burnbake.run.bake import bake
 
