@@ -3,7 +3,9 @@
 BakeProgress listens to burnbake.run.bake.bake(): its phases (load; compile, the first run's
 kernel compilation, or prepare, when numba's cache already holds them; bake, the frames;
 finish, the file committed) and its frames. Rates and the ETA count from the first frame on,
-so neither loading nor compiling distorts them.
+so neither loading nor compiling distorts them; with the bake's timing() the rate is the
+simulation's alone (the summary's figure), and the ETA follows the last frames' pace and counts
+the frames still queued for the writer.
 
 On a terminal it draws with rich (a spinner and the time so far while a phase runs, which is
 what tells a user a 40-second compile has not hung; then a bar with frames, steps/s and ETA);
@@ -47,6 +49,9 @@ class BakeProgress:
         self.first: tuple[float, int] | None = None  # (clock, steps) at the first frame
         self.last_line = -1e9
         self.total = 0
+        self.simulated: float | None = None  # the simulation's own seconds (timing())
+        self.unwritten = 0  # frames handed to the writer and not yet written
+        self.recent: list[float] = []  # clock at the last frames: the ETA's pace
         self._rich = _RichView(self.stream) if live else None
 
     def __enter__(self) -> BakeProgress:
@@ -97,17 +102,31 @@ class BakeProgress:
         elif name != "load":  # the inputs are still being checked: a bad one is the only line
             self._say(text)
 
+    def timing(self, simulate_seconds: float, unwritten: int) -> None:
+        """What the bake says before each frame: the simulation's seconds so far (the rate the
+        bar shows is the one the summary reports: steps over these), and the frames queued
+        for the writer (still to write: the ETA counts them)."""
+        self.simulated = simulate_seconds
+        self.unwritten = unwritten
+
+    # the ETA's pace: the last frames' (later frames burn more, and cost more than early ones)
+    PACE_FRAMES = 8
+
     def __call__(self, done: int, total: int, steps: int, seconds: float) -> None:
         now = self.clock()
         if self.first is None:
             self.first = (now, steps)
+        self.recent = (self.recent + [now])[-(self.PACE_FRAMES + 1):]
         t0, s0 = self.first
         span = now - t0
         if done > 1 and span > 0:
-            steps_rate = (steps - s0) / span
-            frames_rate = (done - 1) / span
+            if self.simulated:
+                steps_rate = steps / self.simulated
+            else:
+                steps_rate = (steps - s0) / span
+            pace = (self.recent[-1] - self.recent[0]) / (len(self.recent) - 1)
             rate = f"{steps_rate:,.0f} steps/s"
-            eta = f"ETA {(total - done) / frames_rate:.1f}s"
+            eta = f"ETA {(total - done + self.unwritten) * pace:.1f}s"
         else:
             rate, eta = "- steps/s", "ETA -"
         if self._rich is not None:

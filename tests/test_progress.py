@@ -1,6 +1,7 @@
 """The bake's progress display (burnbake.cli.progress) and the phases bake() reports."""
 
 import io
+import json
 
 import pytest
 import trimesh
@@ -121,15 +122,52 @@ def test_cold_cache_is_announced_as_compiling(tmp_path, monkeypatch):
     from burnbake.backends.cpu import CpuBackend
     from burnbake.cli.main import cli
 
-    monkeypatch.setattr(CpuBackend, "kernels_cached", staticmethod(lambda: False))
+    monkeypatch.setattr(CpuBackend, "kernels_cached", staticmethod(lambda sizes: False))
     mesh = tmp_path / "ball.obj"
     trimesh.creation.icosphere(1).export(mesh)
     r = CliRunner().invoke(cli, ["bake", str(mesh), "--output", str(tmp_path / "c.usdc"),
                                  "--frames", "1:2"])
     assert r.exit_code == 0, r.stderr
     assert "burnbake: compiling kernels (first run" in r.stderr
-    monkeypatch.setattr(CpuBackend, "kernels_cached", staticmethod(lambda: True))
+    monkeypatch.setattr(CpuBackend, "kernels_cached", staticmethod(lambda sizes: True))
     r = CliRunner().invoke(cli, ["bake", str(mesh), "--output", str(tmp_path / "w.usdc"),
                                  "--frames", "1:2"])
     assert "loading the kernels and building the model" in r.stderr
     assert "compiling" not in r.stderr
+
+
+def test_a_warm_bake_says_it_loads_the_kernels_it_launches(tmp_path):
+    """Issue 22: numba's index was asked for steps_kernel, which small bakes never launch (they
+    launch a variant, steps_kernel__s_...), so every warm bake said it was compiling. After one
+    bake the kernels are on disk: the next one announces loading them and reports compiled
+    false, from the real cache (no patch)."""
+    from click.testing import CliRunner
+
+    from burnbake.cli.main import cli
+
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(1).export(mesh)
+    for name in ("first", "second"):  # the first may compile (a cold cache); the second not
+        r = CliRunner().invoke(cli, ["bake", str(mesh), "--output", str(tmp_path / f"{name}.usdc"),
+                                     "--frames", "1:2", "--json", "--device", "cpu"])
+        assert r.exit_code == 0, r.stderr
+    assert "loading the kernels and building the model" in r.stderr
+    assert "compiling" not in r.stderr and "compiled the kernels" not in r.stderr
+    assert json.loads(r.stdout)["compiled"] is False
+
+
+def test_the_live_rate_is_the_simulations_and_the_eta_counts_the_writers_backlog():
+    """Issue 22: the bar's steps/s counted the frames' outputs and writing (89-174 against the
+    summary's 237-250) and its ETA left out the frames still queued for the writer."""
+    clock, out = Clock(), io.StringIO()
+    p = BakeProgress(out, live=False, every=0.0, clock=clock)
+    p.phase("bake", total=11, steps_per_frame=2)
+    for done in range(1, 12):
+        # a frame each 0.1 s of wall, of which the simulation took 0.02 s: 100 steps/s
+        p.timing(0.02 * (done - 1), unwritten=3 if done < 11 else 0)
+        p(done, 11, 2 * (done - 1), clock.t)
+        clock.t += 0.1
+    lines = [line for line in out.getvalue().splitlines() if "frame " in line]
+    assert "  100 steps/s  " in lines[-1]
+    assert "ETA 1.2s" in lines[1]  # frame 2: 9 frames to go and 3 queued, at 0.1 s a frame
+    assert lines[-1].endswith("ETA 0.0s")

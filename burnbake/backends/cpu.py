@@ -316,19 +316,28 @@ class CpuBackend:
         self.step(model, state, 0)
 
     @staticmethod
-    def kernels_cached() -> bool | None:
+    def kernels_cached(sizes=(0, 0, 0, 0)) -> bool | None:
         """Whether numba's disk cache already holds every kernel a bake launches (a warm
         start: loading them takes a second or two); False when they will be compiled (the
-        first run, or after an upgrade); None when numba's cache cannot be inspected."""
+        first run, or after an upgrade); None when numba's cache cannot be inspected.
+
+        sizes: (vertices, blocks, fire, smoke) of the bake, which pick the steps kernel's
+        variant (steps_variant) it launches: asking for steps_kernel itself, which only a big
+        multi-threaded bake launches, made every warm bake say it was compiling."""
+        steps = steps_variant(*(twins.worth_parallel(int(n)) for n in sizes))
         try:  # numba's own index of cached overloads; empty when the source changed
-            return all(k._cache._cache_file._load_index() for k in _BAKE_KERNELS)
+            return all(k._cache._cache_file._load_index()
+                       for k in (steps, *_BAKE_KERNELS[1:]))
         except Exception:
             return None
 
     @staticmethod
     def kernels_compiled() -> int:
-        """How many kernel compilations this process has done (not loaded from the cache)."""
-        return sum(sum(k.stats.cache_misses.values()) for k in _BAKE_KERNELS)
+        """How many kernel compilations this process has done (not loaded from the cache),
+        the steps kernel's variants and twins included."""
+        kernels = {id(k): k for k in _BAKE_KERNELS}
+        kernels.update({id(k): k for family in twins._FAMILY.values() for k in family})
+        return sum(sum(k.stats.cache_misses.values()) for k in kernels.values())
 
     def frame(self, model, state, out) -> None:
         """Fill a FrameOutputs with the state's smooth normals, albedo, emission, temperature,

@@ -167,8 +167,9 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
     """Refine, resolve the preset, build the Model and a Simulation with its heat sources.
 
     ignite: absolute points (snapped to vertices); default: the preset's sources, else the
-    lowest vertex along up. before_kernels: called once the inputs are checked (refinement,
-    regions), before the first kernel is launched (compiled on a cold cache).
+    lowest vertex along up. before_kernels: called with the refined mesh once the inputs are
+    checked (refinement, regions), before the first kernel is launched (compiled on a cold
+    cache).
     Returns (model, simulation).
     """
     from burnbake.inputs.mesh import refine
@@ -180,7 +181,7 @@ def prepare(rest_mesh, the_preset, backend, *, fps: float, substeps: int, seed: 
         rest_mesh = refine(rest_mesh, max_edge)
     params = resolve(the_preset, rest_mesh, fps=fps, substeps=substeps)
     if before_kernels is not None:
-        before_kernels()
+        before_kernels(rest_mesh)
     model = build_model(rest_mesh, params, seed=seed, up_axis=up_axis, theta_fn=backend.theta,
                         noise_fn=backend.look_noise)
     points = [np.asarray(p, np.float64) for p in ignite] if ignite else list(params.sources)
@@ -254,10 +255,11 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     compiled_before = getattr(backend, "kernels_compiled", lambda: 0)()
     t_load = t_start
 
-    def kernels_next():  # the inputs are checked: the rest compiles (or loads) the kernels
+    def kernels_next(refined):  # the inputs are checked: the rest compiles (or loads) them
         nonlocal t_load
         t_load = time.perf_counter()
-        cached = getattr(backend, "kernels_cached", lambda: None)()
+        cached = getattr(backend, "kernels_cached", lambda sizes: None)(
+            _kernel_sizes(the_preset, refined))
         _phase(progress, "prepare" if cached else "compile", cached=cached)
 
     model, sim = prepare(rest_mesh, the_preset, backend, fps=fps, substeps=substeps, seed=seed,
@@ -287,6 +289,21 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     t_sim, t_frames = _write_frames(sim, writer, first, report, progress, t_start)
     _summarise(report, sim, model, backend, t_sim, t_frames, t_start)
     return report
+
+
+def _kernel_sizes(the_preset, refined) -> tuple[int, int, int, int]:
+    """(vertices, blocks, fire, smoke) as the model will have them, before it is built: what
+    picks the steps kernel's variant. Blocks: the preset's cells (an upper bound: empty ones
+    are dropped), or its block_size's along the diagonal, capped as the model caps them."""
+    st, pool = the_preset.structure, the_preset.particles
+    if not st.enabled:
+        blocks = 0
+    elif st.blocks is not None:
+        blocks = int(np.prod(st.blocks))
+    else:
+        size = st.block_size if the_preset.units == "absolute" else st.block_size * refined.diagonal
+        blocks = min(config.MAX_BLOCK_CELLS, max(1, int(refined.diagonal / size))) ** 3
+    return len(refined.vertices), blocks, pool.fire.count, pool.smoke.count
 
 
 def _check_stage_numbers(fps, up_axis, meters_per_unit) -> None:
@@ -413,6 +430,7 @@ def _write_frames(sim, writer, first, report, progress, t_start):
     start, substeps = report.start_frame, report.substeps
     total = report.end_frame - start + 1
     t_sim = t_frames = 0.0
+    timing = getattr(progress, "timing", None)
     thread = _WriterThread(writer)
     try:
         # fresh arrays each frame (the writer thread still holds the previous ones); frame
@@ -439,6 +457,8 @@ def _write_frames(sim, writer, first, report, progress, t_start):
                                        fire=data.fire, smoke=data.smoke))
             report.fire_live_max = max(report.fire_live_max, _live(data.fire))
             report.smoke_live_max = max(report.smoke_live_max, _live(data.smoke))
+            if timing is not None:  # the simulation's own seconds, the writer's backlog
+                timing(t_sim, thread.queue.qsize())
             if progress is not None:
                 progress(i + 1, total, substeps * i, time.perf_counter() - t_start)
         _phase(progress, "finish", output=report.output)
