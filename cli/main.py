@@ -21,7 +21,8 @@ from burnbake.base.errors import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Burnbake
 
 
 def _err(message: str) -> None:
-    click.echo(f"burnbake: {message}", err=True)
+    one_line = message.replace("\r", "\\r").replace("\n", "\\n")  # whatever a name held
+    click.echo(f"burnbake: {one_line}", err=True)
 
 
 def _point(text: str):
@@ -467,13 +468,26 @@ def compare(first, second, tolerance):
               help="Send the jobs to this Dask scheduler instead of local worker processes "
                    "(pip install 'burnbake[farm]').")
 @click.option("--quiet", "-q", is_flag=True, help="Only the summary line on stderr.")
-def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler, quiet):
+@click.option("--dry-run", "-n", is_flag=True,
+              help="Check the manifest, its meshes and presets, print the plan (each job: to "
+                   "bake, up to date, or its error); bake nothing.")
+def batch(manifest, jobs, threads, output_root, force, report, junit, scheduler, quiet,
+          dry_run):
     """Bake every job of MANIFEST (YAML) whose cache is not up to date.
 
     Exit 0: every job baked or up to date; 1: a job failed (the others still ran); 2: the
-    manifest is bad (nothing baked).
+    manifest is bad (nothing baked), or with --dry-run a job's mesh is missing or unreadable.
     """
     from burnbake.run.batch import run_batch
+
+    if dry_run:
+        from burnbake.run.batch import dry_run as plan_batch
+
+        planned = plan_batch(manifest, output_root=output_root, force=force)
+        for line in planned.lines():
+            click.echo(line)
+        _err(planned.summary())
+        return planned.exit_code
 
     try:
         result = run_batch(manifest, jobs=jobs, threads=threads, output_root=output_root,

@@ -17,6 +17,9 @@ MAX_REFINED_FACES = 6_000_000
 # of a small mesh is 1.8 GB), and what each thread more adds (its stack and malloc arena)
 BAKE_ADDRESS_SPACE = 2 << 30
 THREAD_ADDRESS_SPACE = 72 << 20
+# a .usda's text over the binary arrays it holds, at most: a float32 (4 bytes) prints as up to
+# 13 characters with its separator ("-0.123456789, "), an int32 as up to 13 too
+TEXT_BYTES_PER_BYTE = 3.5
 MIN_FPS = 1.0
 MAX_FPS = 1000.0
 # A face is degenerate when twice its area is below this fraction of D²: a right triangle with legs

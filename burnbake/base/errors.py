@@ -25,9 +25,18 @@ class InputError(BurnbakeError):
     exit_code = EXIT_BAD_INPUT
 
     def __init__(self, where: str, message: str):
-        self.where = str(where)
+        self.where = quoted(str(where))
         self.message = message
         super().__init__(f"{self.where}: {message}")
+
+
+def quoted(name: str) -> str:
+    """``name`` as is, or, where it holds a newline or another control character (a file name
+    may), quoted with them escaped: the message stays one line and says where the name ends."""
+    if not any(ord(c) < 32 or ord(c) == 127 for c in name):
+        return name
+    escaped = name.encode("unicode_escape", "backslashreplace").decode("ascii")
+    return "'" + escaped.replace("'", "\\'") + "'"
 
 
 class TargetBusy(BurnbakeError):

@@ -38,6 +38,7 @@ class _State:
     deferred = 0  # depth of deferred() regions
     muted = False  # the run is over: a late signal changes nothing
     written: list[str] = []  # targets committed since the outermost install()
+    images: list[str] = []  # preview frames written since the outermost install()
 
 
 _state = _State()
@@ -76,6 +77,7 @@ def install():
         return lambda: None
     if _state.installs == 0:
         _state.pending, _state.deferred, _state.muted, _state.written = None, 0, False, []
+        _state.images = []
     previous = {s: signal.signal(s, _handler) for s in SIGNALS}
     hook = sys.unraisablehook
     sys.unraisablehook = _unraisable(hook)
@@ -127,6 +129,12 @@ def note_written(target) -> None:
         _state.written.append(str(target))
 
 
+def note_image(target) -> None:
+    """Record a preview frame renamed into place (each is whole: see preview/exr.py)."""
+    if _state.installs:
+        _state.images.append(str(target))
+
+
 def exit_code(signum: int) -> int:
     """128 + the signal: a run cancelled by SIGINT exits 130, by SIGTERM 143, as shells and
     Python itself report a process those signals end, so a farm tells a cancel from a failure."""
@@ -136,7 +144,12 @@ def exit_code(signum: int) -> int:
 def describe(signum: int | None) -> str:
     """The one line a run ended by ``signum`` reports: what it was and what was written."""
     word = _WORDS.get(signum, "interrupted")
-    written = _state.written
+    written, images = _state.written, _state.images
+    if images and not written:
+        n = len(images)
+        span = images[0] if n == 1 else f"{images[0]} ... {images[-1]}"
+        return (f"{word} after {n} frame{'s' * (n != 1)} {'were' if n != 1 else 'was'} "
+                f"written, each whole ({span}); no other file was")
     if not written:
         return f"{word}; nothing was written"
     if len(written) == 1:

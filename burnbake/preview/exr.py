@@ -18,6 +18,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from burnbake.base import interrupt
 from burnbake.base.errors import BurnbakeError
 
 EXR_CHANNELS = ("R", "G", "B", "A", "Z", "heat")
@@ -34,7 +35,9 @@ def _whole(target: pathlib.Path):
     tmp = temporary_beside(target)
     try:
         yield tmp
-        os.replace(tmp, target)
+        with interrupt.deferred():  # renamed and counted as one step (what a signal reports)
+            os.replace(tmp, target)
+            interrupt.note_image(target)
     finally:
         if tmp.exists():
             tmp.unlink()

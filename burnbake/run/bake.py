@@ -385,6 +385,11 @@ def _check_space(report, model, the_preset, folder, quiet: bool) -> None:
         blocks=model.blocks.count if model.structure else 0,
         fire=report.fire_count, smoke=report.smoke_count, primvars=the_preset.cache.primvars,
         velocities=the_preset.cache.velocities, particle_schema=the_preset.particles.schema)
+    if pathlib.Path(report.output).suffix.lower() == ".usda":
+        # the text export: numbers as text take up to TEXT_BYTES_PER_BYTE times their binary
+        # size, and it is written beside the crate it is exported from (both on disk at once)
+        frame_bytes = int(frame_bytes * (1 + config.TEXT_BYTES_PER_BYTE))
+        report.estimated_bytes = int(report.estimated_bytes * (1 + config.TEXT_BYTES_PER_BYTE))
     free = _free_bytes(folder)
     if report.estimated_bytes > free:
         raise InputError("--frames", (

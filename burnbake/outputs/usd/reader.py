@@ -12,9 +12,9 @@ from burnbake.base.errors import InputError
 
 from burnbake.outputs.usd.names import (BLOCKS_PATH, CHAR_PRIMVAR, EMISSION_PRIMVAR, INSTANCERS, MESH_PATH, POINTS,
                     ROOT_PATH, STATE_NAMES, STATE_PRIMVAR, TEMPERATURE_PRIMVAR)
+from burnbake.outputs.usd.checks import INCOMPLETE as _INCOMPLETE
+from burnbake.outputs.usd.checks import open_stage_quietly, refuse_incomplete
 from burnbake.outputs.usd.target import parse_temp, pid_alive
-
-_INCOMPLETE = "not a complete burnbake cache"
 
 
 @dataclass
@@ -65,7 +65,7 @@ def _open_stage(path) -> Usd.Stage:
         raise InputError(p, f"an unfinished temporary of a bake of {name} ({who}); "
                             f"{_INCOMPLETE} (burnbake clean removes those left behind)")
     try:
-        stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
+        stage = open_stage_quietly(str(p))
     except Tf.ErrorException:
         # USD's message is a C++ trace ("Failed to open layer @...@"); say it in one line.
         raise InputError(p, "not a USD file (USD could not open it)") from None
@@ -97,14 +97,9 @@ def _cache_info(stage: Usd.Stage, path) -> CacheInfo:
     points = mesh.GetPointsAttr().Get(first)
     counts = mesh.GetFaceVertexCountsAttr().Get(first)
     state = UsdGeom.PrimvarsAPI(mesh).GetPrimvar(STATE_PRIMVAR)
-    if not frames or points is None or len(points) == 0:
-        raise InputError(path, f"{_INCOMPLETE}: {MESH_PATH} has no points at any frame")
-    # the writer records the primvars it chose (cache.primvars); a cache without it wrote all
-    written = mesh.GetPrim().GetCustomDataByKey("burnbake:primvars")
-    written = written if isinstance(written, str) else None
+    # points at every frame, and finite; burn:state unless cache.primvars left it out
+    refuse_incomplete(stage, path, frames)
     authored = bool(state) and state.GetAttr().HasAuthoredValue()
-    if not authored and (written is None or STATE_PRIMVAR in written.split(",")):
-        raise InputError(path, f"{_INCOMPLETE}: {MESH_PATH} has no {STATE_PRIMVAR} primvar")
     state_attr = state.GetAttr() if authored else None
 
     # without burn:state (cache.primvars left it out) there are no fractions to give
@@ -330,6 +325,7 @@ class CacheReader:
         self.frames = [int(t) for t in self._mesh.GetPointsAttr().GetTimeSamples()]
         if not self.frames:
             raise InputError(self.path, f"not a burnbake cache: {MESH_PATH} has no frames")
+        refuse_incomplete(self.stage, self.path, self.frames)  # what info refuses, refused
         self.up_axis = str(UsdGeom.GetStageUpAxis(self.stage))
         self.fps = float(self.stage.GetTimeCodesPerSecond())
         spec = self.stage.GetRootLayer().GetPrimAtPath(ROOT_PATH)

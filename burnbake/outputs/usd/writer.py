@@ -47,6 +47,17 @@ def _refuse_non_finite(frame: int, *, blocks, fire, smoke, **mesh) -> None:
                                 f"inf); a cache with them is never written")
 
 
+def _full_disk(path: pathlib.Path) -> str:
+    """': No space left on device (N bytes free)' when the file system of ``path`` is full, as
+    USD's failed Export does not say why; else ''."""
+    try:
+        st = os.statvfs(path.parent)
+    except OSError:
+        return ""
+    free = st.f_bavail * st.f_frsize
+    return f": No space left on device ({free:,} bytes free)" if free < (1 << 20) else ""
+
+
 def _tf_reason(error: Exception) -> str:
     """The first message of a Tf error, without its C++ location ("No space left on device")."""
     messages = re.findall(r" : '(.*)'\s*$", str(error), re.MULTILINE)
@@ -396,7 +407,8 @@ class CacheWriter:
                 except Tf.ErrorException:
                     exported = False
                 if not exported:
-                    raise BurnbakeError(f"{self.text_temp}: writing the text cache failed")
+                    raise BurnbakeError(f"{self.text_temp}: writing the text cache failed"
+                                        + _full_disk(self.text_temp))
                 done = self.text_temp
             self._release()
             interrupt.checkpoint()  # a signal already received: no commit

@@ -15,7 +15,10 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+
+from burnbake.base.errors import EXIT_BAD_INPUT, EXIT_OK
 
 from burnbake.base.errors import InputError
 from burnbake.base.threads import ENV, available_cpus, resolve_threads
@@ -24,8 +27,8 @@ from burnbake.run.batch.manifest import Job, Manifest, load_manifest, plan
 from burnbake.run.batch.report import BatchReport, JobRecord, junit_xml, write_json, write_junit
 from burnbake.run.batch.runner import remove_temporaries, run_dask, run_local, up_to_date
 
-__all__ = ["BatchReport", "Job", "JobRecord", "Manifest", "junit_xml", "load_manifest", "plan",
-           "remove_temporaries", "run_batch", "share_cpus"]
+__all__ = ["BatchReport", "DryRun", "Job", "JobRecord", "Manifest", "dry_run", "junit_xml",
+           "load_manifest", "plan", "remove_temporaries", "run_batch", "share_cpus"]
 
 
 def share_cpus(count: int, jobs: int | None = None, threads: int | None = None,
@@ -65,6 +68,72 @@ def _record(job: Job, status: str, seconds: float, error=None, key=None, warning
                      frames=job.frame_count, frame_range=f"{job.frames[0]}:{job.frames[1]}",
                      output=job.output, key=key or job.key, error=error, mesh=job.mesh,
                      preset=job.preset, warnings=list(warnings), threads=threads)
+
+
+def _shown(path: str) -> str:
+    """A path as the plan prints it: relative to the working folder when under it."""
+    if not os.path.isabs(path):
+        return path
+    rel = os.path.relpath(path)
+    return path if rel.startswith("..") else rel
+
+
+@dataclass
+class DryRun:
+    """What ``batch --dry-run`` found: each planned job with what a run would do with it."""
+
+    manifest: str
+    jobs: list = field(default_factory=list)  # (Job, "bake" | "up to date" | the error)
+
+    def count(self, what: str) -> int:
+        return sum(1 for _, w in self.jobs if w == what)
+
+    @property
+    def errors(self) -> int:
+        return len(self.jobs) - self.count("bake") - self.count("up to date")
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_BAD_INPUT if self.errors else EXIT_OK
+
+    def lines(self) -> list[str]:
+        out = []
+        for job, what in self.jobs:
+            frames = f"frames {job.frames[0]}:{job.frames[1]}"
+            if what == "bake":
+                out.append(f"{job.name}: would bake {_shown(job.mesh)} ({_shown(job.preset)}, "
+                           f"{frames}) -> {_shown(job.output)}")
+            elif what == "up to date":
+                out.append(f"{job.name}: up to date -> {_shown(job.output)}")
+            else:
+                out.append(f"{job.name}: ERROR {what}")
+        return out
+
+    def summary(self) -> str:
+        n = len(self.jobs)
+        return (f"batch {self.manifest} --dry-run: {n} job{'s' * (n != 1)}, "
+                f"{self.count('bake')} to bake, {self.count('up to date')} up to date, "
+                f"{self.errors} with errors; nothing was baked")
+
+
+def dry_run(manifest, *, output_root=None, force: bool = False) -> DryRun:
+    """Check ``manifest`` as run_batch would (InputError for a bad one), then load every job's
+    mesh (a missing or unreadable one is that job's error, found before any bake), and say
+    what a run would do with each job. Bakes and writes nothing."""
+    from burnbake.inputs.mesh import load_mesh
+
+    out = DryRun(manifest=str(manifest))
+    for job in plan(load_manifest(manifest), manifest, output_root):
+        what = job.error
+        if what is None:
+            try:
+                load_mesh(job.mesh, up_axis=job.up_axis, count=False)
+            except InputError as e:
+                what = str(e)
+        if what is None:
+            what = "bake" if force or not up_to_date(job) else "up to date"
+        out.jobs.append((job, what))
+    return out
 
 
 def run_batch(manifest, *, jobs: int | None = None, threads: int | None = None,
