@@ -27,16 +27,20 @@ TETRA_FACES = "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
 TETRA = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n" + TETRA_FACES
 
 
-def _stage(path: Path, *, points: bool, state: bool) -> None:
-    """A stage with /Burn/Mesh, with or without its points and burn:state primvar."""
+def _stage(path: Path, *, points: bool, state: bool, nan_at: int | None = None) -> None:
+    """A stage with /Burn/Mesh, with or without its points and burn:state primvar, at frames
+    1 and 2 (``nan_at``: that frame's points are NaN)."""
     from pxr import Sdf, Usd, UsdGeom, Vt
 
     stage = Usd.Stage.CreateNew(str(path))
     mesh = UsdGeom.Mesh.Define(stage, "/Burn/Mesh")
+    triangle = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
     if points:
         mesh.CreateFaceVertexCountsAttr([3])
         mesh.CreateFaceVertexIndicesAttr([0, 1, 2])
-        mesh.CreatePointsAttr().Set(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (0, 1, 0)]), 1)
+        for frame in (1, 2):
+            at = [(float("nan"),) * 3] * 3 if frame == nan_at else triangle
+            mesh.GetPointsAttr().Set(Vt.Vec3fArray(at), frame)
     if state:
         pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("burn:state", Sdf.ValueTypeNames.IntArray)
         pv.Set(Vt.IntArray([0, 2, 3]), 1)
@@ -100,6 +104,17 @@ def inputs(tmp_path_factory):
     _stage(d / "nostate.usdc", points=True, state=False)
     # a complete-looking cache under a temporary's name (a killed bake's leftover)
     _stage(d / ".t.usdc.4194999.tmp.usdc", points=True, state=True)
+    _stage(d / "twin.usdc", points=True, state=True)
+    _stage(d / "nanpoints.usdc", points=True, state=True, nan_at=2)
+    (d / "cycle.usda").write_text("#usda 1.0\n(\n    subLayers = [@./loop.usda@, @./twin.usdc@]\n)\n")
+    (d / "loop.usda").write_text("#usda 1.0\n(\n    subLayers = [@./cycle.usda@]\n)\n")
+    (d / "lost.usda").write_text("#usda 1.0\n(\n    subLayers = [@./nothere.usda@, "
+                                 "@./twin.usdc@]\n)\n")
+    (d / "blank.yaml").write_text("")
+    (d / "comments.yaml").write_text("# heat: {spread_speed: 0.2}\n# all commented out\n")
+    (d / "m.yaml").write_text("jobs: [{mesh: ball.obj, output: m.usdc}]\n")
+    (d / "lostmesh.yaml").write_text("jobs: [{mesh: ball.obj, output: a.usdc}, "
+                                     "{mesh: nothere.obj, output: b.usdc}]\n")
     return d
 
 
@@ -203,6 +218,46 @@ CASES = [
     ("info-temporary", "info {in}/.t.usdc.4194999.tmp.usdc", 2,
      ["unfinished temporary", "t.usdc", "no longer running", "burnbake clean"]),
     ("clean-missing", "clean {in}/nope", 2, ["nope", "no such file"]),
+    # issue 22: the inputs that still crashed or wrote what they should refuse
+    ("set-glow-1e300", B + " --set look.glow_intensity=1.0e+300", 2,
+     ["--set look.glow_intensity: expected a number in [0, 1e6], got 1e+300"]),
+    ("set-ignition-delay-1e300", B + " --set burn.ignition_delay=1.0e+300", 2,
+     ["--set burn.ignition_delay: expected a number in [0, 10000], got 1e+300"]),
+    ("set-cooldown-1e300", B + " --set burn.cooldown=1.0e+300", 2, ["--set burn.cooldown"]),
+    ("preset-empty", B + " --preset {in}/blank.yaml", 2, ["blank.yaml", "says nothing"]),
+    ("preset-comments-only", B + " --preset {in}/comments.yaml", 2,
+     ["comments.yaml", "says nothing"]),
+    ("frames-near-2**63", B + " --frames 9223372036854775806:9223372036854775807", 2,
+     ["--frames: expected frames in [-2147483647, 2147483647]"]),
+    ("frames-near-minus-2**63", B + " --frames -9223372036854775808:-9223372036854775807", 2,
+     ["--frames: expected frames in [-2147483647, 2147483647]"]),
+    ("fps-1e308", B + " --fps 1e308", 2, ["--fps: expected frames per second in [1, 1000]"]),
+    ("fps-1e-300", B + " --fps 1e-300", 2, ["--fps: expected frames per second in [1, 1000]"]),
+    ("output-proc", "bake {in}/ball.obj -q -o /proc/x.usdc", 2,
+     ["/proc/x.usdc", "expected a folder that can hold the cache"]),
+    ("compare-nan-differs", "compare {in}/twin.usdc {in}/nanpoints.usdc", 1, ["differ"]),
+    ("compare-tolerance-nan", "compare {in}/twin.usdc {in}/twin.usdc --tolerance nan", 2,
+     ["--tolerance: expected a finite number >= 0, got nan"]),
+    ("compare-tolerance-negative", "compare {in}/twin.usdc {in}/twin.usdc --tolerance -1", 2,
+     ["--tolerance: expected a finite number >= 0, got -1"]),
+    ("info-nan-points", "info {in}/nanpoints.usdc", 2,
+     ["nanpoints.usdc", "non-finite points (NaN or inf) at 1 of 2 frames: 2"]),
+    ("preview-nan-points", "preview {in}/nanpoints.usdc -q -o {out}/p.#.png", 2,
+     ["nanpoints.usdc", "non-finite points (NaN or inf) at 1 of 2 frames: 2"]),
+    ("preview-no-state", "preview {in}/nostate.usdc -q -o {out}/p.#.png", 2,
+     ["nostate.usdc", "not a complete burnbake cache", "burn:state"]),
+    ("info-sublayer-cycle", "info {in}/cycle.usda", 2,
+     ["cycle.usda: USD could not compose it: Sublayer hierarchy", "has cycles"]),
+    ("info-sublayer-unreadable", "info {in}/lost.usda", 2,
+     ["lost.usda: USD could not compose it: Could not load sublayer", "nothere.usda"]),
+    ("preview-sublayer-cycle", "preview {in}/cycle.usda -q -o {out}/p.#.png", 2,
+     ["cycle.usda: USD could not compose it"]),
+    ("batch-report-no-folder", "batch {in}/m.yaml --report {out}/no/such/dir/r.json", 2,
+     ["--report: expected a file in an existing folder"]),
+    ("batch-junit-no-folder", "batch {in}/m.yaml --junit {out}/no/j.xml", 2,
+     ["--junit: expected a file in an existing folder"]),
+    ("batch-dry-run-missing-mesh", "batch {in}/lostmesh.yaml --dry-run", 2,
+     ["--dry-run: 2 jobs, 1 to bake, 0 up to date, 1 with errors; nothing was baked"]),
 ]
 
 
@@ -233,7 +288,8 @@ def test_bad_input(case, inputs, tmp_path):
     _check(r.exit_code, r.stderr, tmp_path, before, inputs, want_code, fragments)
 
 
-INSTALLED = ["obj-index-0", "preset-fifo", "fps-inf", "info-temporary", "obj-inf"]
+INSTALLED = ["obj-index-0", "preset-fifo", "fps-inf", "info-temporary", "obj-inf",
+             "info-sublayer-cycle", "info-sublayer-unreadable"]
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if c[0] in INSTALLED], ids=INSTALLED)
@@ -273,3 +329,130 @@ def test_seeds_reduce_modulo_2_64():
     assert [reduce_seed(s) for s in (0, 7, -1, 2**63 - 1)] == [0, 7, -1, 2**63 - 1]
     assert reduce_seed(2**63) == -2**63 and reduce_seed(2**64 + 7) == 7
     assert reduce_seed(-1) == reduce_seed(2**64 - 1) and reduce_seed(10**30) < 2**63
+
+
+# ---- issue 22 ------------------------------------------------------------------------------
+
+
+def test_a_mesh_name_with_a_newline_is_one_line(inputs, tmp_path):
+    name = tmp_path / "two\nlines.obj"
+    r = CliRunner().invoke(cli, ["bake", str(name), "-o", str(tmp_path / "o.usdc")])
+    assert r.exit_code == 2
+    assert r.stderr == (f"burnbake: '{tmp_path}/two\\nlines.obj': file not found; expected a "
+                        "path to a mesh file\n")
+
+
+def test_a_frame_with_a_non_finite_value_is_never_written(inputs, tmp_path, monkeypatch):
+    """The last guard behind the presets' ranges: should a kernel still overflow, the bake
+    fails naming the primvar and the frame, and no cache claims success."""
+    from burnbake.outputs.usd.writer import CacheWriter
+
+    write = CacheWriter.write_frame
+
+    def overflow_at_2(self, frame, **arrays):
+        if frame == 2:
+            arrays["emission"] = arrays["emission"].copy()
+            arrays["emission"][7] = np.inf
+        return write(self, frame, **arrays)
+
+    monkeypatch.setattr(CacheWriter, "write_frame", overflow_at_2)
+    r = CliRunner().invoke(cli, _argv(B, inputs, tmp_path))
+    assert r.exit_code == 1
+    assert r.stderr == ("burnbake: bake failed: frame 2: /Burn/Mesh.burn:emission holds 3 "
+                        "non-finite values (NaN or inf); a cache with them is never written\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def _numeric_keys(model=None, prefix=()):
+    """Every number of the schema a preset sets, dotted (lists of numbers such as colours and
+    points excluded: their elements are checked by the same types)."""
+    import typing
+
+    from burnbake.inputs.preset.schema import Preset, _is_model, _unwrap
+
+    model = model or Preset
+    out = []
+    for name, f in model.model_fields.items():
+        tp = _unwrap(f.annotation)
+        if _is_model(tp) and typing.get_origin(_unwrap_optional(f.annotation)) is not tuple:
+            out += _numeric_keys(tp, prefix + (name,))
+        elif tp in (int, float):
+            out.append(".".join(prefix + (name,)))
+    return out
+
+
+def _unwrap_optional(tp):
+    import types
+    import typing
+
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return next(a for a in typing.get_args(tp) if a is not type(None))
+    return tp
+
+
+# the ball unrefined and small pools: each bake of the corpus takes well under a second
+CORPUS_BASE = [("refine.max_edge", "null"), ("particles.fire.count", "64"),
+               ("particles.smoke.count", "64")]
+CORPUS_VALUES = ["0", "-1", ".nan", ".inf", "-.inf", "1.0e+300", "1.0e-300"]
+
+
+def _corpus_presets():
+    from burnbake.inputs.preset import builtin_presets
+
+    return builtin_presets()
+
+
+@pytest.mark.parametrize("value", CORPUS_VALUES)
+@pytest.mark.parametrize("preset", _corpus_presets())
+def test_every_preset_number_at_an_extreme(preset, value, inputs, tmp_path):
+    """Issue 22's corpus: every numeric key of every preset at 0, negative, NaN, ±inf, 1e300
+    and 1e-300. Each is refused in one line naming the key, or accepted; the accepted ones of
+    a (preset, value) bake together (2 frames of a small ball; halved where two of them
+    refuse each other), and the cache they write is finite (the writer refuses any frame
+    that is not: a bake that exits 0 wrote only finite numbers)."""
+    from burnbake.base.errors import InputError
+    from burnbake.inputs.preset import load_preset
+
+    keys = _numeric_keys()
+    assert len(keys) >= 70  # the issue counted 73
+    accepted = []
+    for key in keys:
+        try:
+            load_preset(preset, [f"{key}={value}"])
+        except InputError as e:
+            assert e.where == f"--set {key}" and "\n" not in str(e), str(e)
+            assert "expected" in e.message, str(e)
+            continue
+        accepted.append(key)
+    assert value not in (".nan", ".inf", "-.inf", "1.0e+300") or accepted == []
+
+    def bake_together(group):
+        try:
+            load_preset(preset, [f"{k}={value}" for k in group])
+        except InputError:  # a pair that excludes each other (spread_speed, delta_r): split
+            assert len(group) > 1
+            half = len(group) // 2
+            return bake_together(group[:half]) + bake_together(group[half:])
+        argv = _argv(f"bake {{in}}/ball.obj -q -o {{out}}/o.usdc --frames 1:2 --device cpu "
+                     f"--preset {preset}", inputs, tmp_path)
+        # small and quick unless the group sets these itself (a later --set wins)
+        for k, v in CORPUS_BASE:
+            argv += ["--set", f"{k}={v}"]
+        for k in group:
+            argv += ["--set", f"{k}={value}"]
+        r = CliRunner().invoke(cli, argv)
+        lines = r.stderr.strip().splitlines()
+        if r.exit_code == 2:  # refused at bake time (a refinement too fine): one line, a key
+            assert len(lines) == 1 and lines[0].startswith("burnbake: "), r.stderr
+            if len(group) == 1:
+                return [lines[0]]
+            refusing = [k for k in group if k in lines[0]]  # the others still bake
+            assert refusing, r.stderr
+            return [lines[0]] + bake_together([k for k in group if k not in refusing])
+        assert r.exit_code == 0, (group, r.stderr)
+        (tmp_path / "o.usdc").unlink()
+        return []
+
+    refused = bake_together(accepted) if accepted else []
+    for line in refused:  # the only bake-time refusal of the corpus: refine.max_edge 1e-300
+        assert "refine.max_edge" in line, line

@@ -254,7 +254,7 @@ def test_sigterm_stops_the_batch_and_leaves_no_partial_file(assets):
     finally:
         if batch.poll() is None:
             batch.kill()
-    assert batch.returncode == 1, stderr
+    assert batch.returncode == 128 + signal.SIGTERM, stderr  # 143: cancelled, not failed
     assert "interrupted" in stderr.strip().splitlines()[-1]
     assert list((assets / "out").iterdir()) == []  # no cache, no temporary
     cases = ET.parse(assets / "j.xml").getroot().find("testsuite").findall("testcase")

@@ -182,7 +182,7 @@ def test_an_interrupted_bake_leaves_no_file(mesh, tmp_path, sig):
             break
     proc.send_signal(getattr(signal, sig))
     rest = proc.stderr.read()
-    assert proc.wait(timeout=60) == 1
+    assert proc.wait(timeout=60) == 128 + getattr(signal, sig)  # 130 / 143: a cancel
     assert "nothing was written" in rest.strip().splitlines()[-1]
     assert list(tmp_path.iterdir()) == []
 

@@ -1,8 +1,8 @@
 """Faults: SIGKILL, SIGTERM and SIGINT at random moments, two signals at once, two writers of
 one target, and the temporaries a killed bake leaves (issue 11).
 
-Seeded runs of the installed command on a small mesh; each checks the contract: exit 1 and
-one line that says whether the cache was written; the target either the previous cache byte
+Seeded runs of the installed command on a small mesh; each checks the contract: exit 130
+(SIGINT) or 143 (SIGTERM) and one line that says whether the cache was written; the target either the previous cache byte
 for byte or a complete new one; no temporary or lock left behind, except after a SIGKILL,
 whose temporary the next bake of the target (or `burnbake clean`) removes.
 """
@@ -120,7 +120,7 @@ def test_signals_at_random_moments(ball, tmp_path):
         if rc == 0:  # done before the signal landed
             assert new and err == "", what
         else:
-            assert rc == 1 and len(lines) == 1, what
+            assert rc == 128 + getattr(signal, first) and len(lines) == 1, what  # 130 / 143
             word = "terminated" if first == "SIGTERM" else "interrupted"
             if new:
                 assert lines[0] == (f"burnbake: {word} after the cache was written: "
@@ -174,7 +174,7 @@ def test_a_killed_bake_is_cleaned_up(ball, tmp_path):
         assert len(_others(live)) == 2  # the live bake's temporary and lock
     finally:
         writer.send_signal(signal.SIGTERM)
-    assert writer.wait(timeout=60) == 1 and _others(live) == []
+    assert writer.wait(timeout=60) == 143 and _others(live) == []
 
 
 def test_two_writers_of_one_target(ball, tmp_path):
@@ -199,7 +199,7 @@ def test_two_writers_of_one_target(ball, tmp_path):
             break
     assert f"waiting for pid {first.pid} on host" in line
     first.send_signal(signal.SIGTERM)
-    assert first.wait(timeout=60) == 1
+    assert first.wait(timeout=60) == 143
     assert first.stderr.read().strip() == "burnbake: terminated; nothing was written"
     assert second.wait(timeout=120) == 0, second.stderr.read()
     assert _complete(out, (1, 2)) and _others(tmp_path, "t.usdc") == []
@@ -220,7 +220,7 @@ def test_a_signal_at_the_rename_says_the_cache_was_written(ball, tmp_path, monke
     monkeypatch.setattr(usd_writer.os, "replace", replace_then_signal)
     out = tmp_path / "t.usdc"
     r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:3"])
-    assert r.exit_code == 1
+    assert r.exit_code == 143
     assert r.stderr == f"burnbake: terminated after the cache was written: {out} is complete\n"
     assert _complete(out) and _others(tmp_path, "t.usdc") == []
 
@@ -246,7 +246,7 @@ def test_sigterm_while_loading_is_not_bad_input(ball, tmp_path, monkeypatch, swa
     monkeypatch.setattr(mesh_module.trimesh, "load", load)
     out = tmp_path / "t.usdc"
     r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:3"])
-    assert (r.exit_code, r.stderr) == (1, "burnbake: terminated; nothing was written\n")
+    assert (r.exit_code, r.stderr) == (143, "burnbake: terminated; nothing was written\n")
     assert _others(tmp_path) == []
 
 
@@ -270,7 +270,7 @@ def test_a_second_signal_during_the_cleanup(ball, tmp_path, monkeypatch):
     monkeypatch.setattr(CacheWriter, "abort", abort_signalled)
     out = tmp_path / "t.usdc"
     r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:5"])
-    assert (r.exit_code, r.stderr) == (1, "burnbake: terminated; nothing was written\n")
+    assert (r.exit_code, r.stderr) == (143, "burnbake: terminated; nothing was written\n")
     assert _others(tmp_path) == []
 
 
@@ -359,3 +359,223 @@ def test_a_full_disk_says_why(ball, small_disk):
             w.write_frame(frame, **arrays)
     w.abort()
     assert _others(small_disk) == []
+
+
+# ---- issue 22: what users met --------------------------------------------------------------
+
+
+def test_sigint_while_the_writer_finishes_the_last_frame_waits_for_it(ball, tmp_path,
+                                                                      monkeypatch):
+    """SIGINT once the bake is 'writing the last frames and committing', while the writer
+    thread is inside the last frame: on Python < 3.13 the signal in Thread.join() marked the
+    thread stopped and the abort dropped the layer under it (a USD abort, exit 134, the
+    temporary and the lock left). Now the clean-up waits for the frame in hand: exit 130."""
+    from burnbake.outputs.usd.writer import CacheWriter
+    from burnbake.run import bake as bake_module
+
+    def at_the_last_frame(thread, frame):
+        if frame != 3:
+            return
+        # the main thread has queued the end: it is in finish(), joining this thread
+        while None not in list(thread.queue.queue):
+            threading.Event().wait(0.001)
+        os.kill(os.getpid(), signal.SIGINT)
+        while interrupt.pending() is None:  # the handler ran on the main thread
+            threading.Event().wait(0.001)
+        # give a clean-up that does not wait for us every chance to drop the stage now
+        gone = threading.Event()
+        for _ in range(200):
+            if thread.writer._stage is None:
+                gone.set()
+                break
+            threading.Event().wait(0.005)
+        assert not gone.is_set(), "the stage was dropped while its last frame was in hand"
+
+    monkeypatch.setattr(bake_module, "writer_hook", at_the_last_frame)
+    write = CacheWriter.write_frame
+    written = []
+    monkeypatch.setattr(CacheWriter, "write_frame",
+                        lambda self, frame, **a: (write(self, frame, **a), written.append(frame)))
+    out = tmp_path / "t.usdc"
+    r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:3"])
+    assert (r.exit_code, r.stderr) == (130, "burnbake: interrupted; nothing was written\n")
+    assert written == [1, 2, 3]  # the last frame was written whole before the abort
+    assert _others(tmp_path) == []  # no temporary, no lock
+
+
+def test_a_lock_held_by_another_bake_is_refused_at_once_in_its_own_words(ball, tmp_path):
+    """README's line, not 'bake failed: ...', and before the mesh or preset is loaded (a
+    missing mesh would otherwise be the error)."""
+    from burnbake.outputs.usd.target import TargetLock
+
+    out = tmp_path / "out.usdc"
+    with TargetLock(out):
+        r = CliRunner().invoke(cli, ["bake", str(tmp_path / "not-loaded.obj"), "-o", str(out),
+                                     "--frames", "1:2"])
+    assert r.exit_code == 1
+    assert r.stderr.startswith(f"burnbake: {out}: another bake is writing this cache (pid "
+                               f"{os.getpid()} on host {socket.gethostname()}, bake since ")
+    assert r.stderr.endswith("); nothing was written (--wait waits for it)\n")
+    assert _others(tmp_path) == []
+
+
+def test_an_address_space_limit_too_small_is_one_line(ball, tmp_path):
+    """ulimit -v 1.5 GB: the bake segfaulted with nothing on stderr; now one line first."""
+    import resource
+
+    limit = int(1.5 * 2**30)
+    hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+    if hard != resource.RLIM_INFINITY and hard < limit:
+        pytest.skip("the hard address-space limit is already below 1.5 GB")
+    r = subprocess.run([EXE, "bake", str(ball[0]), "-o", str(tmp_path / "t.usdc"), "-q",
+                        "--frames", "1:2", "--threads", "1"],
+                       preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (limit, hard)),
+                       capture_output=True, text=True, timeout=300)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 1 and len(lines) == 1, r.stderr
+    assert "address space limit (ulimit -v) is 1.50 GiB" in lines[0] and "needs at least" in lines[0]
+    assert _others(tmp_path) == []
+
+
+@pytest.mark.parametrize("how", ["env", "flag"])
+def test_more_threads_than_cpus_are_clamped_with_a_warning(ball, tmp_path, how):
+    """BURNBAKE_THREADS=100000 segfaulted (exit 139); --threads 1000 failed in libgomp."""
+    from burnbake.base.threads import available_cpus
+
+    cpus = available_cpus()
+    env = {k: v for k, v in os.environ.items() if k not in ("BURNBAKE_THREADS",
+                                                             "NUMBA_NUM_THREADS")}
+    extra = []
+    if how == "env":
+        env["BURNBAKE_THREADS"] = "100000"
+    else:
+        extra = ["--threads", "1000"]
+    r = subprocess.run([EXE, "bake", str(ball[0]), "-o", str(tmp_path / "t.usdc"), "-q",
+                        "--frames", "1:2", "--json", *extra], env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    where, count = ("BURNBAKE_THREADS", "100,000") if how == "env" else ("--threads", "1,000")
+    assert r.stderr == (f"burnbake: warning: {where}: {count} threads asked for, but this "
+                        f"process may use {cpus} CPU{'s' * (cpus != 1)}; using {cpus}\n")
+    assert __import__("json").loads(r.stdout)["threads"] == cpus
+
+
+def test_an_output_folder_that_cannot_hold_the_cache_is_bad_input(ball):
+    r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", "/proc/x.usdc", "-q"])
+    assert r.exit_code == 2 and len(r.stderr.splitlines()) == 1
+    assert r.stderr.startswith("burnbake: /proc/x.usdc: expected a folder that can hold the "
+                               "cache, got /proc")
+
+
+def test_names_no_bake_wrote_are_left_alone_and_pid_0_is_stale(ball, tmp_path):
+    """A temporary named with a pid no process can have broke the bake, clean and clean
+    --dry-run (OverflowError); one with pid 0 was kept forever ('pid 0 is running')."""
+    mesh, previous = ball
+    stray = tmp_path / ".out.usdc.99999999999.tmp.usdc"
+    zero = tmp_path / ".out.usdc.0.tmp.usdc"
+    stray.write_bytes(b"not ours")
+    zero.write_bytes(previous)
+    r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "out.usdc"),
+                                 "--frames", "1:2", "--quiet"])
+    assert r.exit_code == 0, r.stderr
+    assert not zero.exists() and stray.read_bytes() == b"not ours"
+    for args in (["clean", "--dry-run", str(tmp_path)], ["clean", str(tmp_path)]):
+        r = CliRunner().invoke(cli, args)
+        assert r.exit_code == 0, r.stderr
+        assert (f"kept {stray}  (8 bytes, not a bake's: no process has pid 99999999999; left "
+                "alone)") in r.stdout
+    assert stray.read_bytes() == b"not ours"
+    zero.write_bytes(previous)
+    r = CliRunner().invoke(cli, ["clean", str(tmp_path)])
+    assert f"removed {zero}" in r.stdout and "pid 0 is not running" in r.stdout
+    assert not zero.exists()
+
+
+def test_clean_dry_run_on_a_read_only_mount_writes_nothing(tmp_path, monkeypatch):
+    """clean --dry-run opened the lock for writing (EROFS on a read-only mount, exit 1); now
+    it lists what it would remove and opens nothing for writing."""
+    import errno
+
+    temp = tmp_path / ".t.usdc.4194000.tmp.usdc"
+    lock = tmp_path / ".t.usdc.lock"
+    temp.write_bytes(b"x" * 10)
+    lock.write_text("pid=4194000 host=h command=bake since=2026-01-01T00:00:00\n")
+    real_open = os.open
+
+    def read_only(path, flags, *args, **kwargs):
+        if flags & (os.O_WRONLY | os.O_RDWR | os.O_CREAT):
+            raise OSError(errno.EROFS, "Read-only file system", str(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", read_only)
+    r = CliRunner().invoke(cli, ["clean", "--dry-run", str(tmp_path)])
+    monkeypatch.undo()
+    assert r.exit_code == 0, r.stderr
+    assert f"would remove {temp}" in r.stdout and f"would remove {lock}" in r.stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".t.usdc.4194000.tmp.usdc",
+                                                          ".t.usdc.lock"]
+
+
+def test_sigterm_during_a_preview_says_how_many_frames_it_wrote(ball, tmp_path, monkeypatch):
+    mesh, previous = ball
+    cache = tmp_path / "c.usdc"
+    cache.write_bytes(previous)  # 3 frames
+    real = interrupt.note_image
+
+    def note_then_signal(target):
+        real(target)
+        if len(list((tmp_path / "pv").glob("p.*.png"))) == 2:
+            os.kill(os.getpid(), signal.SIGTERM)  # lands inside the deferred rename
+
+    monkeypatch.setattr(interrupt, "note_image", note_then_signal)
+    r = CliRunner().invoke(cli, ["preview", str(cache), "-o", str(tmp_path / "pv" / "p.#.png"),
+                                 "--size", "64x64", "-q"])
+    first, second = tmp_path / "pv" / "p.1.png", tmp_path / "pv" / "p.2.png"
+    assert r.exit_code == 143
+    assert r.stderr == (f"burnbake: terminated after 2 frames were written, each whole "
+                        f"({first} ... {second}); no other file was\n")
+    assert sorted(p.name for p in (tmp_path / "pv").iterdir()) == ["p.1.png", "p.2.png"]
+
+
+def test_a_text_cache_counts_its_export_against_the_free_space(ball, tmp_path, monkeypatch):
+    """A .usda passed the free-space check on the crate's estimate, then failed writing the
+    text ('writing the text cache failed'); its estimate now counts the text export, and is an
+    upper bound of what it writes."""
+    import json
+
+    from burnbake.run import bake as bake_module
+
+    mesh = ball[0]
+    r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "t.usda"), "-q",
+                                 "--frames", "1:3", "--json"])
+    assert r.exit_code == 0, r.stderr
+    estimate = json.loads(r.stdout)["estimated_bytes"]
+    assert (tmp_path / "t.usda").stat().st_size <= estimate
+    r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "c.usdc"), "-q",
+                                 "--frames", "1:3", "--json"])
+    crate = json.loads(r.stdout)["estimated_bytes"]
+    assert estimate > 2 * crate
+    (tmp_path / "t.usda").unlink()
+    (tmp_path / "c.usdc").unlink()
+    monkeypatch.setattr(bake_module, "_free_bytes", lambda folder: 2 * crate)
+    r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "t.usda"), "-q",
+                                 "--frames", "1:3"])
+    assert r.exit_code == 2 and len(r.stderr.splitlines()) == 1
+    assert r.stderr.startswith("burnbake: --frames: 1:3 is 3 frames of about ")
+    assert _others(tmp_path) == []
+
+
+def test_a_killed_batch_workers_lock_is_removed_unless_another_holds_it(tmp_path):
+    from burnbake.outputs.usd.target import TargetLock, temp_path
+    from burnbake.run.batch import remove_temporaries
+
+    out = tmp_path / "o.usdc"
+    dead = 4194001
+    temp_path(out, dead).write_bytes(b"partial")
+    (tmp_path / ".o.usdc.lock").write_text(f"pid={dead} host=h command=bake since=x\n")
+    gone = remove_temporaries(str(out), dead)
+    assert sorted(p.name for p in gone) == [f".o.usdc.{dead}.tmp.usdc", ".o.usdc.lock"]
+    assert _others(tmp_path) == []
+    with TargetLock(out):  # a live bake's lock stays
+        assert remove_temporaries(str(out), dead) == []
+        assert _others(tmp_path) == [".o.usdc.lock"]

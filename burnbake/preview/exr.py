@@ -35,6 +35,7 @@ def _whole(target: pathlib.Path):
     tmp = temporary_beside(target)
     try:
         yield tmp
+        interrupt.checkpoint()  # a signal already received: this frame is not renamed
         with interrupt.deferred():  # renamed and counted as one step (what a signal reports)
             os.replace(tmp, target)
             interrupt.note_image(target)

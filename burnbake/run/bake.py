@@ -88,6 +88,11 @@ def _phase(progress, name: str, **info) -> None:
         listen(name, **info)
 
 
+# tests: called on the writer thread as writer_hook(thread, frame) before each frame is written
+# (a signal sent at an exact moment of the commit: tests/test_faults.py)
+writer_hook = None
+
+
 class _WriterThread:
     """Feeds frames to a CacheWriter on its own thread; errors surface on the next put/finish.
 
@@ -97,8 +102,6 @@ class _WriterThread:
     Thread.join() marks a thread that still runs as stopped, and aborting then dropped the
     layer under the frame being written (a USD abort, exit 134).
     """
-
-    on_frame = None  # tests: called on the writer thread as (frame) before each frame is written
 
     def __init__(self, writer):
         self.writer = writer
@@ -123,8 +126,8 @@ class _WriterThread:
                     continue  # drain after a failure or a cancel
                 try:
                     frame, arrays = item
-                    if self.on_frame is not None:
-                        self.on_frame(frame)
+                    if writer_hook is not None:
+                        writer_hook(self, frame)
                     self.writer.write_frame(frame, **arrays)
                 except BaseException as e:  # handed to the simulating thread
                     self.error = e

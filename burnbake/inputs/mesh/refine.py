@@ -40,6 +40,18 @@ def refine(mesh: RestMesh, max_edge: float) -> RestMesh:
         blank = np.zeros((len(faces), 3, uv_k), np.float32)
         face_uv = np.concatenate([blank if face_uv is None else face_uv, mesh.corner_normal],
                                  axis=2)
+    too_many = refuse(
+        "refine.max_edge",
+        f"{max_edge:g} would refine {mesh.source} past {config.MAX_REFINED_FACES:,} "
+        f"triangles; expected a larger max_edge (the mesh's diagonal is {mesh.diagonal:g})",
+    )
+    # a refined triangle's edges are all <= max_edge, so its area <= (√3/4)·max_edge²: the
+    # surface's area says at once when no refinement can stay under the cap (1e-300 took
+    # seconds of splitting to find out)
+    v0, v1, v2 = (vertices[faces[:, k]] for k in range(3))
+    area = 0.5 * float(np.linalg.norm(np.cross(v1 - v0, v2 - v0), axis=1).sum())
+    if area > config.MAX_REFINED_FACES * (3.0 ** 0.5 / 4.0) * max_edge * max_edge:
+        raise too_many
     while True:
         edges, face_edge = unique_edges(faces)
         lengths = np.linalg.norm(vertices[edges[:, 1]] - vertices[edges[:, 0]], axis=1)
@@ -48,11 +60,7 @@ def refine(mesh: RestMesh, max_edge: float) -> RestMesh:
             break
         new_count = len(faces) + int(split[face_edge].sum())
         if new_count > config.MAX_REFINED_FACES:
-            raise refuse(
-                "refine.max_edge",
-                f"{max_edge:g} would refine {mesh.source} past {config.MAX_REFINED_FACES:,} "
-                f"triangles; expected a larger max_edge (the mesh's diagonal is {mesh.diagonal:g})",
-            )
+            raise too_many
         vertices, faces, face_uv, face_group, color = _split_once(
             vertices, faces, face_uv, face_group, color, edges, face_edge, split
         )
