@@ -1,4 +1,5 @@
-"""Shared fixtures: the real test meshes (../shared/models) and small meshes made here."""
+"""Shared fixtures: the real test meshes (tests/data, shipped; ../shared/models for the two
+whose licences keep them out of the repository) and small meshes made here."""
 
 import pathlib
 
@@ -6,14 +7,34 @@ import numpy as np
 import pytest
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
-MODELS = REPO.parent / "shared" / "models"
+DATA = pathlib.Path(__file__).resolve().parent / "data"  # shipped: see data/LICENSES.md
+SHARED_MODELS = REPO.parent / "shared" / "models"
+# the real meshes the tests name that the repository may not ship (data/LICENSES.md)
+NOT_SHIPPED = ("bunny.ply", "chair_model.obj")
+
+
+class _Models:
+    """``models / NAME``: the shipped copy in tests/data, else ../shared/models' (the bunny
+    and the chair only), else the test is skipped."""
+
+    def __truediv__(self, name: str) -> pathlib.Path:
+        if (DATA / name).is_file():
+            return DATA / name
+        if (SHARED_MODELS / name).is_file():
+            return SHARED_MODELS / name
+        pytest.skip(f"{name} is not shipped (tests/data/LICENSES.md) and ../shared/models "
+                    "is not present")
+
+    def is_dir(self) -> bool:  # for the callers that asked whether ../shared was there
+        return True
+
+
+MODELS = _Models()
 
 
 @pytest.fixture
 def models_dir():
-    """../shared/models, or skip where the shared folder is absent."""
-    if not MODELS.is_dir():
-        pytest.skip("../shared/models is not present")
+    """The real test meshes by name: models_dir / "rabbit.obj" (see _Models)."""
     return MODELS
 
 

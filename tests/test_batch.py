@@ -230,6 +230,8 @@ def test_dask_gives_the_same_report_as_local_processes(assets):
                       for j in r.jobs]
     assert same(farm) == same(local)
     assert [j.status for j in farm.jobs] == ["ok", "failed", "ok"] and farm.exit_code == 1
+    # the cluster's own workers (one), not the local share of the CPUs (issue 22)
+    assert farm.workers == 1 and farm.threads == max(j.threads for j in farm.jobs)
     assert read_inputs_key(assets / "out" / "box.usdc") == farm.jobs[2].key
 
 
@@ -267,3 +269,37 @@ def test_a_missing_mesh_fails_its_job_without_a_worker(assets):
     assert [j.status for j in report.jobs] == ["failed"] and report.exit_code == 1
     assert "nothere.obj: expected an existing mesh file" in report.jobs[0].error
     assert report.workers == 0
+
+
+# ---- issue 22 ------------------------------------------------------------------------------
+
+
+def test_a_jobs_default_name_is_its_output_path(assets):
+    m = _manifest(assets, "jobs: [{mesh: ball.obj, output: out/logs.usdc}]")
+    assert [j.name for j in plan(load_manifest(m), m)] == ["out/logs.usdc"]
+
+
+def test_never_more_workers_than_jobs():
+    assert share_cpus(3, jobs=100, cpus=8) == (3, 2)
+    assert share_cpus(3, jobs=100, threads=1, cpus=8) == (3, 1)
+
+
+def test_dry_run_prints_the_plan_and_bakes_nothing(assets):
+    m = _manifest(assets, "defaults: {frames: '1:2'}\njobs:\n"
+                          "  - {name: ball, mesh: ball.obj, output: out/ball.usdc}\n"
+                          "  - {name: box, mesh: box.ply, output: out/box.usdc}\n")
+    assert run_batch(m, jobs=1, threads=1, report=None).exit_code == 0
+    (assets / "out" / "box.usdc").unlink()
+    before = sorted(p.name for p in (assets / "out").iterdir())
+    r = CliRunner().invoke(cli, ["batch", str(m), "--dry-run"])
+    assert r.exit_code == 0, r.stderr
+    assert r.stdout.splitlines() == [
+        f"ball: up to date -> {assets / 'out' / 'ball.usdc'}",
+        f"box: would bake {assets / 'box.ply'} (wood, frames 1:2) -> {assets / 'out' / 'box.usdc'}"]
+    assert r.stderr == (f"burnbake: batch {m} --dry-run: 2 jobs, 1 to bake, 1 up to date, "
+                        "0 with errors; nothing was baked\n")
+    assert sorted(p.name for p in (assets / "out").iterdir()) == before
+    # an unreadable mesh is found now, not at bake time
+    (assets / "box.ply").write_text("not a mesh\n")
+    r = CliRunner().invoke(cli, ["batch", str(m), "--dry-run"])
+    assert r.exit_code == 2 and r.stdout.splitlines()[1].startswith(f"box: ERROR {assets}")

@@ -246,3 +246,24 @@ def test_structure_off_reports_no_blocks(mesh, tmp_path):
     info = invoke("info", out)
     assert "blocks" not in info.stdout and "removed" not in info.stdout
     assert json.loads(invoke("info", out, "--json").stdout)["blocks"] == 0
+
+
+def test_dash_v_and_whole_command_summaries():
+    """Issue 22: -V as well as --version; the top-level help shows each command's summary
+    whole (click cut them at 45 characters with '...')."""
+    from burnbake import __version__
+
+    for flag in ("-V", "--version"):
+        r = invoke(flag)
+        assert (r.exit_code, r.stdout) == (0, f"burnbake, version {__version__}\n")
+    r = invoke("--help")
+    commands = r.stdout.split("Commands:", 1)[1]
+    assert r.exit_code == 0 and "..." not in commands
+    text = " ".join(r.stdout.split())
+    for summary in ("Summarise a cache: frames, vertex counts, size a frame, burn progress "
+                    "over time, metadata.",
+                    "Compare two caches sample by sample (a CPU and a CUDA bake); exit 1 if "
+                    "they differ.",
+                    "Remove the temporaries and locks that killed bakes left under PATH (a "
+                    "folder tree)."):
+        assert summary in text

@@ -26,7 +26,6 @@ from burnbake.inputs.mesh import (
 )
 
 REPO = Path(__file__).resolve().parent.parent
-MODELS = REPO.parent / "shared" / "models"
 EXAMPLES = REPO / "examples"
 
 # file -> (vertices, faces) after welding and cleaning, as this trimesh loads them
@@ -41,9 +40,9 @@ SHARED = {
 
 
 def model(name: str) -> Path:
-    if not MODELS.is_dir():
-        pytest.skip(f"shared test models not found at {MODELS}")
-    return MODELS / name
+    from conftest import MODELS as shipped  # tests/data, else ../shared/models (conftest)
+
+    return shipped / name
 
 
 @pytest.fixture(scope="module")
