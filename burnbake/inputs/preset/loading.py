@@ -459,7 +459,7 @@ def preset_warnings(preset: Preset, mesh: Any = None) -> list[str]:
         if d is not None and d / st.block_size > _MAX_CELLS:
             on = "" if preset.units == "relative" else f" on this mesh (D = {d:.3g})"
             out.append(
-                f"{src}: structure.block_size: {st.block_size:g}{on} gives up to {d / st.block_size:.0f} "
+                f"{src}: structure.block_size: {st.block_size:g}{on} gives up to {d / st.block_size:.3g} "
                 f"cells along an axis; any axis over {_MAX_CELLS} is capped at {_MAX_CELLS} (larger cells there)"
             )
     return out
