@@ -171,3 +171,23 @@ def test_the_live_rate_is_the_simulations_and_the_eta_counts_the_writers_backlog
     assert "  100 steps/s  " in lines[-1]
     assert "ETA 1.2s" in lines[1]  # frame 2: 9 frames to go and 3 queued, at 0.1 s a frame
     assert lines[-1].endswith("ETA 0.0s")
+
+
+def test_a_first_preview_says_it_compiles_and_a_warm_one_does_not(tmp_path):
+    """Issue 22: a first preview sat silent for ~20 s while its kernels compiled."""
+    from click.testing import CliRunner
+
+    from burnbake import bake
+    from burnbake.cli.main import cli
+    from burnbake.preview.api import kernels_cached
+
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(1).export(mesh)
+    bake(mesh, output=tmp_path / "c.usdc", frames="1:2")
+    cold = kernels_cached() is False
+    runs = [CliRunner().invoke(cli, ["preview", str(tmp_path / "c.usdc"), "-o",
+                                     str(tmp_path / f"{n}.#.png"), "--size", "32x32"])
+            for n in ("a", "b")]
+    assert all(r.exit_code == 0 for r in runs), runs[0].stderr
+    said = ["compiling the preview's kernels (first run" in r.stderr for r in runs]
+    assert said == [cold, False] and kernels_cached() is True

@@ -279,3 +279,17 @@ def _render_frames(loader, renderer, pattern, sheet, report, frame_list, cams, l
             for job in pending:
                 job.cancel()
             raise
+
+
+def kernels_cached() -> bool | None:
+    """Whether numba's disk cache holds the launchers every preview runs (the mesh's: a warm
+    start); False on a first run, when compiling them takes about 20 s; None when the cache
+    cannot be inspected. The sprites' launchers compile only for caches with particles."""
+    from burnbake.preview import kernels as k
+
+    always = (k.project_kernel, k.rect_kernel, k.bin_rects, k.raster_kernel, k.shade_kernel,
+              k.tonemap_kernel)
+    try:
+        return all(kernel._cache._cache_file._load_index() for kernel in always)
+    except Exception:
+        return None
