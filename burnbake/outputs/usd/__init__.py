@@ -27,7 +27,9 @@ any part has touched the stage.
 
 The package, by what its modules hold: names (prim paths, primvar names), vt (numpy → Vt
 arrays, extents), looks (materials), parts (MeshPart, InstancerPart), scene (blocks and particle
-pools), points (the pools as UsdGeom.Points), writer (CacheWriter), reader (info and frames).
+pools), points (the pools as UsdGeom.Points), writer (CacheWriter), reader (info and frames),
+checks (what makes a stage usable by info and preview: composed cleanly, points finite,
+burn:state), target (the temporary, the lock, stale files, check_target).
 It takes numpy arrays and plain values; it knows nothing of numba, presets or click.
 """
 
