@@ -579,3 +579,17 @@ def test_a_killed_batch_workers_lock_is_removed_unless_another_holds_it(tmp_path
     with TargetLock(out):  # a live bake's lock stays
         assert remove_temporaries(str(out), dead) == []
         assert _others(tmp_path) == [".o.usdc.lock"]
+
+
+def test_a_text_export_that_fills_the_disk_says_so(ball, small_disk, monkeypatch):
+    """The free-space check passed (patched here, as if another process filled the disk after
+    it): the crate fits the 512 kB disk, its text export does not, and the line says why."""
+    from burnbake.run import bake as bake_module
+
+    monkeypatch.setattr(bake_module, "_free_bytes", lambda folder: 1 << 40)
+    r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(small_disk / "t.usda"), "-q",
+                                 "--frames", "1:10", *NO_PARTICLES, "--set",
+                                 "refine.max_edge=null"])
+    assert r.exit_code == 1 and len(r.stderr.splitlines()) == 1, r.stderr
+    assert "writing the text cache failed: No space left on device" in r.stderr
+    assert _others(small_disk) == []
