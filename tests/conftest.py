@@ -1,6 +1,7 @@
 """Shared fixtures: the real test meshes (tests/data, shipped; ../shared/models for the two
 whose licences keep them out of the repository) and small meshes made here."""
 
+import os
 import pathlib
 
 import numpy as np
@@ -8,7 +9,9 @@ import pytest
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 DATA = pathlib.Path(__file__).resolve().parent / "data"  # shipped: see data/LICENSES.md
-SHARED_MODELS = REPO.parent / "shared" / "models"
+# ../shared/models beside the checkout, or where BURNBAKE_TEST_MODELS says (a worktree elsewhere)
+SHARED_MODELS = pathlib.Path(os.environ.get("BURNBAKE_TEST_MODELS")
+                             or REPO.parent / "shared" / "models")
 # the real meshes the tests name that the repository may not ship (data/LICENSES.md)
 NOT_SHIPPED = ("bunny.ply", "chair_model.obj")
 

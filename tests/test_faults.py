@@ -487,7 +487,7 @@ def test_names_no_bake_wrote_are_left_alone_and_pid_0_is_stale(ball, tmp_path):
     assert stray.read_bytes() == b"not ours"
     zero.write_bytes(previous)
     r = CliRunner().invoke(cli, ["clean", str(tmp_path)])
-    assert f"removed {zero}" in r.stdout and "pid 0 is not running" in r.stdout
+    assert f"removed {zero}" in r.stdout and "pid 0 is never a bake's" in r.stdout
     assert not zero.exists()
 
 

@@ -322,7 +322,8 @@ def _remove_stale(folder: pathlib.Path, name: str, dry_run: bool = False,
                 path.unlink()
             except FileNotFoundError:
                 continue
-        out.append(Removed(path, size, True, f"pid {pid} is not running"))
+        out.append(Removed(path, size, True, f"pid {pid} is not running" if pid > 0
+                           else f"pid {pid} is never a bake's"))
     return out
 
 
