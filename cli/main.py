@@ -140,9 +140,11 @@ def bake(mesh, preset, output, frames, fps, substeps, seed, ignite, overrides, d
     """Burn MESH with a preset and write a USD cache."""
     threads = _threads(threads)
     if not wait:  # another bake writes it: say so at once, before the bake's imports and loads
-        from burnbake.outputs.usd.target import refuse_if_busy
+        from burnbake.outputs.usd.target import refuse_if_busy, removed_lines
 
-        refuse_if_busy(output)
+        removed = refuse_if_busy(output)
+        for line in () if quiet else removed_lines(removed):
+            _err(line)
     from burnbake.run.bake import bake as run_bake
     from burnbake.cli.progress import BakeProgress
 

@@ -593,3 +593,18 @@ def test_a_text_export_that_fills_the_disk_says_so(ball, small_disk, monkeypatch
     assert r.exit_code == 1 and len(r.stderr.splitlines()) == 1, r.stderr
     assert "writing the text cache failed: No space left on device" in r.stderr
     assert _others(small_disk) == []
+
+
+def test_a_bake_says_which_stale_temporaries_it_removed(ball, tmp_path):
+    """The lock is taken at once by the command line now; what taking it removed is still
+    said, as README shows."""
+    mesh, previous = ball
+    stale = tmp_path / ".out.usdc.4194100.tmp.usdc"
+    stale.write_bytes(previous)
+    r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "out.usdc"),
+                                 "--frames", "1:2"])
+    assert r.exit_code == 0, r.stderr
+    assert r.stderr.splitlines()[0].startswith(
+        "burnbake: removed the stale temporary .out.usdc.4194100.tmp.usdc (")
+    assert r.stderr.splitlines()[0].endswith(", pid 4194100 is not running)")
+    assert not stale.exists()

@@ -506,9 +506,7 @@ def _summarise(report, sim, model, backend, t_sim, t_frames, t_start) -> None:
 
 
 def _say_removed(removed, quiet: bool) -> None:
-    from burnbake.outputs.usd.target import size_text
+    from burnbake.outputs.usd.target import removed_lines
 
-    for r in removed:
-        if r.removed and not quiet:
-            print(f"burnbake: removed the stale temporary {r.path.name} ({size_text(r.size)}, "
-                  f"{r.reason})", file=sys.stderr)
+    for line in () if quiet else removed_lines(removed):
+        print(f"burnbake: {line}", file=sys.stderr)

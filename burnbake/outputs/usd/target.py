@@ -266,6 +266,12 @@ class TargetLock:
         self.release()
 
 
+def removed_lines(removed: list[Removed]) -> list[str]:
+    """What a bake says of the stale temporaries taking the lock removed, one line each."""
+    return [f"removed the stale temporary {r.path.name} ({size_text(r.size)}, {r.reason})"
+            for r in removed if r.removed]
+
+
 def refuse_if_busy(target) -> list[Removed]:
     """Check the target (check_target), take its lock and let go at once: TargetBusy now,
     before anything is loaded, when another bake writes it. Returns the stale temporaries that
