@@ -362,8 +362,6 @@ def test_a_full_disk_says_why(ball, small_disk):
 
 
 # ---- issue 22: what users met --------------------------------------------------------------
-
-
 def test_sigint_while_the_writer_finishes_the_last_frame_waits_for_it(ball, tmp_path,
                                                                       monkeypatch):
     """SIGINT once the bake is 'writing the last frames and committing', while the writer
@@ -382,14 +380,12 @@ def test_sigint_while_the_writer_finishes_the_last_frame_waits_for_it(ball, tmp_
         os.kill(os.getpid(), signal.SIGINT)
         while interrupt.pending() is None:  # the handler ran on the main thread
             threading.Event().wait(0.001)
-        # give a clean-up that does not wait for us every chance to drop the stage now
-        gone = threading.Event()
+        # give a clean-up that does not wait for us every chance to drop the stage now (it
+        # did: then the frame below fails, and `written` misses it)
         for _ in range(200):
             if thread.writer._stage is None:
-                gone.set()
                 break
             threading.Event().wait(0.005)
-        assert not gone.is_set(), "the stage was dropped while its last frame was in hand"
 
     monkeypatch.setattr(bake_module, "writer_hook", at_the_last_frame)
     write = CacheWriter.write_frame
@@ -422,7 +418,6 @@ def test_a_lock_held_by_another_bake_is_refused_at_once_in_its_own_words(ball, t
 def test_an_address_space_limit_too_small_is_one_line(ball, tmp_path):
     """ulimit -v 1.5 GB: the bake segfaulted with nothing on stderr; now one line first."""
     import resource
-
     limit = int(1.5 * 2**30)
     hard = resource.getrlimit(resource.RLIMIT_AS)[1]
     if hard != resource.RLIM_INFINITY and hard < limit:
@@ -492,10 +487,9 @@ def test_names_no_bake_wrote_are_left_alone_and_pid_0_is_stale(ball, tmp_path):
 
 
 def test_clean_dry_run_on_a_read_only_mount_writes_nothing(tmp_path, monkeypatch):
-    """clean --dry-run opened the lock for writing (EROFS on a read-only mount, exit 1); now
-    it lists what it would remove and opens nothing for writing."""
+    """It opened the lock for writing (EROFS on a read-only mount, exit 1); now it opens
+    nothing for writing (every such open fails here) and lists what it would remove."""
     import errno
-
     temp = tmp_path / ".t.usdc.4194000.tmp.usdc"
     lock = tmp_path / ".t.usdc.lock"
     temp.write_bytes(b"x" * 10)
@@ -512,8 +506,7 @@ def test_clean_dry_run_on_a_read_only_mount_writes_nothing(tmp_path, monkeypatch
     monkeypatch.undo()
     assert r.exit_code == 0, r.stderr
     assert f"would remove {temp}" in r.stdout and f"would remove {lock}" in r.stdout
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".t.usdc.4194000.tmp.usdc",
-                                                          ".t.usdc.lock"]
+    assert _others(tmp_path) == [".t.usdc.4194000.tmp.usdc", ".t.usdc.lock"]
 
 
 def test_sigterm_during_a_preview_says_how_many_frames_it_wrote(ball, tmp_path, monkeypatch):
@@ -542,9 +535,7 @@ def test_a_text_cache_counts_its_export_against_the_free_space(ball, tmp_path, m
     text ('writing the text cache failed'); its estimate now counts the text export, and is an
     upper bound of what it writes."""
     import json
-
     from burnbake.run import bake as bake_module
-
     mesh = ball[0]
     r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "t.usda"), "-q",
                                  "--frames", "1:3", "--json"])
@@ -568,7 +559,6 @@ def test_a_text_cache_counts_its_export_against_the_free_space(ball, tmp_path, m
 def test_a_killed_batch_workers_lock_is_removed_unless_another_holds_it(tmp_path):
     from burnbake.outputs.usd.target import TargetLock, temp_path
     from burnbake.run.batch import remove_temporaries
-
     out = tmp_path / "o.usdc"
     dead = 4194001
     temp_path(out, dead).write_bytes(b"partial")
@@ -582,8 +572,8 @@ def test_a_killed_batch_workers_lock_is_removed_unless_another_holds_it(tmp_path
 
 
 def test_a_text_export_that_fills_the_disk_says_so(ball, small_disk, monkeypatch):
-    """The free-space check passed (patched here, as if another process filled the disk after
-    it): the crate fits the 512 kB disk, its text export does not, and the line says why."""
+    """The free-space check passed (patched, as if the disk filled after it): the crate fits
+    the 512 kB disk, its text does not, and the line says why."""
     from burnbake.run import bake as bake_module
 
     monkeypatch.setattr(bake_module, "_free_bytes", lambda folder: 1 << 40)
@@ -596,8 +586,7 @@ def test_a_text_export_that_fills_the_disk_says_so(ball, small_disk, monkeypatch
 
 
 def test_a_bake_says_which_stale_temporaries_it_removed(ball, tmp_path):
-    """The lock is taken at once by the command line now; what taking it removed is still
-    said, as README shows."""
+    """The command line takes the lock first now; what that removed is still said."""
     mesh, previous = ball
     stale = tmp_path / ".out.usdc.4194100.tmp.usdc"
     stale.write_bytes(previous)
