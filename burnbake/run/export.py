@@ -77,22 +77,27 @@ class _KnownExtents:
         self.reader = reader
         self._boxes = dict(zip(reader.frames, boxes))
 
-    def extent(self, frame: int):
+    def extent(self, frame: int, layers=None):
         return self._boxes[frame]
 
 
 def preview_camera(reader, layers: tuple[str, ...], boxes=None) -> dict:
     """The preview's auto camera at its first frame (azimuth 0, 20° up, a 512x512 square),
-    framing the layers over every frame of the cache: ``burnbake preview --turns 0`` sees
+    framing the layers over every frame of the cache as its default (--framing object) does: ``burnbake preview --turns 0`` sees
     the same view. boxes: (F, 2, 3) the bounds of what each cache frame shows, where the
     caller has them (FrameLoader.extent's), else they are read here."""
     from burnbake.base import config
-    from burnbake.preview.api import scene_boxes
+    from burnbake.preview.api import FRAMED_LAYERS, scene_boxes
     from burnbake.preview.camera import UP_VECTORS, orbit_cameras
     from burnbake.preview.frames import FrameLoader
 
     up_axis = reader.up_axis if reader.up_axis in UP_VECTORS else "Y"
-    loader = FrameLoader(reader, layers) if boxes is None else _KnownExtents(reader, boxes)
+    # the preview's default framing: the mesh and the flames in view, smoke free to leave
+    framed = tuple(layer for layer in FRAMED_LAYERS["object"] if layer in layers) or tuple(layers)
+    if boxes is not None and framed == tuple(layers):
+        loader = _KnownExtents(reader, boxes)
+    else:
+        loader = FrameLoader(reader, framed)
     boxes = scene_boxes(loader, reader.frames)
     cam = orbit_cameras(boxes, [0.0], width=512, height=512, elevation=20.0, up_axis=up_axis)[0]
     target = 0.5 * (boxes[:, 0].min(0) + boxes[:, 1].max(0))
