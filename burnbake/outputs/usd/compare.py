@@ -49,7 +49,8 @@ def _gap(x, y) -> tuple[bool, float]:
     if a.shape != b.shape:
         return False, float("inf")
     if a.dtype.kind == "f" and b.dtype.kind == "f":
-        diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
+        # at least 1-D: a scalar attribute's difference is a numpy scalar, not an array
+        diff = np.atleast_1d(np.abs(a.astype(np.float64) - b.astype(np.float64)))
         # a NaN differs from everything, itself included (NaN > tolerance would be False)
         diff[np.isnan(diff)] = np.inf
         return True, float(diff.max()) if diff.size else 0.0

@@ -138,7 +138,7 @@ def bench_cuda_kernel(name, mesh, *, repeats=5, log=print) -> dict:
     backend = _backend()
     model, sim = _prepare(mesh, backend, ["heat.spread=single", "structure.enabled=false",
                                           "particles.fire.count=0", "particles.smoke.count=0",
-                                          "burn.burn_time=100000", "burn.ignition_delay=0"])
+                                          "burn.burn_time=10000", "burn.ignition_delay=0"])
     backend.to_host(sim.state)
     sim.state.heat_step[:] = 0  # everything inside the boundary and burning from step 1
     backend.to_device(model, sim.state)

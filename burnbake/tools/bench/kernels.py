@@ -44,7 +44,7 @@ def bench_kernel(name, rest_mesh, *, repeats=3, log=print, mid_bake=False) -> di
     overrides = ["refine.max_edge=null", "heat.spread=single", "structure.enabled=false",
                  "particles.fire.count=0", "particles.smoke.count=0"]
     if not mid_bake:
-        overrides += ["burn.burn_time=100000", "burn.ignition_delay=0"]
+        overrides += ["burn.burn_time=10000", "burn.ignition_delay=0"]
     preset = load_preset("wood", overrides)
     model, sim = prepare(rest_mesh, preset, backend, fps=24.0, substeps=2, seed=0)
     state = sim.state
