@@ -188,8 +188,11 @@ def test_an_editable_install_runs(tmp_path):
                          capture_output=True, text=True)
     if run.returncode != 0:
         pytest.fail(f"pip install -e failed: {run.stderr[-2000:]}")
+    # the editable finder first: where a copy is installed too (CI installs the wheel), the
+    # path finder would otherwise find that copy before setuptools' finder is asked
     code = (f"import site, sys; sys.path[:] = [p for p in sys.path if 'burnbake' not in p]; "
             f"site.addsitedir({str(target)!r}); "
+            "sys.meta_path.sort(key=lambda f: 'editable' not in repr(f).lower()); "
             "import burnbake, burnbake.cli.main as m; from burnbake import load_preset; "
             "print(burnbake.__file__); print(load_preset('paper').name); m.main(['--version'])")
     run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
