@@ -20,7 +20,6 @@ from dataclasses import asdict, dataclass, field
 from burnbake.base.errors import InputError
 
 TARGETS = ("vat", "abc")
-ALEMBIC_EXTRA = 'needs the alembic extra (pip install "burnbake[alembic]")'
 
 
 @dataclass
@@ -54,18 +53,11 @@ class ExportReport:
 
 
 def _alembic_writer():
-    try:
-        from burnbake.outputs.abc import write_alembic
-    except ModuleNotFoundError as e:
-        # this module, or the bindings it imports (alembic3d installs `alembic` and `imath`)
-        if (e.name or "").split(".")[0] in ("alembic", "imath", "imathnumpy") or \
-                (e.name or "").startswith("burnbake.outputs.abc"):
-            raise InputError("--to abc", ALEMBIC_EXTRA) from None
-        raise
-    except ImportError as e:  # the module is there but not its writer yet
-        if "write_alembic" in str(e):
-            raise InputError("--to abc", ALEMBIC_EXTRA) from None
-        raise
+    """The Alembic writer, once its optional bindings are known to import (else the one-line
+    InputError naming the extra, before the cache is read)."""
+    from burnbake.outputs.abc.writer import bindings, write_alembic
+
+    bindings()
     return write_alembic
 
 
