@@ -1,7 +1,6 @@
-"""Shared fixtures: the real test meshes (tests/data, shipped; ../shared/models for the two
-whose licences keep them out of the repository) and small meshes made here."""
+"""Shared fixtures: the real test meshes (tests/data, shipped with their licences) and small
+meshes made here (an icosphere, a chair of boxes)."""
 
-import os
 import pathlib
 
 import numpy as np
@@ -9,27 +8,19 @@ import pytest
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 DATA = pathlib.Path(__file__).resolve().parent / "data"  # shipped: see data/LICENSES.md
-# ../shared/models beside the checkout, or where BURNBAKE_TEST_MODELS says (a worktree elsewhere)
-SHARED_MODELS = pathlib.Path(os.environ.get("BURNBAKE_TEST_MODELS")
-                             or REPO.parent / "shared" / "models")
-# the real meshes the tests name that the repository may not ship (data/LICENSES.md)
-NOT_SHIPPED = ("bunny.ply", "chair_model.obj")
 
 
 class _Models:
-    """``models / NAME``: the shipped copy in tests/data, else ../shared/models' (the bunny
-    and the chair only), else the test is skipped."""
+    """``models / NAME``: the shipped copy in tests/data. No test reads ../shared (the
+    Stanford bunny and the chair there are not redistributable, so the tests that used them use
+    rabbit.obj and write_chair_obj's chair), and a name tests/data lacks fails the test, never
+    skips it: a fresh clone runs the whole suite."""
 
     def __truediv__(self, name: str) -> pathlib.Path:
-        if (DATA / name).is_file():
-            return DATA / name
-        if (SHARED_MODELS / name).is_file():
-            return SHARED_MODELS / name
-        pytest.skip(f"{name} is not shipped (tests/data/LICENSES.md) and ../shared/models "
-                    "is not present")
-
-    def is_dir(self) -> bool:  # for the callers that asked whether ../shared was there
-        return True
+        path = DATA / name
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: a test names a mesh tests/data does not ship")
+        return path
 
 
 MODELS = _Models()
@@ -92,3 +83,46 @@ def have_alembic() -> bool:
     except ImportError:
         return False
     return True
+
+
+# A chair of boxes: (object name, box min, box max). The legs and the back are inset on the seat,
+# so no corner of theirs meets one of the seat's: welding joins each box's own sides, never two
+# boxes.
+CHAIR_BOXES = (
+    ("seat", (0.0, 0.45, 0.0), (0.5, 0.5, 0.5)),
+    ("back", (0.02, 0.5, 0.44), (0.48, 1.0, 0.5)),
+    ("leg_fl", (0.02, 0.0, 0.02), (0.06, 0.45, 0.06)),
+    ("leg_fr", (0.44, 0.0, 0.02), (0.48, 0.45, 0.06)),
+    ("leg_bl", (0.02, 0.0, 0.40), (0.06, 0.45, 0.44)),
+    ("leg_br", (0.44, 0.0, 0.40), (0.48, 0.45, 0.44)),
+)
+# each side of a unit box: four corners (bit x, y, z), counter-clockwise seen from outside
+_BOX_SIDES = ((0, 2, 6, 4), (1, 5, 7, 3), (0, 4, 5, 1), (2, 3, 7, 6), (0, 1, 3, 2), (4, 6, 7, 5))
+
+
+def write_chair_obj(path):
+    """An OBJ chair (a seat, a back, four legs; one ``o`` object each) written the way the
+    furniture exports the tests met were: every side of every box has its own four vertices and
+    its own uv square (split seams), and every triangle is written twice, once reversed
+    (double-sided). Loading welds each box back into one closed piece (6 pieces from 36 sides)
+    and drops the reversed twins. Returns ``path``."""
+    path = pathlib.Path(path)
+    lines, v = [], 0
+    for name, lo, hi in CHAIR_BOXES:
+        lines.append(f"o {name}")
+        corners = [[(lo, hi)[(bit >> axis) & 1][axis] for axis in range(3)] for bit in range(8)]
+        for side in _BOX_SIDES:
+            for corner, uv in zip(side, ((0, 0), (1, 0), (1, 1), (0, 1))):
+                lines.append("v {:g} {:g} {:g}".format(*corners[corner]))
+                lines.append(f"vt {uv[0]} {uv[1]}")
+            a, b, c, d = (f"{v + k}/{v + k}" for k in (1, 2, 3, 4))
+            lines += [f"f {a} {b} {c}", f"f {a} {c} {d}", f"f {a} {c} {b}", f"f {a} {d} {c}"]
+            v += 4
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="session")
+def chair_path(tmp_path_factory):
+    """The chair of boxes (write_chair_obj) as tests/…/chair.obj."""
+    return write_chair_obj(tmp_path_factory.mktemp("chair") / "chair.obj")

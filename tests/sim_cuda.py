@@ -361,8 +361,6 @@ def rabbit_cpu(tmp_path_factory):
     from burnbake.run.bake import bake
     from conftest import MODELS
 
-    if not MODELS.is_dir():
-        pytest.skip("../shared/models is not present")
     out = tmp_path_factory.mktemp("rabbit") / "cpu.usdc"
     report = bake(MODELS / "rabbit.obj", output=out, frames="1:8", device="cpu",
                   overrides=RABBIT)

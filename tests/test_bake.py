@@ -13,8 +13,9 @@ from burnbake.run.bake import bake
 from burnbake.outputs.usd import read_cache_info, read_mesh_frame
 from burnbake.physics import BURNING, BURNT, COLD, READY
 
-SHARED = ["bunny.ply", "chair_model.obj", "Duck.glb", "CesiumMilkTruck.glb", "rabbit.obj",
-          "torus.STL"]
+# the real meshes tests/data ships, and "chair": conftest's chair of boxes, written as a split,
+# double-sided export
+SHARED = ["Duck.glb", "CesiumMilkTruck.glb", "rabbit.obj", "torus.STL", "chair"]
 PRESETS = ["wood", "paper", "plastic", "metal", "charcoal"]
 FAST = ["heat.spread_speed=1.0"]  # the whole story in a few frames
 
@@ -34,10 +35,11 @@ def sphere_path(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", SHARED)
-def test_every_shared_mesh_bakes(models_dir, tmp_path, name):
+def test_every_shared_mesh_bakes(request, models_dir, tmp_path, name):
     out = tmp_path / "out.usdc"
     up = "Z" if name == "torus.STL" else "Y"
-    report = bake(models_dir / name, output=out, frames="1:6", overrides=FAST, up_axis=up)
+    source = request.getfixturevalue("chair_path") if name == "chair" else models_dir / name
+    report = bake(source, output=out, frames="1:6", overrides=FAST, up_axis=up)
     assert out.exists() and not list(tmp_path.glob(".*tmp*"))
     info = read_cache_info(out)
     assert info.frames == list(range(1, 7))
@@ -47,13 +49,6 @@ def test_every_shared_mesh_bakes(models_dir, tmp_path, name):
     assert np.isfinite(last["points"]).all() and np.isfinite(last["normals"]).all()
     assert (last["state"] != COLD).any()
     assert not _validation_errors(out)
-
-
-def test_chair_burns_as_one_welded_piece(models_dir, tmp_path):
-    from burnbake.inputs.mesh import load_mesh
-
-    mesh = load_mesh(models_dir / "chair_model.obj")
-    assert mesh.pieces_before_weld > 1000 and mesh.pieces <= 3
 
 
 @pytest.mark.parametrize("preset", PRESETS)
@@ -69,13 +64,13 @@ def test_every_preset_bakes(sphere_path, tmp_path, preset):
         assert np.isin(last["state"], [BURNING, BURNT]).any()
 
 
-def test_bunny_burn_spreads_outward_and_deforms(models_dir, tmp_path):
+def test_rabbit_burn_spreads_outward_and_deforms(models_dir, tmp_path):
     from burnbake.inputs.mesh import load_mesh
 
-    rest = load_mesh(models_dir / "bunny.ply").vertices
-    point = rest[1234]
-    out = tmp_path / "bunny.usdc"
-    bake(models_dir / "bunny.ply", output=out, preset="wood", frames="1:48",
+    rest = load_mesh(models_dir / "rabbit.obj").vertices
+    point = rest[300]  # on the flank
+    out = tmp_path / "rabbit.usdc"
+    bake(models_dir / "rabbit.obj", output=out, preset="wood", frames="1:48",
          ignite=[point], overrides=["heat.spread=single"])
     first = read_mesh_frame(out, 1)
     d = np.linalg.norm(first["points"] - point, axis=1)
@@ -215,10 +210,10 @@ def _model_for(path, overrides=()):
                    substeps=2, seed=0)[0]
 
 
-def test_chair_blocks_tilt_and_fall_away_in_one_piece(models_dir, tmp_path):
+def test_chair_blocks_tilt_and_fall_away_in_one_piece(chair_path, tmp_path):
     from burnbake.outputs.usd import read_instancer_frame
 
-    path = models_dir / "chair_model.obj"
+    path = chair_path  # four thin legs under a seat: removing a block there could part them
     out = tmp_path / "chair.usdc"
     # the paper's blocks (support off): removal never splits the object
     report = bake(path, output=out, preset="wood", frames="1:120",
@@ -255,11 +250,11 @@ def test_chair_blocks_tilt_and_fall_away_in_one_piece(models_dir, tmp_path):
     assert UsdGeom.Imageable(stage.GetPrimAtPath("/Burn/Blocks")).GetPurposeAttr().Get() == "guide"
 
 
-def test_bunny_varying_topology_drops_removed_faces(models_dir, tmp_path):
+def test_rabbit_varying_topology_drops_removed_faces(models_dir, tmp_path):
     from burnbake.outputs.usd import read_instancer_frame
 
-    path = models_dir / "bunny.ply"
-    out = tmp_path / "bunny.usdc"
+    path = models_dir / "rabbit.obj"
+    out = tmp_path / "rabbit.usdc"
     report = bake(path, output=out, preset="wood", frames="1:96",
                   overrides=["structure.topology=varying"])
     model = _model_for(path, ["structure.topology=varying"])
@@ -302,14 +297,12 @@ def test_the_same_block_bake_twice_gives_identical_instancers(sphere_path, tmp_p
 
 
 @pytest.fixture(scope="module")
-def bunny_fire(tmp_path_factory):
-    """A wood bake of the bunny ignited at its base (the lowest vertex), 72 frames."""
+def rabbit_fire(tmp_path_factory):
+    """A wood bake of the rabbit ignited at its base (the lowest vertex), 72 frames."""
     from conftest import MODELS
 
-    if not MODELS.is_dir():
-        pytest.skip("../shared/models is not present")
-    out = tmp_path_factory.mktemp("fire") / "bunny.usdc"
-    report = bake(MODELS / "bunny.ply", output=out, preset="wood", frames="1:72", seed=2)
+    out = tmp_path_factory.mktemp("fire") / "rabbit.usdc"
+    report = bake(MODELS / "rabbit.obj", output=out, preset="wood", frames="1:72", seed=2)
     return out, report
 
 
@@ -317,10 +310,10 @@ def _live(inst):
     return ~np.isin(inst["ids"], inst["invisible_ids"])
 
 
-def test_flames_climb_with_the_front_and_smoke_rises_above(bunny_fire):
+def test_flames_climb_with_the_front_and_smoke_rises_above(rabbit_fire):
     from burnbake.outputs.usd import read_instancer_frame
 
-    out, report = bunny_fire
+    out, report = rabbit_fire
     assert report.fire_live_max > 1000 and report.smoke_live_max > 100
     stage = Usd.Stage.Open(str(out))
     fire_h, smoke_h, front_h, live = [], [], [], []
@@ -346,10 +339,10 @@ def test_flames_climb_with_the_front_and_smoke_rises_above(bunny_fire):
     assert all(s > f for s, f in zip(smoke_h[1:], fire_h[1:]))  # smoke above the flames
 
 
-def test_particle_arrays_are_pool_length_with_unique_ids_and_true_velocities(bunny_fire):
+def test_particle_arrays_are_pool_length_with_unique_ids_and_true_velocities(rabbit_fire):
     from burnbake.outputs.usd import read_instancer_frame
 
-    out, report = bunny_fire
+    out, report = rabbit_fire
     stage = Usd.Stage.Open(str(out))
     fps = stage.GetTimeCodesPerSecond()
     checked = 0
@@ -377,10 +370,10 @@ def test_particle_arrays_are_pool_length_with_unique_ids_and_true_velocities(bun
     assert checked > 1000
 
 
-def test_instancers_evaluate_at_and_between_frames(bunny_fire):
+def test_instancers_evaluate_at_and_between_frames(rabbit_fire):
     from burnbake.outputs.usd import read_instancer_frame
 
-    out, _ = bunny_fire
+    out, _ = rabbit_fire
     stage = Usd.Stage.Open(str(out))
     fps = stage.GetTimeCodesPerSecond()
     for name in ("Fire", "Smoke", "Blocks"):

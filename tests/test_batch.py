@@ -303,3 +303,51 @@ def test_dry_run_prints_the_plan_and_bakes_nothing(assets):
     (assets / "box.ply").write_text("not a mesh\n")
     r = CliRunner().invoke(cli, ["batch", str(m), "--dry-run"])
     assert r.exit_code == 2 and r.stdout.splitlines()[1].startswith(f"box: ERROR {assets}")
+
+
+# every numeric setting of a job, just outside the range `burnbake bake` holds it to, and what
+# the plan says (the whole line after the job, with one "got")
+OUT_OF_RANGE = [
+    ("fps: 1.0e-300", "fps: expected a number in [1, 1000], got 1e-300"),  # NaN points once
+    ("fps: 0.5", "fps: expected a number in [1, 1000], got 0.5"),
+    ("fps: 1001", "fps: expected a number in [1, 1000], got 1001.0"),
+    ("fps: .inf", "fps: expected a finite number, got inf"),
+    ("substeps: 0", "substeps: expected an integer in [1, 64], got 0"),
+    ("substeps: 65", "substeps: expected an integer in [1, 64], got 65"),
+    ("seed: -1", "seed: expected an integer >= 0, got -1"),
+    ("seed: 1.5", "seed: expected an integer, got 1.5"),
+    ("meters_per_unit: 0", "meters_per_unit: expected a number in (0, 1e6], got 0.0"),
+    ("meters_per_unit: .nan", "meters_per_unit: expected a finite number, got nan"),
+    ("frames: '1:2147483648'", "frames: expected frames in [-2147483647, 2147483647], got "
+                               "1:2147483648"),
+    ("frames: '3:2'", "frames: expected START <= END, got 3:2"),
+    ("ignite: [[0, .nan, 0]]", "ignite[0][1]: expected a finite number, got nan"),
+]
+
+
+@pytest.mark.parametrize("setting, message", OUT_OF_RANGE)
+@pytest.mark.parametrize("dry_run", [True, False])
+def test_a_numeric_setting_out_of_range_is_refused_when_the_plan_is_made(assets, setting,
+                                                                          message, dry_run):
+    # the plan refuses it, before any job bakes: the good job first in the manifest is not baked
+    m = _manifest(assets, "jobs:\n  - {name: good, mesh: ball.obj, output: out/good.usdc}\n"
+                          f"  - {{name: bad, mesh: box.ply, output: out/bad.usdc, {setting}}}\n")
+    r = CliRunner().invoke(cli, ["batch", str(m)] + (["--dry-run"] if dry_run else []))
+    assert r.exit_code == 2
+    assert r.stderr == f"burnbake: {m}: jobs[1] (bad): {message}\n" and r.stdout == ""
+    assert not (assets / "out").exists()
+    # the same setting in the defaults names the defaults
+    m = _manifest(assets, f"defaults: {{{setting}}}\n"
+                          "jobs: [{name: good, mesh: ball.obj, output: out/good.usdc}]\n")
+    r = CliRunner().invoke(cli, ["batch", str(m), "--dry-run"])
+    assert r.exit_code == 2 and r.stderr == f"burnbake: {m}: defaults.{message}\n"
+
+
+def test_the_fps_range_is_the_bakes_own(assets):
+    # the bounds themselves pass the plan (and --fps takes them)
+    from burnbake.base import config
+
+    for fps in (config.MIN_FPS, config.MAX_FPS):
+        m = _manifest(assets, f"jobs: [{{name: b, mesh: ball.obj, output: out/b.usdc, fps: {fps}}}]")
+        (job,) = plan(load_manifest(m), m)
+        assert job.fps == fps and job.error is None

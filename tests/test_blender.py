@@ -60,12 +60,12 @@ def _read_rgba(path):
 
 
 @needs_bpy
-def test_the_addon_renders_the_wood_bunny_fire_bright_and_warm(models_dir, tmp_path):
+def test_the_addon_renders_the_wood_rabbit_fire_bright_and_warm(models_dir, tmp_path):
     from burnbake import bake
     from burnbake.cli.blender import write_addon
 
-    cache = tmp_path / "bunny.usdc"
-    bake(models_dir / "bunny.ply", output=cache, frames="1:100")
+    cache = tmp_path / "rabbit.usdc"
+    bake(models_dir / "rabbit.obj", output=cache, frames="1:100")
     addon = write_addon(tmp_path / "burnbake_cache.py")
     exr = tmp_path / "render.exr"
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "blender"))  # not ~/.config

@@ -540,9 +540,9 @@ def test_a_bad_exports_key_is_one_line(tmp_path):
 
 # --- the real models ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("model", ["bunny.ply", "crate.obj", "Duck.glb", "CesiumMilkTruck.glb"])
+@pytest.mark.parametrize("model", ["rabbit.obj", "crate.obj", "Duck.glb", "CesiumMilkTruck.glb"])
 def test_the_shared_models_export_and_decode(request, tmp_path, model):
-    # the crate ships in examples/; the others are in ../shared/models (skipped without it)
+    # the crate ships in examples/; the others in tests/data
     source = (pathlib.Path(__file__).parent.parent / "examples" / model if model == "crate.obj"
               else request.getfixturevalue("models_dir") / model)
     cache = tmp_path / f"{source.stem}.usdc"

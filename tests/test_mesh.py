@@ -28,10 +28,8 @@ from burnbake.inputs.mesh import (
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
 
-# file -> (vertices, faces) after welding and cleaning, as this trimesh loads them
+# file (tests/data) -> (vertices, faces) after welding and cleaning, as this trimesh loads them
 SHARED = {
-    "bunny.ply": (8146, 16214),  # 87 duplicate faces dropped
-    "chair_model.obj": (3158, 6374),  # double-sided: every face has a reversed twin
     "Duck.glb": (2108, 4212),
     "CesiumMilkTruck.glb": (1840, 3624),
     "rabbit.obj": (644, 1252),
@@ -40,7 +38,7 @@ SHARED = {
 
 
 def model(name: str) -> Path:
-    from conftest import MODELS as shipped  # tests/data, else ../shared/models (conftest)
+    from conftest import MODELS as shipped  # tests/data (conftest)
 
     return shipped / name
 
@@ -117,19 +115,27 @@ def test_shared_models_load_clean(loaded, name):
         assert m.face_uv.shape == (len(m.faces), 3, 2) and m.face_uv.dtype == np.float32
 
 
-def test_chair_welds_its_split_seams(loaded):
-    m = loaded("chair_model.obj")
-    # 2,216 edge-connected pieces as exported; trimesh.split's 6,766 (SOURCES.md) also counts the
-    # faces of its 3,619 non-manifold (double-sided) edges apart.
-    assert m.pieces_before_weld == 2216
-    scene = trimesh.load(model("chair_model.obj"), force="scene", process=False)
+def test_chair_welds_its_split_seams(chair_path):
+    from conftest import CHAIR_BOXES
+
+    m = load_mesh(chair_path)
+    boxes = len(CHAIR_BOXES)
+    # as exported: every side of every box is its own piece (its own four vertices)
+    assert m.pieces_before_weld == 6 * boxes
+    scene = trimesh.load(chair_path, force="scene", process=False)
     raw = trimesh.util.concatenate(list(scene.geometry.values()))
-    assert count_pieces(raw.faces, manifold_only=True) == 6766
-    # Welded: three genuine parts, one per object/material group of the file.
-    assert m.pieces == 3
+    # counting only manifold edges also parts each side's two triangles: their diagonal is used
+    # by four faces (the triangles and their reversed twins), so a side is two pieces
+    assert count_pieces(raw.faces, manifold_only=True) == 2 * 6 * boxes
+    # welded: one closed box per object, 8 corners and 12 triangles (the reversed twins dropped)
+    assert (m.pieces, len(m.vertices), len(m.faces)) == (boxes, 8 * boxes, 12 * boxes)
+    assert (edge_use(m.faces) == 2).all() and directed_edges_unique(m.faces)
+    volume = sum(np.prod(np.subtract(hi, lo)) for _, lo, hi in CHAIR_BOXES)
+    assert signed_volume(m.vertices, m.faces) == pytest.approx(volume)  # wound outward
     labels = face_components(m.faces)
-    for k in range(3):
-        assert len(np.unique(m.face_group[labels == k])) <= 2
+    for k in range(boxes):
+        assert len(np.unique(m.face_group[labels == k])) == 1  # a piece is one object
+    assert sorted(m.group_names) == sorted(name for name, _, _ in CHAIR_BOXES)
     # Seams survive as face-varying UVs: some welded vertices carry different UVs per corner.
     corner_uv = m.face_uv.reshape(-1, 2)
     corner_vertex = m.faces.ravel()

@@ -36,3 +36,28 @@ def test_typed_and_licensed():
     assert meta["License-Expression"] == "MIT"
     assert any(str(f).endswith("LICENSE") for f in importlib.metadata.files("burnbake") or ())
     assert "Typing :: Typed" in meta.get_all("Classifier")
+
+
+def test_the_suite_reads_only_meshes_the_repository_ships():
+    # a fresh clone runs every test: each real mesh a test reads is in tests/data with its
+    # licence, and no test reaches for ../shared (whose bunny and chair may not be
+    # redistributed) or names either of them as a file to read
+    import re
+    from pathlib import Path
+
+    import test_bake
+    import test_mesh
+
+    tests = Path(__file__).resolve().parent
+    licences = (tests / "data" / "LICENSES.md").read_text()
+    named = set(test_mesh.SHARED) | set(test_bake.SHARED) - {"chair"}  # chair: made by conftest
+    outside = "/".join(("shared", "models"))
+    for source in sorted(tests.glob("*.py")):
+        text = source.read_text()
+        assert outside not in text and "_".join(("chair", "model")) not in text, source.name
+        named |= set(re.findall(r'(?:models_dir|MODELS|shipped)\s*/\s*"([^"]+)"', text))
+        named |= set(re.findall(r'loaded\("([^"]+)"\)', text))
+    assert {"rabbit.obj", "torus.STL", "Duck.glb", "CesiumMilkTruck.glb"} <= named
+    assert "bunny.ply" not in named
+    for name in named:
+        assert (tests / "data" / name).is_file() and f"| {name} |" in licences, name

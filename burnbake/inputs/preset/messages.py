@@ -63,7 +63,7 @@ def _error_message(err: dict, root: type[BaseModel] | None = None) -> tuple[tupl
     if "key" in ctx:  # a cross-field check that names its own key
         return tuple(ctx["key"].split(".")), err["msg"]
     if kind in ("out_of_range", "triple", "exclusive", "box_order", "range_order", "empty_set",
-                "selector", "front"):
+                "selector", "front", "frames", "overrides", "exports"):  # each says what it got
         return loc, err["msg"]
     got = _fmt(err.get("input"))
     if kind == "literal_error":

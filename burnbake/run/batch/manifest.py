@@ -81,7 +81,9 @@ class Settings(_Base):
 
     preset: StrictStr | None = None  # a built-in name or a .yaml path
     frames: Frames | None = None
-    fps: Positive | None = None
+    # the ranges `burnbake bake` holds its flags to, so a plan (and --dry-run) refuses what a
+    # bake would, before anything is baked
+    fps: _bounded(float, config.MIN_FPS, config.MAX_FPS) | None = None
     substeps: _bounded(int, 1, 64) | None = None
     seed: _bounded(int, 0) | None = None
     device: Literal["auto", "cpu", "cuda"] | None = None
