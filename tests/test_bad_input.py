@@ -456,3 +456,116 @@ def test_every_preset_number_at_an_extreme(preset, value, inputs, tmp_path):
     refused = bake_together(accepted) if accepted else []
     for line in refused:  # the only bake-time refusal of the corpus: refine.max_edge 1e-300
         assert "refine.max_edge" in line, line
+
+
+def _bounds(key):
+    """(lo, hi, lo_open, hi_open) of a numeric preset key, as its schema type holds it."""
+    import typing
+
+    from pydantic import AfterValidator
+
+    from burnbake.inputs.preset.schema import Preset, _unwrap
+
+    model = Preset
+    *path, last = key.split(".")
+    for part in path:
+        model = _unwrap(model.model_fields[part].annotation)
+    field = model.model_fields[last]
+    todo = [field.annotation, *field.metadata]
+    while todo:
+        item = todo.pop()
+        if isinstance(item, AfterValidator) and hasattr(item.func, "bounds"):
+            return item.func.bounds
+        todo += typing.get_args(item)
+    raise AssertionError(f"{key} has no range")
+
+
+def _at_bound(key, side):
+    """The value of ``key`` at its range's ``side`` ("lower"/"upper"), as --set text: the bound,
+    or for an open bound the nearest value the range admits (5e-324 above an open 0)."""
+    import math
+
+    lo, hi, lo_open, hi_open = _bounds(key)
+    whole = isinstance(lo, int) and isinstance(hi, int)
+    if side == "lower":
+        value = (lo + 1 if whole else math.nextafter(lo, math.inf)) if lo_open else lo
+    else:
+        value = (hi - 1 if whole else math.nextafter(hi, -math.inf)) if hi_open else hi
+    return repr(int(value) if whole else float(value))
+
+
+def _numbers_are_finite(path):
+    """How many numbers the cache holds, every attribute of every prim at every time sample
+    read back with USD; fails naming the first one that is NaN or inf."""
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(path))
+    count = 0
+    for prim in stage.Traverse():
+        for attr in prim.GetAttributes():
+            for time in attr.GetTimeSamples() or [Usd.TimeCode.Default()]:
+                value = attr.Get(time)
+                if value is None or isinstance(value, (str, bool)):
+                    continue
+                try:
+                    numbers = np.asarray(value, dtype=np.float64)
+                except (TypeError, ValueError):  # tokens, asset paths
+                    continue
+                assert np.isfinite(numbers).all(), (str(attr.GetPath()), time)
+                count += numbers.size
+    return count
+
+
+def _named(error, group):
+    """The key of ``group`` a one-line refusal is about: one its message names beside the key
+    it is reported at (the other of an exclusive pair, the key a cross-check compares), else
+    that key."""
+    text = str(error)
+    named = [k for k in group if f"{k}:" not in text and f"{k} " in f"{error.message} "]
+    (key,) = named[:1] or [k for k in group if text.split(": ")[0].endswith(k)
+                           or f"{k}:" in text]
+    return key
+
+
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_every_preset_number_at_its_range_bounds_bakes_finite(side, inputs, tmp_path):
+    """The claim behind the ranges: every numeric key at its own lower (then upper) bound, all
+    of them in one bake of 3 frames of a small ball (split only where the preset or the bake
+    refuses a key in one line naming it: an exclusive pair, a cross-check, a refinement too
+    fine), writes a cache whose every number, read back with USD, is finite."""
+    from burnbake.base.errors import InputError
+    from burnbake.inputs.preset import load_preset
+    from burnbake.run.bake import bake
+
+    keys = _numeric_keys()
+    baked, refused = [], {}
+
+    def bake_group(group, values=None):
+        values = values or {k: _at_bound(k, side) for k in group}
+        sets = [f"{k}={values[k]}" for k in group]
+        try:
+            load_preset("wood", sets)
+            out = tmp_path / f"{side}{len(baked)}.usdc"
+            bake(inputs / "ball.obj", output=out, frames="1:3", overrides=sets, threads=1,
+                 quiet=True, device="cpu")
+        except InputError as e:
+            if len(group) == 1:
+                refused[group[0]] = str(e)
+                return 0
+            key = _named(e, group)  # apart: the rest together, then the key alone
+            return bake_group([k for k in group if k != key]) + bake_group([key])
+        baked.append(group)
+        return _numbers_are_finite(out)
+
+    numbers = bake_group(keys)
+    assert sorted([k for group in baked for k in group] + list(refused)) == sorted(keys)
+    assert len(baked) <= 4 and numbers > 100_000
+    if side == "lower":  # 5e-324 D between refined vertices: past the triangle cap
+        assert list(refused) == ["refine.max_edge"], refused
+        assert "would refine ball.obj past" in refused["refine.max_edge"]
+    else:  # 1e6 needs heat_index >= 2e6, past its own range: its largest with heat_index's
+        assert list(refused) == ["heat.irregularity.amplitude"], refused
+        assert "expected heat_index >= 2 * heat.irregularity.amplitude" in str(refused)
+        pair = ["heat.heat_index", "heat.irregularity.amplitude"]
+        assert bake_group(pair, dict(zip(pair, ["1e6", "5e5"]))) > 10_000
+        assert len(baked) <= 5

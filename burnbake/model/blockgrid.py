@@ -129,7 +129,8 @@ def grid_dims(extents, dims=None, size=None) -> np.ndarray:
     """Cells per OBB axis: ``dims`` as given, or ceil(extent / size), capped at MAX_BLOCK_CELLS."""
     extents = np.asarray(extents, np.float64)
     if size is not None:
-        cells = np.ceil(extents / float(size) - 1e-9)  # 1.0000001 cells is one cell
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # tiny size: capped
+            cells = np.ceil(extents / float(size) - 1e-9)  # 1.0000001 cells is one cell
         return np.clip(np.nan_to_num(cells, nan=1.0), 1, config.MAX_BLOCK_CELLS).astype(np.int64)
     return np.asarray(dims, dtype=np.int64).copy()
 

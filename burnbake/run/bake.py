@@ -305,7 +305,10 @@ def _kernel_sizes(the_preset, refined) -> tuple[int, int, int, int]:
         blocks = int(np.prod(st.blocks))
     else:
         size = st.block_size if the_preset.units == "absolute" else st.block_size * refined.diagonal
-        blocks = min(config.MAX_BLOCK_CELLS, max(1, int(refined.diagonal / size))) ** 3
+        # the smallest block_size (5e-324) underflows to 0 or divides to inf: the cap, as the
+        # model's grid_dims caps it (int(inf) raised OverflowError)
+        cells = refined.diagonal / size if size > 0 else math.inf
+        blocks = int(min(config.MAX_BLOCK_CELLS, max(1.0, cells))) ** 3
     return len(refined.vertices), blocks, pool.fire.count, pool.smoke.count
 
 

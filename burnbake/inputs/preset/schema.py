@@ -117,6 +117,7 @@ def _bounded(base: type, lo=None, hi=None, *, lo_open=False, hi_open=False):
             )
         return v
 
+    check.bounds = (lo, hi, lo_open, hi_open)  # for the tests that bake each key at its bounds
     return Annotated[base, Strict(), AfterValidator(check)]
 
 
