@@ -259,7 +259,13 @@ def clean(path, dry_run):
 
     if not pathlib.Path(path).exists():
         raise InputError(path, "no such file or folder")
-    found = clean_tree(path, dry_run=dry_run)
+    try:
+        found = clean_tree(path, dry_run=dry_run)
+    except OSError as e:  # a read-only mount: no lock to take, nothing removable ("bake failed")
+        where = f" ({e.filename})" if e.filename else ""
+        _err(f"{path}: clean stopped: {e.strerror or e}{where} (--dry-run lists what it "
+             "would remove, writing nothing)")
+        return EXIT_FAILED
     verb = "would remove" if dry_run else "removed"
     for r in found:
         click.echo(f"{verb if r.removed else 'kept'} {r.path}  ({size_text(r.size)}, {r.reason})")
@@ -452,7 +458,8 @@ def compare(first, second, tolerance):
         _err(f"same: {result.samples:,} samples, largest float difference {worst:.3g} "
              f"(D for lengths)")
         return EXIT_OK
-    _err(f"differ: {len(result.differences)} attributes ({result.samples:,} samples compared)")
+    count = len(result.differences)
+    _err(f"differ: {count} attribute{'s' * (count != 1)} ({result.samples:,} samples compared)")
     return EXIT_FAILED
 
 

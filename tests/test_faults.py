@@ -503,10 +503,16 @@ def test_clean_dry_run_on_a_read_only_mount_writes_nothing(tmp_path, monkeypatch
 
     monkeypatch.setattr(os, "open", read_only)
     r = CliRunner().invoke(cli, ["clean", "--dry-run", str(tmp_path)])
+    # clean itself cannot take the lock there: one line saying so, not "bake failed: OSError"
+    cleaning = CliRunner().invoke(cli, ["clean", str(tmp_path)])
     monkeypatch.undo()
     assert r.exit_code == 0, r.stderr
     assert f"would remove {temp}" in r.stdout and f"would remove {lock}" in r.stdout
     assert _others(tmp_path) == [".t.usdc.4194000.tmp.usdc", ".t.usdc.lock"]
+    assert cleaning.exit_code == 1 and cleaning.stdout == ""
+    assert cleaning.stderr == (f"burnbake: {tmp_path}: clean stopped: Read-only file system "
+                               f"({lock}) (--dry-run lists what it would remove, writing "
+                               "nothing)\n")
 
 
 def test_sigterm_during_a_preview_says_how_many_frames_it_wrote(ball, tmp_path, monkeypatch):
