@@ -338,13 +338,7 @@ def preview(cache, output, frames, size, turns, elevation, camera, layers, frami
     from burnbake.preview import preview as run_preview
 
     threads = _threads(threads)
-    if not quiet:  # a first run compiles the renderer's kernels: ~20 s with no frame out
-        from burnbake.preview.api import kernels_cached
-
-        if kernels_cached() is False:
-            _err("compiling the preview's kernels (first run; numba caches them for later "
-                 "previews)")
-    try:
+    try:  # a first run says it compiles (preview.api, once the cache and flags pass)
         report = run_preview(cache, output=output, frames=frames, size=size, turns=turns,
                              elevation=elevation, camera=camera, layers=layers, framing=framing,
                              ground=ground, format=fmt, contact_sheet=contact_sheet, device=device,

@@ -342,6 +342,18 @@ def test_a_mesh_name_with_a_newline_is_one_line(inputs, tmp_path):
                         "path to a mesh file\n")
 
 
+def test_a_refused_preview_does_not_say_it_compiles(inputs, tmp_path, monkeypatch):
+    """A first preview says it compiles its kernels, but only once the cache has passed: a
+    cache it refuses gets the refusal alone (it said "compiling …" first, compiling nothing)."""
+    import burnbake.preview.api as api
+
+    monkeypatch.setattr(api, "kernels_cached", lambda: False)  # as on a first run
+    r = CliRunner().invoke(cli, _argv("preview {in}/nanpoints.usdc -o {out}/p.#.png", inputs,
+                                      tmp_path))
+    assert r.exit_code == 2
+    assert r.stderr.count("\n") == 1 and "non-finite points" in r.stderr, r.stderr
+
+
 def test_a_frame_with_a_non_finite_value_is_never_written(inputs, tmp_path, monkeypatch):
     """The last guard behind the presets' ranges: should a kernel still overflow, the bake
     fails naming the primvar and the frame, and no cache claims success."""

@@ -154,6 +154,10 @@ def preview(cache, *, output, frames=None, size="512x512", turns: float = 1.0,
     up_axis = reader.up_axis if reader.up_axis in UP_VECTORS else "Y"
     if camera != "auto":
         reader.camera(camera, frame_list[0])  # refuses a missing camera before any work
+    if not quiet and kernels_cached() is False:  # ~20 s with no frame out: say why, once
+        # the cache and the flags have passed (a refused cache compiles nothing)
+        print("burnbake: compiling the preview's kernels (first run; numba caches them for "
+              "later previews)", file=sys.stderr)
     if device == "auto" and not quiet:
         print("burnbake: device auto: using the CPU renderer", file=sys.stderr)
 
