@@ -123,7 +123,7 @@ def test_small_regions_run_on_one_thread_or_a_serial_twin():
                                        turn_kernel)
 
     small = twins.pick(frame_kernel, 10)
-    assert small is not frame_kernel and small.kernel is frame_kernel
+    assert small is twins.serial(frame_kernel)  # the twin the fused step's variants call
     many = numba.get_num_threads() > 1
     assert (twins.pick(frame_kernel, config.PARALLEL_MIN_ITEMS) is frame_kernel) == many
     twin = twins.serial(tally_kernel)

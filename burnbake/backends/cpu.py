@@ -325,9 +325,15 @@ class CpuBackend:
         variant (steps_variant) it launches: asking for steps_kernel itself, which only a big
         multi-threaded bake launches, made every warm bake say it was compiling."""
         steps = steps_variant(*(twins.worth_parallel(int(n)) for n in sizes))
+        vertices, blocks, fire, smoke = (int(n) for n in sizes)
+        # what twins.pick launches for each region: a launcher, or its serial twin (the output
+        # vertices counted as the welded ones, which they are at least)
+        region = dict(zip(_BAKE_KERNELS[1:], (vertices, vertices, blocks, vertices, vertices,
+                                              fire, smoke, vertices, vertices)))
+        launched = [getattr(twins.pick(k, n), "kernel", twins.pick(k, n))
+                    for k, n in region.items()]
         try:  # numba's own index of cached overloads; empty when the source changed
-            return all(k._cache._cache_file._load_index()
-                       for k in (steps, *_BAKE_KERNELS[1:]))
+            return all(k._cache._cache_file._load_index() for k in (steps, *launched))
         except Exception:
             return None
 

@@ -10,11 +10,12 @@ element is written by its own iteration alone):
 - inside numba (the fused per-step loop), on a serial twin: the same Python source compiled
   with ``parallel=False``, its ``prange`` a plain loop (:func:`serial`, swapped in for a
   callee launcher by :func:`variant`);
-- from Python, on the launcher itself with numba's thread count set to one for the call
-  (:func:`threads_for`, :func:`pick`): OpenMP and TBB then run the region on the calling
-  thread and wake nobody, and the code is the parallel compilation, which for the big
-  per-vertex loops is the faster one (a serial compilation of the fused step ran a third
-  slower on the bench's scene).
+- from Python (:func:`pick`), on the serial twin too, and for a big region on one thread on
+  the launcher itself with numba's thread count set to one for the call
+  (:func:`threads_for`): OpenMP and TBB then run the region on the calling thread and wake
+  nobody, and the code is the parallel compilation, which for the big per-vertex loops is
+  the faster one (a serial compilation of the fused step ran a third slower on the bench's
+  scene).
 
 :func:`signatures` lists what a launcher and all its variants were compiled for.
 """
@@ -85,8 +86,16 @@ def threads_for(kernel, parallel: bool):
 
 
 def pick(kernel, n: int):
-    """``kernel`` for a region of ``n`` elements: on numba's threads when worth it."""
-    return threads_for(kernel, worth_parallel(n))
+    """``kernel`` for a region of ``n`` elements: on numba's threads when worth it; under
+    ``config.PARALLEL_MIN_ITEMS`` its serial twin (the one the fused step's variants call for
+    the same small region, so a bake compiles one copy of the per-element functions, not a
+    second for the parallel launcher's unsigned loop index); a big region on one thread keeps
+    the parallel compilation, the faster one for the big per-vertex loops."""
+    if worth_parallel(n):
+        return threads_for(kernel, True)
+    if n < config.PARALLEL_MIN_ITEMS:
+        return threads_for(serial(kernel), True)
+    return threads_for(kernel, False)
 
 
 def signatures(kernel) -> list:

@@ -9,8 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.spatial
-import trimesh
 
 from burnbake.base import config
 
@@ -71,6 +69,11 @@ def _obb_frame(rest: np.ndarray) -> np.ndarray:
     are all on the hull; a fixed, evenly strided sample of the points and then of their hull gives the same box to within
     a sliver, and the extents are then measured on every point.
     """
+    # imported here: trimesh (with scipy.sparse, networkx and PIL) and qhull cost a bake without
+    # structure nothing
+    import scipy.spatial
+    import trimesh
+
     pts = rest[:: int(np.ceil(len(rest) / (10 * config.OBB_SAMPLE)))]
     try:
         pts = pts[scipy.spatial.ConvexHull(pts).vertices]
@@ -139,6 +142,8 @@ def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
                      size: float | None = None) -> BlockGrid:
     """Cut the OBB of ``rest`` (V, 3) into ``dims`` cells (or cells of edge ``size``, rest
     units) and keep the nonempty ones."""
+    import trimesh
+
     rest = np.asarray(rest, dtype=np.float64)
     to_origin = _obb_frame(rest)
     local = trimesh.transform_points(rest, to_origin)

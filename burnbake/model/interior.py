@@ -19,8 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
-from scipy.spatial import cKDTree
 
 # voxels along the rest bounding box's longest side
 RESOLUTION = 48
@@ -180,6 +178,13 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     by the blocks of face_block (F,) int32 (near the surface: the nearest sample's face's
     block) or of the block grid (grid, a BlockGrid: deeper inside, the nearest nonempty block's
     midpoint)."""
+    import numba
+    from scipy import ndimage
+    from scipy.spatial import cKDTree
+
+    # the kd-tree queries on the bake's threads: each query is answered on its own, so the
+    # answers are the same on any count
+    workers = numba.get_num_threads()
     rest = np.asarray(rest, np.float64)
     lo, hi = rest.min(axis=0), rest.max(axis=0)
     h = float((hi - lo).max()) / resolution
@@ -203,8 +208,8 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
                                                         iterations=BAND + 1))
     dist = np.full(len(centres), np.inf)
     near = np.zeros(len(centres), np.int64)
-    dist[near_shell], near[near_shell] = cKDTree(pts).query(centres[near_shell],
-                                                            distance_upper_bound=band)
+    dist[near_shell], near[near_shell] = cKDTree(pts).query(
+        centres[near_shell], distance_upper_bound=band, workers=workers)
     close = np.isfinite(dist)
     votes = sum(parity_inside(rest, faces, origin, h, dims, axis) for axis in range(3))
     solid = (votes >= 2).reshape(-1)
@@ -216,10 +221,10 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     voxel_block[close] = np.asarray(face_block, np.int64)[owner[near[close]]]
     voxel_vertex = np.full(len(centres), -1, np.int64)
     if close.any():
-        _, voxel_vertex[close] = cKDTree(rest).query(centres[close])
+        _, voxel_vertex[close] = cKDTree(rest).query(centres[close], workers=workers)
     deep = solid & ~close
     if deep.any() and grid.count:
-        _, nb = cKDTree(grid.midpoint).query(centres[deep])
+        _, nb = cKDTree(grid.midpoint).query(centres[deep], workers=workers)
         voxel_block[deep] = nb
     return Interior(sdf=np.ascontiguousarray(sdf, np.float32),
                     dims=np.asarray(dims, np.int32), to_voxel=to_voxel,

@@ -38,8 +38,28 @@ def device(fn=None, *, inline: bool = False):
     # divisors that matter)
     compiled = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH,
                           inline="always" if inline else "never")(fn)
+    _typed_without_literals(compiled)
     PHYSICS[f"{fn.__module__}.{fn.__qualname__}"] = compiled
     return compiled
+
+
+def _typed_without_literals(dispatcher) -> None:
+    """Compile ``dispatcher`` for its callers' argument types with constants as plain
+    integers and booleans (``Literal[int](2)`` -> ``int64``).
+
+    numba otherwise compiles a physics function once per distinct constant a caller passes
+    (``hash4(seed, 2, v, 0)``, ``hash4(seed, 4, …)``: a copy per stream, nine of hash4 in a
+    bake), each a full compilation on a new install. The arithmetic is typed the same either
+    way (a literal integer unifies to int64), so the code computes the same values."""
+    from numba.core import types
+
+    typed = dispatcher.get_call_template
+
+    def get_call_template(args, kws):
+        return typed(tuple(types.unliteral(a) for a in args),
+                     {k: types.unliteral(v) for k, v in kws.items()})
+
+    dispatcher.get_call_template = get_call_template
 
 
 def _is_physics(obj) -> bool:

@@ -10,8 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse
-import scipy.sparse.csgraph
 
 from burnbake.base import config
 from burnbake.model.build import FrameArrays, FrameOutputs, Model, State
@@ -55,6 +53,8 @@ class Simulation:
         self.max_sources = int(max_sources)
         self._graph = None
         if metric == "surface":
+            import scipy.sparse  # only the surface metric's geodesics need it
+
             e = model.edges
             w = np.linalg.norm(
                 model.rest[e[:, 0]].astype(np.float64) - model.rest[e[:, 1]], axis=1
@@ -69,6 +69,8 @@ class Simulation:
         """Start a heat source at rest vertex ``vertex`` at ``start_step``."""
         dist = None
         if self._graph is not None:
+            import scipy.sparse.csgraph
+
             dist = scipy.sparse.csgraph.dijkstra(self._graph, directed=False, indices=int(vertex))
         self.backend.arrival(self.model, self.state, int(vertex), int(start_step), dist)
         self.state.sources.append((int(vertex), int(start_step)))

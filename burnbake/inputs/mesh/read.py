@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from burnbake.base.errors import InputError
 from burnbake.inputs.mesh.clean import prepare
@@ -21,6 +20,14 @@ SUPPORTED_FORMATS = ("obj", "ply", "stl", "off", "glb", "gltf", "3mf")
 _FORMAT_NEEDS = {"3mf": "lxml"}
 # Per-vertex colour given to parts of a scene that have none when another part has colours.
 _DEFAULT_COLOR = (1.0, 1.0, 1.0, 1.0)
+
+
+def _trimesh():
+    """trimesh, imported when a mesh is read (its import, with scipy.sparse, networkx and PIL,
+    is most of a short bake's start; the other commands never need it)."""
+    import trimesh
+
+    return trimesh
 
 
 def _one_line(exc: BaseException, limit: int = 160) -> str:
@@ -43,7 +50,7 @@ def _check_path(path: Path, up_axis: str) -> str:
     if ext not in SUPPORTED_FORMATS:
         shown = f".{ext}" if ext else "no extension"
         raise refuse(where, f"unsupported format ({shown}); expected one of {formats}")
-    if ext not in trimesh.available_formats():
+    if ext in _FORMAT_NEEDS and ext not in _trimesh().available_formats():
         need = _FORMAT_NEEDS.get(ext, "an optional trimesh dependency")
         raise refuse(where, f"reading .{ext} needs the Python package {need}; install it")
     if path.stat().st_size == 0:
@@ -54,6 +61,7 @@ def _check_path(path: Path, up_axis: str) -> str:
 def _load_scene(path: Path, ext: str):
     """The file as an unprocessed trimesh.Scene (we weld ourselves); parse errors -> InputError."""
     kwargs = _obj_split(path) if ext == "obj" else {}
+    trimesh = _trimesh()
     try:
         loaded = trimesh.load(str(path), force="scene", process=False, **kwargs)
     except InputError:
@@ -186,6 +194,7 @@ def _material_name(geom) -> str | None:
 
 def _flatten(scene, where: str) -> list[_Part]:
     """Every triangle mesh instance of the scene with its node transform applied."""
+    trimesh = _trimesh()
     parts: list[_Part] = []
     points, others = 0, 0
     for node in scene.graph.nodes_geometry:
