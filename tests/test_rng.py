@@ -33,3 +33,26 @@ def test_value_noise_is_continuous_and_bounded():
     assert np.abs(np.diff(vals)).max() < 0.02  # coherent: small steps give small changes
     # equals the lattice hash at integer points' neighbourhood only through interpolation
     assert np.std(vals) > 0.05
+
+
+def test_constants_a_caller_passes_do_not_compile_copies_of_a_physics_function():
+    """numba compiles a callee once per constant argument (Literal[int](2), Literal[int](4), …:
+    nine copies of hash4 in a bake, each a full compile on a new install); physics.jit types
+    the callers' constants as plain ints, and the draws are the same."""
+    import numba
+    from numba.core import types
+
+    from burnbake.physics.rng import hash4
+
+    @numba.njit
+    def draws(seed, i):
+        return (uniform(seed, 1, i, 0), uniform(seed, 2, i, 0), uniform(seed, 5, i, 3),
+                hash4(seed, 6, i, 1), hash4(seed, 7, i, 2))
+
+    got = draws(11, 40)
+    assert got[:3] == (uniform(11, 1, 40, 0), uniform(11, 2, 40, 0), uniform(11, 5, 40, 3))
+    assert got[3:] == (hash4(11, 6, 40, 1), hash4(11, 7, 40, 2))
+    for fn in (uniform, hash4):
+        assert fn.signatures, fn
+        literal = [sig for sig in fn.signatures if any(isinstance(t, types.Literal) for t in sig)]
+        assert not literal, literal
