@@ -325,13 +325,11 @@ class CpuBackend:
         variant (steps_variant) it launches: asking for steps_kernel itself, which only a big
         multi-threaded bake launches, made every warm bake say it was compiling."""
         steps = steps_variant(*(twins.worth_parallel(int(n)) for n in sizes))
-        vertices, blocks, fire, smoke = (int(n) for n in sizes)
+        count = dict(zip(("vertices", "blocks", "fire", "smoke"), (int(n) for n in sizes)))
         # what twins.pick launches for each region: a launcher, or its serial twin (the output
         # vertices counted as the welded ones, which they are at least)
-        region = dict(zip(_BAKE_KERNELS[1:], (vertices, vertices, blocks, vertices, vertices,
-                                              fire, smoke, vertices, vertices)))
-        launched = [getattr(twins.pick(k, n), "kernel", twins.pick(k, n))
-                    for k, n in region.items()]
+        picked = [twins.pick(k, count[region]) for k, region in _LAUNCH_REGION.items()]
+        launched = [getattr(k, "kernel", k) for k in picked]
         try:  # numba's own index of cached overloads; empty when the source changed
             return all(k._cache._cache_file._load_index() for k in (steps, *launched))
         except Exception:
@@ -414,7 +412,10 @@ class CpuBackend:
         return lambda: arrays
 
 
-# what a bake launches from the host (the step kernel's callees compile into it)
-_BAKE_KERNELS = (steps_kernel, frame_kernel, skin_kernel, world_kernel, arrival_kernel,
-                 theta_kernel, fire_frame_kernel, smoke_frame_kernel, output_kernel,
-                 look_noise_kernel)
+# what a bake launches from the host besides the steps kernel (whose callees compile into
+# it), each with the region whose size makes twins.pick choose the launcher or its serial twin
+_LAUNCH_REGION = {frame_kernel: "vertices", skin_kernel: "vertices", world_kernel: "blocks",
+                  arrival_kernel: "vertices", theta_kernel: "vertices", fire_frame_kernel: "fire",
+                  smoke_frame_kernel: "smoke", output_kernel: "vertices",
+                  look_noise_kernel: "vertices"}
+_BAKE_KERNELS = (steps_kernel, *_LAUNCH_REGION)
