@@ -33,3 +33,36 @@ def test_a_quick_run_has_no_1m_sphere():
     quick = _results(kernels=[{"case": "sphere 100K mid-bake", "vertex_updates_per_s": 1e9}])
     rows = {t["key"]: t for t in target_rows(quick)}
     assert rows["updates_per_s_1m"]["met"] is None
+
+
+def test_the_replay_floor_writes_exactly_the_bakes_own_samples(tmp_path):
+    # the bench's floor for a bake is its own cache authored again: every attribute's samples
+    # at the same times with the same values, and the static scene, in a layer that opens
+    from pxr import Sdf, Usd
+
+    from conftest import bake_ball
+    from burnbake.tools.bench.bake import replay_samples
+
+    cache = bake_ball(tmp_path, subdivisions=2, frames="1:6")
+    seconds, read_seconds, saves = replay_samples(cache, tmp_path / "replay.usdc")
+    assert seconds > 0 and read_seconds >= 0 and saves >= 1
+    a = Sdf.Layer.FindOrOpen(str(cache))
+    b = Sdf.Layer.FindOrOpen(str(tmp_path / "replay.usdc"))
+    assert list(a.ListAllTimeSamples()) == list(b.ListAllTimeSamples()) == list(range(1, 7))
+    compared = []
+
+    def same(path):
+        if path.IsPropertyPath():
+            assert list(a.ListTimeSamplesForPath(path)) == list(b.ListTimeSamplesForPath(path))
+            for t in a.ListTimeSamplesForPath(path):
+                assert a.QueryTimeSample(path, t) == b.QueryTimeSample(path, t), (path, t)
+                compared.append(path)
+
+    a.Traverse(Sdf.Path.absoluteRootPath, same)
+    assert any(str(p).endswith(".points") for p in compared)
+    assert any("emission" in str(p) for p in compared)
+    stage = Usd.Stage.Open(str(tmp_path / "replay.usdc"))
+    original = Usd.Stage.Open(str(cache))
+    assert [p.GetPath() for p in stage.Traverse()] == [p.GetPath() for p in original.Traverse()]
+    assert stage.GetPrimAtPath("/Burn/Mesh").GetAttribute("faceVertexIndices").Get() == \
+        original.GetPrimAtPath("/Burn/Mesh").GetAttribute("faceVertexIndices").Get()

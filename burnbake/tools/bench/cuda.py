@@ -216,8 +216,8 @@ def format_cuda_table(r: dict) -> list[str]:
                   f"{'one launch per pass':<30}{sc['staged_ms'] * 1e3:>9.1f}"
                   f"{'':>8}  host clock (Python's launches)"]
     b = c["bake"]
-    lines += ["", f"{'bake on CUDA':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}"
-              f"{'x write':>9}{'MB/frame back':>15}{'MB/frame in':>13}",
+    lines += ["", f"{'bake on CUDA':<22}{'bake s':>8}{'simulate s':>12}{'replay s':>14}"
+              f"{'x replay':>9}{'MB/frame back':>15}{'MB/frame in':>13}",
               f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}"
               f"{b['write_only_s']:>14.2f}{b['vs_write']:>9.2f}"
               f"{b['bytes_to_host_per_frame'] / 1e6:>15.2f}"

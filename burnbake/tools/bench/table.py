@@ -113,10 +113,15 @@ def format_table(r: dict) -> str:
     b = r.get("bake")
     if not b:  # --device cuda: the CPU cases were not run
         return "\n".join(lines)
-    lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'write-only s':>14}{'x write':>9}"
-              f"{'cache MB':>10}",
-              f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}{b['write_only_s']:>14.2f}"
-              f"{b['vs_write']:>9.2f}{b['cache_mb']:>10.1f}"]
+    lines += ["", f"{'case':<22}{'bake s':>8}{'simulate s':>12}{'frames s':>10}{'replay s':>10}"
+              f"{'x replay':>10}{'cache MB':>10}",
+              f"{b['case']:<22}{b['bake_s']:>8.2f}{b['simulate_s']:>12.2f}{b['frame_s']:>10.2f}"
+              f"{b['write_only_s']:>10.2f}{b['vs_write']:>10.2f}{b['cache_mb']:>10.1f}"]
+    if "replay_saves" in b:  # replay: the bake's own samples written again (bench/bake.py)
+        lines.append(f"  replay: every sample of the bake's cache authored again through Sdf, "
+                     f"{b['replay_saves']} saves (reading them back, {b['replay_read_s']:.2f} s, "
+                     f"left out); arrays of its shapes through CacheWriter: "
+                     f"{b['arrays_write_s']:.2f} s (x {b['vs_arrays_write']:.2f})")
     lines += _start_lines(r)
     pv = r.get("preview")
     if pv:
