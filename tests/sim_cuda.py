@@ -77,6 +77,7 @@ POISONED = {"world_kernel": ("frames", "mats", "nmats", "squash", "centre"),
                              "state_out"),
             "skin_kernel": ("points", "normals", "colors", "temp", "char", "state"),
             "output_kernel": ("emission",),  # its normals are its fallback too
+            "face_kernel": ("face_normals",),
             "look_noise_kernel": ("noise",),
             "fire_frame_kernel": ("velocities", "scales", "orientations", "temperature",
                                   "colors", "emission"),
@@ -226,8 +227,8 @@ def _cuda_launcher(name):
     return getattr(K, name, None) or getattr(KP, name)
 
 
-LAUNCHERS = ["steps_kernel", "frame_kernel", "output_kernel", "skin_kernel", "world_kernel",
-             "arrival_kernel", "theta_kernel", "look_noise_kernel", "fire_frame_kernel",
+LAUNCHERS = ["steps_kernel", "frame_kernel", "face_kernel", "output_kernel", "skin_kernel",
+             "world_kernel", "arrival_kernel", "theta_kernel", "look_noise_kernel", "fire_frame_kernel",
              "smoke_frame_kernel", "vertex_kernel", "tally_kernel", "turn_kernel",
              "pieces_kernel", "world_kernel_step", "weights_kernel", "dead_kernel",
              "prefix_kernel", "fire_kernel", "smoke_kernel", "smolder_kernel", "particles_step"]

@@ -99,6 +99,7 @@ LAUNCHERS = {
     "burnbake.physics.blocks.tally_block": ("tally_kernel", 0),
     "burnbake.physics.blocks.turn_block": ("turn_kernel", 0),
     "burnbake.physics.blocks.skin_vertex": ("skin_kernel", 0),
+    "burnbake.physics.vertex.face_normal": ("face_kernel", 0),
     "burnbake.physics.vertex.output_vertex": ("output_kernel", 0),
     "burnbake.physics.look.look_noise_vertex": ("look_noise_kernel", 0),
     "burnbake.physics.particles.emission_weights": ("cpu_particles:weights_kernel", 0),

@@ -21,8 +21,8 @@ from burnbake.backends import twins
 from burnbake.physics.blocks import skin_vertex, tally_block, turn_block
 from burnbake.physics.look import NOISE_FIELDS, look_noise_vertex
 from burnbake.physics.support import pieces_step, world_block
-from burnbake.physics.vertex import (arrival_vertex, frame_vertex, output_vertex, step_vertex,
-                              theta_vertex)
+from burnbake.physics.vertex import (arrival_vertex, face_normal, frame_vertex, output_vertex,
+                                     step_vertex, theta_vertex)
 from burnbake.backends.cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
                             smoke_kernel, smolder_kernel)
 
@@ -139,10 +139,17 @@ def frame_kernel(n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan_pt
 
 
 @numba.njit(**_JIT)
-def output_kernel(src, group, group_ptr, group_corner, faces, points, emission_in, fallback,
+def face_kernel(faces, points, face_normals):
+    for f in prange(faces.shape[0]):
+        face_normal(f, faces, points, face_normals)
+
+
+@numba.njit(**_JIT)
+def output_kernel(src, group, group_ptr, group_corner, face_normals, emission_in, fallback,
                   normals, emission):
+    # after face_kernel: every face's normal is read by the corners of several groups
     for o in prange(src.shape[0]):
-        output_vertex(o, src, group, group_ptr, group_corner, faces, points, emission_in,
+        output_vertex(o, src, group, group_ptr, group_corner, face_normals, emission_in,
                       fallback, normals, emission)
 
 
@@ -195,6 +202,7 @@ class CpuBackend:
 
     def __init__(self):
         self._welded = None  # scratch for the welded outputs the skinning reads
+        self._face_normals = None  # scratch (F, 3) float64: the output faces' normals
 
     def to_host(self, state, names=None) -> None:
         """Nothing to copy: the host State is the state (CudaBackend copies it back)."""
@@ -358,9 +366,14 @@ class CpuBackend:
         """The output vertices' creased normals (from out.points, final) and emission (from
         welded's); out.normals holds the smooth ones on entry, kept where faces collapsed."""
         topo = model.topology
+        if self._face_normals is None or len(self._face_normals) != len(topo.faces):
+            self._face_normals = np.empty((len(topo.faces), 3), np.float64)
+        face_launch = twins.pick(face_kernel, topo.vertex_count)  # as kernels_cached asks
+        face_launch(topo.faces, out.points, self._face_normals)
         output_launch = twins.pick(output_kernel, topo.vertex_count)
-        output_launch(topo.src, topo.group, topo.group_ptr, topo.group_corner, topo.faces,
-                      out.points, welded.emission, out.normals, out.normals, out.emission)
+        output_launch(topo.src, topo.group, topo.group_ptr, topo.group_corner,
+                      self._face_normals, welded.emission, out.normals, out.normals,
+                      out.emission)
 
     def block_matrices(self, model, state) -> None:
         """state.mats (B, 3, 4) and nmats, frames, squash from the blocks' tilts, their pieces'
@@ -414,8 +427,9 @@ class CpuBackend:
 
 # what a bake launches from the host besides the steps kernel (whose callees compile into
 # it), each with the region whose size makes twins.pick choose the launcher or its serial twin
+# (the output faces' pass is sized by the output vertices too)
 _LAUNCH_REGION = {frame_kernel: "vertices", skin_kernel: "vertices", world_kernel: "blocks",
                   arrival_kernel: "vertices", theta_kernel: "vertices", fire_frame_kernel: "fire",
-                  smoke_frame_kernel: "smoke", output_kernel: "vertices",
+                  smoke_frame_kernel: "smoke", face_kernel: "vertices", output_kernel: "vertices",
                   look_noise_kernel: "vertices"}
 _BAKE_KERNELS = (steps_kernel, *_LAUNCH_REGION)

@@ -27,6 +27,7 @@ from burnbake.backends.cuda_particles import (birth_pass, dead_chunk, emission_w
 step_vertex = cuda_device(_vertex.step_vertex)
 frame_vertex = cuda_device(_vertex.frame_vertex)
 output_vertex = cuda_device(_vertex.output_vertex)
+face_normal = cuda_device(_vertex.face_normal)
 look_noise_vertex = cuda_device(_look.look_noise_vertex)
 arrival_vertex = cuda_device(_vertex.arrival_vertex)
 theta_vertex = cuda_device(_vertex.theta_vertex)
@@ -241,10 +242,16 @@ def gather_kernel(src, points_in, normals_in, colors_in, temp_in, char_in, state
 
 
 @cuda.jit(**_JIT)
-def output_kernel(src, group, group_ptr, group_corner, faces, points, emission_in, fallback,
+def face_kernel(faces, points, face_normals):
+    for f in range(cuda.grid(1), faces.shape[0], cuda.gridsize(1)):
+        face_normal(f, faces, points, face_normals)
+
+
+@cuda.jit(**_JIT)
+def output_kernel(src, group, group_ptr, group_corner, face_normals, emission_in, fallback,
                   normals, emission):
     for o in range(cuda.grid(1), src.shape[0], cuda.gridsize(1)):
-        output_vertex(o, src, group, group_ptr, group_corner, faces, points, emission_in,
+        output_vertex(o, src, group, group_ptr, group_corner, face_normals, emission_in,
                       fallback, normals, emission)
 
 

@@ -325,9 +325,11 @@ class CudaBackend:
         self.stream.synchronize()
 
     def _enqueue_output(self, model, dm, w, o) -> None:
+        faces = self._fb.face_normals
+        self._launch(K.face_kernel, len(model.topology.faces))(dm.out_faces, o.points, faces)
         self._launch(K.output_kernel, model.topology.vertex_count)(
-            dm.src, dm.group, dm.group_ptr, dm.group_corner, dm.out_faces, o.points, w.emission,
-            o.normals, o.normals, o.emission)
+            dm.src, dm.group, dm.group_ptr, dm.group_corner, faces, w.emission, o.normals,
+            o.normals, o.emission)
 
     def block_matrices(self, model, state) -> None:
         """The device state's mats, nmats, frames, squash and centre (physics.support.

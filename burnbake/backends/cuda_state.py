@@ -147,6 +147,8 @@ class FrameBuffers:
         V, Vo, B = model.vertex_count, model.topology.vertex_count, model.block_count
         self.welded = _device_like(FrameOutputs.empty(V))
         self.mesh = _device_like(FrameOutputs.empty(Vo))
+        # scratch: the output faces' normals, which the creased normals sum
+        self.face_normals = cuda.device_array((len(model.topology.faces), 3), np.float64)
         self.back = {f"mesh.{f.name}": getattr(self.mesh, f.name) for f in fields(FrameOutputs)}
         if model.structure:
             self.back["orient"] = cuda.device_array((B, 4), np.float32)

@@ -7,6 +7,8 @@ no order dependence).
 
 import math
 
+import numpy as np
+
 from burnbake.physics.jit import device
 from burnbake.physics import BURNING, COLD
 from burnbake.physics.burn import char_level, temperature, vertex_state
@@ -233,45 +235,58 @@ def frame_vertex(v, n, pos, noise, L, heat_step, L0, delay, cooldown, ember, fan
         normals[v, up] = 1.0
 
 
+@device(inline=True)
+def face_normal(f, faces, points, face_normals):
+    """Face f's normal times twice its area, (B − A) × (C − A) over its corners A, B, C in
+    winding order (faces (F, 3) int32 over points (Vo, 3) float32, the surface as it is:
+    deformed, skinned), into face_normals (F, 3) float64. Once per face: the creased normals
+    sum these rather than take a cross product at every corner."""
+    a = faces[f, 0]
+    b = faces[f, 1]
+    c = faces[f, 2]
+    # in float64 from A's coordinates: the edges of a float32 triangle are then exact, and a
+    # sliver's normal keeps its digits
+    ax = np.float64(points[a, 0])
+    ay = np.float64(points[a, 1])
+    az = np.float64(points[a, 2])
+    ux = points[b, 0] - ax
+    uy = points[b, 1] - ay
+    uz = points[b, 2] - az
+    wx = points[c, 0] - ax
+    wy = points[c, 1] - ay
+    wz = points[c, 2] - az
+    face_normals[f, 0] = uy * wz - uz * wy
+    face_normals[f, 1] = uz * wx - ux * wz
+    face_normals[f, 2] = ux * wy - uy * wx
+
+
 @device
-def group_normal(g, points, group_ptr, group_corner, faces):
-    """Smoothing group g's normal, unnormalised: the sum over its faces' corners (3·face + k,
-    group_corner from group_ptr (G+1,)) of (C − B) × (A − B), B the corner's own vertex and A,
-    C the corners before and after it, from points (Vo, 3) and faces (F, 3) int32 over them:
-    each face's normal times twice its area, from the surface as it is (deformed, skinned)."""
+def group_normal(g, face_normals, group_ptr, group_corner):
+    """Smoothing group g's normal, unnormalised: the sum of face_normals (F, 3) float64
+    (face_normal's) over its faces' corners (3·face + k, group_corner from group_ptr (G+1,))."""
     nx = 0.0
     ny = 0.0
     nz = 0.0
     for i in range(group_ptr[g], group_ptr[g + 1]):
-        corner = group_corner[i]
-        f = corner // 3
-        k = corner - 3 * f
-        b = faces[f, k]
-        a = faces[f, (k + 2) % 3]
-        c = faces[f, (k + 1) % 3]
-        ux = points[c, 0] - points[b, 0]
-        uy = points[c, 1] - points[b, 1]
-        uz = points[c, 2] - points[b, 2]
-        wx = points[a, 0] - points[b, 0]
-        wy = points[a, 1] - points[b, 1]
-        wz = points[a, 2] - points[b, 2]
-        nx += uy * wz - uz * wy
-        ny += uz * wx - ux * wz
-        nz += ux * wy - uy * wx
+        f = group_corner[i] // 3
+        nx += face_normals[f, 0]
+        ny += face_normals[f, 1]
+        nz += face_normals[f, 2]
     return nx, ny, nz
 
 
 @device(inline=True)
-def output_vertex(o, src, group, group_ptr, group_corner, faces, points, emission_in, fallback,
+def output_vertex(o, src, group, group_ptr, group_corner, face_normals, emission_in, fallback,
                   normals, emission):
-    """Output vertex o's creased normal and emission, after its points are final (skinned).
+    """Output vertex o's creased normal and emission, after its faces' normals are final
+    (face_normal over the skinned points).
 
     src, group (Vo,) int32: its welded vertex and smoothing group (topology.OutputTopology);
-    points (Vo, 3) float32; emission_in (V, 3) float32 per welded vertex; fallback (Vo, 3)
+    face_normals (F, 3) float64; emission_in (V, 3) float32 per welded vertex; fallback (Vo, 3)
     float32, the normal to keep where o's faces have no area left (a collapsed block: then the
     skinned smooth normal). Writes normals, emission (Vo, 3) float32.
     """
-    nx, ny, nz = group_normal(group[o], points, group_ptr, group_corner, faces)
+    nx, ny, nz = group_normal(group[o], face_normals, group_ptr, group_corner)
     length = math.sqrt(nx * nx + ny * ny + nz * nz)
     if length > 0.0:
         normals[o, 0] = nx / length
