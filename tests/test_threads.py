@@ -132,3 +132,46 @@ def test_small_regions_run_on_one_thread_or_a_serial_twin():
     lean = steps_variant(True, False, False, False)
     assert lean is not steps_kernel and lean.py_func.__globals__["tally_kernel"] is tally_kernel
     assert lean.py_func.__globals__["turn_kernel"] is twins.serial(turn_kernel)
+
+
+def test_a_cap_runs_a_parallel_launcher_on_fewer_threads_and_restores_the_count():
+    import numba
+
+    from burnbake.backends import twins
+
+    top = numba.config.NUMBA_NUM_THREADS
+    if top < 2:
+        pytest.skip("numba's pool has one thread here")
+    seen = []
+
+    def kernel(tag):  # stands for a launcher: what numba's count is during the call
+        seen.append((tag, numba.get_num_threads()))
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(2)
+    try:
+        assert twins.threads_for(kernel, True) is kernel  # no cap: the launcher itself
+        with twins.cap_threads(1):
+            twins.threads_for(kernel, True)("capped")
+            twins.threads_for(kernel, False)("serial")
+            with twins.cap_threads(5):  # a cap above the count leaves it
+                twins.threads_for(kernel, True)("wide")
+            twins.threads_for(kernel, True)("capped again")
+        twins.threads_for(kernel, True)("after")
+        assert numba.get_num_threads() == 2
+    finally:
+        numba.set_num_threads(before)
+    assert seen == [("capped", 1), ("serial", 1), ("wide", 2), ("capped again", 1),
+                    ("after", 2)]
+
+
+def test_a_bake_leaves_one_core_to_its_writer_while_the_writer_is_busy():
+    from types import SimpleNamespace
+
+    from burnbake.backends import twins
+    from burnbake.run.bake import _beside
+
+    for busy, threads, cap in ((True, 2, 1), (True, 4, 3), (False, 2, None), (True, 1, None)):
+        with _beside(SimpleNamespace(busy=busy), threads):
+            assert getattr(twins._CAP, "threads", None) == cap, (busy, threads)
+    assert getattr(twins._CAP, "threads", None) is None

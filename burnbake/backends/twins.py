@@ -21,6 +21,9 @@ element is written by its own iteration alone):
 
 from __future__ import annotations
 
+import contextlib
+import threading
+
 import numba
 
 from burnbake.base import config
@@ -62,17 +65,38 @@ def worth_parallel(n: int) -> bool:
     return n >= config.PARALLEL_MIN_ITEMS and numba.get_num_threads() > 1
 
 
-class _OneThread:
-    """Calls a launcher with numba's thread count (thread-local) set to one, then restores it."""
+# the calling thread's cap on the threads a launch runs on (cap_threads), None for none
+_CAP = threading.local()
 
-    def __init__(self, kernel):
+
+@contextlib.contextmanager
+def cap_threads(threads: int):
+    """Launches on this thread inside run on at most ``threads`` of numba's threads, while
+    the variants are still picked for the full count (worth_parallel): the same compiled
+    kernels, so nothing new is compiled or loaded, and the same arrays (every element is
+    written by its own iteration alone). A bake caps them while its writer thread is busy
+    (burnbake.run.bake), so its kernels and the writer never ask for more cores than there are."""
+    before = getattr(_CAP, "threads", None)
+    _CAP.threads = max(1, int(threads))
+    try:
+        yield
+    finally:
+        _CAP.threads = before
+
+
+class _Threads:
+    """Calls a launcher with numba's thread count (thread-local) set to at most ``threads``,
+    then restores it."""
+
+    def __init__(self, kernel, threads: int):
         self.kernel = kernel
+        self.threads = threads
 
     def __call__(self, *args):
         threads = numba.get_num_threads()
-        if threads == 1:
+        if threads <= self.threads:
             return self.kernel(*args)
-        numba.set_num_threads(1)
+        numba.set_num_threads(self.threads)
         try:
             return self.kernel(*args)
         finally:
@@ -80,8 +104,12 @@ class _OneThread:
 
 
 def threads_for(kernel, parallel: bool):
-    """``kernel`` as it is when ``parallel``, else run on one thread."""
-    return kernel if parallel else _OneThread(kernel)
+    """``kernel`` as it is when ``parallel`` (on at most cap_threads' cap, when one is set),
+    else run on one thread."""
+    cap = getattr(_CAP, "threads", None)
+    if not parallel:
+        return _Threads(kernel, 1)
+    return kernel if cap is None else _Threads(kernel, cap)
 
 
 def pick(kernel, n: int):

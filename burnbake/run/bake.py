@@ -9,6 +9,7 @@ shared memory cost more than they saved.)
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import pathlib
@@ -108,6 +109,7 @@ class _WriterThread:
         self.queue: queue.Queue = queue.Queue(maxsize=config.WRITER_QUEUE_FRAMES)
         self.error: BaseException | None = None
         self.cancelled = False
+        self.writing = False  # a frame in hand (busy: that, or one queued)
         self.done = threading.Event()
         self.thread = threading.Thread(target=self._run, name="burnbake-writer", daemon=True)
         self.thread.start()
@@ -115,6 +117,11 @@ class _WriterThread:
     @property
     def running(self) -> bool:
         return not self.done.is_set()
+
+    @property
+    def busy(self) -> bool:
+        """Writing a frame, or one is waiting: the writer wants a core now."""
+        return self.writing or not self.queue.empty()
 
     def _run(self):
         try:
@@ -126,11 +133,14 @@ class _WriterThread:
                     continue  # drain after a failure or a cancel
                 try:
                     frame, arrays = item
+                    self.writing = True
                     if writer_hook is not None:
                         writer_hook(self, frame)
                     self.writer.write_frame(frame, **arrays)
                 except BaseException as e:  # handed to the simulating thread
                     self.error = e
+                finally:
+                    self.writing = False
         finally:
             self.done.set()
 
@@ -435,14 +445,26 @@ def _open_writer(report, model, the_preset, metadata, *, up_axis, meters_per_uni
     )
 
 
+def _beside(thread, threads: int):
+    """The kernels' threads cap while the writer thread is busy: one core left to it. On two
+    cores, two kernel threads beside the writer made every parallel region wait for the
+    thread the writer displaced (a bake's steps ran slower on two threads than on one)."""
+    from burnbake.backends.twins import cap_threads
+
+    busy = threads > 1 and thread.busy
+    return cap_threads(threads - 1) if busy else contextlib.nullcontext()
+
+
 def _write_frames(sim, writer, first, report, progress, t_start):
     """Simulate and hand every frame to a writer thread, then commit the cache (or abort it:
-    nothing is left behind). Returns (simulate seconds, frame-output seconds)."""
+    nothing is left behind); the kernels run on one thread fewer while the writer is busy
+    (_beside). Returns (simulate seconds, frame-output seconds)."""
     start, substeps = report.start_frame, report.substeps
     total = report.end_frame - start + 1
     t_sim = t_frames = 0.0
     timing = getattr(progress, "timing", None)
     thread = _WriterThread(writer)
+    threads = max(1, int(report.threads or 1))
     try:
         # fresh arrays each frame (the writer thread still holds the previous ones); frame
         # i + 1's steps are launched before frame i is collected, so on a GPU they run while
@@ -452,11 +474,13 @@ def _write_frames(sim, writer, first, report, progress, t_start):
             interrupt.checkpoint()
             t0 = time.perf_counter()
             if i + 1 < total:
-                sim.advance(substeps)
+                with _beside(thread, threads):
+                    sim.advance(substeps)
             t1 = time.perf_counter()
             data = collect()
             if i + 1 < total:
-                collect = sim.request_outputs()
+                with _beside(thread, threads):
+                    collect = sim.request_outputs()
             out = data.mesh
             t_sim += t1 - t0
             t_frames += time.perf_counter() - t1

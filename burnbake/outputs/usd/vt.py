@@ -159,13 +159,25 @@ def _instancer_extent(positions, proto_bounds, proto_indices, scales, orientatio
     center, half = (lo + hi) / 2, (hi - lo) / 2
     if scales is not None:
         center, half = center * scales, half * np.abs(scales)
-    if orientations is not None:
-        center, half = (np.broadcast_to(a, positions.shape) for a in (center, half))
-        rot = _rotation_matrices(orientations)
-        center = np.einsum("nij,nj->ni", rot, center)
-        half = np.einsum("nij,nj->ni", np.abs(rot), half)
-    center = center + positions
-    # reduced along contiguous rows of the transposes, as in _extent
-    lo, hi = np.ascontiguousarray((center - half).T), np.ascontiguousarray((center + half).T)
-    return np.stack([lo.min(axis=1), hi.max(axis=1)]).astype(np.float32)
-
+    if orientations is None:
+        center = center + positions
+        # reduced along contiguous rows of the transposes, as in _extent
+        lo = np.ascontiguousarray((center - half).T)
+        hi = np.ascontiguousarray((center + half).T)
+        return np.stack([lo.min(axis=1), hi.max(axis=1)]).astype(np.float32)
+    # rotated boxes, one axis at a time over (N,) columns: the rows of _rotation_matrices
+    # applied to the centre and (in absolute value) to the half sizes, without the (N, 3, 3)
+    # matrices and their einsums (4x the time for a flame pool's frame)
+    x, y, z, w = np.ascontiguousarray(orientations.astype(np.float64).T)
+    rows = ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+            (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+            (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+    c = [center[..., j] for j in range(3)]
+    h = [half[..., j] for j in range(3)]
+    p = np.ascontiguousarray(positions.T)
+    lo, hi = np.empty(3), np.empty(3)
+    for i, (a, b, d) in enumerate(rows):
+        mid = a * c[0] + b * c[1] + d * c[2] + p[i]
+        reach = np.abs(a) * h[0] + np.abs(b) * h[1] + np.abs(d) * h[2]
+        lo[i], hi[i] = (mid - reach).min(), (mid + reach).max()
+    return np.stack([lo, hi]).astype(np.float32)
