@@ -413,6 +413,48 @@ def test_particles_are_kept_outside_the_object():
     assert inside_share(sc, pools.fire) > 0.3  # (they start a margin out, so rise in later)
 
 
+def test_the_inside_test_is_skipped_while_a_slot_moves_less_than_its_clearance():
+    # MODEL §8's shortcut: each test leaves a clearance, (d − margin)/√3 (GRID_REACH voxels
+    # off the grid); a slot that moved less keeps it, less the move, and is not tested
+    from burnbake.model.interior import distance_at
+    from burnbake.physics.inside import CLEAR_SHARE, GRID_REACH
+
+    sc = make_scene(turn=0.0)
+    params = make_params(2, 0, fire_set=[(P.TURBULENCE, 0.0), (P.BUOYANCY, 0.0),
+                                         (P.DRAG, 0.0), (P.LIFETIME, 100 * DT)], scene=sc)
+    p, h = params.fire, sc.interior.h
+    margin = p[P.MARGIN]
+    pools = ParticlePools.empty(2, 0)
+    fire = pools.fire
+    # slot 0 drifts at 0.1 h a step, 2.5 h off the unit sphere (inside the grid); slot 1 far
+    # off the grid, still
+    fire.pos[:] = [[0.0, 1.0 + 2.5 * h, 0.0], [0.0, 5.0, 0.0]]
+    fire.vel[:] = [[0.1 * h / DT, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    fire.alive[:] = 1
+    fire.age[:] = DT  # not fresh: they moved before
+    fire.life[:] = 100 * DT
+    run(sc, params, 1, pools=pools)  # clearance 0: both tested, each left its clearance
+    d = distance_at(sc.interior, fire.pos[:1])[0]
+    assert d > margin
+    assert np.isclose(fire.clear[0], CLEAR_SHARE * (d - margin), rtol=1e-4)
+    assert np.isclose(fire.clear[1], CLEAR_SHARE * (GRID_REACH * h - margin), rtol=1e-4)
+    before = fire.clear.copy()
+    run(sc, params, 3, start=2, pools=pools)
+    assert np.allclose(fire.clear, before - [0.3 * h, 0.0], atol=1e-6)  # less the moves
+    # while it has clearance left a slot is not tested, even where the test would push it:
+    # put it inside the sphere
+    fire.pos[1] = [0.0, 0.9, 0.0]
+    fire.clear[1] = 1.0
+    run(sc, params, 1, start=5, pools=pools)
+    assert np.allclose(fire.pos[1], [0.0, 0.9, 0.0]) and fire.alive[1] == 1
+    # a slot fresh from a spawn (age 0) is tested whatever clearance its last life left
+    fire.age[1] = 0.0
+    run(sc, params, 1, start=6, pools=pools)
+    assert fire.alive[1] == 1 and fire.pos[1, 1] > 0.91  # pushed out, up the pole
+    assert distance_at(sc.interior, fire.pos[1:])[0] > 0.5 * margin  # out, about the margin
+    assert fire.clear[1] == 0.0  # pushed: tested again next step
+
+
 # --- motion -------------------------------------------------------------------------------
 
 
@@ -479,6 +521,8 @@ def test_kernel_matches_the_numpy_reference(rigid):
                 assert np.array_equal(getattr(got, name), getattr(want, name)), (n, name)
             for name in ("pos", "vel", "age", "life"):
                 assert np.allclose(getattr(got, name), getattr(want, name), atol=2e-6), (n, name)
+            # the same clearances: the same shortcut (MODEL §8), by the oracle's own arithmetic
+            assert np.allclose(got.clear, want.clear, atol=1e-5), n
         new = np.flatnonzero(pools.smoke.ids != before.smoke.ids)
         from_fire = [q for q in new if any(pools.fire.death_step[f] == n
                                            and np.array_equal(pools.smoke.pos[q], pools.fire.pos[f])

@@ -69,7 +69,8 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  smoke_death, smoke_site, fire_params, smoke_params, area_weight, sdf, sdims,
                  to_voxel, voxel_block, voxel_vertex, support_on, link, piece, order, start,
                  anchored, radius, support_ptr, support, frames, nmats, squash, box, body, crush,
-                 contacts, dist, load, live, flat_cell, support_params, centroid, spread, centre):
+                 contacts, dist, load, live, flat_cell, support_params, centroid, spread, centre,
+                 fire_clear, smoke_clear):
     # `count` steps in one call (one GIL hand-off a frame, not one a step); positions, the melt's
     # drops and the blocks' own rotations ping-pong between their a and b buffers, so after an
     # odd count the results are in the b buffers
@@ -114,7 +115,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                            smoke_params, member_ptr, members, rest, dst, L, heat_step, L0,
                            fan_ptr, fan_a, fan_c, live, dims, to_grid, mats, delay, cooldown,
                            seed, up, area_weight, sdf, sdims, to_voxel, voxel_block,
-                           voxel_vertex, removed_step)
+                           voxel_vertex, removed_step, fire_clear, smoke_clear)
 
 
 @numba.njit(**_JIT)
@@ -260,7 +261,8 @@ class CpuBackend:
                      state.start, state.anchored, g.radius, g.support_ptr, g.support,
                      state.frames, state.nmats, state.squash, g.box, state.body, state.crush,
                      state.contacts, state.dist, state.load, state.live, g.flat_cell,
-                     model.support_params, g.centroid, g.spread, state.centre)
+                     model.support_params, g.centroid, g.spread, state.centre,
+                     *state.pools.clears())
 
     # -- one step's stages on their own, as the fused loop runs them for its first step
     # (burnbake bench times each directly). Step n = state.step + 1 is left half taken: the new
@@ -308,7 +310,7 @@ class CpuBackend:
                        state.heat_step, model.L0, model.fan_ptr, model.fan_a, model.fan_c,
                        state.live, g.dims, g.to_grid, state.mats, model.delay, model.cooldown,
                        model.seed, model.up, model.weight, *interior_arrays(model.interior),
-                       state.removed_step)
+                       state.removed_step, *state.pools.clears())
 
     def warm(self, model, state) -> None:
         """Compile (or load from numba's disk cache) the step kernel for this model's arrays

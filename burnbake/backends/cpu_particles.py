@@ -41,12 +41,12 @@ def weights_kernel(n, member_ptr, members, heat_step, L, L0, delay, cooldown, we
 def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                 member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
                 dims, to_grid, mats, site, weight, chance, sdf, sdims, to_voxel, voxel_block,
-                voxel_vertex, removed_step):
+                voxel_vertex, removed_step, clear):
     # move_slot then fire_slot per slot: both read and write slot i alone
     for i in prange(pos.shape[0]):
         move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                   to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-                  to_grid, rest, vpos, voxel_vertex)
+                  to_grid, rest, vpos, voxel_vertex, clear)
         fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                   member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
                   lookup, dims, to_grid, mats, site, weight, chance)
@@ -56,12 +56,12 @@ def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids
 def smoke_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
                  to_grid, ids, fire_pos, fire_vel, fire_death, fire_params, rest, vpos,
-                 voxel_vertex):
+                 voxel_vertex, clear):
     # move_slot then handoff_slot per slot (handoff reads the fire pool, complete by now)
     for q in prange(pos.shape[0]):
         move_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                   to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-                  to_grid, rest, vpos, voxel_vertex)
+                  to_grid, rest, vpos, voxel_vertex, clear)
         handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                      to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup,
                      dims, to_grid, ids, fire_pos, fire_vel, fire_death, fire_params)
@@ -86,13 +86,14 @@ def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_al
                    smoke_alive, smoke_death, smoke_site, fire_params, smoke_params, member_ptr,
                    members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
                    to_grid, mats, delay, cooldown, seed, up, weight, sdf, sdims, to_voxel,
-                   voxel_block, voxel_vertex, removed_step):
+                   voxel_block, voxel_vertex, removed_step, fire_clear, smoke_clear):
     """Step n (≥ 1) of both pools, after the vertex pass (and the blocks' turns and removal)
     of step n.
 
     pos (V, 3) float32 and L the vertices after step n; mats (B, 3, 4) float64 the current
     block transforms; weight (V,) int32 area weights; sdf, sdims, to_voxel, voxel_block,
-    voxel_vertex the interior (burnbake.model.interior); removed_step (B,) int32. Pool and scene arrays as
+    voxel_vertex the interior (burnbake.model.interior); removed_step (B,) int32; fire_clear,
+    smoke_clear (F,), (S,) float32 the slots' clearances (physics.inside). Pool and scene arrays as
     physics.particles.fire_slot documents them; dt, the densities, the area unit, the skinning
     and the delay and cooldown (the same as `delay`, `cooldown` here) are in the params. The
     births: density · burning area flames over a lifetime (a second's worth times dt),
@@ -118,12 +119,13 @@ def particles_step(n, fire_pos, fire_vel, fire_age, fire_life, fire_ids, fire_al
     fire_kernel(n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death, fire_params,
                 seed, up, fire_ids, fire_prefix, member_ptr, members, rest, pos, L, heat_step, L0,
                 fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats, fire_site, weight,
-                fire_chance, sdf, sdims, to_voxel, voxel_block, voxel_vertex, removed_step)
+                fire_chance, sdf, sdims, to_voxel, voxel_block, voxel_vertex, removed_step,
+                fire_clear)
     # after the whole fire pool: smoke reads which flames died in this step
     smoke_kernel(n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death,
                  smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block, removed_step, mats,
                  smoke_site, L, heat_step, L0, lookup, dims, to_grid, smoke_ids, fire_pos,
-                 fire_vel, fire_death, fire_params, rest, pos, voxel_vertex)
+                 fire_vel, fire_death, fire_params, rest, pos, voxel_vertex, smoke_clear)
     smolder_kernel(n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death,
                    smoke_params, seed, up, smoke_ids, smoke_prefix, member_ptr, members, rest,
                    pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid, mats,

@@ -24,7 +24,7 @@ def step_particles(pools: ParticlePools, params: ParticleParams, n: int, *, memb
     particles_step(int(n), *pools.arrays(), params.fire, params.smoke, member_ptr, members,
                    rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims, to_grid,
                    mats, int(delay), int(cooldown), int(seed), int(up), weight,
-                   *interior_arrays(interior), removed_step)
+                   *interior_arrays(interior), removed_step, *pools.clears())
 
 
 def particle_frame(pools: ParticlePools, params: ParticleParams, n: int, ramp, up: int = 1):

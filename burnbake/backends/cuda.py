@@ -107,7 +107,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
                  support_ptr, support, frames, nmats, squash, box, body, crush, contacts, dist,
                  load, live, flat_cell, support_params, centroid, spread, centre, fire_emitting,
                  smoke_emitting, fire_prefix, smoke_prefix, fire_dead, smoke_dead, fire_chance,
-                 smoke_chance):
+                 smoke_chance, fire_clear, smoke_clear):
     # the CPU steps_kernel's arguments, then the particles' scratch (cuda_particles.
     # particles_step's; device code allocates nothing). Launched cooperatively: every
     # grid.sync() is a barrier across the whole grid, where the CPU twin ends a prange loop.
@@ -179,7 +179,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
             move_slot(i, n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death,
                       fire_params, seed, up, sdf, sdims, to_voxel, voxel_block, removed_step,
                       mats, fire_site, L, heat_step, L0, live, dims, to_grid, rest, dst,
-                      voxel_vertex)
+                      voxel_vertex, fire_clear)
             fire_slot(i, n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death,
                       fire_params, seed, up, fire_ids, fire_prefix, member_ptr, members, rest,
                       dst, L, heat_step, L0, fan_ptr, fan_a, fan_c, live, dims, to_grid, mats,
@@ -192,7 +192,7 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
             move_slot(q, n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive,
                       smoke_death, smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block,
                       removed_step, mats, smoke_site, L, heat_step, L0, live, dims, to_grid,
-                      rest, dst, voxel_vertex)
+                      rest, dst, voxel_vertex, smoke_clear)
             handoff_slot(q, n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive,
                          smoke_death, smoke_params, seed, up, sdf, sdims, to_voxel, voxel_block,
                          removed_step, mats, smoke_site, L, heat_step, L0, live, dims, to_grid,

@@ -201,7 +201,7 @@ class CudaBackend:
 
     def _step_args(self, model, dm, ds) -> tuple:
         """steps_kernel's arguments after count, n0, pos_a, pos_b (CpuBackend._launch's order,
-        the particles' scratch last)."""
+        the particles' scratch, then their clearances, last)."""
         return (ds.L, ds.heat_step, dm.L0, dm.meltability, dm.vertex_block, dm.beta, dm.rho,
                 dm.phi, dm.fan_ptr, dm.fan_a, dm.fan_c, model.delay, model.relative,
                 model.k_scale, model.t_max, model.min_edge, model.gravity, model.dt, model.up,
@@ -217,7 +217,7 @@ class CudaBackend:
                 ds.anchored, dm.radius, dm.support_ptr, dm.support, ds.frames, ds.nmats,
                 ds.squash, dm.box, ds.body, ds.crush, ds.contacts, ds.dist, ds.load, ds.live,
                 dm.flat_cell, model.support_params, dm.centroid, dm.spread, ds.centre,
-                *ds.scratch())
+                *ds.scratch(), *ds.clears())
 
     def _step_staged(self, model, dm, ds, n: int, odd: bool) -> None:
         """Step n as one launch per pass (the fused kernel's passes, in its order)."""
@@ -263,7 +263,8 @@ class CudaBackend:
                 dm.member_ptr, dm.members, dm.rest, dst, ds.L, ds.heat_step, dm.L0, dm.fan_ptr,
                 dm.fan_a, dm.fan_c, ds.live, dm.dims, dm.to_grid, ds.mats, model.delay,
                 model.cooldown, model.seed, model.up, dm.area_weight, dm.sdf, dm.sdims,
-                dm.to_voxel, dm.voxel_block, dm.voxel_vertex, ds.removed_step, *ds.scratch())
+                dm.to_voxel, dm.voxel_block, dm.voxel_vertex, ds.removed_step, *ds.scratch(),
+                *ds.clears())
 
     def _world(self, model, dm, ds, pos) -> None:
         """Enqueue world_kernel: every block's transforms from the positions ``pos``."""

@@ -92,12 +92,12 @@ def prefix_kernel(fire_emitting, smoke_emitting, fire_prefix, smoke_prefix, fire
 def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                 member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup,
                 dims, to_grid, mats, site, weight, chance, sdf, sdims, to_voxel, voxel_block,
-                voxel_vertex, removed_step):
+                voxel_vertex, removed_step, clear):
     c = chance[0]  # (1,) on the device (birth_pass)
     for i in range(cuda.grid(1), pos.shape[0], cuda.gridsize(1)):
         move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                   to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-                  to_grid, rest, vpos, voxel_vertex)
+                  to_grid, rest, vpos, voxel_vertex, clear)
         fire_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, ids, prefix,
                   member_ptr, members, rest, vpos, L, heat_step, L0, fan_ptr, fan_a, fan_c,
                   lookup, dims, to_grid, mats, site, weight, c)
@@ -107,11 +107,11 @@ def fire_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, ids
 def smoke_kernel(n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                  to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
                  to_grid, ids, fire_pos, fire_vel, fire_death, fire_params, rest, vpos,
-                 voxel_vertex):
+                 voxel_vertex, clear):
     for q in range(cuda.grid(1), pos.shape[0], cuda.gridsize(1)):
         move_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                   to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-                  to_grid, rest, vpos, voxel_vertex)
+                  to_grid, rest, vpos, voxel_vertex, clear)
         handoff_slot(q, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
                      to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup,
                      dims, to_grid, ids, fire_pos, fire_vel, fire_death, fire_params)
@@ -134,11 +134,13 @@ def particles_step(launch, n, fire_pos, fire_vel, fire_age, fire_life, fire_ids,
                    members, rest, pos, L, heat_step, L0, fan_ptr, fan_a, fan_c, lookup, dims,
                    to_grid, mats, delay, cooldown, seed, up, weight, sdf, sdims, to_voxel,
                    voxel_block, voxel_vertex, removed_step, fire_emitting, smoke_emitting, fire_prefix,
-                   smoke_prefix, fire_dead, smoke_dead, fire_chance, smoke_chance):
-    """Step n of both pools: the CPU particles_step's arguments (device arrays) after
-    ``launch(kernel, elements)`` (cuda_backend's: a configured kernel on the bake's stream),
-    then the scratch: the blocks' emitting weights (B,) int64 and prefix sums (B+1,) int64,
-    the dead slots per chunk (int32) and the birth chances (1,) float64, per pool. Only
+                   smoke_prefix, fire_dead, smoke_dead, fire_chance, smoke_chance, fire_clear,
+                   smoke_clear):
+    """Step n of both pools: the CPU particles_step's arguments but the clearances (device
+    arrays) after ``launch(kernel, elements)`` (cuda_backend's: a configured kernel on the
+    bake's stream), then the scratch: the blocks' emitting weights (B,) int64 and prefix sums
+    (B+1,) int64, the dead slots per chunk (int32) and the birth chances (1,) float64, per
+    pool; then the clearances (F,), (S,) float32. Only
     enqueues: nothing here waits for the GPU."""
     nb = member_ptr.shape[0] - 1
     launch(weights_kernel, nb)(n, member_ptr, members, heat_step, L, L0, delay, cooldown, weight,
@@ -152,12 +154,12 @@ def particles_step(launch, n, fire_pos, fire_vel, fire_age, fire_life, fire_ids,
         n, fire_pos, fire_vel, fire_age, fire_life, fire_alive, fire_death, fire_params, seed,
         up, fire_ids, fire_prefix, member_ptr, members, rest, pos, L, heat_step, L0, fan_ptr,
         fan_a, fan_c, lookup, dims, to_grid, mats, fire_site, weight, fire_chance, sdf, sdims,
-        to_voxel, voxel_block, voxel_vertex, removed_step)
+        to_voxel, voxel_block, voxel_vertex, removed_step, fire_clear)
     launch(smoke_kernel, smoke_pos.shape[0])(
         n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death, smoke_params,
         seed, up, sdf, sdims, to_voxel, voxel_block, removed_step, mats, smoke_site, L,
         heat_step, L0, lookup, dims, to_grid, smoke_ids, fire_pos, fire_vel, fire_death,
-        fire_params, rest, pos, voxel_vertex)
+        fire_params, rest, pos, voxel_vertex, smoke_clear)
     launch(smolder_kernel, smoke_pos.shape[0])(
         n, smoke_pos, smoke_vel, smoke_age, smoke_life, smoke_alive, smoke_death, smoke_params,
         seed, up, smoke_ids, smoke_prefix, member_ptr, members, rest, pos, L, heat_step, L0,

@@ -73,7 +73,8 @@ class DeviceState:
             self.nbytes += getattr(state, name).nbytes
         self.fire = [_up(a, stream) for a in state.pools.fire.arrays()]
         self.smoke = [_up(a, stream) for a in state.pools.smoke.arrays()]
-        self.nbytes += sum(a.nbytes for a in state.pools.arrays())
+        self.clear = [_up(a, stream) for a in state.pools.clears()]  # (fire's, smoke's)
+        self.nbytes += sum(a.nbytes for a in state.pools.arrays() + state.pools.clears())
         nb = len(state.weight)
         for pool in ("fire", "smoke"):
             slots = getattr(state.pools, pool).count
@@ -99,13 +100,18 @@ class DeviceState:
         particles_step's arguments after n."""
         return self.fire + self.smoke
 
+    def clears(self) -> list:
+        """fire's and smoke's clearances (Pool.clear): the steps kernels' last arguments."""
+        return list(self.clear)
+
     def to_host(self, state, names, stream) -> int:
         """Copy the named arrays (STATE_ARRAYS names, or "pools") into the host State; enqueued
         on ``stream`` (the caller synchronises). Returns the bytes copied."""
         copied = 0
         for name in names:
             if name == "pools":
-                pairs = zip(self.pool_arrays(), state.pools.arrays())
+                pairs = zip(self.pool_arrays() + self.clears(),
+                            state.pools.arrays() + state.pools.clears())
             else:
                 pairs = [(getattr(self, name), getattr(state, name))]
             for dev, host in pairs:

@@ -22,10 +22,13 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from burnbake.physics.inside import GRID_BAND, GRID_REACH
+
 # voxels along the rest bounding box's longest side
 RESOLUTION = 48
-# the exact-distance band, in voxels each side of the surface
-BAND = 2
+# the exact-distance band, in voxels each side of the surface (the particles' clearance,
+# physics.inside, reads the band and how far the grid reaches past the mesh)
+BAND = GRID_BAND
 # surface samples per voxel edge (samples closer than this never leave a distance error
 # above about h / (2·SAMPLES))
 SAMPLES = 1
@@ -185,7 +188,7 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     h = float((hi - lo).max()) / resolution
     if h <= 0:
         h = 1.0
-    origin = lo - (BAND + 0.5) * h
+    origin = lo - GRID_REACH * h  # GRID_REACH = BAND + ½
     dims = np.ceil((hi - origin) / h).astype(np.int64) + BAND + 1
     to_voxel = np.zeros((3, 4))
     to_voxel[:, :3] = np.eye(3) / h

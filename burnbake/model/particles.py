@@ -92,6 +92,9 @@ class Pool:
     (spawn steps are ≥ 1). A dead slot keeps the id of its last particle. alive (N,) uint8.
     death_step (N,) int32: the step its last particle died in, −1 while alive or never spawned.
     site (N,) int32: the vertex a flame burns from (−1: smoke, or never spawned).
+    clear (N,) float32: how far the slot may still move before its inside test runs again
+    (physics.inside.keep_outside leaves it; not in arrays(): the kernels take both pools'
+    clearances after their other arguments, ParticlePools.clears()).
     A dead slot's arrays stay finite (its last particle's position, zeros if never spawned).
     """
 
@@ -103,6 +106,7 @@ class Pool:
     alive: np.ndarray
     death_step: np.ndarray
     site: np.ndarray
+    clear: np.ndarray
 
     @classmethod
     def empty(cls, count: int) -> "Pool":
@@ -115,6 +119,7 @@ class Pool:
             alive=np.zeros(count, np.uint8),
             death_step=np.full(count, P.ALIVE_OR_NEW, np.int32),
             site=np.full(count, -1, np.int32),
+            clear=np.zeros(count, np.float32),
         )
 
     @property
@@ -126,7 +131,7 @@ class Pool:
                 self.site)
 
     def copy(self) -> "Pool":
-        return Pool(*(a.copy() for a in self.arrays()))
+        return Pool(*(a.copy() for a in self.arrays()), clear=self.clear.copy())
 
 
 @dataclass
@@ -144,6 +149,10 @@ class ParticlePools:
         """fire's then smoke's (pos, vel, age, life, ids, alive, death_step, site):
         particles_step's arguments after n."""
         return self.fire.arrays() + self.smoke.arrays()
+
+    def clears(self) -> tuple:
+        """(fire's clear, smoke's clear): the steps kernels' last pool arguments."""
+        return self.fire.clear, self.smoke.clear
 
     def copy(self) -> "ParticlePools":
         return ParticlePools(self.fire.copy(), self.smoke.copy())

@@ -1,11 +1,26 @@
 """Keeping particles out of the object (MODEL §8): the interior grid's voxels and signed
-distance read in the rest frame of a particle's block, and the push out (keep_outside)."""
+distance read in the rest frame of a particle's block, and the push out (keep_outside).
+
+The test need not run on every particle at every step: it leaves each slot a clearance, how
+far it may move before it could come within the margin, and move_slot skips it while the slot
+has moved less (physics.particles; MODEL §8 says what the shortcut is)."""
 
 import math
 
 from burnbake.physics.jit import device
 from burnbake.physics.blocks import skin_point
 from burnbake.physics.pool import MARGIN, FLOOR, USE_FLOOR, DEEP, RIGID
+
+# The interior grid's exact-distance band, in voxels each side of the surface (beyond it the
+# distance is clamped), and how far the grid reaches past the mesh's bounds on every side
+# (model.interior builds it so): a point off the grid is at least that far from the surface.
+GRID_BAND = 2
+GRID_REACH = GRID_BAND + 0.5
+# The clearance a test leaves is (d − margin) times this. The trilinear distance changes by at
+# most √3 per unit moved (each partial derivative is a difference of neighbouring voxels'
+# distances, which differ by at most a voxel), so a slot that moved less than its clearance is
+# still at least the margin off the rest surface as the grid reads it.
+CLEAR_SHARE = 0.5773502691896258
 
 
 @device
@@ -113,7 +128,7 @@ def inverse_linear(mats, b, x, y, z):
 @device
 def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
                  voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
-                 voxel_vertex, site):
+                 voxel_vertex, site, clear):
     """Keep live slot i (after its move through step n) out of the object. Its point p is taken
     back to the rest frame, r with T(r) ≈ p, T the blend of block transforms the surface itself
     moves by (physics.blocks.skin_point: lookup, dims, to_grid, mats; rigid skinning as
@@ -127,7 +142,8 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
     voxel's block is still there and r's signed distance d to the rest surface is under
     MARGIN, it is pushed out along the distance's gradient to MARGIN and its velocity's inward
     part removed; deeper than DEEP it is culled, dying "the step before" (so no smoke takes
-    over). Then it is kept above the floor.
+    over). Then it is kept above the floor. clear (N,) float32 ← the slot's clearance (0 where
+    it was pushed): CLEAR_SHARE·(d − MARGIN) from r's distance d (GRID_REACH voxels off the grid).
     sdf (X·Y·Z,) float32, sdims (3,) int32, to_voxel (3, 4) float64, voxel_block (X·Y·Z,)
     int32 from burnbake.model.interior; removed_step (B,) int32; mats (B, 3, 4) float64."""
     x = pos[i, 0]
@@ -159,6 +175,7 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
             rz = 2.0 * z - sz
             cell = voxel_index(rx, ry, rz, sdims, to_voxel)
             b = voxel_block[cell] if cell >= 0 else -1
+    d = 1.0e30  # r's distance where read (not yet: then clearance() reads it)
     if b >= 0:
         w = voxel_vertex[cell] if cell >= 0 else -1
         if w >= 0:
@@ -194,6 +211,26 @@ def keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_v
                         vel[i, 0] = vel[i, 0] - inward * wx
                         vel[i, 1] = vel[i, 1] - inward * wy
                         vel[i, 2] = vel[i, 2] - inward * wz
+    clear[i] = clearance(rx, ry, rz, cell, d, params[MARGIN], sdf, sdims, to_voxel)
+    keep_above_floor(i, pos, vel, params, up, x, y, z)
+
+
+@device
+def clearance(rx, ry, rz, cell, d, margin, sdf, sdims, to_voxel):
+    """How far a slot at rest point r (in voxel `cell`, −1 off the grid) may move before the
+    test must look again: CLEAR_SHARE·(d − margin) for r's distance d (1e30: not read yet,
+    read here; GRID_REACH voxels off the grid), 0 within the margin (or pushed to it)."""
+    if cell < 0:
+        d = GRID_REACH / to_voxel[0, 0]
+    elif d >= 1.0e30:
+        d, _, _, _ = interior_distance(rx, ry, rz, sdf, sdims, to_voxel)
+    return CLEAR_SHARE * (d - margin) if d > margin else 0.0
+
+
+@device
+def keep_above_floor(i, pos, vel, params, up, x, y, z):
+    """pos[i] ← (x, y, z) kept above the floor when the pool has one (MARGIN over it, its
+    velocity's downward part removed there)."""
     if params[USE_FLOOR] > 0.0:
         lowest = params[FLOOR] + params[MARGIN]
         if up == 0 and x < lowest:

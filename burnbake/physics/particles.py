@@ -66,7 +66,7 @@ from burnbake.physics.look import glow_color
 from burnbake.physics.noise import curl_noise
 from burnbake.physics.rng import STREAM_FIRE, STREAM_SMOKE, uniform
 from burnbake.physics.vertex import fan_normal
-from burnbake.physics.inside import keep_outside
+from burnbake.physics.inside import keep_above_floor, keep_outside
 # the pools' parameter layout, also read from here (P.LIFETIME …)
 from burnbake.physics.pool import (  # noqa: F401
     LIFETIME, JITTER, SIZE, OFFSET, SPEED, BUOYANCY, TURBULENCE,
@@ -267,7 +267,7 @@ def spawn_particle(i, n, stream, pos, vel, age, life, ids, alive, death_step, pa
 @device(inline=True)
 def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sdf, sdims,
               to_voxel, voxel_block, removed_step, mats, site, L, heat_step, L0, lookup, dims,
-              to_grid, rest, vpos, voxel_vertex):
+              to_grid, rest, vpos, voxel_vertex, clear):
     """Age a live slot i by dt and move it through step n (MODEL §8):
 
         v' = v + (buoyancy·up + turbulence·curl_noise(x·frequency + drift·up) − drag·(v − wind))·dt
@@ -279,7 +279,9 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
     (after step n) has its life cut to at most FLAME_FADE·lifetime more. The slot dies when its
     age reaches its life (death_step = n), keeping its last position and velocity (a dying
     flame hands them to smoke); otherwise keep_outside keeps it out of the object and above
-    the floor. A dead slot is left as it is.
+    the floor, or, where the slot moved less than the clearance its last test left (clear (N,)
+    float32; not on its first move after a spawn, age 0), the clearance shrinks by the move
+    and only the floor is kept (MODEL §8). A dead slot is left as it is.
 
     pos, vel (N, 3) float32 (world units, units/s); age, life (N,) float32 s; alive (N,) uint8;
     death_step (N,) int32; params (PARAM_COUNT,) float64; seed; up (axis index); the interior
@@ -291,6 +293,7 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
     if not alive[i]:
         return
     dt = params[DT]
+    fresh = age[i] == 0.0  # spawned since its last move: its clearance is its last life's
     a = np.float32(age[i] + dt)
     age[i] = a
     v = site[i]
@@ -329,16 +332,24 @@ def move_slot(i, n, pos, vel, age, life, alive, death_step, params, seed, up, sd
     vel[i, 0] = wx
     vel[i, 1] = wy
     vel[i, 2] = wz
-    pos[i, 0] = pos[i, 0] + 0.5 * (vx + wx) * dt
-    pos[i, 1] = pos[i, 1] + 0.5 * (vy + wy) * dt
-    pos[i, 2] = pos[i, 2] + 0.5 * (vz + wz) * dt
+    mx = 0.5 * (vx + wx) * dt
+    my = 0.5 * (vy + wy) * dt
+    mz = 0.5 * (vz + wz) * dt
+    pos[i, 0] = pos[i, 0] + mx
+    pos[i, 1] = pos[i, 1] + my
+    pos[i, 2] = pos[i, 2] + mz
     if a >= life[i]:
         alive[i] = 0
         death_step[i] = n
         return
+    left = clear[i] - math.sqrt(mx * mx + my * my + mz * mz)
+    if left > 0.0 and not fresh:
+        clear[i] = left
+        keep_above_floor(i, pos, vel, params, up, pos[i, 0], pos[i, 1], pos[i, 2])
+        return
     keep_outside(i, n, pos, vel, alive, death_step, params, up, sdf, sdims, to_voxel,
                  voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
-                 voxel_vertex, v)
+                 voxel_vertex, v, clear)
 
 
 @device

@@ -53,7 +53,8 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
     def restore():
         for k, a in saved.items():
             np.copyto(getattr(state, k), a)
-        for a, b in zip(state.pools.arrays(), pools.arrays()):
+        for a, b in zip(state.pools.arrays() + state.pools.clears(),
+                        pools.arrays() + pools.clears()):
             np.copyto(a, b)
         state.step = n
 
@@ -77,13 +78,15 @@ def bench_scene(name, rest_mesh, *, steps_in: int = 120, repeats=5, log=print) -
 
 @numba.njit(parallel=True, cache=True, nogil=True)
 def _inside_kernel(n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel, voxel_block,
-                   removed_step, mats, lookup, dims, to_grid, rest, vpos, voxel_vertex, site):
-    # the particles' inside test alone, over the live slots (as move_slot runs it)
+                   removed_step, mats, lookup, dims, to_grid, rest, vpos, voxel_vertex, site,
+                   clear):
+    # the particles' inside test alone, over every live slot (as move_slot runs it for a slot
+    # whose clearance has run out)
     for i in prange(pos.shape[0]):
         if alive[i]:
             keep_outside(i, n, pos, vel, alive, death, params, up, sdf, sdims, to_voxel,
                          voxel_block, removed_step, mats, lookup, dims, to_grid, rest, vpos,
-                         voxel_vertex, site[i])
+                         voxel_vertex, site[i], clear)
 
 
 def _look_costs(model, sim, backend, repeats) -> dict:
@@ -107,7 +110,8 @@ def _look_costs(model, sim, backend, repeats) -> dict:
         for pos, vel, alive, death, site, params in pools:
             _inside_kernel(state.step, pos, vel, alive, death, params, model.up, sdf, sdims,
                            to_voxel, voxel_block, state.removed_step, state.mats, g.lookup,
-                           g.dims, g.to_grid, model.rest, state.pos, voxel_vertex, site)
+                           g.dims, g.to_grid, model.rest, state.pos, voxel_vertex, site,
+                           np.zeros(len(pos), np.float32))
 
     out["inside_ms"] = best_seconds(inside, repeats) * 1e3
     fire_w = np.empty(g.count, np.int64)

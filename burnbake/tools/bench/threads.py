@@ -59,7 +59,8 @@ def bench_threads(rest_mesh, workdir: pathlib.Path, *, quick=False, log=print) -
     def scene(steps=48):
         for k, a in saved.items():
             np.copyto(getattr(state, k), a)
-        for a, b in zip(state.pools.arrays(), pools.arrays()):
+        for a, b in zip(state.pools.arrays() + state.pools.clears(),
+                        pools.arrays() + pools.clears()):
             np.copyto(a, b)
         state.step = n
         t0 = time.perf_counter()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from burnbake.model.interior import BAND
 from burnbake.model.particles import ParticlePools, Pool
 from burnbake.physics import BURNING, BURNT
 from burnbake.physics import particles as P
@@ -104,13 +105,16 @@ def _site_block(rest, v, lookup, dims, to_grid):
 
 
 def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, grid, rest,
-                     moved_by):
+                     moved_by, moved=None, fresh=None):
     """Push the slots in `live` out of the object, or cull them, and keep them above the floor
     (in place): physics.inside.keep_outside's rule, by its own arithmetic (from the exact
     inverse of the site's block and one Newton step on reference_surface's blend, else the
     skinning's first-order inverse; grid the block grid's lookup, dims, to_grid; moved_by
     (V, 3) each vertex's internal displacement from rest: the voxel's nearest vertex's is
-    taken off too)."""
+    taken off too). moved, fresh (N,): how far each slot moved this step and which had just
+    spawned (_move's); where given, a slot not fresh that moved less than its clearance
+    (pool.clear) skips the test, its clearance shrinking by the move, and every test leaves
+    one: (d − margin)/√3 above the margin, (BAND + ½) voxels off the grid, else 0."""
     if interior is None and not p[P.USE_FLOOR]:
         return
     lookup, dims, to_grid = grid
@@ -126,6 +130,12 @@ def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, g
 
     for i in idx:
         x = pool.pos[i].astype(np.float64)
+        if moved is not None:
+            left = float(pool.clear[i]) - moved[i]
+            if left > 0 and not fresh[i]:
+                pool.clear[i] = left
+                _floor(pool, i, x, p, up)
+                continue
         site = int(pool.site[i])
         b = -1
         if interior is not None and site >= 0:
@@ -141,13 +151,17 @@ def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, g
                 r = 2.0 * x - blend(x, b)
                 b = _voxel_block(interior, r)
         d = 1e30
+        cell_r = r  # where the clearance is read
         if b >= 0:
             w = _voxel_block(interior, r, interior.voxel_vertex)
             if w >= 0:
                 r = r - moved_by[w]
+            cell_r = r
             near = _voxel_block(interior, r)
             if near >= 0 and removed_step[near] > n:
                 d, grad = _distance(interior, r)
+        if interior is not None:
+            pool.clear[i] = _clearance(interior, cell_r, d, p[P.MARGIN])
         if d < p[P.MARGIN]:
             if d < -p[P.DEEP]:
                 pool.alive[i] = 0
@@ -161,10 +175,26 @@ def reference_inside(pool: Pool, live, n, p, interior, removed_step, mats, up, g
                 inward = v @ w
                 if inward < 0:
                     pool.vel[i] = v - inward * w
-        if p[P.USE_FLOOR] and x[up] < p[P.FLOOR] + p[P.MARGIN]:
-            x[up] = p[P.FLOOR] + p[P.MARGIN]
-            pool.vel[i, up] = max(pool.vel[i, up], 0.0)
-        pool.pos[i] = x
+        _floor(pool, i, x, p, up)
+
+
+def _floor(pool, i, x, p, up):
+    """pos[i] ← x kept MARGIN above the floor (its velocity's downward part removed there)."""
+    if p[P.USE_FLOOR] and x[up] < p[P.FLOOR] + p[P.MARGIN]:
+        x[up] = p[P.FLOOR] + p[P.MARGIN]
+        pool.vel[i, up] = max(pool.vel[i, up], 0.0)
+    pool.pos[i] = x
+
+
+def _clearance(interior, r, d, margin):
+    """The clearance a test leaves a slot at rest point r: (d − margin)/√3 for its distance d
+    (read here when the test did not: 1e30), (BAND + ½)·h off the grid; 0 within the margin."""
+    u = interior.to_voxel[:, :3] @ r + interior.to_voxel[:, 3]
+    if np.any(u < 0) or np.any(u >= interior.dims):
+        d = (BAND + 0.5) * interior.h
+    elif d >= 1e30:
+        d, _ = _distance(interior, r)
+    return (d - margin) / np.sqrt(3.0) if d > margin else 0.0
 
 
 def _distance(interior, r):
@@ -250,9 +280,13 @@ def reference_surface(rest, pos, faces, vertex_block, lookup, dims, to_grid, mat
 
 def _move(pool: Pool, live, n, p, seed, up, burning):
     """Age and move the slots in `live` through step n (in place); mark those that die. A
-    flame whose site is not `burning` (V,) bool has its life cut to FLAME_FADE of a lifetime."""
+    flame whose site is not `burning` (V,) bool has its life cut to FLAME_FADE of a lifetime.
+    Returns (N,) float64 how far each slot moved and (N,) bool which were fresh (age 0: not
+    moved since they spawned), for the inside test's clearance."""
+    moved = np.zeros(pool.count)
+    fresh = pool.age == 0.0
     if not live.any():
-        return
+        return moved, fresh
     dt = p[P.DT]
     x = pool.pos[live].astype(np.float64)
     v = pool.vel[live].astype(np.float64)
@@ -268,7 +302,9 @@ def _move(pool: Pool, live, n, p, seed, up, burning):
     acc = p[P.TURBULENCE] * reference_curl(seed, sample) - p[P.DRAG] * (v - wind)
     acc[:, up] += p[P.BUOYANCY]
     v_new = v + acc * dt
-    x = x + 0.5 * (v + v_new) * dt
+    step = 0.5 * (v + v_new) * dt
+    x = x + step
+    moved[live] = np.sqrt((step * step).sum(axis=1))
     v = v_new
     pool.pos[live] = x
     pool.vel[live] = v
@@ -276,6 +312,7 @@ def _move(pool: Pool, live, n, p, seed, up, burning):
     dies = np.flatnonzero(live)[age >= pool.life[live]]
     pool.alive[dies] = 0
     pool.death_step[dies] = n
+    return moved, fresh
 
 
 def _life(p, seed, stream, slot, n):
@@ -338,11 +375,11 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
                          fire_dead.sum())
     smoke_chance = chance(sp[P.SMOLDER_RATE] * smoke_w.sum() * sp[P.AREA_UNIT],
                           (smoke.alive == 0).sum())
-    _move(fire, ~fire_dead, n, fp, seed, up, burn)
+    fire_moved, fire_fresh = _move(fire, ~fire_dead, n, fp, seed, up, burn)
     grid = (lookup, dims, to_grid)
     moved_by = pos.astype(np.float64) - rest.astype(np.float64)
     reference_inside(fire, (fire.alive == 1) & ~fire_dead, n, fp, interior, removed_step, mats, up,
-                     grid, rest, moved_by)
+                     grid, rest, moved_by, fire_moved, fire_fresh)
     # a culled slot is dead since "the step before", so it may respawn now
     fire_dead |= (fire.alive == 0) & (fire.death_step == n - 1)
     if fire_w.sum() > 0:
@@ -355,9 +392,9 @@ def reference_particles_step(n, pools: ParticlePools, params, *, member_ptr, mem
 
     # smoke: live puffs move; a slot dead at the start takes a flame that died now, or smoulders
     smoke_dead = smoke.alive == 0
-    _move(smoke, ~smoke_dead, n, sp, seed, up, burn)
+    smoke_moved, smoke_fresh = _move(smoke, ~smoke_dead, n, sp, seed, up, burn)
     reference_inside(smoke, (smoke.alive == 1) & ~smoke_dead, n, sp, interior, removed_step, mats,
-                     up, grid, rest, moved_by)
+                     up, grid, rest, moved_by, smoke_moved, smoke_fresh)
     smoke_dead |= (smoke.alive == 0) & (smoke.death_step == n - 1)
     S, F = smoke.count, fire.count
     for q in np.flatnonzero(smoke_dead):
