@@ -144,7 +144,7 @@ def cases():
 
     fire = dict(pos="fire_pos", vel="fire_vel", age="fire_age", life="fire_life",
                 alive="fire_alive", death_step="fire_death", params="fire_params",
-                ids="fire_ids", site="fire_site")
+                ids="fire_ids", site="fire_site", clear="fire_clear")
     smoke = {k: v.replace("fire", "smoke") for k, v in fire.items()}
     # the vertex pass: the CPU's steps_kernel with blocks and particles off
     vertex_names = _argnames(K.vertex_kernel)

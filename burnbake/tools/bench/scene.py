@@ -7,6 +7,7 @@ import numpy as np
 from numba import prange
 
 from burnbake.physics.inside import keep_outside
+from burnbake.physics.pool import DT as P_DT
 from burnbake.tools.bench.common import best_seconds, kernel_seconds, state_arrays
 
 
@@ -114,6 +115,16 @@ def _look_costs(model, sim, backend, repeats) -> dict:
                            np.zeros(len(pos), np.float32))
 
     out["inside_ms"] = best_seconds(inside, repeats) * 1e3
+    # what the step itself tests: the live slots whose clearance outlasts their next move skip
+    # it (MODEL §8's shortcut; the move taken as |v|·dt)
+    live = skipped = 0
+    for pool, params in ((state.pools.fire, model.particles.fire),
+                         (state.pools.smoke, model.particles.smoke)):
+        alive = pool.alive == 1
+        move = np.linalg.norm(pool.vel, axis=1) * params[P_DT]
+        live += int(alive.sum())
+        skipped += int((alive & (pool.age > 0) & (pool.clear > move)).sum())
+    out["inside_skipped"] = skipped / max(live, 1)
     fire_w = np.empty(g.count, np.int64)
     smoke_w = np.empty(g.count, np.int64)
 

@@ -89,7 +89,8 @@ def format_table(r: dict) -> str:
                   f"{'frame outputs (per frame)':<28}{sc['frame_ms']:>9.3f}",
                   "the look's share (issue 9): per step, of the whole step",
                   f"{'  inside test (§8)':<28}{sc['inside_ms']:>9.3f}"
-                  f"{sc['inside_ms'] / sc['step_ms']:>8.0%}",
+                  f"{sc['inside_ms'] / sc['step_ms']:>8.0%}  every live slot; a step skips "
+                  f"{sc.get('inside_skipped', 0.0):.0%} (clearance)",
                   f"{'  emitting-area pass':<28}{sc['weights_ms']:>9.3f}"
                   f"{sc['weights_ms'] / sc['step_ms']:>8.0%}",
                   "  per frame, of the frame outputs",
