@@ -95,7 +95,7 @@ class CudaBackend:
         """The device state copied aside; returns the function that restores it (copies on
         the device, enqueued, and state.step): a bench's reset between timed launches."""
         dm, ds = self._bind(model, state)
-        names = STATE_ARRAYS + ("fire", "smoke")
+        names = STATE_ARRAYS + ("fire", "smoke", "clear")
         aside = {}
         for name in names:
             arrays = getattr(ds, name)
