@@ -12,6 +12,7 @@ import numpy as np
 
 from burnbake.base import config
 from burnbake.model.blockgrid import BlockGrid, build_block_grid
+from burnbake.model.fans import ring_order
 from burnbake.model.melt import melt_geometry
 from burnbake.inputs.mesh import mesh_edges
 from burnbake.model.particles import ParticleParams, ParticlePools, area_weights
@@ -330,7 +331,8 @@ class FrameArrays:
 def vertex_fans(faces: np.ndarray, vertex_count: int):
     """CSR of incident triangles per vertex: (fan_ptr (V+1,), fan_a (3F,), fan_c (3F,)) int32.
 
-    For the corner B = faces[f, c], A = faces[f, c−1] and C = faces[f, c+1] (winding order).
+    For the corner B = faces[f, c], A = faces[f, c−1] and C = faces[f, c+1] (winding order);
+    each vertex's triangles in ring order (model.fans), C of one the A of the next.
     """
     b = faces.reshape(-1)
     a = np.roll(faces, 1, axis=1).reshape(-1)
@@ -338,7 +340,8 @@ def vertex_fans(faces: np.ndarray, vertex_count: int):
     order = np.argsort(b, kind="stable")
     counts = np.bincount(b, minlength=vertex_count)
     ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-    return ptr, a[order].astype(np.int32), c[order].astype(np.int32)
+    fan_a, fan_c = ring_order(ptr, a[order].astype(np.int32), c[order].astype(np.int32))
+    return ptr, fan_a, fan_c
 
 
 def edge_mean_to_vertex(edges: np.ndarray, edge_values: np.ndarray, vertex_count: int) -> np.ndarray:

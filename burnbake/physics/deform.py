@@ -2,12 +2,33 @@
 
 import math
 
+import numpy as np
+
 from burnbake.physics.jit import device
 
 
 @device
+def cevian_fraction(k, d_sq, t_max):
+    """t = λ / d with λ = k / d, i.e. k / d²: the fraction of B's edge (of squared length d_sq)
+    to a corner at which the cevian's foot sits (MODEL §4), clamped to [0, t_max]. No square
+    root; computed in d_sq's precision (the vertex pass's float32)."""
+    return min(max(k / d_sq, np.float32(0.0)), t_max)
+
+
+@device
+def cevian_weights(t2, t1):
+    """(w_a, w_c) with B' = B + w_a (A − B) + w_c (C − B), where the cevians A–P1 and C–P2
+    meet: t2 the fraction along BA (of corner A), t1 along BC (of C)."""
+    one = np.float32(1.0)
+    inv = one / (one - t1 * t2)
+    return t2 * (one - t1) * inv, t1 * (one - t2) * inv
+
+
+@device
 def cevian_point(bx, by, bz, ax, ay, az, cx, cy, cz, k_a, k_c, t_max, min_edge):
-    """Where the burning corner B of triangle A-B-C moves (MODEL §4 with its erratum).
+    """Where the burning corner B of triangle A-B-C moves (MODEL §4 with its erratum): one
+    triangle's share of the vertex pass, which computes the same with each ring vertex's
+    fraction shared by its two triangles (vertex.step_vertex).
 
     k_a = βρL (times φ when A is inside the heat boundary) and k_c likewise for C, so that
     λ = k_a / d2 and µ = k_c / d1, with d1 = |BC| and d2 = |BA|. Then t2 = λ / d2 and t1 = µ / d1
@@ -27,12 +48,7 @@ def cevian_point(bx, by, bz, ax, ay, az, cx, cy, cz, k_a, k_c, t_max, min_edge):
     d1_sq = bcx * bcx + bcy * bcy + bcz * bcz  # d1² = |BC|²
     if d1_sq < min_edge * min_edge or d2_sq < min_edge * min_edge:
         return False, bx, by, bz
-    # t2 = λ / d2 with λ = k_a / d2, i.e. k_a / d2²: no square root needed (likewise t1)
-    t2 = min(max(k_a / d2_sq, 0.0), t_max)
-    t1 = min(max(k_c / d1_sq, 0.0), t_max)
-    inv = 1.0 / (1.0 - t1 * t2)
-    wa = t2 * (1.0 - t1) * inv
-    wc = t1 * (1.0 - t2) * inv
+    wa, wc = cevian_weights(cevian_fraction(k_a, d2_sq, t_max), cevian_fraction(k_c, d1_sq, t_max))
     return True, bx + wa * bax + wc * bcx, by + wa * bay + wc * bcy, bz + wa * baz + wc * bcz
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from burnbake.physics.jit import device
 from burnbake.physics import BURNING, COLD
 from burnbake.physics.burn import char_level, temperature, vertex_state
-from burnbake.physics.deform import cevian_point, flow_share, melt_drop
+from burnbake.physics.deform import cevian_fraction, cevian_weights, flow_share, melt_drop
 from burnbake.physics.heat import arrival_step, boundary_value, theta
 from burnbake.physics.look import (NOISE_CRACK, NOISE_PHASE, NOISE_SPOT, char_progress, surface_albedo,
                    surface_emission)
@@ -45,71 +45,53 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
     (units/s²), dt (s)), floats in a tuple (an inlined call takes at most 30 arguments).
     """
     cooldown, ember, viscosity, stretch, spread, gravity, dt = melt
-    hs = heat_step[v]
-    x = pos_in[v, 0]
-    y = pos_in[v, 1]
-    z = pos_in[v, 2]
-    lv = L[v]
-    state = vertex_state(n, hs, delay, lv, L0[v])
+    u = np.uint32(v)  # unsigned: numba adds no negative-index wrap-around to its loads
+    hs = heat_step[u]
+    x = pos_in[u, 0]
+    y = pos_in[u, 1]
+    z = pos_in[u, 2]
+    lv = L[u]
+    state = vertex_state(n, hs, delay, lv, L0[u])
     if state == COLD:
-        pos_out[v, 0] = x
-        pos_out[v, 1] = y
-        pos_out[v, 2] = z
-        drop_out[v] = drop_in[v]
+        pos_out[u, 0] = x
+        pos_out[u, 1] = y
+        pos_out[u, 2] = z
+        drop_out[u] = drop_in[u]
         return
-    heat = temperature(state, n, hs, delay, lv, L0[v], cooldown, ember)
-    if state == BURNING:
-        b = vertex_block[v]
+    heat = temperature(state, n, hs, delay, lv, L0[u], cooldown, ember)
+    burning = state == BURNING
+    k = np.float32(0.0)
+    k_in = np.float32(0.0)
+    if burning:
+        b = vertex_block[u]
         if relative:
-            fuel = (lv / L0[v]) * k_scale
+            fuel = (lv / L0[u]) * k_scale
         else:
             fuel = lv * k_scale
-        k = beta[b] * rho[b] * fuel  # βρL
-        k_in = k * phi[b]  # φβρL: the bond to a neighbour inside the boundary is weaker
-        sx = 0.0
-        sy = 0.0
-        sz = 0.0
-        count = 0
-        for i in range(fan_ptr[v], fan_ptr[v + 1]):
-            a = fan_a[i]
-            c = fan_c[i]
-            k_a = k_in if heat_step[a] <= n else k
-            k_c = k_in if heat_step[c] <= n else k
-            ok, px, py, pz = cevian_point(
-                x, y, z,
-                pos_in[a, 0], pos_in[a, 1], pos_in[a, 2],
-                pos_in[c, 0], pos_in[c, 1], pos_in[c, 2],
-                k_a, k_c, t_max, min_edge,
-            )
-            if ok:
-                sx += px
-                sy += py
-                sz += pz
-                count += 1
+        # βρL, and φβρL for a neighbour inside the boundary (a weaker bond); float32 like the
+        # positions (the offsets they give are summed before they are added to B)
+        k = np.float32(beta[b] * rho[b] * fuel)
+        k_in = np.float32(k * phi[b])
+    # the fan's cevian offsets (when BURNING) and its ring's drops, in one pass over it
+    sx, sy, sz, count, total, low, corners = ring_pass(
+        u, n, x, y, z, burning, k, k_in, np.float32(t_max), min_edge * min_edge, pos_in,
+        heat_step, fan_ptr, fan_a, fan_c, drop_in)
+    if burning:
         if count > 0:  # the mean of B' over the fan
-            x = sx / count
-            y = sy / count
-            z = sz / count
-        L[v] = lv - 1
+            x = x + sx / np.float32(count)
+            y = y + sy / np.float32(count)
+            z = z + sz / np.float32(count)
+        L[u] = lv - 1
     # every heated vertex sinks along gravity (READY, BURNING, BURNT, INERT), sharing the sag
     # of its ring: the mean and the lowest bound over the fan's corners (each ring vertex twice)
-    drop = drop_in[v]
-    total = 0.0
-    low = 3.0e38
-    corners = 0
-    for i in range(fan_ptr[v], fan_ptr[v + 1]):
-        da = drop_in[fan_a[i]]
-        dc = drop_in[fan_c[i]]
-        total += da + dc
-        low = min(low, min(da, dc))
-        corners += 2
+    drop = drop_in[u]
     if corners == 0:
         low = drop
         total = drop
         corners = 1
-    hold = 3.0e38 if below[v] < 0 else drop_in[below[v]]
-    sunk = melt_drop(drop, total / corners, low, hold, heat, meltability[v], gravity, dt,
-                     viscosity, outward[v, 3], stretch)
+    hold = 3.0e38 if below[u] < 0 else drop_in[below[u]]
+    sunk = melt_drop(drop, total / corners, low, hold, heat, meltability[u], gravity, dt,
+                     viscosity, outward[u, 3], stretch)
     if up == 0:
         h = x
     elif up == 1:
@@ -121,16 +103,16 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
     if use_floor and want < floor:
         lowered = min(h, floor)  # never below the floor (nor lifted onto it)
     blocked = lowered - want
-    drop_out[v] = drop + (h - lowered)
+    drop_out[u] = drop + (h - lowered)
     if up == 0:
         x = lowered
     elif up == 1:
         y = lowered
     else:
         z = lowered
-    ox = outward[v, 0]
-    oy = outward[v, 1]
-    oz = outward[v, 2]
+    ox = outward[u, 0]
+    oy = outward[u, 1]
+    oz = outward[u, 2]
     side = math.sqrt(ox * ox + oy * oy + oz * oz)
     if blocked > 0.0 and spread > 0.0 and side > 1e-6:
         # what the floor stops flows outward (none under a flat bottom, all of it off a wall):
@@ -140,27 +122,94 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
         ox /= side
         oy /= side
         oz /= side
-        gone = ((pos_in[v, 0] - rest[v, 0]) * ox + (pos_in[v, 1] - rest[v, 1]) * oy
-                + (pos_in[v, 2] - rest[v, 2]) * oz)
+        gone = ((pos_in[u, 0] - rest[u, 0]) * ox + (pos_in[u, 1] - rest[u, 1]) * oy
+                + (pos_in[u, 2] - rest[u, 2]) * oz)
         flow = min(blocked, max(0.0, spread * side * (total / corners - drop) - gone))
         fx = flow * ox
         fy = flow * oy
         fz = flow * oz
         share = 1.0
-        for i in range(fan_ptr[v], fan_ptr[v + 1]):
+        for i in range(fan_ptr[u], fan_ptr[v + 1]):
             for a in (fan_a[i], fan_c[i]):
-                rx = rest[v, 0] - rest[a, 0]
-                ry = rest[v, 1] - rest[a, 1]
-                rz = rest[v, 2] - rest[a, 2]
+                rx = rest[u, 0] - rest[a, 0]
+                ry = rest[u, 1] - rest[a, 1]
+                rz = rest[u, 2] - rest[a, 2]
                 limit = (1.0 + stretch) * math.sqrt(rx * rx + ry * ry + rz * rz)
                 share = min(share, flow_share(x, y, z, fx, fy, fz, pos_in[a, 0], pos_in[a, 1],
                                               pos_in[a, 2], limit))
         x += share * fx
         y += share * fy
         z += share * fz
-    pos_out[v, 0] = x
-    pos_out[v, 1] = y
-    pos_out[v, 2] = z
+    pos_out[u, 0] = x
+    pos_out[u, 1] = y
+    pos_out[u, 2] = z
+
+
+@device(inline=True)
+def ring_pass(v, n, x, y, z, burning, k, k_in, t_max, short_sq, pos_in, heat_step, fan_ptr,
+              fan_a, fan_c, drop_in):
+    """One pass over vertex v's fan (at x, y, z): (sx, sy, sz, count) the sum of its
+    triangles' cevian offsets B' − B when `burning` (deform.cevian_point's, each ring vertex's
+    edge and fraction computed once and shared by its two triangles when the fan is in ring
+    order, model.fans) and how many triangles gave one (none with an edge² under short_sq);
+    (total, low, corners) the sum, least and count of the drops at its triangles' corners.
+
+    k, k_in, t_max float32: the cevian's k toward a neighbour outside / inside the boundary.
+    """
+    zero = np.float32(0.0)
+    sx = zero
+    sy = zero
+    sz = zero
+    count = 0
+    total = 0.0
+    low = 3.0e38
+    corners = 0
+    prev = -1
+    # corner A: when it is the previous triangle's C, carried over from it (its drop, edge
+    # from B, fraction and whether that edge is too short); else loaded
+    drop_a = zero
+    ax = zero
+    ay = zero
+    az = zero
+    t_a = zero
+    short_a = False
+    for i in range(fan_ptr[v], fan_ptr[v + 1]):
+        if fan_a[i] != prev:
+            a = np.uint32(fan_a[i])
+            drop_a = drop_in[a]
+            if burning:
+                ax = pos_in[a, 0] - x
+                ay = pos_in[a, 1] - y
+                az = pos_in[a, 2] - z
+                d_sq = ax * ax + ay * ay + az * az
+                short_a = d_sq < short_sq
+                t_a = cevian_fraction(k_in if heat_step[a] <= n else k, d_sq, t_max)
+        prev = fan_c[i]
+        c = np.uint32(prev)
+        drop_c = drop_in[c]
+        total += drop_a + drop_c
+        low = min(low, min(drop_a, drop_c))
+        corners += 2
+        drop_a = drop_c
+        if burning:
+            cx = pos_in[c, 0] - x
+            cy = pos_in[c, 1] - y
+            cz = pos_in[c, 2] - z
+            d_sq = cx * cx + cy * cy + cz * cz
+            short_c = d_sq < short_sq
+            t_c = cevian_fraction(k_in if heat_step[c] <= n else k, d_sq, t_max)
+            if not (short_a or short_c):
+                wa, wc = cevian_weights(t_a, t_c)
+                sx += wa * ax + wc * cx
+                sy += wa * ay + wc * cy
+                sz += wa * az + wc * cz
+                count += 1
+            ax = cx
+            ay = cy
+            az = cz
+            t_a = t_c
+            short_a = short_c
+    return sx, sy, sz, count, total, low, corners
 
 
 @device
