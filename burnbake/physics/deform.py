@@ -9,47 +9,22 @@ from burnbake.physics.jit import device
 
 @device
 def cevian_fraction(k, d_sq, t_max):
-    """t = λ / d with λ = k / d, i.e. k / d²: the fraction of B's edge (of squared length d_sq)
-    to a corner at which the cevian's foot sits (MODEL §4), clamped to [0, t_max]. No square
-    root; computed in d_sq's precision (the vertex pass's float32)."""
+    """Where the burning corner B's cevian foot sits on its edge to a corner (MODEL §4 with its
+    erratum): k = βρL (times φ when that corner is inside the heat boundary) gives λ = k / d
+    and t = λ / d = k / d² (d_sq = d², no square root), the fraction of the edge, clamped to
+    [0, t_max]. In d_sq's precision (the vertex pass's float32)."""
     return min(max(k / d_sq, np.float32(0.0)), t_max)
 
 
 @device
 def cevian_weights(t2, t1):
-    """(w_a, w_c) with B' = B + w_a (A − B) + w_c (C − B), where the cevians A–P1 and C–P2
-    meet: t2 the fraction along BA (of corner A), t1 along BC (of C)."""
+    """(w_a, w_c) with B' = B + w_a (A − B) + w_c (C − B), where the cevians A–P1 and C–P2 of
+    triangle A-B-C meet: t2 the fraction along BA at which P2 sits, t1 along BC (P1), so
+    B' = B + [t2 (1 − t1)(A − B) + t1 (1 − t2)(C − B)] / (1 − t1 t2). A triangle with an edge
+    shorter than min_edge gives no B' (vertex.ring_pass skips it)."""
     one = np.float32(1.0)
     inv = one / (one - t1 * t2)
     return t2 * (one - t1) * inv, t1 * (one - t2) * inv
-
-
-@device
-def cevian_point(bx, by, bz, ax, ay, az, cx, cy, cz, k_a, k_c, t_max, min_edge):
-    """Where the burning corner B of triangle A-B-C moves (MODEL §4 with its erratum): one
-    triangle's share of the vertex pass, which computes the same with each ring vertex's
-    fraction shared by its two triangles (vertex.step_vertex).
-
-    k_a = βρL (times φ when A is inside the heat boundary) and k_c likewise for C, so that
-    λ = k_a / d2 and µ = k_c / d1, with d1 = |BC| and d2 = |BA|. Then t2 = λ / d2 and t1 = µ / d1
-    are the fractions of BA and BC at which P2 and P1 sit, and B' is where the cevians A–P1 and
-    C–P2 meet: B' = B + [t2 (1 − t1)(A − B) + t1 (1 − t2)(C − B)] / (1 − t1 t2).
-
-    Returns (ok, x, y, z); ok is False for a triangle with an edge shorter than `min_edge`,
-    which the caller skips.
-    """
-    bax = ax - bx
-    bay = ay - by
-    baz = az - bz
-    bcx = cx - bx
-    bcy = cy - by
-    bcz = cz - bz
-    d2_sq = bax * bax + bay * bay + baz * baz  # d2² = |BA|²
-    d1_sq = bcx * bcx + bcy * bcy + bcz * bcz  # d1² = |BC|²
-    if d1_sq < min_edge * min_edge or d2_sq < min_edge * min_edge:
-        return False, bx, by, bz
-    wa, wc = cevian_weights(cevian_fraction(k_a, d2_sq, t_max), cevian_fraction(k_c, d1_sq, t_max))
-    return True, bx + wa * bax + wc * bcx, by + wa * bay + wc * bcy, bz + wa * baz + wc * bcz
 
 
 @device

@@ -149,7 +149,7 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
 def ring_pass(v, n, x, y, z, burning, k, k_in, t_max, short_sq, pos_in, heat_step, fan_ptr,
               fan_a, fan_c, drop_in):
     """One pass over vertex v's fan (at x, y, z): (sx, sy, sz, count) the sum of its
-    triangles' cevian offsets B' − B when `burning` (deform.cevian_point's, each ring vertex's
+    triangles' cevian offsets B' − B when `burning` (deform.cevian_weights, each ring vertex's
     edge and fraction computed once and shared by its two triangles when the fan is in ring
     order, model.fans) and how many triangles gave one (none with an edge² under short_sq);
     (total, low, corners) the sum, least and count of the drops at its triangles' corners.
