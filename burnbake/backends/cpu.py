@@ -26,6 +26,27 @@ from burnbake.physics.vertex import (arrival_vertex, face_normal, frame_vertex, 
 from burnbake.backends.cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
                             smoke_kernel, smolder_kernel)
 
+# vertices per chunk of the vertex pass: each vertex writes only its own slots, so how the
+# chunks are shared out changes no result
+VERTEX_CHUNK = 1024
+
+
+@numba.njit(cache=True, nogil=True)
+def vertex_chunks(vertex_count):
+    """(chunks, stride): the vertex pass's chunks of VERTEX_CHUNK, and a stride coprime to
+    their count near 0.618 of it, so that chunk (j · stride) mod chunks, j = 0, 1, 2, ...,
+    visits every chunk once and any run of consecutive j (a thread's static share of a
+    prange) is spread evenly over the whole range (the golden-ratio sequence)."""
+    chunks = (vertex_count + VERTEX_CHUNK - 1) // VERTEX_CHUNK
+    stride = max(1, (chunks * 618) // 1000)
+    while True:
+        a, b = stride, chunks
+        while b:
+            a, b = b, a % b
+        if a <= 1:
+            return chunks, stride
+        stride += 1
+
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 
 
@@ -84,11 +105,17 @@ def steps_kernel(count, n0, pos_a, pos_b, L, heat_step, L0, meltability, vertex_
             src, dst = pos_b, pos_a
             own_prev, own = own_b, own_a
             drop_in, drop_out = drop_b, drop_a
-        for v in prange(pos_a.shape[0]):
-            step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
-                        beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale, t_max,
-                        min_edge, up, floor, use_floor, drop_in, drop_out, rest, outward,
-                        below, melt)
+        # the heated vertices lie where the fire is, often one end of the index range (the
+        # bench's 1M sphere half way: 22% heated in the first half, 81% in the second), so the
+        # threads' shares of the pass are chunks strewn over the range, not one half each
+        chunks, stride = vertex_chunks(pos_a.shape[0])
+        for j in prange(chunks):
+            first = ((j * stride) % chunks) * VERTEX_CHUNK
+            for v in range(first, min(first + VERTEX_CHUNK, pos_a.shape[0])):
+                step_vertex(v, n, src, dst, L, heat_step, L0, meltability, vertex_block,
+                            beta, rho, phi, fan_ptr, fan_a, fan_c, delay, relative, k_scale,
+                            t_max, min_edge, up, floor, use_floor, drop_in, drop_out, rest,
+                            outward, below, melt)
         if blocks_on or particles_on:
             # after the vertex pass: the blocks' counts (flames are drawn by them too)
             tally_kernel(n, member_ptr, members, rest, L, heat_step, L0, delay, cooldown,
