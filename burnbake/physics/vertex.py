@@ -145,6 +145,19 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
     pos_out[u, 2] = z
 
 
+@device
+def ring_corner(a, n, x, y, z, k, k_in, t_max, short_sq, pos_in, heat_step):
+    """Ring vertex a seen from B at (x, y, z): its edge a − B, whether the edge² is under
+    short_sq, and its cevian fraction (deform.cevian_fraction with k_in when a is inside the
+    boundary at step n, else k)."""
+    ex = pos_in[a, 0] - x
+    ey = pos_in[a, 1] - y
+    ez = pos_in[a, 2] - z
+    d_sq = ex * ex + ey * ey + ez * ez
+    return ex, ey, ez, d_sq < short_sq, cevian_fraction(k_in if heat_step[a] <= n else k,
+                                                         d_sq, t_max)
+
+
 @device(inline=True)
 def ring_pass(v, n, x, y, z, burning, k, k_in, t_max, short_sq, pos_in, heat_step, fan_ptr,
               fan_a, fan_c, drop_in):
@@ -178,12 +191,8 @@ def ring_pass(v, n, x, y, z, burning, k, k_in, t_max, short_sq, pos_in, heat_ste
             a = np.uint32(fan_a[i])
             drop_a = drop_in[a]
             if burning:
-                ax = pos_in[a, 0] - x
-                ay = pos_in[a, 1] - y
-                az = pos_in[a, 2] - z
-                d_sq = ax * ax + ay * ay + az * az
-                short_a = d_sq < short_sq
-                t_a = cevian_fraction(k_in if heat_step[a] <= n else k, d_sq, t_max)
+                ax, ay, az, short_a, t_a = ring_corner(a, n, x, y, z, k, k_in, t_max, short_sq,
+                                                       pos_in, heat_step)
         prev = fan_c[i]
         c = np.uint32(prev)
         drop_c = drop_in[c]
@@ -192,12 +201,8 @@ def ring_pass(v, n, x, y, z, burning, k, k_in, t_max, short_sq, pos_in, heat_ste
         corners += 2
         drop_a = drop_c
         if burning:
-            cx = pos_in[c, 0] - x
-            cy = pos_in[c, 1] - y
-            cz = pos_in[c, 2] - z
-            d_sq = cx * cx + cy * cy + cz * cz
-            short_c = d_sq < short_sq
-            t_c = cevian_fraction(k_in if heat_step[c] <= n else k, d_sq, t_max)
+            cx, cy, cz, short_c, t_c = ring_corner(c, n, x, y, z, k, k_in, t_max, short_sq,
+                                                   pos_in, heat_step)
             if not (short_a or short_c):
                 wa, wc = cevian_weights(t_a, t_c)
                 sx += wa * ax + wc * cx
