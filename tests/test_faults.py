@@ -229,9 +229,9 @@ def test_a_signal_at_the_rename_says_the_cache_was_written(ball, tmp_path, monke
 def test_sigterm_while_loading_is_not_bad_input(ball, tmp_path, monkeypatch, swallowed):
     """trimesh parsing when SIGTERM comes; with ``swallowed`` it turns the signal into its own
     error (as its ``except BaseException`` blocks do): still exit 1, not 2."""
-    from burnbake.inputs.mesh import read as mesh_module
+    import trimesh  # the reader imports it when a mesh is read (inputs/mesh/read.py)
 
-    real = mesh_module.trimesh.load
+    real = trimesh.load
 
     def load(*a, **k):
         try:
@@ -243,7 +243,7 @@ def test_sigterm_while_loading_is_not_bad_input(ball, tmp_path, monkeypatch, swa
             raise ValueError(f"could not parse: {e!r}") from None
         return real(*a, **k)
 
-    monkeypatch.setattr(mesh_module.trimesh, "load", load)
+    monkeypatch.setattr(trimesh, "load", load)
     out = tmp_path / "t.usdc"
     r = CliRunner().invoke(cli, ["bake", str(ball[0]), "-o", str(out), "-q", "--frames", "1:3"])
     assert (r.exit_code, r.stderr) == (143, "burnbake: terminated; nothing was written\n")
