@@ -18,6 +18,7 @@ from burnbake.model.build import FrameArrays, FrameOutputs
 from burnbake.backends.cpu_pools import particle_frame
 from burnbake.model.particles import interior_arrays
 from burnbake.backends import twins
+from burnbake.backends.twins import VERTEX_CHUNK, vertex_chunks
 from burnbake.physics.blocks import skin_vertex, tally_block, turn_block
 from burnbake.physics.look import NOISE_FIELDS, look_noise_vertex
 from burnbake.physics.support import pieces_step, world_block
@@ -25,27 +26,6 @@ from burnbake.physics.vertex import (arrival_vertex, face_normal, frame_vertex, 
                                      step_vertex, theta_vertex)
 from burnbake.backends.cpu_particles import (fire_frame_kernel, fire_kernel, particles_step, smoke_frame_kernel,
                             smoke_kernel, smolder_kernel)
-
-# vertices per chunk of the vertex pass: each vertex writes only its own slots, so how the
-# chunks are shared out changes no result
-VERTEX_CHUNK = 1024
-
-
-@numba.njit(cache=True, nogil=True)
-def vertex_chunks(vertex_count):
-    """(chunks, stride): the vertex pass's chunks of VERTEX_CHUNK, and a stride coprime to
-    their count near 0.618 of it, so that chunk (j · stride) mod chunks, j = 0, 1, 2, ...,
-    visits every chunk once and any run of consecutive j (a thread's static share of a
-    prange) is spread evenly over the whole range (the golden-ratio sequence)."""
-    chunks = (vertex_count + VERTEX_CHUNK - 1) // VERTEX_CHUNK
-    stride = max(1, (chunks * 618) // 1000)
-    while True:
-        a, b = stride, chunks
-        while b:
-            a, b = b, a % b
-        if a <= 1:
-            return chunks, stride
-        stride += 1
 
 _JIT = dict(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 

@@ -130,3 +130,27 @@ def signatures(kernel) -> list:
     """Every signature ``kernel`` and the twins made of it were compiled for."""
     family = _FAMILY.get(kernel.py_func.__qualname__, [kernel])
     return [sig for k in family for sig in k.signatures]
+
+
+# vertices per chunk of the CPU vertex pass (steps_kernel): each vertex writes only its own slots,
+# so how the chunks are shared out changes no result. The CUDA pass needs no such schedule (its
+# grid-stride loop interleaves the range by itself), so this lives here, beside the other ways
+# a CPU region is shared out, not among the launchers that have CUDA twins.
+VERTEX_CHUNK = 1024
+
+
+@numba.njit(cache=True, nogil=True)
+def vertex_chunks(vertex_count):
+    """(chunks, stride): the vertex pass's chunks of VERTEX_CHUNK, and a stride coprime to
+    their count near 0.618 of it, so that chunk (j · stride) mod chunks, j = 0, 1, 2, ...,
+    visits every chunk once and any run of consecutive j (a thread's static share of a
+    prange) is spread evenly over the whole range (the golden-ratio sequence)."""
+    chunks = (vertex_count + VERTEX_CHUNK - 1) // VERTEX_CHUNK
+    stride = max(1, (chunks * 618) // 1000)
+    while True:
+        a, b = stride, chunks
+        while b:
+            a, b = b, a % b
+        if a <= 1:
+            return chunks, stride
+        stride += 1
