@@ -122,7 +122,7 @@ def pick(kernel, n: int):
     if worth_parallel(n):
         return threads_for(kernel, True)
     if n < config.PARALLEL_MIN_ITEMS:
-        return serial(kernel)  # runs on the calling thread: no thread count to set or cap
+        return threads_for(serial(kernel), True)
     return threads_for(kernel, False)
 
 
