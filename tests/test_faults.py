@@ -568,9 +568,12 @@ def test_a_killed_batch_workers_lock_is_removed_unless_another_holds_it(tmp_path
     out = tmp_path / "o.usdc"
     dead = 4194001
     temp_path(out, dead).write_bytes(b"partial")
+    # USD's save writes a sibling and renames it over the temporary: a kill between leaves it
+    (tmp_path / f".o.usdc.{dead}.tmp.9l6b66").write_bytes(b"partial")
     (tmp_path / ".o.usdc.lock").write_text(f"pid={dead} host=h command=bake since=x\n")
     gone = remove_temporaries(str(out), dead)
-    assert sorted(p.name for p in gone) == [f".o.usdc.{dead}.tmp.usdc", ".o.usdc.lock"]
+    assert sorted(p.name for p in gone) == [f".o.usdc.{dead}.tmp.9l6b66",
+                                            f".o.usdc.{dead}.tmp.usdc", ".o.usdc.lock"]
     assert _others(tmp_path) == []
     with TargetLock(out):  # a live bake's lock stays
         assert remove_temporaries(str(out), dead) == []
@@ -603,3 +606,24 @@ def test_a_bake_says_which_stale_temporaries_it_removed(ball, tmp_path):
         "burnbake: removed the stale temporary .out.usdc.4194100.tmp.usdc (")
     assert r.stderr.splitlines()[0].endswith(", pid 4194100 is not running)")
     assert not stale.exists()
+
+
+def test_a_save_killed_before_usd_renamed_its_sibling_is_cleaned(ball, tmp_path):
+    """USD saves a crate to ``.NAME.PID.tmp.XXXXXX`` and renames it over the temporary; a
+    worker killed between the two (CI saw it: SIGKILL during Stage.CreateNew) left the
+    sibling, which neither the next bake nor `burnbake clean` knew as a temporary."""
+    mesh, previous = ball
+    sibling = tmp_path / ".out.usdc.4194100.tmp.9l6b66"
+    sibling.write_bytes(previous)
+    r = CliRunner().invoke(cli, ["info", str(sibling)])
+    assert r.exit_code == 2 and "unfinished temporary" in r.stderr
+    r = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "out.usdc"),
+                                 "--frames", "1:2"])
+    assert r.exit_code == 0, r.stderr
+    assert r.stderr.splitlines()[0].startswith(
+        f"burnbake: removed the stale temporary {sibling.name} (")
+    assert not sibling.exists()
+    sibling.write_bytes(previous)
+    r = CliRunner().invoke(cli, ["clean", str(tmp_path)])
+    assert r.exit_code == 0 and f"removed {sibling}" in r.stdout, r.stdout
+    assert not sibling.exists() and _others(tmp_path, "out.usdc") == []

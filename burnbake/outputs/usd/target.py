@@ -1,6 +1,8 @@
 """The files beside a cache: the temporary a bake writes, the lock it holds, and stale ones.
 
     .NAME.PID.tmp.usdc   the temporary, renamed onto NAME when complete (PID: its writer)
+    .NAME.PID.tmp.XXXXXX USD's own sibling of the temporary while it saves (Sdf writes the crate
+                         there and renames it over the temporary); one stays if the save is killed
     .NAME.lock           held with fcntl.flock by the one writer of NAME; says who holds it
 
 Where ``.NAME.PID.tmp.usdc`` would pass the file system's 255-byte limit, NAME in both is
@@ -30,7 +32,10 @@ _NAME_MAX = 255
 _PID_DIGITS = 10  # room for any pid, so a name's form does not depend on the pid
 # Linux's PID_MAX_LIMIT (4M): no process, hence no bake, has a pid above it, and none has pid 0
 PID_LIMIT = 1 << 22
-_TEMP = re.compile(r"^\.(?P<stem>.+\.usd[ac]?)\.(?P<pid>\d+)\.tmp\.usd[ac]?$", re.IGNORECASE)
+# the temporary, or USD's save sibling of it (TfSafeOutputFile: the name less its suffix, then
+# mkstemp's six letters and digits)
+_TEMP = re.compile(r"^\.(?P<stem>.+\.usd[ac]?)\.(?P<pid>\d+)\.tmp\.(usd[ac]?|[A-Za-z0-9]{6})$",
+                   re.IGNORECASE)
 _LOCK = re.compile(r"^\.(?P<stem>.+\.usd[ac]?)\.lock$", re.IGNORECASE)
 # flock errors of a file system without locks (some network and FUSE mounts)
 _NO_LOCKS = (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL)
@@ -83,9 +88,22 @@ def temp_path(target, pid: int | None = None) -> pathlib.Path:
 
 
 def parse_temp(path) -> tuple[str, int] | None:
-    """(NAME, pid) when ``path`` is named like a burnbake temporary, else None."""
+    """(NAME, pid) when ``path`` is named like a burnbake temporary (or USD's save sibling of
+    one), else None."""
     m = _TEMP.match(pathlib.Path(path).name)
     return (m["stem"], int(m["pid"])) if m else None
+
+
+def save_siblings(temp) -> list[pathlib.Path]:
+    """The siblings USD's save of ``temp`` left beside it (a save killed before its rename)."""
+    temp = pathlib.Path(temp)
+    prefix = temp.name[:-len(temp.suffix)] + "."
+    try:
+        names = os.listdir(temp.parent)
+    except OSError:
+        return []
+    return [temp.parent / n for n in sorted(names)
+            if n.startswith(prefix) and re.fullmatch(r"[A-Za-z0-9]{6}", n[len(prefix):])]
 
 
 def size_text(n: int) -> str:

@@ -18,7 +18,8 @@ from pathlib import Path
 
 from burnbake.base import config
 from burnbake.base.errors import InputError
-from burnbake.outputs.usd.target import TargetBusy, TargetLock, target_files, temp_path
+from burnbake.outputs.usd.target import (TargetBusy, TargetLock, save_siblings, target_files,
+                                         temp_path)
 from burnbake.run.batch.manifest import Job
 from burnbake.run.batch.worker import serve
 
@@ -51,11 +52,12 @@ def _death(code: int | None) -> str:
 
 def remove_temporaries(output: str, pid: int) -> list[Path]:
     """Remove the temporaries a dead worker ``pid`` left beside ``output`` (outputs/usd/target.py
-    names them; a .usda bake has a crate one beside its text one), and its lock file, unless
-    another bake holds it now."""
+    names them; a .usda bake has a crate one beside its text one, and a worker killed while USD
+    saved leaves USD's sibling of it), and its lock file, unless another bake holds it now."""
     temp = temp_path(output, pid)
     gone = []
-    for p in dict.fromkeys((temp, temp.with_suffix(".usdc"))):
+    temps = (temp, temp.with_suffix(".usdc"))
+    for p in dict.fromkeys((*temps, *(s for t in temps for s in save_siblings(t)))):
         try:
             p.unlink()
             gone.append(p)
