@@ -150,14 +150,19 @@ def _visual_uv(geom) -> np.ndarray | None:
     return uv[:, :2]
 
 
-def _loaded_normals(geom, transform) -> np.ndarray | None:
-    """(n, 3) float64 unit vertex normals the file gave (trimesh keeps them in its cache; they
-    are not computed here), turned by the node transform (its inverse transpose), or None."""
+def _loaded_normals(geom) -> np.ndarray | None:
+    """(n, 3) float64 vertex normals the file gave (trimesh keeps them in its cache; they are
+    not computed here), or None."""
     if "vertex_normals" not in geom._cache:
         return None
     normals = np.asarray(geom._cache["vertex_normals"], dtype=np.float64)
     if normals.shape != (len(geom.vertices), 3) or not np.isfinite(normals).all():
         return None
+    return normals
+
+
+def _turned_normals(normals: np.ndarray, transform: np.ndarray) -> np.ndarray:
+    """Unit normals turned by the node transform (its inverse transpose)."""
     normals = normals @ np.linalg.inv(transform[:3, :3])  # rows: n' = M^-T n
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
@@ -192,6 +197,31 @@ def _material_name(geom) -> str | None:
     return str(name) if name else None
 
 
+def _part(where: str, vertices, faces, transform, *, geometry: str, node: str,
+          nodes: tuple[str, ...], material: str | None, uv=None, normals=None,
+          color=None) -> _Part:
+    """One geometry instance in world coordinates: its node transform applied to positions
+    and normals, and a mirroring transform's winding turned back (uv, normals per corner)."""
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise refuse(where, f"geometry {geometry!r} has face indices outside its vertices")
+    transform = np.asarray(transform, dtype=np.float64)
+    with np.errstate(all="ignore"):  # an inf coordinate is refused in clean.prepare, in one line
+        vertices = vertices @ transform[:3, :3].T + transform[:3, 3]
+    face_uv = None if uv is None else uv[faces].astype(np.float32)
+    corner_normal = None
+    if normals is not None:
+        corner_normal = _turned_normals(normals, transform)[faces].astype(np.float32)
+    if np.linalg.det(transform[:3, :3]) < 0:
+        # A mirroring node turns the winding inside out: swap two corners to keep it CCW.
+        faces = faces[:, [0, 2, 1]]
+        face_uv = None if face_uv is None else face_uv[:, [0, 2, 1]]
+        corner_normal = None if corner_normal is None else corner_normal[:, [0, 2, 1]]
+    aliases = [geometry] + ([material] if material is not None else []) + list(nodes)
+    return _Part(vertices=vertices, faces=faces, uv=face_uv, color=color, geometry=geometry,
+                 node=node, nodes=nodes, aliases=tuple(dict.fromkeys(aliases)),
+                 normals=corner_normal)
+
+
 def _flatten(scene, where: str) -> list[_Part]:
     """Every triangle mesh instance of the scene with its node transform applied."""
     trimesh = _trimesh()
@@ -211,38 +241,10 @@ def _flatten(scene, where: str) -> list[_Part]:
         if len(faces) == 0:
             points += len(vertices)
             continue
-        if faces.min() < 0 or faces.max() >= len(vertices):
-            raise refuse(where, f"geometry {geom_name!r} has face indices outside its vertices")
-        transform = np.asarray(transform, dtype=np.float64)
-        with np.errstate(all="ignore"):  # an inf coordinate is refused in clean.prepare, in one line
-            vertices = vertices @ transform[:3, :3].T + transform[:3, 3]
-        uv = _visual_uv(geom)
-        face_uv = None if uv is None else uv[faces].astype(np.float32)
-        normals = _loaded_normals(geom, transform)
-        corner_normal = None if normals is None else normals[faces].astype(np.float32)
-        if np.linalg.det(transform[:3, :3]) < 0:
-            # A mirroring node turns the winding inside out: swap two corners to keep it CCW.
-            faces = faces[:, [0, 2, 1]]
-            face_uv = None if face_uv is None else face_uv[:, [0, 2, 1]]
-            corner_normal = None if corner_normal is None else corner_normal[:, [0, 2, 1]]
-        aliases = [str(geom_name)]
-        if (material := _material_name(geom)) is not None:
-            aliases.append(material)
-        nodes = tuple(_node_names(scene.graph, node))
-        aliases += nodes
-        parts.append(
-            _Part(
-                vertices=vertices,
-                faces=faces,
-                uv=face_uv,
-                color=_visual_color(geom),
-                geometry=str(geom_name),
-                node=str(node),
-                nodes=nodes,
-                aliases=tuple(dict.fromkeys(aliases)),
-                normals=corner_normal,
-            )
-        )
+        parts.append(_part(where, vertices, faces, transform, geometry=str(geom_name),
+                           node=str(node), nodes=tuple(_node_names(scene.graph, node)),
+                           material=_material_name(geom), uv=_visual_uv(geom),
+                           normals=_loaded_normals(geom), color=_visual_color(geom)))
     if not parts:
         if points:
             raise refuse(
@@ -255,6 +257,22 @@ def _flatten(scene, where: str) -> list[_Part]:
             )
         raise refuse(where, "expected a triangle mesh, found no faces")
     return parts
+
+
+def _plain_parts(path: Path, ext: str) -> list[_Part] | None:
+    """The one part of a plain PLY file, read without trimesh (inputs/mesh/ply.py), as
+    trimesh's scene of it would give it: one geometry named after the file, at the identity;
+    None for any other file."""
+    if ext != "ply":
+        return None
+    from burnbake.inputs.mesh.ply import read_plain_ply
+
+    arrays = read_plain_ply(path)
+    if arrays is None:
+        return None
+    name = path.name
+    return [_part(str(path), *arrays, np.eye(4), geometry=name, node=name, nodes=(name,),
+                  material=None)]
 
 
 def _group_names(parts: list[_Part]) -> list[str]:
@@ -329,7 +347,7 @@ def load_mesh(path: str | os.PathLike, *, up_axis: str = "Y", count: bool = True
     """
     path = Path(path)
     ext = _check_path(path, up_axis)
-    parts = _flatten(_load_scene(path, ext), str(path))
+    parts = _plain_parts(path, ext) or _flatten(_load_scene(path, ext), str(path))
     vertices, faces, face_uv, face_group, color, normals = _concatenate(parts)
     names = _group_names(parts)
     aliases = tuple(tuple(dict.fromkeys((n,) + p.aliases)) for n, p in zip(names, parts))
