@@ -73,7 +73,8 @@ def scanner_ply(tmp_path: Path, *, binary: bool, double: bool = False) -> Path:
         frows["n"], frows["f"] = 3, faces
         body = vrows.tobytes() + frows.tobytes()
     else:
-        body = "".join(f"{float(x)!r} {c:.6f} {float(y)!r} {float(z)!r} 7 \n" for (x, y, z), c in zip(vertices, conf))
+        body = "".join(f"{float(x)!r} {c:.6f} {float(y)!r} {float(z)!r} 7 \n"
+                       for (x, y, z), c in zip(vertices, conf))
         body = (body + "".join(f"3 {a} {b} {c}\n" for a, b, c in faces)).encode()
     path = tmp_path / f"scan_{binary}_{double}.ply"
     path.write_bytes(head + body)

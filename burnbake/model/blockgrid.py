@@ -1,7 +1,7 @@
 """The block grid of MODEL §5: the rest mesh's oriented bounding box cut into cells.
 
-Host-side construction only (numpy, trimesh for the OBB); the per-block arrays it returns are
-what kernels index. Block physics (rotation, removal) builds on these arrays.
+Host-side construction only (numpy; the OBB as trimesh fits it, model/obb.py); the per-block
+arrays it returns are what kernels index. Block physics (rotation, removal) builds on these arrays.
 """
 
 from __future__ import annotations
@@ -63,16 +63,17 @@ class BlockGrid:
 
 
 def _obb_frame(rest: np.ndarray) -> np.ndarray:
-    """A (4, 4) rest → OBB transform from trimesh, fitted to at most OBB_SAMPLE hull vertices.
+    """A (4, 4) rest → OBB transform as trimesh fits it, fitted to at most OBB_SAMPLE hull
+    vertices.
 
     trimesh's exact fit tests every hull face and takes minutes on a dense sphere whose points
     are all on the hull; a fixed, evenly strided sample of the points and then of their hull gives the same box to within
     a sliver, and the extents are then measured on every point.
     """
-    # imported here: trimesh (with scipy.sparse, networkx and PIL) and qhull cost a bake without
-    # structure nothing
+    # imported here: qhull costs a bake without structure nothing
     import scipy.spatial
-    import trimesh
+
+    from burnbake.model.obb import oriented_frame
 
     pts = rest[:: int(np.ceil(len(rest) / (10 * config.OBB_SAMPLE)))]
     try:
@@ -81,7 +82,11 @@ def _obb_frame(rest: np.ndarray) -> np.ndarray:
         pass
     if len(pts) > config.OBB_SAMPLE:
         pts = pts[:: int(np.ceil(len(pts) / config.OBB_SAMPLE))]
-    to_origin, _ = trimesh.bounds.oriented_bounds(pts)
+    to_origin = oriented_frame(pts)  # trimesh's box, without importing trimesh (model/obb.py)
+    if to_origin is None:  # a flat or degenerate hull: trimesh's repairs and plane fit
+        import trimesh
+
+        to_origin, _ = trimesh.bounds.oriented_bounds(pts)
     return to_origin
 
 
@@ -142,11 +147,11 @@ def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
                      size: float | None = None) -> BlockGrid:
     """Cut the OBB of ``rest`` (V, 3) into ``dims`` cells (or cells of edge ``size``, rest
     units) and keep the nonempty ones."""
-    import trimesh
+    from burnbake.model.obb import transform_points
 
     rest = np.asarray(rest, dtype=np.float64)
     to_origin = _obb_frame(rest)
-    local = trimesh.transform_points(rest, to_origin)
+    local = transform_points(rest, to_origin)
     # extents from every point, in the frame chosen from the hull sample
     lo, hi = local.min(axis=0), local.max(axis=0)
     extents = hi - lo
@@ -165,7 +170,7 @@ def build_block_grid(rest: np.ndarray, dims=config.DEFAULT_BLOCKS,
     )
     to_world = np.linalg.inv(to_origin)
     centre_local = (grid_index + 0.5) * cell - np.asarray(extents) / 2.0
-    midpoint = trimesh.transform_points(centre_local, to_world)
+    midpoint = transform_points(centre_local, to_world)
     order = np.argsort(vertex_block, kind="stable")
     counts = np.bincount(vertex_block, minlength=len(used))
     member_ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)

@@ -58,12 +58,46 @@ def flame_geometry() -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(pts, np.float64), np.asarray(faces, np.int32)
 
 
-def puff_geometry() -> tuple[np.ndarray, np.ndarray]:
-    """(points, faces) of the puff: a low-poly sphere of diameter 1."""
-    import trimesh
+# trimesh.creation.icosahedron's corners and faces, as trimesh ships them (its resources)
+_ICO_A, _ICO_B = 0.5257311121191336, 0.85065080835204
+_ICOSAHEDRON = np.array(
+    [[-_ICO_A, _ICO_B, 0.0], [_ICO_A, _ICO_B, 0.0], [-_ICO_A, -_ICO_B, 0.0],
+     [_ICO_A, -_ICO_B, 0.0],
+     [0.0, -_ICO_A, _ICO_B], [0.0, _ICO_A, _ICO_B], [0.0, -_ICO_A, -_ICO_B], [0.0, _ICO_A, -_ICO_B],
+     [_ICO_B, 0.0, -_ICO_A], [_ICO_B, 0.0, _ICO_A], [-_ICO_B, 0.0, -_ICO_A], [-_ICO_B, 0.0, _ICO_A]])
+_ICOSAHEDRON_FACES = np.array(
+    [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+     [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
+     [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], np.int64)
 
-    sphere = trimesh.creation.icosphere(subdivisions=PUFF_SPLITS, radius=0.5)
-    return np.asarray(sphere.vertices, np.float64), np.asarray(sphere.faces, np.int32)
+
+def _split(vertices: np.ndarray, faces: np.ndarray):
+    """Each triangle into four at its edges' midpoints, numbered as trimesh.remesh.subdivide
+    numbers them (its edges in the order of grouping.unique_rows' hash: the second index
+    in the high 32 bits)."""
+    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape((-1, 2)), axis=1)
+    key = ((edges[:, 1] + 2**31).astype(np.uint64) << np.uint64(32)) ^ (
+        edges[:, 0] + 2**31).astype(np.uint64)
+    _, unique, inverse = np.unique(key, return_index=True, return_inverse=True)
+    mid = vertices[edges[unique]].mean(axis=1)
+    m = inverse.reshape((-1, 3)) + len(vertices)
+    split = np.column_stack([faces[:, 0], m[:, 0], m[:, 2], m[:, 0], faces[:, 1], m[:, 1],
+                             m[:, 2], m[:, 1], faces[:, 2], m[:, 0], m[:, 1], m[:, 2]])
+    return np.vstack((vertices, mid)), split.reshape((-1, 3))
+
+
+def puff_geometry() -> tuple[np.ndarray, np.ndarray]:
+    """(points, faces) of the puff: a low-poly sphere of diameter 1, the points of
+    trimesh.creation.icosphere(PUFF_SPLITS, radius=0.5) to the last bit (without importing
+    trimesh: a third of a short bake's start)."""
+    radius = 0.5
+    points, faces = _ICOSAHEDRON.copy(), _ICOSAHEDRON_FACES
+    for _ in range(PUFF_SPLITS):
+        points, faces = _split(points, faces)
+        scalar = np.sqrt(np.dot(points**2, [1, 1, 1]))
+        unit = points / scalar.reshape((-1, 1))
+        points += unit * (radius - scalar).reshape((-1, 1))
+    return np.asarray(points, np.float64), np.asarray(faces, np.int32)
 
 
 def _mesh(stage: Usd.Stage, path: Sdf.Path, points, faces) -> UsdGeom.Mesh:
