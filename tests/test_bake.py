@@ -126,12 +126,14 @@ def test_uvs_survive_as_face_varying_st(models_dir, tmp_path):
     assert read_cache_info(out).has_uv
 
 
-def test_a_cpu_bake_does_not_import_numba_cuda(sphere_path, tmp_path):
+def test_a_cpu_bake_of_a_ply_imports_neither_numba_cuda_nor_trimesh(sphere_path, tmp_path):
+    """A wood bake (structure, particles) of a plain PLY: the reader, the block grid's frame
+    and the puff do without trimesh (a third of a short bake's start)."""
     code = (
         "import sys; from burnbake.run.bake import bake; "
         f"bake({str(sphere_path)!r}, output={str(tmp_path / 'x.usdc')!r}, frames='1:2', "
         "device='auto'); "
-        "bad = [m for m in sys.modules if m.startswith(('numba.cuda', 'numba_cuda'))]; "
+        "bad = [m for m in sys.modules if m.startswith(('numba.cuda', 'numba_cuda', 'trimesh'))]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     # cwd away from the checkout, so the installed package is imported, not the source tree
