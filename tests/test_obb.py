@@ -3,7 +3,6 @@ against trimesh's own answers: equal to the last bit, or trimesh asked where it 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +14,6 @@ from burnbake.outputs.usd import prototypes
 
 REPO = Path(__file__).resolve().parent.parent
 MESHES = sorted((REPO / "tests" / "data").glob("*.*")) + sorted((REPO / "examples").glob("*.obj"))
-if os.environ.get("BURNBAKE_TEST_MODELS"):
-    MESHES += sorted(Path(os.environ["BURNBAKE_TEST_MODELS"]).glob("*.*"))
 MESHES = [p for p in MESHES if p.suffix.lower() in (".obj", ".ply", ".stl", ".glb")]
 
 

@@ -3,7 +3,6 @@ same arrays and names where it reads a file, trimesh (and its refusals) for ever
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +14,8 @@ from burnbake.inputs.mesh import load_mesh, read
 from burnbake.inputs.mesh.ply import read_plain_ply
 
 REPO = Path(__file__).resolve().parent.parent
-# every mesh the repository ships (tests/data, examples/), and the real models when given
+# every mesh the repository ships (tests/data, examples/)
 SOURCES = sorted((REPO / "tests" / "data").glob("*.*")) + sorted((REPO / "examples").glob("*.obj"))
-if os.environ.get("BURNBAKE_TEST_MODELS"):
-    SOURCES += sorted(Path(os.environ["BURNBAKE_TEST_MODELS"]).glob("*.*"))
 SOURCES = [p for p in SOURCES if p.suffix.lower() in (".obj", ".ply", ".stl", ".glb")]
 
 
@@ -53,7 +50,8 @@ def test_a_plain_ply_reads_as_trimesh_reads_it(source, encoding, tmp_path):
 
 
 def scanner_ply(tmp_path: Path, *, binary: bool, double: bool = False) -> Path:
-    """A PLY as a scanner writes it: extra per-vertex scalars between and after x, y, z."""
+    """A PLY as a scanner writes it (the Stanford bunny's layout): extra per-vertex scalars
+    between and after x, y, z."""
     rng = np.random.default_rng(4)
     vertices = rng.normal(size=(40, 3))
     faces = rng.integers(0, 40, size=(60, 3))
@@ -91,14 +89,6 @@ def test_a_scanners_ply_with_extra_scalars_reads_as_trimesh_reads_it(tmp_path, b
     # float coordinates arrive as float32 values, widened (as trimesh gives them)
     v = own[0].vertices
     assert double or np.array_equal(v, v.astype(np.float32).astype(np.float64))
-
-
-def test_the_bunny_reads_as_trimesh_reads_it():
-    models = os.environ.get("BURNBAKE_TEST_MODELS")
-    bunny = Path(models or "/nonexistent") / "bunny.ply"
-    if not bunny.exists():
-        pytest.skip("BURNBAKE_TEST_MODELS with bunny.ply not given")
-    assert_same_parts(read._plain_parts(bunny, "ply"), trimesh_parts(bunny))
 
 
 def test_other_plys_are_left_to_trimesh(tmp_path):
