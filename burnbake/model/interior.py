@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from burnbake.model.nearest import PointGrid
 from burnbake.physics.inside import GRID_BAND, GRID_REACH
 
 # voxels along the rest bounding box's longest side
@@ -53,6 +54,16 @@ class Interior:
     h: float
 
 
+def _min3(a):
+    """Row minima of an (N, 3) array (numpy's min along a short axis is several times slower)."""
+    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _max3(a):
+    """Row maxima of an (N, 3) array."""
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
 def surface_samples(vertices, faces, spacing: float):
     """(points (N, 3), unit normals (N, 3), face (N,)) on the triangles, no two neighbours on a
     triangle further apart than about `spacing`: barycentric lattices of k = ⌈longest edge /
@@ -63,7 +74,7 @@ def surface_samples(vertices, faces, spacing: float):
     tri = v[f]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    edge = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    edge = _max3(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2))
     k = np.clip(np.ceil(edge / spacing), 1, 64).astype(np.int64)
     # cap the total: coarser lattices on every face if the mesh is dense and large
     while ((k + 1) * (k + 2) // 2).sum() > MAX_SAMPLES and k.max() > 1:
@@ -103,10 +114,10 @@ def parity_inside(rest, faces, origin, h, dims, axis: int) -> np.ndarray:
     # column coordinates: centre c_i = origin + (i + ½) h
     gu = (tri[:, :, u] - origin[u]) / h - 0.5
     gw = (tri[:, :, w] - origin[w]) / h - 0.5
-    i0 = np.clip(np.ceil(gu.min(axis=1)), 0, dims[u]).astype(np.int64)
-    i1 = np.clip(np.floor(gu.max(axis=1)), -1, dims[u] - 1).astype(np.int64)
-    j0 = np.clip(np.ceil(gw.min(axis=1)), 0, dims[w]).astype(np.int64)
-    j1 = np.clip(np.floor(gw.max(axis=1)), -1, dims[w] - 1).astype(np.int64)
+    i0 = np.clip(np.ceil(_min3(gu)), 0, dims[u]).astype(np.int64)
+    i1 = np.clip(np.floor(_max3(gu)), -1, dims[u] - 1).astype(np.int64)
+    j0 = np.clip(np.ceil(_min3(gw)), 0, dims[w]).astype(np.int64)
+    j1 = np.clip(np.floor(_max3(gw)), -1, dims[w] - 1).astype(np.int64)
     nu, nw = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
     count = nu * nw
     face = np.repeat(np.arange(len(tri)), count)
@@ -181,13 +192,8 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     by the blocks of face_block (F,) int32 (near the surface: the nearest sample's face's
     block) or of the block grid (grid, a BlockGrid: deeper inside, the nearest nonempty block's
     midpoint)."""
-    import numba
     from scipy import ndimage
-    from scipy.spatial import cKDTree
 
-    # the kd-tree queries on the bake's threads: each query is answered on its own, so the
-    # answers are the same on any count
-    workers = numba.get_num_threads()
     rest = np.asarray(rest, np.float64)
     lo, hi = rest.min(axis=0), rest.max(axis=0)
     h = float((hi - lo).max()) / resolution
@@ -211,8 +217,7 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
                                                         iterations=BAND + 1))
     dist = np.full(len(centres), np.inf)
     near = np.zeros(len(centres), np.int64)
-    dist[near_shell], near[near_shell] = cKDTree(pts).query(
-        centres[near_shell], distance_upper_bound=band, workers=workers)
+    dist[near_shell], near[near_shell] = PointGrid(pts, h).query(centres[near_shell], band)
     close = np.isfinite(dist)
     votes = sum(parity_inside(rest, faces, origin, h, dims, axis) for axis in range(3))
     solid = (votes >= 2).reshape(-1)
@@ -224,10 +229,10 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     voxel_block[close] = np.asarray(face_block, np.int64)[owner[near[close]]]
     voxel_vertex = np.full(len(centres), -1, np.int64)
     if close.any():
-        _, voxel_vertex[close] = cKDTree(rest).query(centres[close], workers=workers)
+        _, voxel_vertex[close] = PointGrid(rest, h).query(centres[close])
     deep = solid & ~close
     if deep.any() and grid.count:
-        _, nb = cKDTree(grid.midpoint).query(centres[deep], workers=workers)
+        _, nb = PointGrid(grid.midpoint, float(grid.cell.min())).query(centres[deep])
         voxel_block[deep] = nb
     return Interior(sdf=np.ascontiguousarray(sdf, np.float32),
                     dims=np.asarray(dims, np.int32), to_voxel=to_voxel,
