@@ -165,11 +165,15 @@ def distance_at(interior: Interior, points) -> np.ndarray:
     base = np.clip(np.floor(u).astype(np.int64), 0, dims - 2)
     t = np.clip(u - base, 0.0, 1.0)
     out = np.zeros(len(p))
+    # each corner's weight the product of its three axes' (x, then y, then z), gathered from
+    # the flat grid: the same numbers as np.prod along the rows, without the short-axis reduce
+    flat = grid.reshape(-1)
+    tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
+    index = (base[:, 0] * dims[1] + base[:, 1]) * dims[2] + base[:, 2]
     for corner in range(8):
-        bits = np.array([(corner >> a) & 1 for a in range(3)])
-        w = np.prod(np.where(bits == 1, t, 1.0 - t), axis=1)
-        c = base + bits
-        out += w * grid[c[:, 0], c[:, 1], c[:, 2]]
+        bx, by, bz = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
+        w = (tx if bx else 1.0 - tx) * (ty if by else 1.0 - ty) * (tz if bz else 1.0 - tz)
+        out += w * flat[index + (bx * dims[1] + by) * dims[2] + bz]
     return out
 
 
@@ -180,9 +184,10 @@ def buried_vertices(interior: Interior, vertices, faces, offset: float) -> np.nd
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
     fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n = np.zeros_like(v)
-    for c in range(3):
-        np.add.at(n, f[:, c], fn)
+    # summed as np.add.at sums, corner 0 of every face, then 1, then 2 (bincount adds in the
+    # order it is given): the same numbers, faster
+    corners = f.T.reshape(-1)
+    n = np.stack([np.bincount(corners, np.tile(fn[:, d], 3), len(v)) for d in range(3)], axis=1)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     return distance_at(interior, v + offset * n) < 0.0
 
