@@ -85,7 +85,7 @@ def surface_samples(vertices, faces, spacing: float):
     first[f[::-1].reshape(-1)] = np.repeat(np.arange(len(f))[::-1], 3)
     nrm.append(n[np.maximum(first, 0)])
     owner.append(np.maximum(first, 0))
-    pts.append(tri.mean(axis=1))
+    pts.append((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0)  # tri.mean(axis=1), bit for bit
     nrm.append(n)
     owner.append(np.arange(len(f)))
     for kk in np.unique(k[k > 1]):

@@ -64,7 +64,8 @@ def face_blocks(rest: np.ndarray, faces: np.ndarray, grid) -> np.ndarray:
     A centroid can fall in a cell no vertex landed in (a long triangle across a corner); such a
     face takes the block of its first corner, which is one of the blocks it touches.
     """
-    centroid = rest[faces].astype(np.float64).mean(axis=1)
+    tri = rest[faces].astype(np.float64)
+    centroid = (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0  # the mean over the corners, bit for bit
     g = centroid @ grid.to_grid[:, :3].T + grid.to_grid[:, 3]
     dims = grid.dims.astype(np.int64)
     ijk = np.clip(np.floor(g).astype(np.int64), 0, dims - 1)
