@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from burnbake.base.vectors import cross_rows, face_cross
 from burnbake.model.nearest import PointGrid
 from burnbake.physics.inside import GRID_BAND, GRID_REACH
 
@@ -72,7 +73,7 @@ def surface_samples(vertices, faces, spacing: float):
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
     tri = v[f]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n = cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     edge = _max3(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2))
     k = np.clip(np.ceil(edge / spacing), 1, 64).astype(np.int64)
@@ -183,7 +184,7 @@ def buried_vertices(interior: Interior, vertices, faces, offset: float) -> np.nd
     mesh), where no flame or smoke can start."""
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
-    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    fn = face_cross(v, f)
     # summed as np.add.at sums, corner 0 of every face, then 1, then 2 (bincount adds in the
     # order it is given): the same numbers, faster
     corners = f.T.reshape(-1)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from burnbake.base.vectors import face_cross
+
 # a top is a vertex whose rest normal points at least this much up
 TOP = 0.2
 
@@ -20,7 +22,7 @@ TOP = 0.2
 def vertex_normals(rest: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(V, 3) float64 area-weighted unit normals (0 where a vertex is on no face)."""
     p = np.asarray(rest, np.float64)
-    fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
+    fn = face_cross(p, faces)
     corner = faces.reshape(-1)
     normal = np.stack([np.bincount(corner, np.repeat(fn[:, k], 3), len(p)) for k in range(3)],
                       axis=1)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from burnbake.base.vectors import face_cross
 from burnbake.physics import particles as P
 
 # What particle_frame's dicts hold; both have positions, velocities, scales, ids, invisible_ids
@@ -38,8 +39,7 @@ def area_weights(vertices, faces) -> tuple[np.ndarray, float]:
     in units² per weight. What flames are drawn by (∝ area, however the mesh is cut)."""
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
-    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]),
-                                axis=1)
+    area = 0.5 * np.linalg.norm(face_cross(v, f), axis=1)
     share = np.bincount(f.reshape(-1), np.repeat(area / 3.0, 3), len(v))
     total = float(area.sum())
     unit = total / AREA_QUANTA if total > 0 else 1.0
