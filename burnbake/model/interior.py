@@ -75,7 +75,10 @@ def surface_samples(vertices, faces, spacing: float):
     tri = v[f]
     n = cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    edge = _max3(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2))
+    side = tri - np.roll(tri, 1, axis=1)
+    # np.linalg.norm along the last axis, summed x, y, z as it sums them (the same numbers)
+    edge = _max3(np.sqrt(side[..., 0] * side[..., 0] + side[..., 1] * side[..., 1]
+                         + side[..., 2] * side[..., 2]))
     k = np.clip(np.ceil(edge / spacing), 1, 64).astype(np.int64)
     # cap the total: coarser lattices on every face if the mesh is dense and large
     while ((k + 1) * (k + 2) // 2).sum() > MAX_SAMPLES and k.max() > 1:
@@ -105,13 +108,15 @@ def surface_samples(vertices, faces, spacing: float):
     return np.concatenate(pts), np.concatenate(nrm), np.concatenate(owner)
 
 
-def parity_inside(rest, faces, origin, h, dims, axis: int) -> np.ndarray:
+def parity_inside(rest, faces, origin, h, dims, axis: int, tri=None) -> np.ndarray:
     """(X, Y, Z) bool: voxel centres with an odd number of surface crossings on the ray from
     them along +axis (inside a closed surface). Each triangle is rasterised onto the columns
     of voxel centres along `axis` whose other two coordinates fall in it (half-open edges, so
-    a column through a shared edge counts once)."""
+    a column through a shared edge counts once). tri: rest[faces] (F, 3, 3) when the caller
+    has it."""
     u, w = [a for a in range(3) if a != axis]
-    tri = np.asarray(rest, np.float64)[np.asarray(faces, np.int64)]
+    if tri is None:
+        tri = np.asarray(rest, np.float64)[np.asarray(faces, np.int64)]
     # column coordinates: centre c_i = origin + (i + ½) h
     gu = (tri[:, :, u] - origin[u]) / h - 0.5
     gw = (tri[:, :, w] - origin[w]) / h - 0.5
@@ -215,17 +220,20 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
 
     pts, nrm, owner = surface_samples(rest, faces, h / SAMPLES)
     band = BAND * h
-    # only voxels near a sampled one can be within the band: query those
+    # only voxels near a sampled one can be within the band: query those (a sample within
+    # BAND·h of a voxel's centre, at (i + ½)·h, lies less than BAND + ½ voxels from it along
+    # each axis, so in a voxel at most BAND away)
     cell = np.clip(np.floor((pts - origin) / h).astype(np.int64), 0, dims - 1)
     shell = np.zeros(tuple(dims), bool)
     shell[cell[:, 0], cell[:, 1], cell[:, 2]] = True
     near_shell = np.flatnonzero(ndimage.binary_dilation(shell, np.ones((3, 3, 3), bool),
-                                                        iterations=BAND + 1))
+                                                        iterations=BAND))
     dist = np.full(len(centres), np.inf)
     near = np.zeros(len(centres), np.int64)
     dist[near_shell], near[near_shell] = PointGrid(pts, h).query(centres[near_shell], band)
     close = np.isfinite(dist)
-    votes = sum(parity_inside(rest, faces, origin, h, dims, axis) for axis in range(3))
+    tri = rest[np.asarray(faces, np.int64)]
+    votes = sum(parity_inside(rest, faces, origin, h, dims, axis, tri) for axis in range(3))
     solid = (votes >= 2).reshape(-1)
 
     sdf = np.where(solid, -band, band)
