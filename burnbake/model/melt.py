@@ -65,11 +65,10 @@ def vertex_below(rest: np.ndarray, faces: np.ndarray, up: int, queries: np.ndarr
     return out
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def _cast_down(queries, p, flat, faces, tris, cell_ptr, origin, cell, ny, up, eps, out):
-    # for each query: the highest triangle whose shadow holds it, below it (ties: lowest index);
-    # each query (a distinct vertex) on its own, so any thread count writes the same
-    for qi in numba.prange(queries.shape[0]):
+    # for each query: the highest triangle whose shadow holds it, below it (ties: lowest index)
+    for qi in range(queries.shape[0]):
         v = queries[qi]
         x = flat[v, 0]
         y = flat[v, 1]
