@@ -168,3 +168,22 @@ def test_interior_matches_the_ckdtree_grid(path):
     for k in vdiff:
         a, b = rest[interior.voxel_vertex[k]] - centres[k], rest[vertex[k]] - centres[k]
         assert a @ a == pytest.approx(b @ b, rel=1e-12) and interior.voxel_vertex[k] < vertex[k]
+
+
+def test_interior_of_a_flat_sheet_and_coincident_points():
+    # a square of zero thickness: the points span nothing along z (one cell that way)
+    rest = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    faces = np.array([[0, 1, 2], [0, 2, 3]], np.int32)
+    interior, _ = _interior(rest, faces, 12)
+    centres = _centres(interior)
+    h = interior.h
+    over = (np.abs(centres[:, 2]) < I.BAND * h - h) & (centres[:, :2] > h).all(1) & (
+        centres[:, :2] < 1 - h).all(1)
+    # above the sheet's middle the distance is the height (no inside: a sheet holds none)
+    assert over.any()
+    np.testing.assert_allclose(interior.sdf[over], np.abs(centres[over, 2]), atol=0.6 * h)
+    assert (interior.voxel_vertex[over] >= 0).all()
+    # every point at one place: the lowest index answers, at its distance
+    same = np.repeat([[0.5, 0.5, 0.5]], 5, axis=0)
+    dist, index = PointGrid(same, 0.1).query(np.array([[0.5, 0.5, 1.5], [9.0, 0.5, 0.5]]))
+    assert np.array_equal(index, [0, 0]) and np.allclose(dist, [1.0, 8.5])

@@ -121,15 +121,13 @@ def melt_geometry(rest: np.ndarray, faces: np.ndarray, edges: np.ndarray, edge_l
     tops = np.nonzero(normal[:, up] > TOP)[0]
     below = vertex_below(p, faces, up, tops, 2.0 * mean_edge if mean_edge > 0 else 1.0)
     normal[:, up] = 0.0
-    # each vertex's shortest edge: edges sorted by vertex, then a min over each run
-    ends = np.concatenate([edges[:, 0], edges[:, 1]])
-    lengths = np.concatenate([edge_len, edge_len])
-    order = np.argsort(ends, kind="stable")
-    ends, lengths = ends[order], lengths[order]
-    reach = np.zeros(V)
-    if len(ends):
-        starts = np.r_[0, np.nonzero(np.diff(ends))[0] + 1]
-        reach[ends[starts]] = np.minimum.reduceat(lengths, starts)
+    # each vertex's shortest edge (a minimum: the same whatever order the edges come in), 0 on
+    # no edge
+    ends = np.concatenate([edges[:, 0], edges[:, 1]]).astype(np.int64)
+    lengths = np.concatenate([edge_len, edge_len]).astype(np.float64)
+    reach = np.full(V, np.inf)
+    np.minimum.at(reach, ends, lengths)
+    reach[np.bincount(ends, minlength=V)[:V] == 0] = 0.0
     outward = np.ascontiguousarray(np.concatenate([normal, reach[:, None]], axis=1),
                                    dtype=np.float32)
     return outward, below
