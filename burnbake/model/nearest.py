@@ -39,8 +39,7 @@ class PointGrid:
         ijk = np.minimum(np.floor((self.points - self.origin) / self.cell).astype(np.int64),
                          self.dims - 1)
         key = (ijk[:, 0] * self.dims[1] + ijk[:, 1]) * self.dims[2] + ijk[:, 2]
-        self.items = np.argsort(key, kind="stable").astype(np.int64)
-        self.start = np.searchsorted(key[self.items], np.arange(int(np.prod(self.dims)) + 1))
+        self.items, self.start = _bin(key, int(np.prod(self.dims)))
 
     def query(self, queries, bound: float = math.inf):
         """(distance (Q,) float64, index (Q,) int64) of each query's nearest point closer than
@@ -52,6 +51,23 @@ class PointGrid:
             _nearest(self.points, self.items, self.start, self.origin, self.cell,
                      self.dims, q, float(bound), dist, index)
         return dist, index
+
+
+@numba.njit(cache=True, nogil=True)
+def _bin(key, cells):
+    """(items, start): the indices of key sorted by key, rising within a key (a counting sort:
+    np.argsort(key, kind="stable")), and start[c] the first of key c (start[cells] = len)."""
+    start = np.zeros(cells + 1, np.int64)
+    for i in range(key.shape[0]):
+        start[key[i] + 1] += 1
+    for c in range(cells):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    items = np.empty(key.shape[0], np.int64)
+    for i in range(key.shape[0]):
+        items[fill[key[i]]] = i
+        fill[key[i]] += 1
+    return items, start
 
 
 @numba.njit(cache=True, nogil=True)
