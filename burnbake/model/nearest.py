@@ -26,8 +26,8 @@ class PointGrid:
         self.points = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
         self.cell = float(cell) if cell > 0 else 1.0
         if len(self.points):
-            self.origin = self.points.min(axis=0)
-            span = self.points.max(axis=0) - self.origin
+            self.origin, top = _bounds(self.points)
+            span = top - self.origin
         else:
             self.origin, span = np.zeros(3), np.zeros(3)
         # at most about 4 cells a point (and 256 a side): a cell size far below the points'
@@ -36,10 +36,7 @@ class PointGrid:
         while np.prod(np.floor(span / self.cell) + 1) > 4 * len(self.points) + 64:
             self.cell *= 1.25
         self.dims = (np.floor(span / self.cell).astype(np.int64) + 1)
-        ijk = np.minimum(np.floor((self.points - self.origin) / self.cell).astype(np.int64),
-                         self.dims - 1)
-        key = (ijk[:, 0] * self.dims[1] + ijk[:, 1]) * self.dims[2] + ijk[:, 2]
-        self.items, self.start = _bin(key, int(np.prod(self.dims)))
+        self.items, self.start = _bin(self.points, self.origin, self.cell, self.dims)
 
     def query(self, queries, bound: float = math.inf):
         """(distance (Q,) float64, index (Q,) int64) of each query's nearest point closer than
@@ -54,9 +51,29 @@ class PointGrid:
 
 
 @numba.njit(cache=True, nogil=True)
-def _bin(key, cells):
-    """(items, start): the indices of key sorted by key, rising within a key (a counting sort:
-    np.argsort(key, kind="stable")), and start[c] the first of key c (start[cells] = len)."""
+def _bounds(points):
+    """(lowest (3,), highest (3,)) of the points along each axis."""
+    lo = points[0].copy()
+    hi = points[0].copy()
+    for i in range(1, points.shape[0]):
+        for a in range(3):
+            lo[a] = min(lo[a], points[i, a])
+            hi[a] = max(hi[a], points[i, a])
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
+def _bin(points, origin, cell, dims):
+    """(items, start): the points' indices by cell c = (i·Y + j)·Z + k, rising within a cell
+    (a counting sort), and start[c] the first of cell c (start[cells] = len); a point's cell
+    floor((p − origin) / cell) along each axis, at most dims − 1."""
+    cells = dims[0] * dims[1] * dims[2]
+    key = np.empty(points.shape[0], np.int64)
+    for i in range(points.shape[0]):
+        c = 0
+        for a in range(3):
+            c = c * dims[a] + min(int(math.floor((points[i, a] - origin[a]) / cell)), dims[a] - 1)
+        key[i] = c
     start = np.zeros(cells + 1, np.int64)
     for i in range(key.shape[0]):
         start[key[i] + 1] += 1
