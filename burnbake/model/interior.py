@@ -75,8 +75,9 @@ def surface_samples(vertices, faces, spacing: float):
     tri = v[f]
     n = cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    side = tri - np.roll(tri, 1, axis=1)
-    # np.linalg.norm along the last axis, summed x, y, z as it sums them (the same numbers)
+    # each side's length (the sides of np.roll(tri, 1, axis=1): corner k minus corner k − 1),
+    # summed x, y, z as np.linalg.norm sums them (the same numbers)
+    side = np.stack([tri[:, 0] - tri[:, 2], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 1]], axis=1)
     edge = _max3(np.sqrt(side[..., 0] * side[..., 0] + side[..., 1] * side[..., 1]
                          + side[..., 2] * side[..., 2]))
     k = np.clip(np.ceil(edge / spacing), 1, 64).astype(np.int64)
