@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from burnbake.base.vectors import cross_rows, face_cross
+from burnbake.model.nearest import PointGrid
 from burnbake.physics.inside import GRID_BAND, GRID_REACH
 
 # voxels along the rest bounding box's longest side
@@ -53,6 +55,16 @@ class Interior:
     h: float
 
 
+def _min3(a):
+    """Row minima of an (N, 3) array (numpy's min along a short axis is several times slower)."""
+    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _max3(a):
+    """Row maxima of an (N, 3) array."""
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
 def surface_samples(vertices, faces, spacing: float):
     """(points (N, 3), unit normals (N, 3), face (N,)) on the triangles, no two neighbours on a
     triangle further apart than about `spacing`: barycentric lattices of k = ⌈longest edge /
@@ -61,9 +73,13 @@ def surface_samples(vertices, faces, spacing: float):
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
     tri = v[f]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n = cross_rows(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    edge = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    # each side's length (the sides of np.roll(tri, 1, axis=1): corner k minus corner k − 1),
+    # summed x, y, z as np.linalg.norm sums them (the same numbers)
+    side = np.stack([tri[:, 0] - tri[:, 2], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 1]], axis=1)
+    edge = _max3(np.sqrt(side[..., 0] * side[..., 0] + side[..., 1] * side[..., 1]
+                         + side[..., 2] * side[..., 2]))
     k = np.clip(np.ceil(edge / spacing), 1, 64).astype(np.int64)
     # cap the total: coarser lattices on every face if the mesh is dense and large
     while ((k + 1) * (k + 2) // 2).sum() > MAX_SAMPLES and k.max() > 1:
@@ -74,7 +90,7 @@ def surface_samples(vertices, faces, spacing: float):
     first[f[::-1].reshape(-1)] = np.repeat(np.arange(len(f))[::-1], 3)
     nrm.append(n[np.maximum(first, 0)])
     owner.append(np.maximum(first, 0))
-    pts.append(tri.mean(axis=1))
+    pts.append((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0)  # tri.mean(axis=1), bit for bit
     nrm.append(n)
     owner.append(np.arange(len(f)))
     for kk in np.unique(k[k > 1]):
@@ -93,20 +109,22 @@ def surface_samples(vertices, faces, spacing: float):
     return np.concatenate(pts), np.concatenate(nrm), np.concatenate(owner)
 
 
-def parity_inside(rest, faces, origin, h, dims, axis: int) -> np.ndarray:
+def parity_inside(rest, faces, origin, h, dims, axis: int, tri=None) -> np.ndarray:
     """(X, Y, Z) bool: voxel centres with an odd number of surface crossings on the ray from
     them along +axis (inside a closed surface). Each triangle is rasterised onto the columns
     of voxel centres along `axis` whose other two coordinates fall in it (half-open edges, so
-    a column through a shared edge counts once)."""
+    a column through a shared edge counts once). tri: rest[faces] (F, 3, 3) when the caller
+    has it."""
     u, w = [a for a in range(3) if a != axis]
-    tri = np.asarray(rest, np.float64)[np.asarray(faces, np.int64)]
+    if tri is None:
+        tri = np.asarray(rest, np.float64)[np.asarray(faces, np.int64)]
     # column coordinates: centre c_i = origin + (i + ½) h
     gu = (tri[:, :, u] - origin[u]) / h - 0.5
     gw = (tri[:, :, w] - origin[w]) / h - 0.5
-    i0 = np.clip(np.ceil(gu.min(axis=1)), 0, dims[u]).astype(np.int64)
-    i1 = np.clip(np.floor(gu.max(axis=1)), -1, dims[u] - 1).astype(np.int64)
-    j0 = np.clip(np.ceil(gw.min(axis=1)), 0, dims[w]).astype(np.int64)
-    j1 = np.clip(np.floor(gw.max(axis=1)), -1, dims[w] - 1).astype(np.int64)
+    i0 = np.clip(np.ceil(_min3(gu)), 0, dims[u]).astype(np.int64)
+    i1 = np.clip(np.floor(_max3(gu)), -1, dims[u] - 1).astype(np.int64)
+    j0 = np.clip(np.ceil(_min3(gw)), 0, dims[w]).astype(np.int64)
+    j1 = np.clip(np.floor(_max3(gw)), -1, dims[w] - 1).astype(np.int64)
     nu, nw = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
     count = nu * nw
     face = np.repeat(np.arange(len(tri)), count)
@@ -154,11 +172,15 @@ def distance_at(interior: Interior, points) -> np.ndarray:
     base = np.clip(np.floor(u).astype(np.int64), 0, dims - 2)
     t = np.clip(u - base, 0.0, 1.0)
     out = np.zeros(len(p))
+    # each corner's weight the product of its three axes' (x, then y, then z), gathered from
+    # the flat grid: the same numbers as np.prod along the rows, without the short-axis reduce
+    flat = grid.reshape(-1)
+    tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
+    index = (base[:, 0] * dims[1] + base[:, 1]) * dims[2] + base[:, 2]
     for corner in range(8):
-        bits = np.array([(corner >> a) & 1 for a in range(3)])
-        w = np.prod(np.where(bits == 1, t, 1.0 - t), axis=1)
-        c = base + bits
-        out += w * grid[c[:, 0], c[:, 1], c[:, 2]]
+        bx, by, bz = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
+        w = (tx if bx else 1.0 - tx) * (ty if by else 1.0 - ty) * (tz if bz else 1.0 - tz)
+        out += w * flat[index + (bx * dims[1] + by) * dims[2] + bz]
     return out
 
 
@@ -168,10 +190,11 @@ def buried_vertices(interior: Interior, vertices, faces, offset: float) -> np.nd
     mesh), where no flame or smoke can start."""
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
-    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n = np.zeros_like(v)
-    for c in range(3):
-        np.add.at(n, f[:, c], fn)
+    fn = face_cross(v, f)
+    # summed as np.add.at sums, corner 0 of every face, then 1, then 2 (bincount adds in the
+    # order it is given): the same numbers, faster
+    corners = f.T.reshape(-1)
+    n = np.stack([np.bincount(corners, np.tile(fn[:, d], 3), len(v)) for d in range(3)], axis=1)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     return distance_at(interior, v + offset * n) < 0.0
 
@@ -181,13 +204,8 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     by the blocks of face_block (F,) int32 (near the surface: the nearest sample's face's
     block) or of the block grid (grid, a BlockGrid: deeper inside, the nearest nonempty block's
     midpoint)."""
-    import numba
     from scipy import ndimage
-    from scipy.spatial import cKDTree
 
-    # the kd-tree queries on the bake's threads: each query is answered on its own, so the
-    # answers are the same on any count
-    workers = numba.get_num_threads()
     rest = np.asarray(rest, np.float64)
     lo, hi = rest.min(axis=0), rest.max(axis=0)
     h = float((hi - lo).max()) / resolution
@@ -203,18 +221,20 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
 
     pts, nrm, owner = surface_samples(rest, faces, h / SAMPLES)
     band = BAND * h
-    # only voxels near a sampled one can be within the band: query those
+    # only voxels near a sampled one can be within the band: query those (a sample within
+    # BAND·h of a voxel's centre, at (i + ½)·h, lies less than BAND + ½ voxels from it along
+    # each axis, so in a voxel at most BAND away)
     cell = np.clip(np.floor((pts - origin) / h).astype(np.int64), 0, dims - 1)
     shell = np.zeros(tuple(dims), bool)
     shell[cell[:, 0], cell[:, 1], cell[:, 2]] = True
     near_shell = np.flatnonzero(ndimage.binary_dilation(shell, np.ones((3, 3, 3), bool),
-                                                        iterations=BAND + 1))
+                                                        iterations=BAND))
     dist = np.full(len(centres), np.inf)
     near = np.zeros(len(centres), np.int64)
-    dist[near_shell], near[near_shell] = cKDTree(pts).query(
-        centres[near_shell], distance_upper_bound=band, workers=workers)
+    dist[near_shell], near[near_shell] = PointGrid(pts, h).query(centres[near_shell], band)
     close = np.isfinite(dist)
-    votes = sum(parity_inside(rest, faces, origin, h, dims, axis) for axis in range(3))
+    tri = rest[np.asarray(faces, np.int64)]
+    votes = sum(parity_inside(rest, faces, origin, h, dims, axis, tri) for axis in range(3))
     solid = (votes >= 2).reshape(-1)
 
     sdf = np.where(solid, -band, band)
@@ -224,10 +244,10 @@ def build_interior(rest, faces, face_block, grid, resolution: int = RESOLUTION) 
     voxel_block[close] = np.asarray(face_block, np.int64)[owner[near[close]]]
     voxel_vertex = np.full(len(centres), -1, np.int64)
     if close.any():
-        _, voxel_vertex[close] = cKDTree(rest).query(centres[close], workers=workers)
+        _, voxel_vertex[close] = PointGrid(rest, h).query(centres[close])
     deep = solid & ~close
     if deep.any() and grid.count:
-        _, nb = cKDTree(grid.midpoint).query(centres[deep], workers=workers)
+        _, nb = PointGrid(grid.midpoint, float(grid.cell.min())).query(centres[deep])
         voxel_block[deep] = nb
     return Interior(sdf=np.ascontiguousarray(sdf, np.float32),
                     dims=np.asarray(dims, np.int32), to_voxel=to_voxel,
