@@ -15,7 +15,8 @@ from pxr import Sdf, Usd, UsdGeom, Vt
 from burnbake.outputs.usd.names import (CHAR_PRIMVAR, EMISSION_PRIMVAR, MESH_PRIMVARS, STATE_NAMES, STATE_PRIMVAR,
                     TEMPERATURE_PRIMVAR, TOPOLOGIES)
 from burnbake.outputs.usd.vt import (_checked, _checked_ints, _extent, _floats, _instancer_extent,
-                                     _members, _sorted_unique, _to_vt, _uchars, _vec3f)
+                                     _hidden_mask, _id_order, _members, _to_vt, _uchars,
+                                     _vec3f)
 
 
 Commit = Callable[[Usd.TimeCode], None]  # writes one prepared frame of a part at a time code
@@ -338,11 +339,11 @@ class InstancerPart:
         if velocities is not None:
             add("velocities", Vt.Vec3fArray,
                 _checked(velocities, np.float32, (n, 3), "velocities"))
-        sorted_ids = None
+        id_order = None
         if ids is not None:
             a = _checked_ints(ids, np.int64, (n,), "ids")
-            sorted_ids = _sorted_unique(a)
-            if sorted_ids is None:
+            id_order = _id_order(a)
+            if id_order is None:
                 raise ValueError("ids: not unique (an id names one instance)")
             add("ids", Vt.Int64Array, a)
         if proto_indices is not None:
@@ -356,13 +357,15 @@ class InstancerPart:
         if invisible_ids is not None:
             hidden = _checked_ints(invisible_ids, np.int64, (None,), "invisible_ids")
             # without ids, invisibleIds holds instance indices (the schema's rule)
-            names = known["ids"] if "ids" in known else np.arange(n, dtype=np.int64)
-            ordered = names if "ids" not in known else (
-                sorted_ids if sorted_ids is not None else np.sort(names))
-            if not _members(ordered, hidden).all():
+            if "ids" not in known:
+                names = np.arange(n, dtype=np.int64)
+                id_order = names, names
+            elif id_order is None:  # the static ids (unique: checked when they were written)
+                id_order = _id_order(known["ids"])
+            visible = _hidden_mask(*id_order, hidden)
+            if visible is None:
                 raise ValueError("invisible_ids: not ids of this instancer's instances")
             add("invisible_ids", Vt.Int64Array, hidden)
-            visible = ~_members(np.sort(hidden), names)
         elif "invisible_ids" in self._static:
             names = known["ids"] if "ids" in known else np.arange(n, dtype=np.int64)
             visible = ~_members(np.sort(self._static["invisible_ids"]), names)
@@ -391,6 +394,8 @@ class InstancerPart:
             for attr, value in created:
                 attr.Set(value, time)
 
+        # which instances this sample shows (None: all), for a Points twin of the same pool
+        commit.visible = visible
         return commit
 
     def write(self, time: Usd.TimeCode, **arrays) -> None:

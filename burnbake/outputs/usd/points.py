@@ -111,17 +111,20 @@ def points_extent(points: np.ndarray, widths: np.ndarray) -> np.ndarray:
     return np.stack([(points - r).min(axis=0), (points + r).max(axis=0)]).astype(np.float32)
 
 
-def pool_points(d: dict, primvars: dict) -> dict:
+def pool_points(d: dict, primvars: dict, live: np.ndarray | None = None) -> dict:
     """The live particles of one pool frame ``d`` (a writer's fire/smoke dict: positions,
     velocities, scales (N,) or (N, 3), ids, invisible_ids, ...) as PointsPart.prepare's
     arguments. ``primvars`` {name: (N,) or (N, 3) array} are the pool's per-particle values.
 
-    Live = not in invisible_ids. widths = the scales (diameters of the sphere prototype); for
-    non-uniform (N, 3) scales their mean, the diameter of a sphere about as large.
+    Live = not in invisible_ids; ``live`` (N,) bool, when given, is that mask already found
+    (the pool's instancer found it checking the same ids). widths = the scales (diameters of
+    the sphere prototype); for non-uniform (N, 3) scales their mean, the diameter of a sphere
+    about as large.
     """
     ids = _checked_ints(d["ids"], np.int64, (None,), "ids")
-    hidden = _checked_ints(d["invisible_ids"], np.int64, (None,), "invisible_ids")
-    live = ~_members(np.sort(hidden), ids)
+    if live is None or len(live) != len(ids):
+        hidden = _checked_ints(d["invisible_ids"], np.int64, (None,), "invisible_ids")
+        live = ~_members(np.sort(hidden), ids)
     n = len(ids)
 
     def rows(a, name):  # one row per slot, checked before the live ones are picked

@@ -39,6 +39,35 @@ def _sorted_unique(a: np.ndarray) -> np.ndarray | None:
     return s
 
 
+def _id_order(a: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(order, a[order]): ``a`` sorted by its argsort, or None where a value repeats. The
+    order lets _hidden_mask find each hidden id's instance with one binary search."""
+    order = np.argsort(a, kind="stable")
+    s = a[order]
+    if s.size > 1 and not (s[1:] != s[:-1]).all():
+        return None
+    return order, s
+
+
+def _hidden_mask(order: np.ndarray, sorted_names: np.ndarray,
+                 hidden: np.ndarray) -> np.ndarray | None:
+    """visible (N,) bool for instances named ``sorted_names`` = names[order] (unique, as
+    _id_order gives them): False where the name is in ``hidden``; None where a hidden value
+    names no instance. One search of the hidden among the names does both (the membership
+    check and ~np.isin(names, hidden)), where two searches and a sort of the hidden did."""
+    visible = np.ones(len(order), bool)
+    if hidden.size == 0:
+        return visible
+    if sorted_names.size == 0:
+        return None
+    at = np.searchsorted(sorted_names, hidden)
+    np.minimum(at, sorted_names.size - 1, out=at)
+    if not (sorted_names[at] == hidden).all():
+        return None
+    visible[order[at]] = False
+    return visible
+
+
 def _members(sorted_names: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Which of ``values`` are in ``sorted_names`` (ascending): np.isin(values, sorted_names)
     by binary search, (len(values),) bool."""

@@ -41,6 +41,9 @@ def _refuse_non_finite(frame: int, *, blocks, fire, smoke, **mesh) -> None:
         if values is None:
             continue
         a = np.asarray(values)
+        # a NaN makes the min NaN, an inf the min or the max: two passes, no (N,) temporary
+        if a.dtype.kind == "f" and a.size and np.isfinite(a.min()) and np.isfinite(a.max()):
+            continue
         if a.dtype.kind in "fc" and a.size and not np.isfinite(a).all():
             bad = int(a.size - np.count_nonzero(np.isfinite(a)))
             raise BurnbakeError(f"frame {frame}: {name} holds {bad:,} non-finite values (NaN or "
@@ -351,8 +354,10 @@ class CacheWriter:
         d = _frame_dict(d, keys, name)
         if points is not None:  # the live particles as Points, checked before anything is written
             instanced = None if part is None else self._prepare_instancer(name, part, d)
+            shown = getattr(instanced, "visible", None)  # the instancer's check found them
             live = points.prepare(**pool_points(d, {"displayColor": d["colors"], **{
-                p: d[value_key] for p in value_primvars}, **{p: d[k] for p, k in colors.items()}}))
+                p: d[value_key] for p in value_primvars}, **{p: d[k] for p, k in colors.items()}},
+                live=shown))
             return live if instanced is None else lambda time: (instanced(time), live(time))
         if part is None:
             if not self._pools[name]:
