@@ -175,3 +175,59 @@ def test_a_bake_leaves_one_core_to_its_writer_while_the_writer_is_busy():
         with _beside(SimpleNamespace(busy=busy), threads):
             assert getattr(twins._CAP, "threads", None) == cap, (busy, threads)
     assert getattr(twins._CAP, "threads", None) is None
+
+
+def test_a_count_is_asked_for_by_the_flag_or_the_environment_not_by_burnbake_itself(monkeypatch):
+    from burnbake.base import threads as th
+
+    assert th.asked_for(3, environ={})
+    assert not th.asked_for(None, environ={})
+    assert th.asked_for(None, environ={"BURNBAKE_THREADS": "2"})
+    assert th.asked_for(None, environ={"NUMBA_NUM_THREADS": "2"})
+    assert not th.asked_for(None, environ={"BURNBAKE_THREADS": " "})
+    # the NUMBA_NUM_THREADS prepare_environment set where nobody had is not a count asked for
+    monkeypatch.setattr(th, "_OURS", "2")
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
+    monkeypatch.delenv("BURNBAKE_THREADS", raising=False)
+    assert not th.asked_for(None)
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "3")  # someone else's
+    assert th.asked_for(None)
+
+
+def test_a_small_mesh_leaves_its_writer_a_core_and_a_big_one_does_not(monkeypatch):
+    import numba
+
+    from burnbake.base import config
+    from burnbake.run import bake as baking
+
+    set_to = []
+    monkeypatch.setattr(numba, "set_num_threads", set_to.append)
+    small, big = config.WRITER_CORE_VERTICES - 1, config.WRITER_CORE_VERTICES
+    assert [baking._writer_core(t, v) for t, v in ((2, small), (4, small), (1, small),
+                                                    (2, big), (4, 10**6))] == [1, 3, 1, 2, 4]
+    assert set_to == [1, 3]  # numba's count on this thread, which picks the kernels' variants
+
+
+def test_a_default_bake_of_a_small_mesh_runs_one_thread_fewer_and_writes_the_same_cache(
+        tmp_path, monkeypatch):
+    import numba
+
+    from burnbake.base.threads import available_cpus
+    from burnbake.run.bake import bake
+
+    cpus = available_cpus()
+    if cpus < 2 or numba.config.NUMBA_NUM_THREADS < cpus:
+        pytest.skip("needs 2 CPUs and numba's pool over all of them")
+    for name in ("BURNBAKE_THREADS", "NUMBA_NUM_THREADS"):
+        monkeypatch.delenv(name, raising=False)
+    mesh = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(3).export(mesh)
+    before = numba.get_num_threads()
+    try:
+        default = bake(mesh, output=tmp_path / "d.usdc", frames="1:6", device="cpu")
+        asked = bake(mesh, output=tmp_path / "a.usdc", frames="1:6", device="cpu",
+                     threads=cpus)
+    finally:
+        numba.set_num_threads(before)
+    assert (default.threads, asked.threads) == (cpus - 1, cpus)
+    assert (tmp_path / "d.usdc").read_bytes() == (tmp_path / "a.usdc").read_bytes()

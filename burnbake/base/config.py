@@ -130,5 +130,11 @@ PREVIEW_EXTENT_OPACITY = 0.1
 # threads: a region costs ~14 µs more than the same loop run serially, which 4096 elements of
 # 5-140 ns each repay; the blocks' few hundred and the default pools' few thousand stay serial.
 PARALLEL_MIN_ITEMS = 4096
+# A bake of a mesh with fewer vertices than this runs its kernels, by default (no --threads,
+# BURNBAKE_THREADS or NUMBA_NUM_THREADS), on one thread fewer than the CPUs, the writer thread
+# on the core left (burnbake.run.bake). On 2 cores the bunny (8 K vertices) baked slower on two
+# kernel threads than on one: its vertex pass barely pays for a second thread, and each of its
+# parallel regions waited for the thread the writer displaced; a 39 K-vertex sphere tied.
+WRITER_CORE_VERTICES = 32_768
 # How long `burnbake batch --scheduler` waits to reach the Dask scheduler.
 DASK_CONNECT_TIMEOUT_S = 30.0

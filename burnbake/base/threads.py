@@ -137,12 +137,29 @@ def resolve_threads(threads=None, environ=None, warn=None) -> int:
     return n
 
 
+# NUMBA_NUM_THREADS as prepare_environment set it where nobody had (not a count asked for)
+_OURS: str | None = None
+
+
+def asked_for(threads=None, environ=None) -> bool:
+    """Whether the count was asked for (--threads, BURNBAKE_THREADS or NUMBA_NUM_THREADS)
+    rather than taken from the CPUs this process may use (the default a bake may lower).
+    A NUMBA_NUM_THREADS that prepare_environment set itself does not count."""
+    env = os.environ if environ is None else environ
+    numba_env = env.get("NUMBA_NUM_THREADS", "").strip()
+    ours = env is os.environ and _OURS is not None and numba_env == _OURS
+    return threads is not None or bool(env.get(ENV, "").strip()) or bool(numba_env and not ours)
+
+
 def prepare_environment(threads: int) -> None:
     """Before numba is imported (a new process): size its pool to ``threads`` and let idle
     threads sleep at once. OpenMP's default spins waiting threads, which on a machine shared
     with other CPU-bound work takes cores from them and from this bake's own main thread (the
     bench's threads table shows it); OMP_WAIT_POLICY set by the user is kept."""
+    global _OURS
     if "numba" not in sys.modules:
+        if not os.environ.get("NUMBA_NUM_THREADS", "").strip():
+            _OURS = str(int(threads))
         os.environ["NUMBA_NUM_THREADS"] = str(int(threads))
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 

@@ -229,8 +229,9 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     integer (rng.reduce_seed). wait: when another bake holds the target's lock, wait for it
     (else TargetBusy, a BurnbakeError naming it). crease_angle: degrees, the preset's
     look.crease_angle when None (edges sharper keep hard normals). threads: numba threads for
-    the kernels (default: BURNBAKE_THREADS, else the CPUs this process may use; see
-    burnbake.base.threads).
+    the kernels (default: BURNBAKE_THREADS, else the CPUs this process may use, see
+    burnbake.base.threads; for a mesh under config.WRITER_CORE_VERTICES vertices one fewer,
+    the writer thread's core).
     Raises InputError for bad input (nothing is written), including a cache estimated larger
     than the free space of its file system, and BurnbakeError if the bake fails.
     """
@@ -240,12 +241,13 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     from burnbake.inputs.mesh import load_mesh
     from burnbake.inputs.preset import load_preset, preset_warnings
     from burnbake.base.memory import check_address_space
-    from burnbake.base.threads import apply_threads, resolve_threads
+    from burnbake.base.threads import apply_threads, asked_for, resolve_threads
 
     t_start = time.perf_counter()
     clamped: list[str] = []  # a thread count above the CPUs: the report's first warning
     # under ulimit -v a bake segfaulted once numba's pool started: refuse it in one line first
     check_address_space(resolve_threads(threads))
+    by_default = not asked_for(threads)
     threads = apply_threads(threads, warn=clamped.append)
     start, end = parse_frames(frames)
     _check_stage_numbers(fps, up_axis, meters_per_unit)
@@ -269,8 +271,10 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     t_load = t_start
 
     def kernels_next(refined):  # the inputs are checked: the rest compiles (or loads) them
-        nonlocal t_load
+        nonlocal t_load, threads
         t_load = time.perf_counter()
+        if by_default and backend.name == "cpu":  # before the kernels' variants are picked
+            threads = _writer_core(threads, len(refined.vertices))
         cached = getattr(backend, "kernels_cached", lambda sizes: None)(
             _kernel_sizes(the_preset, refined))
         _phase(progress, "prepare" if cached else "compile", cached=cached)
@@ -302,6 +306,19 @@ def bake(mesh, *, output, preset="wood", frames="1:240", fps: float = 24.0,
     t_sim, t_frames = _write_frames(sim, writer, first, report, progress, t_start)
     _summarise(report, sim, model, backend, t_sim, t_frames, t_start)
     return report
+
+
+def _writer_core(threads: int, vertices: int) -> int:
+    """The default thread count for a mesh of ``vertices``: under config.WRITER_CORE_VERTICES
+    one fewer than ``threads`` (at least 1), so the kernels and the writer thread each have a
+    core; set on this thread for numba, which picks the kernels' variants by it. The caches do
+    not depend on it (every element is written by its own iteration alone)."""
+    if threads <= 1 or vertices >= config.WRITER_CORE_VERTICES:
+        return threads
+    import numba
+
+    numba.set_num_threads(threads - 1)
+    return threads - 1
 
 
 def _kernel_sizes(the_preset, refined) -> tuple[int, int, int, int]:

@@ -49,8 +49,13 @@ def warmup(*, log=None, threads: int | None = None) -> WarmupReport:
     from burnbake.preview import preview
     from burnbake.run.bake import bake
 
+    from burnbake.base.threads import resolve_threads
+
     report = WarmupReport()
     t_start = time.perf_counter()
+    # the count asked for, or the CPUs' default itself: a bake's default for a small mesh is
+    # one thread fewer (run/bake.py), which would leave the parallel launchers cold
+    threads = resolve_threads(threads)
 
     def timed(what, fn):
         t0 = time.perf_counter()

@@ -52,11 +52,13 @@ def bench_scene_bake(mesh: pathlib.Path, workdir: pathlib.Path, *, frames: int =
     def once(threads, write):
         t0 = time.perf_counter()
         with contextlib.nullcontext() if write else _no_writing():
+            # the default row as a user gets it: no count asked for (a small mesh's default
+            # leaves the writer a core, run/bake.py), unless the environment asks for one
             r = bake(mesh, output=workdir / "scene.usdc", preset="wood", frames=f"1:{frames}",
-                     device="cpu", threads=threads)
+                     device="cpu", threads=None if threads == top else threads)
         return {"steps_per_s": r.steps_per_second, "simulate_s": r.simulate_seconds,
                 "frame_s": r.frame_seconds, "bake_s": time.perf_counter() - t0,
-                "steps": r.steps}
+                "steps": r.steps, "kernel_threads": r.threads}
 
     try:
         once(top, True)  # warm: the kernels for this thread count loaded
