@@ -30,7 +30,10 @@ def _scene_bake_table(sb: dict | None) -> list[str]:
              f"{'threads':>7}{'writer':>13}{'steps/s':>10}{'simulate s':>12}{'frames s':>10}"
              f"{'bake s':>8}{'2nd run':>9}"]
     for x in sb["rows"]:
-        lines.append(f"{x['threads']:>7}{'writing' if x['writing'] else 'dropped':>13}"
+        # the default row: "2>1" where a small mesh's default left the writer a core
+        kernels = x.get("kernel_threads", x["threads"])
+        label = f"{x['threads']}" if kernels == x["threads"] else f"{x['threads']}>{kernels}"
+        lines.append(f"{label:>7}{'writing' if x['writing'] else 'dropped':>13}"
                      f"{x['steps_per_s']:>10,.0f}{x['simulate_s']:>12.2f}{x['frame_s']:>10.2f}"
                      f"{x['bake_s']:>8.2f}{x['spread']:>9.0%}")
     return lines
