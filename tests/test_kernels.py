@@ -209,3 +209,39 @@ def test_stages_on_their_own_are_the_fused_step():
     for x, y in zip(a.pools.arrays(), b.pools.arrays()):
         np.testing.assert_array_equal(x, y)
     assert a.pools.fire.alive.any() and np.abs(a.orient[:, :3]).max() > 0  # all stages did work
+
+
+def test_cooled_vertices_stay_put_and_the_step_matches_the_oracle():
+    """A vertex BURNT and cooled (temperature 0) skips the ring pass (the melt moves it by
+    nothing): over a bake where most of the mesh burns out and cools while its neighbours
+    still sag and burn, the kernel's positions, drops and fuel still follow the NumPy oracle,
+    and a cooled vertex keeps its position and drop bit for bit from step to step."""
+    overrides = ["refine.max_edge=null", "heat.spread=single", "burn.burn_time=0.15",
+                 "burn.ignition_delay=0.02", "burn.cooldown=0.1", "heat.spread_speed=0.6",
+                 "deform.meltability=0.2", "structure.enabled=false"]
+    model, sim = make_sim(rest_mesh(*_sphere(3)), overrides)
+    V = model.vertex_count
+    pos, L, drop = model.rest.copy(), model.L0.copy(), np.zeros(V, np.float32)
+    out = FrameOutputs.empty(V)
+    cooled_seen = mixed = 0
+    for _ in range(90):
+        sim.frame(out)
+        cooled = (out.state == BURNT) & (out.temperature == 0.0)
+        before_pos, before_drop = sim.state.pos.copy(), sim.state.drop.copy()
+        sim.step()
+        pos, L, drop = reference_step(model, pos, L, sim.state.heat_step, sim.state.step, drop)
+        # a vertex cooled before the step is still cooled (its state is a function of the
+        # step), so the step left it as it was
+        assert np.array_equal(sim.state.pos[cooled], before_pos[cooled])
+        assert np.array_equal(sim.state.drop[cooled], before_drop[cooled])
+        cooled_seen = max(cooled_seen, int(cooled.sum()))
+        mixed += bool(cooled.any() and (out.temperature > 0).any())
+    assert np.array_equal(L, sim.state.L)
+    tol = 1e-5 * model.diagonal
+    np.testing.assert_allclose(sim.state.pos, pos, atol=tol, rtol=0)
+    np.testing.assert_allclose(sim.state.drop, drop, atol=tol, rtol=0)
+    # the case exercised what it is about: many cooled vertices, sunk by the melt before they
+    # cooled, for many steps beside others still heated
+    sim.frame(out)
+    assert cooled_seen > V // 4 and mixed > 10
+    assert (sim.state.drop[out.temperature == 0.0] > 0).any()

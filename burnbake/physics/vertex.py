@@ -60,6 +60,17 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
         return
     heat = temperature(state, n, hs, delay, lv, L0[u], cooldown, ember)
     burning = state == BURNING
+    if not burning and heat == 0.0:
+        # cooled (BURNT or INERT past its cooldown): it stays where it is, as a COLD vertex
+        # does. The melt sinks it by ε·g·T = 0 and draws it toward its ring by viscosity·T = 0,
+        # so melt_drop returns its drop as it was; the floor then leaves it where it is and
+        # nothing flows. The ring pass below would be read for nothing: late in a bake most
+        # vertices are cooled, and this was the vertex pass's whole cost there
+        pos_out[u, 0] = x
+        pos_out[u, 1] = y
+        pos_out[u, 2] = z
+        drop_out[u] = drop_in[u]
+        return
     k = np.float32(0.0)
     k_in = np.float32(0.0)
     if burning:
