@@ -352,7 +352,7 @@ def skin_point(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims, t
                         to_grid, mats, mats, lookup, -1)
 
 
-@device
+@device(inline=True)
 def blend_blocks(b_own, rigid, rx, ry, rz, px, py, pz, nx, ny, nz, lookup, dims, to_grid, mats,
                  nmats, piece, own_piece):
     """skin_point's blend, with the normal turned by nmats (B, 3, 3) float64 and, when

@@ -27,7 +27,7 @@ def cevian_weights(t2, t1):
     return t2 * (one - t1) * inv, t1 * (one - t2) * inv
 
 
-@device
+@device(inline=True)
 def melt_drop(drop, ring_mean, ring_low, below, heat, meltability, gravity, dt, viscosity,
               reach, stretch):
     """How far a heated vertex has sunk along gravity after this step (MODEL §4, the melt).

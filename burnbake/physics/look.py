@@ -69,7 +69,7 @@ PHASE_TURNS = 3.0
 EMBER_STEADY = 0.5
 
 
-@device
+@device(inline=True)
 def glow_color(ramp, t):
     """Linear RGB emission at temperature t ∈ [0, 1]: ramp (R, 3) float32 sampled at
     t = i / (R − 1), linearly interpolated (ramp[0] is 0: no glow at zero temperature)."""
@@ -120,7 +120,7 @@ def look_noise_vertex(v, noise, rest, seed, spot_frequency, ember_frequency):
                                                  2.1 * qz))
 
 
-@device
+@device(inline=True)
 def ember_level(crack, phase, n, look):
     """How strongly the char glows at step n, in [floor, 1], where the noise fields read crack
     and phase: on the ridges of the crack field (1 − |2·crack − 1|, high along its mid-level:
@@ -136,7 +136,7 @@ def ember_level(crack, phase, n, look):
     return floor + (1.0 - floor) * lit * (EMBER_STEADY + (1.0 - EMBER_STEADY) * pulse)
 
 
-@device
+@device(inline=True)
 def char_progress(spot, ch, look):
     """The albedo's char progress for char level ch where the spot field reads `spot`: x^k
     with x = ch / CHAR_BY (capped at 1: plastic soots black by half its burn, wood chars over
@@ -148,7 +148,7 @@ def char_progress(spot, ch, look):
     return math.pow(x, math.pow(2.0, look[SPOTS] * (4.0 * spot - 2.0)))
 
 
-@device
+@device(inline=True)
 def surface_albedo(state, n, hs, delay, l0, c, base_r, base_g, base_b, palette,
                    look):
     """Albedo (r, g, b) for char progress c ∈ [0, 1] (char_progress): base → scorch (c = ½) →
@@ -182,7 +182,7 @@ def surface_albedo(state, n, hs, delay, l0, c, base_r, base_g, base_b, palette,
     return r, g, b
 
 
-@device
+@device(inline=True)
 def surface_emission(state, n, hs, delay, t, crack, phase, ramp, look):
     """Emission (r, g, b), linear HDR, of a vertex in `state` at temperature t, its noise
     fields reading crack and phase (ember_level): 0 when COLD or cooled (t = 0); READY glows

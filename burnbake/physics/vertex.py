@@ -156,7 +156,7 @@ def step_vertex(v, n, pos_in, pos_out, L, heat_step, L0, meltability, vertex_blo
     pos_out[u, 2] = z
 
 
-@device
+@device(inline=True)
 def ring_corner(a, n, x, y, z, k, k_in, t_max, short_sq, pos_in, heat_step):
     """Ring vertex a seen from B at (x, y, z): its edge a − B, whether the edge² is under
     short_sq, and its cevian fraction (deform.cevian_fraction with k_in when a is inside the
@@ -228,7 +228,7 @@ def ring_pass(v, n, x, y, z, burning, k, k_in, t_max, short_sq, pos_in, heat_ste
     return sx, sy, sz, count, total, low, corners
 
 
-@device
+@device(inline=True)
 def fan_normal(v, pos, fan_ptr, fan_a, fan_c):
     """Vertex v's fan normal, unnormalised: the sum of its incident triangles' normals times
     twice their areas, from positions pos (V, 3)."""
@@ -325,7 +325,7 @@ def face_normal(f, faces, points, face_normals):
     face_normals[f, 2] = ux * wy - uy * wx
 
 
-@device
+@device(inline=True)
 def group_normal(g, face_normals, group_ptr, group_corner):
     """Smoothing group g's normal, unnormalised: the sum of face_normals (F, 3) float64
     (face_normal's) over its faces' corners (3·face + k, group_corner from group_ptr (G+1,))."""
