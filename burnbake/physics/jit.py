@@ -30,7 +30,10 @@ def device(fn=None, *, inline: bool = False):
 
     ``inline=True`` inlines the function into its caller in numba's IR: for the per-vertex
     compositions a prange loop calls, whose two dozen array arguments would otherwise be
-    marshalled on every call. Small leaf functions are left to LLVM's inliner (cheaper to compile).
+    marshalled on every call, and for the hot callees LLVM's inliner leaves as calls (a loop
+    over blocks or a fan: the skinning's blend ran 10.5 ms a frame at 100 K output vertices as
+    a call, 6.6 inlined). Small leaf functions are left to LLVM's inliner (cheaper to compile).
+    cuda_device compiles the same source as a plain CUDA device function: the flag is the CPU's.
     """
     if fn is None:
         return lambda f: device(f, inline=inline)
