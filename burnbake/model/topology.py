@@ -18,8 +18,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from burnbake.base.vectors import face_cross
 
@@ -75,38 +76,6 @@ def face_blocks(rest: np.ndarray, faces: np.ndarray, grid) -> np.ndarray:
     empty = block < 0
     block[empty] = grid.vertex_block[faces[empty, 0]]
     return block.astype(np.int32)
-
-
-@numba.njit(cache=True, nogil=True)
-def corner_components(count, rows, cols):
-    """(count,) int64: the connected piece of each node of the undirected graph with edges
-    (rows[e], cols[e]), numbered 0, 1, ... in the order of each piece's lowest node (union-find:
-    what follows depends on the pieces only, not on how they are numbered)."""
-    parent = np.arange(count)
-    for e in range(rows.shape[0]):
-        a = rows[e]
-        while parent[a] != a:  # path halving
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        b = cols[e]
-        while parent[b] != b:
-            parent[b] = parent[parent[b]]
-            b = parent[b]
-        if a < b:
-            parent[b] = a
-        elif b < a:
-            parent[a] = b
-    label = np.full(count, -1, np.int64)
-    pieces = 0
-    for i in range(count):
-        r = i
-        while parent[r] != r:
-            r = parent[r]
-        if label[r] < 0:
-            label[r] = pieces
-            pieces += 1
-        label[i] = label[r]
-    return label
 
 
 def smoothing_groups(rest: np.ndarray, faces: np.ndarray, crease_angle: float,
@@ -182,7 +151,8 @@ def smoothing_groups(rest: np.ndarray, faces: np.ndarray, crease_angle: float,
         rows.append(c1[join])
         cols.append(c2[join])
     rows, cols = np.concatenate(rows), np.concatenate(cols)
-    label = corner_components(3 * F, rows.astype(np.int64), cols.astype(np.int64))
+    graph = coo_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(3 * F, 3 * F))
+    _, label = connected_components(graph, directed=False)
     # number groups by (vertex, first corner): vertex order kept, one group per vertex if smooth
     first = np.full(label.max() + 1 if F else 0, 3 * F, np.int64)
     np.minimum.at(first, label, np.arange(3 * F))
