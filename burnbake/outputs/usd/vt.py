@@ -34,9 +34,12 @@ def _sorted_unique(a: np.ndarray) -> np.ndarray | None:
     """``a`` sorted, or None where a value repeats (one sort: an id check every frame, for
     each pool, where np.unique and two np.isin sorted three times)."""
     s = np.sort(a)
-    if s.size > 1 and not (s[1:] != s[:-1]).all():
-        return None
-    return s
+    return None if _repeats(s) else s
+
+
+def _repeats(s: np.ndarray) -> bool:
+    """Whether the sorted ``s`` holds a value twice."""
+    return s.size > 1 and not (s[1:] != s[:-1]).all()
 
 
 def _id_order(a: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -44,9 +47,7 @@ def _id_order(a: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     order lets _hidden_mask find each hidden id's instance with one binary search."""
     order = np.argsort(a, kind="stable")
     s = a[order]
-    if s.size > 1 and not (s[1:] != s[:-1]).all():
-        return None
-    return order, s
+    return None if _repeats(s) else (order, s)
 
 
 def _hidden_mask(order: np.ndarray, sorted_names: np.ndarray,
@@ -152,17 +153,16 @@ def _extent(points: np.ndarray) -> Vt.Vec3fArray:
     return Vt.Vec3fArray.FromNumpy(np.stack([cols.min(axis=1), cols.max(axis=1)]))
 
 
-def _rotation_matrices(q: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) float64 rotations (column vectors) of quaternions ``q`` (N, 4) as (i, j, k, real).
+def _rotation_rows(q: np.ndarray):
+    """The rotations (column vectors) of quaternions ``q`` (N, 4) as (i, j, k, real): three
+    rows of three (N,) float64 columns, row i giving output axis i.
 
     Not normalised: PointInstancer's instance transforms use this formula on the stored quath
     as is, so a half quaternion a little off unit length gives the matrix USD draws."""
-    x, y, z, w = q.astype(np.float64).T
-    return np.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-        2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-        2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
-    ], axis=1).reshape(-1, 3, 3)
+    x, y, z, w = np.ascontiguousarray(q.astype(np.float64).T)
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+            (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+            (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
 
 
 def _instancer_extent(positions, proto_bounds, proto_indices, scales, orientations, visible):
@@ -194,13 +194,10 @@ def _instancer_extent(positions, proto_bounds, proto_indices, scales, orientatio
         lo = np.ascontiguousarray((center - half).T)
         hi = np.ascontiguousarray((center + half).T)
         return np.stack([lo.min(axis=1), hi.max(axis=1)]).astype(np.float32)
-    # rotated boxes, one axis at a time over (N,) columns: the rows of _rotation_matrices
-    # applied to the centre and (in absolute value) to the half sizes, without the (N, 3, 3)
-    # matrices and their einsums (4x the time for a flame pool's frame)
-    x, y, z, w = np.ascontiguousarray(orientations.astype(np.float64).T)
-    rows = ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
-            (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
-            (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+    # rotated boxes, one axis at a time over (N,) columns: each rotation row applied to the
+    # centre and (in absolute value) to the half sizes, without (N, 3, 3) matrices and their
+    # einsums (4x the time for a flame pool's frame)
+    rows = _rotation_rows(orientations)
     c = [center[..., j] for j in range(3)]
     h = [half[..., j] for j in range(3)]
     p = np.ascontiguousarray(positions.T)
